@@ -1,0 +1,508 @@
+"""The arm: a serial chain loaded from a URDF into Pinocchio, with its collision capsules.
+
+An :class:`Arm` is what every other part of ipoa plans for. It holds
+
+- the Pinocchio model of the chain from the root to the tip frame (joints off that chain,
+  such as the Panda's fingers, are locked and say so in :attr:`Arm.notes`);
+- joint position limits (from the URDF) and kinematic limits (velocity from the URDF,
+  acceleration and jerk from the robot's data or defaults);
+- the capsules that stand for the links in collision checks, and the self-collision pairs;
+- the visual and collision geometry, for the viewer and for checks against real meshes.
+
+Joint values are always one number per chain joint, base to tip [rad or m], also for
+unbounded revolute joints (which Pinocchio stores as cos/sin pairs).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .capsules import Capsule
+from .errors import InvalidInputError, JointLimitError, RobotLoadError, UnknownNameError
+from .kinematics import ChainKinematics, PointSpec
+
+__all__ = ["Arm", "KinematicLimits", "load_arm", "DEFAULT_ACCELERATION_RATIO", "DEFAULT_JERK_RATIO"]
+
+DEFAULT_ACCELERATION_RATIO = 2.0
+"""Default acceleration limit per unit of velocity limit [1/s] when the robot gives none."""
+DEFAULT_JERK_RATIO = 10.0
+"""Default jerk limit per unit of acceleration limit [1/s] when the robot gives none."""
+_UNBOUNDED_LIMIT = 2 * math.pi  # [rad] range used for continuous joints
+
+
+def _frozen_array(values: Any, name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
+    array = np.array(values, dtype=float)
+    if shape is not None and array.shape != shape:
+        raise InvalidInputError(name, values, f"expected shape {shape}")
+    array.setflags(write=False)
+    return array
+
+
+@dataclass(frozen=True, eq=False)
+class KinematicLimits:
+    """Per-joint limits on the magnitude of velocity, acceleration and jerk.
+
+    Attributes:
+        velocity: [rad/s] (or [m/s] for prismatic joints).
+        acceleration: [rad/s^2].
+        jerk: [rad/s^3].
+    """
+
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("velocity", "acceleration", "jerk"):
+            array = _frozen_array(getattr(self, name), f"limits.{name}")
+            if array.ndim != 1 or not np.all(np.isfinite(array)) or not np.all(array > 0):
+                raise InvalidInputError(f"limits.{name}", array, "must be finite and > 0 for every joint")
+            object.__setattr__(self, name, array)
+        if not (self.velocity.shape == self.acceleration.shape == self.jerk.shape):
+            raise InvalidInputError("limits", (self.velocity.shape, self.acceleration.shape, self.jerk.shape), "one value per joint each")
+
+    @classmethod
+    def from_velocity(cls, velocity: np.ndarray, acceleration_ratio: float = DEFAULT_ACCELERATION_RATIO, jerk_ratio: float = DEFAULT_JERK_RATIO) -> "KinematicLimits":
+        """Limits derived from velocity limits alone: ``a = ratio * v``, ``j = ratio * a``."""
+        velocity = np.asarray(velocity, dtype=float)
+        acceleration = acceleration_ratio * velocity
+        return cls(velocity, acceleration, jerk_ratio * acceleration)
+
+
+@dataclass(frozen=True, eq=False)
+class Arm:
+    """A serial arm ready for planning. Build one with :func:`load_arm` or :meth:`Arm.from_urdf`.
+
+    Attributes:
+        name: Robot name.
+        model: Pinocchio model of the chain alone (locked joints removed).
+        joint_names: Chain joints, base to tip.
+        lower: Lower joint limits [rad or m].
+        upper: Upper joint limits [rad or m].
+        limits: Velocity, acceleration and jerk limits.
+        tip: Frame whose origin is the end-effector point (its path length is minimised).
+        capsules: Collision bodies of the links.
+        self_collision_pairs: Index pairs into ``capsules`` checked against each other.
+        visual_model: Visual geometry of the chain (for the viewer), or None.
+        collision_model: Collision geometry of the chain (meshes as in the URDF), or None.
+        fixed_joints: Locked joints and the value each is held at.
+        source: Where the arm came from (a path or a built-in name).
+        notes: Facts a user should know (joints held fixed, defaults that were applied).
+    """
+
+    name: str
+    model: pin.Model
+    joint_names: tuple[str, ...]
+    lower: np.ndarray
+    upper: np.ndarray
+    limits: KinematicLimits
+    tip: str
+    capsules: tuple[Capsule, ...]
+    self_collision_pairs: tuple[tuple[int, int], ...] = ()
+    visual_model: pin.GeometryModel | None = None
+    collision_model: pin.GeometryModel | None = None
+    fixed_joints: tuple[tuple[str, float], ...] = ()
+    source: str = ""
+    notes: tuple[str, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        n = len(self.joint_names)
+        object.__setattr__(self, "lower", _frozen_array(self.lower, "lower", (n,)))
+        object.__setattr__(self, "upper", _frozen_array(self.upper, "upper", (n,)))
+        if self.limits.velocity.shape != (n,):
+            raise InvalidInputError("limits.velocity", self.limits.velocity, f"expected {n} values, one per joint")
+        if not np.all(self.lower < self.upper):
+            raise InvalidInputError("lower", self.lower, "every lower limit must be below its upper limit")
+        frames = {f.name for f in self.model.frames}
+        if self.tip not in frames:
+            raise UnknownNameError("tip", self.tip, sorted(frames), "frame")
+        names = [c.name for c in self.capsules]
+        if len(set(names)) != len(names):
+            raise InvalidInputError("capsules", names, "capsule names must be unique")
+        for c in self.capsules:
+            if c.frame not in frames:
+                raise UnknownNameError(f"capsules[{c.name}].frame", c.frame, sorted(frames), "frame")
+        for i, j in self.self_collision_pairs:
+            if not (0 <= i < len(self.capsules) and 0 <= j < len(self.capsules) and i != j):
+                raise InvalidInputError("self_collision_pairs", (i, j), "indices into capsules, two different ones")
+
+    # ----------------------------------------------------------------------------------
+    # construction
+    # ----------------------------------------------------------------------------------
+
+    @classmethod
+    def from_urdf(
+        cls,
+        urdf: str | Path,
+        srdf: str | Path | None = None,
+        package_dirs: Sequence[str | Path] | None = None,
+        tip: str | None = None,
+        fixed: Mapping[str, float] | None = None,
+        capsules: Sequence[Capsule] | None = None,
+        limits: KinematicLimits | None = None,
+        name: str | None = None,
+    ) -> "Arm":
+        """Load an arm from a URDF file.
+
+        Args:
+            urdf: Path of the URDF.
+            srdf: Optional SRDF; its ``disable_collisions`` pairs are not checked for
+                self-collision.
+            package_dirs: Folders that resolve ``package://`` mesh paths.
+            tip: Frame whose origin is the end-effector point. Default: the last link of
+                the longest serial chain from the root (the chain stops where a link has
+                more than one moving child, as the Panda's hand with its two fingers).
+            fixed: Joint values [rad or m] for joints to lock; joints off the chain are
+                locked at Pinocchio's neutral position unless given here.
+            capsules: Collision capsules; default: one fitted to each link's collision
+                geometry (see :mod:`ipoa.capsule_fit`).
+            limits: Kinematic limits; default: URDF velocity limits, with acceleration and
+                jerk derived by :meth:`KinematicLimits.from_velocity`.
+            name: Robot name; default: the URDF's.
+
+        Raises:
+            RobotLoadError: The URDF or SRDF cannot be read or parsed (the path is named).
+            UnknownNameError: ``tip`` is not a frame, or ``fixed`` names an unknown joint.
+            JointLimitError: A ``fixed`` value is outside its joint's limits.
+        """
+        urdf_path = Path(urdf)
+        if not urdf_path.is_file():
+            raise RobotLoadError("URDF file not found", str(urdf_path))
+        dirs = [str(Path(d)) for d in (package_dirs or [])]
+        try:
+            full_model = pin.buildModelFromUrdf(str(urdf_path))
+        except Exception as err:  # Pinocchio raises plain RuntimeError/ValueError
+            raise RobotLoadError(f"not a readable URDF: {err}", str(urdf_path)) from err
+        geometry = []
+        for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
+            try:
+                geometry.append(pin.buildGeomFromUrdf(full_model, str(urdf_path), kind, package_dirs=dirs))
+            except Exception as err:
+                raise RobotLoadError(f"cannot load the {kind.name.lower()} geometry (meshes not found? package_dirs={dirs}): {err}", str(urdf_path)) from err
+
+        chain, tip_frame = _find_chain(full_model, tip)
+        fixed = dict(fixed or {})
+        joint_ids = {full_model.names[j]: j for j in range(1, full_model.njoints)}
+        for joint_name in fixed:
+            if joint_name not in joint_ids:
+                raise UnknownNameError("fixed", joint_name, list(joint_ids), "joint")
+        q_ref = pin.neutral(full_model)
+        locked: list[int] = []
+        held: list[tuple[str, float]] = []
+        for joint_name, j in joint_ids.items():
+            if j in chain and joint_name not in fixed:
+                continue
+            joint = full_model.joints[j]
+            value = float(fixed.get(joint_name, q_ref[joint.idx_q] if joint.nq == 1 else 0.0))
+            if joint_name in fixed:
+                if not math.isfinite(value):
+                    raise InvalidInputError(f"fixed.{joint_name}", fixed[joint_name], "must be a finite number")
+                if joint.nq == 1:
+                    lo, hi = full_model.lowerPositionLimit[joint.idx_q], full_model.upperPositionLimit[joint.idx_q]
+                    if not lo <= value <= hi:
+                        raise JointLimitError(f"fixed.{joint_name}", value, f"outside the joint limits [{lo:.6g}, {hi:.6g}]")
+            if joint.nq == 1:
+                q_ref[joint.idx_q] = value
+            elif joint.nq == 2:
+                q_ref[joint.idx_q : joint.idx_q + 2] = (math.cos(value), math.sin(value))
+            locked.append(j)
+            held.append((joint_name, value))
+        if locked:
+            model, geometry = pin.buildReducedModel(full_model, geometry, locked, q_ref)
+        else:
+            model = full_model
+        notes = [f"joint {n!r} is held fixed at {v:.6g}" for n, v in held]
+        lower, upper = [], []
+        for j in range(1, model.njoints):
+            joint = model.joints[j]
+            lo, hi = float(model.lowerPositionLimit[joint.idx_q]), float(model.upperPositionLimit[joint.idx_q])
+            if joint.nq == 2 or not (math.isfinite(lo) and math.isfinite(hi)) or lo >= hi or hi - lo > 1e6:
+                notes.append(f"joint {model.names[j]!r} has no usable position limits; planning within +-{_UNBOUNDED_LIMIT:.4g} rad")
+                lo, hi = -_UNBOUNDED_LIMIT, _UNBOUNDED_LIMIT
+            lower.append(lo)
+            upper.append(hi)
+        if limits is None:
+            velocity = np.array(model.velocityLimit, dtype=float)
+            bad = ~np.isfinite(velocity) | (velocity <= 0)
+            if np.any(bad):
+                notes.append(f"joints {[model.names[j + 1] for j in np.flatnonzero(bad)]} have no velocity limit; 1 rad/s assumed")
+                velocity[bad] = 1.0
+            limits = KinematicLimits.from_velocity(velocity)
+            notes.append(
+                f"acceleration and jerk limits not in the URDF: {DEFAULT_ACCELERATION_RATIO:g}/s x velocity and "
+                f"{DEFAULT_JERK_RATIO:g}/s x acceleration assumed"
+            )
+        pairs: tuple[tuple[int, int], ...] = ()
+        if capsules is None:
+            from .capsule_fit import fit_link_capsules, self_collision_pairs
+
+            capsules = fit_link_capsules(model, geometry[1])
+            pairs, pair_notes = self_collision_pairs(model, tuple(capsules), srdf)
+            notes.extend(pair_notes)
+        return cls(
+            name=name or full_model.name or urdf_path.stem,
+            model=model,
+            joint_names=tuple(model.names[1:]),
+            lower=np.array(lower),
+            upper=np.array(upper),
+            limits=limits,
+            tip=tip_frame,
+            capsules=tuple(capsules),
+            self_collision_pairs=pairs,
+            visual_model=geometry[0],
+            collision_model=geometry[1],
+            fixed_joints=tuple(held),
+            source=str(urdf_path),
+            notes=tuple(notes),
+        )
+
+    # ----------------------------------------------------------------------------------
+    # queries
+    # ----------------------------------------------------------------------------------
+
+    @property
+    def dof(self) -> int:
+        """Number of chain joints."""
+        return len(self.joint_names)
+
+    @property
+    def capsule_names(self) -> tuple[str, ...]:
+        """Names of the capsules, in order."""
+        return tuple(c.name for c in self.capsules)
+
+    @cached_property
+    def capsule_radii(self) -> np.ndarray:
+        """Radii of the capsules [m], shape ``(n_capsules,)``."""
+        radii = np.array([c.radius for c in self.capsules], dtype=float)
+        radii.setflags(write=False)
+        return radii
+
+    @cached_property
+    def kinematics(self) -> ChainKinematics:
+        """Batched forward kinematics of the capsule end points and the tip (in that order)."""
+        points = [PointSpec(c.frame, tuple(c.a)) for c in self.capsules]
+        points += [PointSpec(c.frame, tuple(c.b)) for c in self.capsules]
+        points.append(PointSpec(self.tip))
+        return ChainKinematics(self.model, points)
+
+    @cached_property
+    def active_joints(self) -> np.ndarray:
+        """Mask of the joints that move a capsule or the tip point.
+
+        The others (for the paper's arm, the three wrist joints: rods and wrist centre do not
+        depend on them) change nothing but the joint variation, which is smallest on the
+        straight line from start to goal; the planner keeps them there.
+        """
+        mask = np.zeros(self.dof, dtype=bool)
+        mask[: self.kinematics.depth] = True
+        mask.setflags(write=False)
+        return mask
+
+    def compute_body_points(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Capsule segments and tip positions for a batch of configurations.
+
+        Args:
+            q: Joint values, shape ``(..., dof)``.
+
+        Returns:
+            ``(segments, tip)``: segments of shape ``(..., n_capsules, 2, 3)`` (start and
+            end of each capsule axis) and tip positions of shape ``(..., 3)``, in the world
+            frame [m].
+        """
+        points = self.kinematics.compute_points(q)
+        n = len(self.capsules)
+        segments = np.stack([points[..., :n, :], points[..., n : 2 * n, :]], axis=-2)
+        return segments, points[..., 2 * n, :]
+
+    def to_pinocchio(self, q: np.ndarray) -> np.ndarray:
+        """Pinocchio configuration vector for chain joint values ``q`` (one per joint)."""
+        q = np.asarray(q, dtype=float)
+        out = np.empty(self.model.nq)
+        for j in range(1, self.model.njoints):
+            joint = self.model.joints[j]
+            if joint.nq == 1:
+                out[joint.idx_q] = q[j - 1]
+            else:
+                out[joint.idx_q : joint.idx_q + 2] = (math.cos(q[j - 1]), math.sin(q[j - 1]))
+        return out
+
+    def check_configuration(self, q: Any, field: str = "q") -> np.ndarray:
+        """Validate joint values and return them as a read-only float array.
+
+        Raises:
+            InvalidInputError: Wrong length, or not finite numbers.
+            JointLimitError: A value is outside its joint's limits.
+        """
+        try:
+            array = np.array(q, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInputError(field, q, f"expected {self.dof} numbers (joint values of {self.name})") from None
+        if array.shape != (self.dof,):
+            raise InvalidInputError(field, q, f"expected {self.dof} joint values for {self.name} ({', '.join(self.joint_names)})")
+        bad = np.flatnonzero(~np.isfinite(array))
+        if bad.size:
+            raise InvalidInputError(f"{field}[{bad[0]}]", array[bad[0]], "must be a finite number")
+        tol = 1e-9
+        outside = np.flatnonzero((array < self.lower - tol) | (array > self.upper + tol))
+        if outside.size:
+            i = outside[0]
+            raise JointLimitError(
+                f"{field}[{i}]", float(array[i]),
+                f"outside the limits [{self.lower[i]:.6g}, {self.upper[i]:.6g}] of joint {self.joint_names[i]!r}",
+            )
+        array = np.clip(array, self.lower, self.upper)
+        array.setflags(write=False)
+        return array
+
+    def with_capsules(self, capsules: Sequence[Capsule], self_collision_pairs: Sequence[tuple[int, int]] = ()) -> "Arm":
+        """A copy of this arm with other capsules (and self-collision pairs among them)."""
+        import dataclasses
+
+        return dataclasses.replace(self, capsules=tuple(capsules), self_collision_pairs=tuple(self_collision_pairs))
+
+
+def _find_chain(model: pin.Model, tip: str | None) -> tuple[set[int], str]:
+    """The joints from the root to the tip, and the tip frame's name."""
+    if tip is not None:
+        if not isinstance(tip, str) or not model.existFrame(tip):
+            bodies = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
+            raise UnknownNameError("tip", tip, bodies, "frame")
+        last = model.frames[model.getFrameId(tip)].parentJoint
+    else:
+        children: dict[int, list[int]] = {j: [] for j in range(model.njoints)}
+        for j in range(1, model.njoints):
+            children[model.parents[j]].append(j)
+        last = 0
+        while len(children[last]) == 1:
+            last = children[last][0]
+        if last == 0:
+            raise RobotLoadError("the URDF has no moving joints")
+        bodies = [f.name for f in model.frames if f.parentJoint == last and f.type == pin.FrameType.BODY]
+        tip = bodies[-1]
+    chain = set()
+    j = last
+    while j > 0:
+        chain.add(j)
+        j = model.parents[j]
+    return chain, tip
+
+
+def load_arm(robot: str | Mapping[str, Any] | Arm, base_dir: str | Path | None = None) -> Arm:
+    """An arm from a built-in name, a robot description object, or an Arm (returned as is).
+
+    Args:
+        robot: ``"ipoa6"``, ``"ur5"``, ``"panda"``, ... (see
+            :func:`ipoa.robots.builtin_robot_names`); or ``{"urdf": PATH, "package_dirs":
+            [...], "srdf": PATH, "tip": FRAME, "fixed": {JOINT: value}, "capsules": PATH}``;
+            or ``{"name": BUILTIN, "fixed": {...}}``.
+        base_dir: Folder that relative paths in ``robot`` are relative to.
+
+    Raises:
+        UnknownNameError: Unknown built-in name or key.
+        RobotLoadError: A file cannot be read.
+    """
+    from .robots import builtin_robot_names
+
+    if isinstance(robot, Arm):
+        return robot
+    if isinstance(robot, str):
+        return _load_builtin(robot, {})
+    if isinstance(robot, Mapping):
+        keys = set(robot)
+        if "name" in robot:
+            unknown = keys - {"name", "fixed", "tip"}
+            if unknown:
+                raise UnknownNameError("robot", sorted(unknown)[0], ["name", "fixed", "tip"], "key")
+            return _load_builtin(robot["name"], robot)
+        if "urdf" in robot:
+            allowed = ["urdf", "package_dirs", "srdf", "tip", "fixed", "capsules", "name"]
+            unknown = keys - set(allowed)
+            if unknown:
+                raise UnknownNameError("robot", sorted(unknown)[0], allowed, "key")
+            base = Path(base_dir) if base_dir is not None else Path.cwd()
+
+            def resolve(value: Any, field: str) -> Path:
+                if not isinstance(value, str) or not value:
+                    raise InvalidInputError(f"robot.{field}", value, "must be a file path")
+                path = Path(value)
+                return path if path.is_absolute() else base / path
+
+            dirs = robot.get("package_dirs", [])
+            if not isinstance(dirs, list):
+                raise InvalidInputError("robot.package_dirs", dirs, "must be a list of folders")
+            capsules = None
+            if "capsules" in robot:
+                from .capsules import load_capsules
+
+                capsules = load_capsules(resolve(robot["capsules"], "capsules"))
+            fixed = _check_fixed(robot.get("fixed"))
+            return Arm.from_urdf(
+                resolve(robot["urdf"], "urdf"),
+                srdf=resolve(robot["srdf"], "srdf") if robot.get("srdf") is not None else None,
+                package_dirs=[resolve(d, "package_dirs[]") for d in dirs],
+                tip=robot.get("tip"),
+                fixed=fixed,
+                capsules=capsules,
+                name=robot.get("name"),
+            )
+        raise InvalidInputError("robot", dict(robot), 'a robot object needs "urdf" (a path) or "name" (a built-in robot)')
+    raise UnknownNameError("robot", robot, builtin_robot_names(), "robot")
+
+
+def _check_fixed(fixed: Any) -> dict[str, float]:
+    if fixed is None:
+        return {}
+    if not isinstance(fixed, Mapping):
+        raise InvalidInputError("robot.fixed", fixed, "must map joint names to values")
+    out = {}
+    for key, value in fixed.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise InvalidInputError(f"robot.fixed.{key}", value, "must be a finite number")
+        out[str(key)] = float(value)
+    return out
+
+
+_BUILTIN_CACHE: dict[tuple[str, tuple[tuple[str, float], ...], str | None], Arm] = {}
+
+
+def _load_builtin(name: Any, options: Mapping[str, Any]) -> Arm:
+    from .robots import builtin_robot, example_robot_data_file, example_robot_data_package_dir, robots_dir
+
+    entry = builtin_robot(name)
+    fixed = _check_fixed(options.get("fixed"))
+    tip = options.get("tip", entry.tip)
+    key = (entry.name, tuple(sorted(fixed.items())), tip)
+    if key in _BUILTIN_CACHE:
+        return _BUILTIN_CACHE[key]
+    if entry.source == "ipoa":
+        from .dh import load_dh_arm, rod_endpoints_in_link
+
+        folder = robots_dir()
+        table = load_dh_arm(folder / f"{entry.name}.json")
+        capsules = []
+        for rod in table.rods:
+            link, a, b = rod_endpoints_in_link(table, rod)
+            capsules.append(Capsule(rod.name, link, a, b, 0.0))
+        limits = KinematicLimits(
+            velocity=[j.velocity for j in table.joints],
+            acceleration=[j.acceleration for j in table.joints],
+            jerk=[j.jerk for j in table.joints],
+        )
+        arm = Arm.from_urdf(folder / entry.urdf, tip=tip, fixed=fixed, capsules=capsules, limits=limits, name=entry.name)
+    else:
+        urdf = example_robot_data_file(entry.urdf)
+        srdf = example_robot_data_file(entry.srdf) if entry.srdf else None
+        arm = Arm.from_urdf(urdf, srdf=srdf, package_dirs=[example_robot_data_package_dir()], tip=tip, fixed=fixed, name=entry.name)
+    import dataclasses
+
+    arm = dataclasses.replace(arm, source=entry.name)
+    _BUILTIN_CACHE[key] = arm
+    return arm

@@ -1,0 +1,316 @@
+"""A clearance certificate: a proven lower bound on clearance over continuous time.
+
+Sampled checks (the paper's 25 points per leg, or any planner's collision checks at
+discrete configurations) say nothing about the motion between samples. This module proves
+a lower bound on every tracked clearance over the whole trajectory.
+
+The argument, for one time interval ``I = [t0, t1]`` with midpoint ``tm``:
+
+1. *Distance is 1-Lipschitz in the bodies' motion.* If every point of capsule ``A``'s axis
+   moves by at most ``delta_A`` between ``tm`` and any ``t`` in ``I`` (and ``B``'s by at most
+   ``delta_B``; 0 for a static obstacle), then for the clearance ``c`` of the pair
+   ``c(t) >= c(tm) - delta_A - delta_B``. (The capsule is its axis swept by a ball, so its
+   distance to anything changes no faster than its axis points move.)
+
+2. *How far an axis point moves.* A point ``x`` on a link moves with the joints between the
+   base and that link: ``xdot = sum_j qdot_j w_j x (x - o_j)`` (revolute ``j`` with unit axis
+   ``w_j`` through ``o_j``) ``+ sum_j qdot_j w_j`` (prismatic). So
+   ``|x(t) - x(tm)| <= sum_j V_j * max_{s in I} rho_j(s)`` (+ ``V_j`` for prismatic joints),
+   where ``V_j = int_I |qdot_j|`` is joint ``j``'s total variation on ``I`` and ``rho_j(s)`` the
+   distance of ``x`` from axis ``j`` at time ``s``. Joints ``1..j`` move axis ``j`` and ``x``
+   together (joint ``j`` turns ``x`` about that very axis), so ``rho_j`` changes only through
+   the joints after ``j``: ``rho_j(s) <= rho_j(tm) + sum_{i > j} V_i G_i``, where ``G_i`` bounds
+   the distance from ``o_i`` to ``x`` in every configuration (the sum of the fixed distances
+   between consecutive joint origins from ``i`` to ``x``'s link, plus ``x``'s offset in that
+   link, plus the full travel of prismatic joints in between; triangle inequality).
+   Every point of a segment moves at most as much as one of its two end points (it is their
+   convex combination), so ``delta_A`` is the larger of the two end points' bounds.
+
+3. ``V_j`` is exact: each leg is a polynomial, so ``V_j`` is the sum of ``|q_j|`` differences
+   between the interval's ends and the roots of ``qdot_j`` inside it.
+
+The clearance at ``tm`` is the exact closed form (capsule-sphere, -capsule, -floor; 1e-9 is
+subtracted for rounding) or Coal's distance (capsule-box, -cylinder; 1e-6 m is subtracted
+for the tolerance of its iterative solver).
+
+Branch and bound: each leg starts as ``samples_per_leg - 1`` intervals; every interval whose
+bound is more than ``tolerance`` below the smallest clearance sampled so far is halved,
+until none is (then the certified minimum is within ``tolerance`` of the sampled one), a
+sample is found in collision (then no bound >= 0 can exist), or ``max_intervals`` is
+reached. The certificate also checks the joint limits over continuous time (exact, from the
+same roots) and the kinematic limits (closed-form peaks).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .problem import Problem
+from .trajectory import Trajectory
+
+__all__ = ["Certificate", "certify", "DEFAULT_TOLERANCE", "DEFAULT_MAX_INTERVALS"]
+
+DEFAULT_TOLERANCE = 1e-3
+"""Largest accepted gap [m] between the certified and the sampled minimum clearance."""
+DEFAULT_MAX_INTERVALS = 200_000
+"""Most intervals the proof may use before it reports the bound it has."""
+
+_CLOSED_FORM_SLACK = 1e-9  # [m] rounding allowance of the closed-form distances
+_COAL_SLACK = 1e-6  # [m] tolerance allowance of Coal's GJK distance
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """A proof about a trajectory's continuous-time clearance and limits.
+
+    Attributes:
+        min_clearance_lower_bound: Proven lower bound on every tracked clearance over the
+            whole motion [m] (+inf when nothing is tracked).
+        pair: The pair of bodies where the bound is smallest.
+        leg: The leg (0-based) where it is smallest.
+        interval: The time interval [s], from the start of the motion, where it is smallest.
+        intervals: How many time intervals the proof used.
+        sampled_min_clearance: Smallest clearance actually observed at the intervals'
+            midpoints [m]: the true minimum lies between the two numbers.
+        within_joint_limits: The motion stays inside the joint limits at every instant.
+        within_kinematic_limits: Peak velocity, acceleration and jerk stay within limits.
+        complete: False when ``max_intervals`` stopped the refinement early.
+    """
+
+    min_clearance_lower_bound: float
+    pair: tuple[str, str]
+    leg: int
+    interval: tuple[float, float]
+    intervals: int
+    sampled_min_clearance: float
+    within_joint_limits: bool
+    within_kinematic_limits: bool
+    complete: bool = True
+
+    @property
+    def collision_free(self) -> bool:
+        """Whether clearance is proven non-negative over the whole motion."""
+        return self.min_clearance_lower_bound >= 0.0
+
+    @property
+    def valid(self) -> bool:
+        """Collision-free and within joint and kinematic limits, all proven."""
+        return self.collision_free and self.within_joint_limits and self.within_kinematic_limits
+
+    @property
+    def gap(self) -> float:
+        """Sampled minus certified minimum clearance [m]."""
+        return self.sampled_min_clearance - self.min_clearance_lower_bound
+
+    def to_data(self) -> dict:
+        """The result file's ``certificate`` entry (see ``scene-format.md``)."""
+        bound = self.min_clearance_lower_bound
+        return {
+            "min_clearance_lower_bound": bound if math.isfinite(bound) else None,
+            "pair": list(self.pair),
+            "leg": self.leg,
+            "interval": list(self.interval),
+            "intervals": self.intervals,
+        }
+
+
+def _turning_points(trajectory: Trajectory) -> np.ndarray:
+    """Roots of each leg's joint velocities inside the leg, shape ``(legs, dof, 4)``,
+    padded with 0 (a padded entry clips to an interval end and adds nothing)."""
+    legs, _, dof = trajectory.coefficients.shape
+    out = np.zeros((legs, dof, 4))
+    for k in range(legs):
+        T = float(trajectory.durations[k])
+        for j in range(dof):
+            c = trajectory.coefficients[k, :, j]
+            velocity = np.array([c[1], 2 * c[2], 3 * c[3], 4 * c[4], 5 * c[5]])
+            if np.all(np.abs(velocity) < 1e-300):
+                continue
+            roots = np.polynomial.Polynomial(velocity).roots()
+            real = sorted(r.real for r in roots if abs(r.imag) < 1e-9 and 0.0 < r.real < T)
+            out[k, j, : len(real)] = real[:4]
+    return out
+
+
+def _evaluate(coefficients: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Joint values of legs with ``coefficients (M, 6, dof)`` at local times ``t (M, K)``,
+    shape ``(M, K, dof)``."""
+    c = coefficients[:, None, :, :]
+    tt = t[..., None]
+    q = c[:, :, 5]
+    for k in (4, 3, 2, 1, 0):
+        q = q * tt + c[:, :, k]
+    return q
+
+
+def _evaluate_per_joint(coefficients: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Joint ``j`` of legs ``(M, 6, dof)`` at per-joint times ``t (M, dof, K)``, shape ``(M, dof, K)``."""
+    c = coefficients.transpose(0, 2, 1)[:, :, None, :]  # (M, dof, 1, 6)
+    q = c[..., 5]
+    for k in (4, 3, 2, 1, 0):
+        q = q * t + c[..., k]
+    return q
+
+
+class _Bounder:
+    """Everything about the problem and trajectory that does not change between intervals."""
+
+    def __init__(self, problem: Problem, trajectory: Trajectory) -> None:
+        self.problem = problem
+        self.trajectory = trajectory
+        arm = problem.arm
+        self.model = problem.clearance_model
+        kin = arm.kinematics
+        self.kin = kin
+        self.depth = kin.depth
+        C = len(arm.capsules)
+        self.n_capsules = C
+        # End points 0..C-1 are the capsules' a, C..2C-1 their b (the arm's point order).
+        point_joint = kin.point_joints[: 2 * C]
+        self.point_joint = point_joint
+        depth = self.depth
+        # depends[e, j]: end point e moves with joint j (0-based).
+        self.depends = np.arange(depth)[None, :] < point_joint[:, None]
+        # G[e, i]: bound on |x_e - o_i| over all configurations, for joints i < joint(e).
+        offsets = kin.joint_offsets[:depth]
+        travel = np.where(kin.prismatic[:depth], np.maximum(np.abs(arm.lower[:depth]), np.abs(arm.upper[:depth])), 0.0)
+        link = offsets + travel
+        G = np.zeros((2 * C, depth))
+        local = kin.point_offsets[: 2 * C]
+        for e in range(2 * C):
+            m = point_joint[e]
+            for i in range(m):
+                G[e, i] = link[i + 1 : m].sum() + local[e]
+        self.prismatic = kin.prismatic[:depth]
+        # How far one unit of joint i's motion can move end point e: G for a revolute
+        # joint, 1 for a prismatic one; zero for joints that do not move e.
+        self.lever = np.where(self.prismatic[None, :], 1.0, G) * self.depends
+        self.turning = _turning_points(trajectory)
+        self.slack = np.where(self.model.pair_uses_coal, _COAL_SLACK, _CLOSED_FORM_SLACK)
+
+    def bound(self, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per-interval lower bounds and midpoint clearances, both of shape ``(M, n_pairs)``."""
+        problem = self.problem
+        coefficients = self.trajectory.coefficients[leg]  # (M, 6, dof)
+        tm = 0.5 * (t0 + t1)
+        q_mid = _evaluate(coefficients, tm[:, None])[:, 0]
+        # Total variation of every joint on [t0, t1].
+        depth = self.depth
+        breaks = np.concatenate(
+            [np.broadcast_to(t0[:, None, None], (len(t0), depth, 1)),
+             np.clip(self.turning[leg, :depth], t0[:, None, None], t1[:, None, None]),
+             np.broadcast_to(t1[:, None, None], (len(t0), depth, 1))],
+            axis=2,
+        )
+        breaks.sort(axis=2)
+        values = _evaluate_per_joint(coefficients[:, :, :depth], breaks)
+        V = np.abs(np.diff(values, axis=2)).sum(axis=2)  # (M, depth)
+        points, origins, axes = self.kin.compute_points_and_axes(q_mid)
+        C = self.n_capsules
+        ends = points[:, : 2 * C]  # (M, 2C, 3)
+        segments = np.stack([ends[:, :C], ends[:, C:]], axis=2)
+        clearance = self.model.compute(segments)  # (M, P)
+        # Distance of every end point from every joint axis at tm.
+        rel = ends[:, :, None, :] - origins[:, None, :, :]  # (M, 2C, depth, 3)
+        rho = np.linalg.norm(np.cross(rel, axes[:, None, :, :]), axis=-1)
+        # Growth of rho_j through the joints after j: sum_{i > j, i moves e} V_i G[e, i].
+        growth = V[:, None, :] * self.lever[None]  # (M, 2C, depth)
+        after = np.cumsum(growth[:, :, ::-1], axis=2)[:, :, ::-1] - growth
+        lever = np.where(self.prismatic[None, None, :], 1.0, rho + after)
+        delta_end = (V[:, None, :] * lever * self.depends[None]).sum(axis=2)  # (M, 2C)
+        delta = np.maximum(delta_end[:, :C], delta_end[:, C:])  # (M, C)
+        pc = self.model.pair_capsules
+        delta_pair = np.where(pc[:, 0] >= 0, delta[:, np.maximum(pc[:, 0], 0)], 0.0)
+        delta_pair = delta_pair + np.where(pc[:, 1] >= 0, delta[:, np.maximum(pc[:, 1], 0)], 0.0)
+        return clearance - delta_pair - self.slack, clearance
+
+
+def _limits_hold(problem: Problem, trajectory: Trajectory, turning: np.ndarray) -> bool:
+    """Joint limits over continuous time: extremes at leg ends and velocity roots."""
+    arm = problem.arm
+    legs = trajectory.coefficients.shape[0]
+    times = np.concatenate([np.zeros((legs, arm.dof, 1)), turning, trajectory.durations[:, None, None] * np.ones((legs, arm.dof, 1))], axis=2)
+    values = _evaluate_per_joint(trajectory.coefficients, times)
+    lower = arm.lower[None, :, None] - 1e-9
+    upper = arm.upper[None, :, None] + 1e-9
+    return bool(np.all(values >= lower) and np.all(values <= upper))
+
+
+def certify(
+    problem: Problem,
+    trajectory: Trajectory,
+    tolerance: float = DEFAULT_TOLERANCE,
+    max_intervals: int = DEFAULT_MAX_INTERVALS,
+    initial_intervals_per_leg: int | None = None,
+) -> Certificate:
+    """Prove a lower bound on the clearance of ``trajectory`` over continuous time.
+
+    Args:
+        problem: The problem (arm, obstacles, margins) the trajectory is for.
+        trajectory: The motion.
+        tolerance: Refine until the certified minimum is within this of the sampled
+            minimum [m].
+        max_intervals: Stop refining (``complete=False``) beyond this many intervals.
+        initial_intervals_per_leg: Starting partition; default ``samples_per_leg - 1``.
+    """
+    bounder = _Bounder(problem, trajectory)
+    pairs = problem.clearance_model.pairs
+    within_joint = _limits_hold(problem, trajectory, bounder.turning)
+    within_kinematic = trajectory.peaks().within_limits
+    starts = trajectory.leg_start_times
+    moving_legs = [k for k in range(trajectory.n_legs) if trajectory.durations[k] > 0]
+    if not pairs or not moving_legs:
+        if pairs:  # nothing moves: the clearance is that of the start
+            c = problem.clearance_model.compute_reference(trajectory.waypoints[0])
+            k = int(np.argmin(c))
+            return Certificate(float(c[k]), (pairs[k].body, pairs[k].other), 0, (0.0, 0.0), 0, float(c[k]), within_joint, within_kinematic)
+        return Certificate(math.inf, ("", ""), 0, (0.0, trajectory.duration), 0, math.inf, within_joint, within_kinematic)
+    n0 = initial_intervals_per_leg or max(problem.samples_per_leg - 1, 1)
+    leg = np.repeat(moving_legs, n0)
+    fractions = np.tile(np.arange(n0), len(moving_legs))
+    T = trajectory.durations[leg]
+    t0, t1 = fractions * T / n0, (fractions + 1) * T / n0
+    done_leg, done_t0, done_t1, done_lb, done_pair = [], [], [], [], []
+    sampled_min = math.inf
+    complete = True
+    while len(leg):
+        lb, clearance = bounder.bound(leg, t0, t1)
+        sampled_min = min(sampled_min, float(clearance.min()))
+        pair_idx = np.argmin(lb, axis=1)
+        interval_lb = lb[np.arange(len(leg)), pair_idx]
+        total = len(leg) + sum(len(x) for x in done_leg)
+        refine = interval_lb < sampled_min - tolerance
+        if sampled_min < 0:  # a sample collides: no non-negative bound exists, stop here
+            refine[:] = False
+        if total + int(refine.sum()) > max_intervals:
+            complete = not refine.any()
+            refine[:] = False
+        keep = ~refine
+        done_leg.append(leg[keep])
+        done_t0.append(t0[keep])
+        done_t1.append(t1[keep])
+        done_lb.append(interval_lb[keep])
+        done_pair.append(pair_idx[keep])
+        mid = 0.5 * (t0[refine] + t1[refine])
+        leg = np.repeat(leg[refine], 2)
+        t0, t1 = np.stack([t0[refine], mid], axis=1).ravel(), np.stack([mid, t1[refine]], axis=1).ravel()
+    all_leg = np.concatenate(done_leg)
+    all_t0, all_t1 = np.concatenate(done_t0), np.concatenate(done_t1)
+    all_lb, all_pair = np.concatenate(done_lb), np.concatenate(done_pair)
+    worst = int(np.argmin(all_lb))
+    pair = pairs[int(all_pair[worst])]
+    k = int(all_leg[worst])
+    return Certificate(
+        min_clearance_lower_bound=float(all_lb[worst]),
+        pair=(pair.body, pair.other),
+        leg=k,
+        interval=(float(starts[k] + all_t0[worst]), float(starts[k] + all_t1[worst])),
+        intervals=int(len(all_leg)),
+        sampled_min_clearance=sampled_min,
+        within_joint_limits=within_joint,
+        within_kinematic_limits=within_kinematic,
+        complete=complete,
+    )

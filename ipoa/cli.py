@@ -1,0 +1,155 @@
+"""The ``ipoa`` command line.
+
+``ipoa plan SCENE.json [-o RESULT.json] [--dt S] [--html FILE]`` plans a scene file and
+writes the result file (``scene-format.md``); exit codes: 0 a collision-free plan was
+written, 3 none was found (the best attempt is still written), 2 invalid input (one line on
+stderr names the field and the value), 1 an internal error.
+
+``ipoa demo [--out DIR]`` runs the paper's single-obstacle experiment with both optimisers
+and prints the direct move against the plans; ``ipoa robots`` regenerates the URDFs in
+``robots/``; ``ipoa verify``, ``ipoa paper`` and ``ipoa bench`` check results, reproduce
+the paper's experiments and measure speed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from .errors import IpoaError
+
+__all__ = ["main", "EXIT_OK", "EXIT_NO_PLAN", "EXIT_INVALID", "EXIT_INTERNAL"]
+
+EXIT_OK = 0
+EXIT_INTERNAL = 1
+EXIT_INVALID = 2
+EXIT_NO_PLAN = 3
+
+
+def _positive_seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--dt: expected a number of seconds (got {text!r})") from None
+    if not math.isfinite(value) or value <= 0:
+        raise argparse.ArgumentTypeError(f"--dt: must be a positive number of seconds (got {text!r})")
+    return value
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="ipoa",
+        description="Collision-free, smooth and efficient arm motions by optimising intermediate points (IPOA).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    p = sub.add_parser("plan", help="plan a scene file and write the result file")
+    p.add_argument("scene", type=Path, help="scene file (JSON, format 1)")
+    p.add_argument("-o", "--output", type=Path, help="result file to write (default: standard output)")
+    p.add_argument("--dt", type=_positive_seconds, default=0.01, help="time step of the written trajectory [s] (default 0.01)")
+    p.add_argument("--html", type=Path, help="also write a self-contained meshcat preview (HTML)")
+
+    d = sub.add_parser("demo", help="the paper's single-obstacle experiment: direct move vs planned")
+    d.add_argument("--out", type=Path, default=Path("ipoa-demo"), help="folder for the scene, results and previews (default ipoa-demo)")
+
+    r = sub.add_parser("robots", help="regenerate the URDFs of robots/ from their D-H tables")
+    r.add_argument("--out", type=Path, help="write them here instead of robots/")
+
+    v = sub.add_parser("verify", help="check a result file against its scene, independently of how it was made")
+    v.add_argument("scene", type=Path)
+    v.add_argument("result", type=Path)
+
+    pa = sub.add_parser("paper", help="reproduce the paper's four experiments: report, figures, previews")
+    pa.add_argument("--out", type=Path, default=Path("ipoa-paper"), help="output folder (default ipoa-paper)")
+    pa.add_argument("--quick", action="store_true", help="fewer random scenes (for CI)")
+
+    b = sub.add_parser("bench", help="benchmark plan times and the speed-up over a per-sample Pinocchio + Coal loop")
+    b.add_argument("--out", type=Path, default=Path("benchmark.json"), help="JSON file for the numbers (default benchmark.json)")
+    b.add_argument("--quick", action="store_true", help="fewer repetitions")
+    return parser
+
+
+def _plan(args: argparse.Namespace) -> int:
+    from .scene import load_scene, write_result
+
+    scene = load_scene(args.scene)
+    plan = scene.plan()
+    text = write_result(plan, args.output, dt=args.dt)
+    if args.output is None:
+        print(text)
+    if args.html:
+        from .viewer import write_html
+
+        write_html(plan, args.html)
+    m = plan.metrics
+    print(
+        f"{'success' if plan.success else 'no plan'}: {plan.message}; fitness {m.fitness:.4g}, "
+        f"joint variation {m.joint_variation:.3f} rad, EE path {m.ee_path_length:.3f} m, plan time {m.plan_time_s * 1000:.0f} ms",
+        file=sys.stderr,
+    )
+    return EXIT_OK if plan.success else EXIT_NO_PLAN
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from .demo import run_demo
+
+    return EXIT_OK if run_demo(args.out) else EXIT_NO_PLAN
+
+
+def _robots(args: argparse.Namespace) -> int:
+    from .robots import generate_builtin_robots
+
+    for path in generate_builtin_robots(args.out):
+        print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _verify(args: argparse.Namespace) -> int:
+    from .verify import verify_files
+
+    verdict = verify_files(args.scene, args.result)
+    print(verdict.summary())
+    return EXIT_OK if verdict.ok else EXIT_NO_PLAN
+
+
+def _paper(args: argparse.Namespace) -> int:
+    from .experiments.report import run_paper
+
+    report = run_paper(args.out, quick=args.quick)
+    print(f"wrote {report}")
+    return EXIT_OK
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from .bench import run_benchmark
+
+    run_benchmark(args.out, quick=args.quick)
+    return EXIT_OK
+
+
+_COMMANDS = {"plan": _plan, "demo": _demo, "robots": _robots, "verify": _verify, "paper": _paper, "bench": _bench}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit code."""
+    args = _parser().parse_args(argv)
+    try:
+        return _COMMANDS[args.command](args)
+    except IpoaError as err:  # bad input of any kind: one line, exit 2
+        print(f"ipoa: error: {err}", file=sys.stderr)
+        return EXIT_INVALID
+    except KeyboardInterrupt:
+        return 130
+    except Exception as err:  # an internal error: say so in one line, keep the exit code distinct
+        print(f"ipoa: internal error: {type(err).__name__}: {err} (please report this)", file=sys.stderr)
+        if "IPOA_DEBUG" in os.environ:
+            raise
+        return EXIT_INTERNAL
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,212 @@
+"""The paper's fitness of a set of intermediate points, batched over candidates.
+
+For intermediate points ``IP1..IPn`` the motion start -> IP1 -> ... -> IPn -> goal is sampled
+at ``S = samples_per_leg`` interpolation points per leg (both ends included, paper: 25) and
+
+    fitness = sum_j w_j J_j  +  w_L L  +  penalty
+
+with ``J_j = sum_k |q_j(k+1) - q_j(k)|`` the variation of joint ``j`` over the samples [rad]
+(paper: joint variations with equal weights), ``L = sum_k |p(k+1) - p(k)|`` the length of the
+end-effector polyline [m], and the collision penalty
+
+    penalty = collision_weight * sum max(0, m - c)  +  collision_offset * [min c < m]
+
+The sum and the minimum run over every tracked pair and over two kinds of clearance ``c``:
+
+- ``c_k``, the clearance at sample ``k`` (negative inside an obstacle), as in the paper;
+- ``e_k = (c_k + c_{k+1} - s_k) / 2`` between samples ``k`` and ``k+1``, where ``s_k`` is the
+  largest distance a capsule end point travels from one sample to the next. Were the bodies
+  to move in straight lines, ``e_k`` would bound the clearance from below on the whole step
+  (distance is 1-Lipschitz). It is not a proof (the certificate is), but it sees what the
+  paper's 25 samples cannot: a rod that jumps over an obstacle thinner than its step.
+
+``m`` is the fitness's safety margin (0 unless the planner asks for one). The penalty grows
+with the depth and the duration of the penetration, so the optimiser is pulled out of
+collision, and any collision-free candidate ranks above any colliding one.
+
+With ``collision_density = d > 1`` the clearances are taken at ``d`` times as many samples
+(``(S - 1) d + 1`` per leg, a superset of the ``S``), while ``J`` and ``L`` stay those of the
+``S`` paper samples. The planner uses this to refine a plan that failed certification.
+
+:meth:`Fitness.evaluate` does all this for a whole population at once with numpy;
+:meth:`Fitness.evaluate_reference` does the same one sample at a time with Pinocchio and
+Coal, as a check and as the baseline the benchmark compares against.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import InvalidInputError
+from .problem import Problem
+from .trajectory import compute_leg_samples
+
+__all__ = ["Fitness", "FitnessTerms"]
+
+
+@dataclass(frozen=True, eq=False)
+class FitnessTerms:
+    """The fitness of a batch of candidates, term by term (arrays of shape ``(B,)``).
+
+    Attributes:
+        total: The fitness (to be minimised).
+        joint_variation: Weighted joint variation ``sum_j w_j J_j`` [rad].
+        path_length: End-effector path length ``L`` [m] (unweighted).
+        penalty: Collision penalty.
+        min_clearance: Smallest clearance, at the samples and between them (``e_k``), over
+            all pairs [m] (+inf when no pairs are tracked).
+    """
+
+    total: np.ndarray
+    joint_variation: np.ndarray
+    path_length: np.ndarray
+    penalty: np.ndarray
+    min_clearance: np.ndarray
+
+
+class Fitness:
+    """The fitness of ``n_intermediate`` intermediate points for ``problem``.
+
+    Args:
+        problem: The planning problem.
+        n_intermediate: Number of intermediate points (0 evaluates the direct move).
+        samples_per_leg: Interpolation points per leg; default ``problem.samples_per_leg``.
+        safety_margin: Clearance [m] below which the penalty starts (default 0).
+        collision_density: Clearances are taken at this many times the samples (>= 1);
+            default ``problem.collision_density``.
+
+    Call it on an array of intermediate points, ``(n, dof)`` for one candidate (returns a
+    float) or ``(B, n, dof)`` for a batch (returns ``(B,)``).
+    """
+
+    def __init__(
+        self, problem: Problem, n_intermediate: int, samples_per_leg: int | None = None, safety_margin: float = 0.0, collision_density: int | None = None
+    ) -> None:
+        if isinstance(n_intermediate, bool) or not isinstance(n_intermediate, (int, np.integer)) or n_intermediate < 0:
+            raise InvalidInputError("intermediate_points", n_intermediate, "must be an integer >= 0")
+        if collision_density is None:
+            collision_density = problem.collision_density
+        if isinstance(collision_density, bool) or not isinstance(collision_density, (int, np.integer)) or collision_density < 1:
+            raise InvalidInputError("collision_density", collision_density, "must be an integer >= 1")
+        self.problem = problem
+        self.n_intermediate = int(n_intermediate)
+        self.samples_per_leg = int(samples_per_leg or problem.samples_per_leg)
+        if self.samples_per_leg < 2:
+            raise InvalidInputError("samples_per_leg", samples_per_leg, "must be >= 2")
+        self.safety_margin = float(safety_margin)
+        self.collision_density = int(collision_density)
+        self.taus = np.linspace(0.0, 1.0, (self.samples_per_leg - 1) * self.collision_density + 1)
+        model = problem.clearance_model
+        self._pair_capsules = model.pair_capsules
+        self._start_segments, self._start_tip = problem.arm.compute_body_points(problem.start[None])
+        self._start_clearance = model.compute(self._start_segments)
+
+    @property
+    def n_legs(self) -> int:
+        """Legs of the motion (intermediate points + 1)."""
+        return self.n_intermediate + 1
+
+    def _waypoints(self, intermediate_points: np.ndarray) -> np.ndarray:
+        p = self.problem
+        ips = np.asarray(intermediate_points, dtype=float)
+        if ips.ndim == 2:
+            ips = ips[None]
+        if ips.ndim != 3 or ips.shape[1:] != (self.n_intermediate, p.dof):
+            raise InvalidInputError(
+                "intermediate_points", ips.shape, f"expected shape ({self.n_intermediate}, {p.dof}) or (B, {self.n_intermediate}, {p.dof})"
+            )
+        B = ips.shape[0]
+        start = np.broadcast_to(p.start, (B, 1, p.dof))
+        goal = np.broadcast_to(p.goal, (B, 1, p.dof))
+        return np.concatenate([start, ips, goal], axis=1)
+
+    def sample_configurations(self, intermediate_points: np.ndarray) -> np.ndarray:
+        """The collision samples of each candidate's motion, without repeats.
+
+        Returns:
+            Array of shape ``(B, n_legs * (S' - 1) + 1, dof)`` with ``S' = (S - 1) d + 1``:
+            the start, then samples ``1..S'-1`` of every leg (sample 0 of a leg is the last
+            of the previous one). Every ``d``-th of them is one of the paper's samples.
+        """
+        waypoints = self._waypoints(intermediate_points)
+        legs = compute_leg_samples(waypoints, self.taus, self.problem.arm.limits, self.problem.style)
+        B = legs.shape[0]
+        body = legs[:, :, 1:, :].reshape(B, -1, self.problem.dof)
+        return np.concatenate([waypoints[:, :1, :], body], axis=1)
+
+    def compute_clearances(self, intermediate_points: np.ndarray) -> np.ndarray:
+        """Clearances at every collision sample, shape ``(B, n_samples, n_pairs)`` [m]."""
+        q = self.sample_configurations(intermediate_points)
+        segments, _ = self.problem.arm.compute_body_points(q)
+        return self.problem.clearance_model.compute(segments)
+
+    def evaluate(self, intermediate_points: np.ndarray) -> FitnessTerms:
+        """The fitness of a batch of candidates, computed with batched numpy.
+
+        Args:
+            intermediate_points: Shape ``(B, n, dof)`` or ``(n, dof)`` [rad].
+        """
+        p = self.problem
+        q = self.sample_configurations(intermediate_points)
+        B = q.shape[0]
+        segments, tip = p.arm.compute_body_points(q[:, 1:, :])
+        clearance = p.clearance_model.compute(segments)
+        P = clearance.shape[-1]
+        segments = np.concatenate([np.broadcast_to(self._start_segments, (B, 1) + segments.shape[2:]), segments], axis=1)
+        clearance = np.concatenate([np.broadcast_to(self._start_clearance, (B, 1, P)), clearance], axis=1)
+        tip = np.concatenate([np.broadcast_to(self._start_tip, (B, 1, 3)), tip], axis=1)
+        return self._terms(q, tip, segments, clearance)
+
+    def _terms(self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray) -> FitnessTerms:
+        """Fitness terms from the samples: ``q (B, K, dof)``, ``tip (B, K, 3)``, capsule
+        ``segments (B, K, C, 2, 3)``, ``clearance (B, K, P)``."""
+        p = self.problem
+        d = self.collision_density
+        B = q.shape[0]
+        joint_variation = np.abs(np.diff(q[:, ::d], axis=1)).sum(axis=1) @ p.joint_weights
+        path_length = np.sqrt((np.diff(tip[:, ::d], axis=1) ** 2).sum(axis=-1)).sum(axis=1)
+        if clearance.shape[-1]:
+            step = np.sqrt((np.diff(segments, axis=1) ** 2).sum(axis=-1)).max(axis=-1)  # (B, K-1, C)
+            pc = self._pair_capsules
+            travel = np.where(pc[:, 0] >= 0, step[..., np.maximum(pc[:, 0], 0)], 0.0)
+            travel = travel + np.where(pc[:, 1] >= 0, step[..., np.maximum(pc[:, 1], 0)], 0.0)
+            between = 0.5 * (clearance[:, :-1] + clearance[:, 1:] - travel)
+            m = self.safety_margin
+            depth = np.maximum(m - clearance, 0.0).reshape(B, -1).sum(axis=1) + np.maximum(m - between, 0.0).reshape(B, -1).sum(axis=1)
+            min_clearance = np.minimum(clearance.reshape(B, -1).min(axis=1), between.reshape(B, -1).min(axis=1))
+            penalty = p.collision_weight * depth + p.collision_offset * (min_clearance < m)
+        else:
+            min_clearance = np.full(B, np.inf)
+            penalty = np.zeros(B)
+        total = joint_variation + p.path_weight * path_length + penalty
+        return FitnessTerms(total, joint_variation, path_length, penalty, min_clearance)
+
+    def __call__(self, intermediate_points: np.ndarray) -> float | np.ndarray:
+        single = np.asarray(intermediate_points).ndim == 2
+        total = self.evaluate(intermediate_points).total
+        return float(total[0]) if single else total
+
+    def evaluate_reference(self, intermediate_points: np.ndarray) -> FitnessTerms:
+        """The same fitness, one sample at a time with Pinocchio forward kinematics and Coal
+        distances (the straightforward implementation; slow, for checks and benchmarks)."""
+        p = self.problem
+        arm = p.arm
+        model, data = arm.model, arm.model.createData()
+        tip_id = model.getFrameId(arm.tip)
+        frame_ids = [model.getFrameId(c.frame) for c in arm.capsules]
+        q_all = self.sample_configurations(intermediate_points)
+        tips, segments, clearances = [], [], []
+        for q in q_all:
+            for qk in q:
+                pin.framesForwardKinematics(model, data, arm.to_pinocchio(qk))
+                tips.append(data.oMf[tip_id].translation.copy())
+                segments.append([[data.oMf[f].act(c.a), data.oMf[f].act(c.b)] for f, c in zip(frame_ids, arm.capsules)])
+                clearances.append(p.clearance_model.compute_reference(qk))
+        B, K = q_all.shape[:2]
+        C = len(arm.capsules)
+        return self._terms(
+            q_all, np.array(tips).reshape(B, K, 3), np.array(segments).reshape(B, K, C, 2, 3), np.array(clearances).reshape(B, K, -1)
+        )

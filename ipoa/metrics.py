@@ -1,0 +1,79 @@
+"""Measuring a motion: joint variation, end-effector path length, clearances, limits.
+
+The fitness measures a motion at the paper's 25 interpolation points per leg; the numbers a
+user reads off a plan (and the result file's ``metrics``) are measured here on a fine time
+grid instead, so they describe the motion the robot will execute.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .problem import Problem
+from .trajectory import Trajectory
+
+__all__ = ["MotionMetrics", "measure_motion", "DEFAULT_MEASURE_DT"]
+
+DEFAULT_MEASURE_DT = 1e-3
+"""Time step [s] of the grid motions are measured on."""
+
+
+@dataclass(frozen=True, eq=False)
+class MotionMetrics:
+    """What a motion does, measured on a fine time grid.
+
+    Attributes:
+        joint_variation: ``sum_j sum_k |dq_j|`` over the grid [rad] (unweighted, as the
+            result file defines it).
+        ee_path_length: Length of the end-effector path [m].
+        min_clearance: Smallest clearance of any pair over the grid [m] (+inf if no pairs).
+        pair_clearances: Smallest clearance of each tracked pair [m], in the order of
+            ``problem.clearance_model.pairs``.
+        duration: Duration of the motion [s].
+        within_joint_limits: Whether every grid sample lies within the joint limits.
+        dt: The grid's time step [s].
+    """
+
+    joint_variation: float
+    ee_path_length: float
+    min_clearance: float
+    pair_clearances: np.ndarray
+    duration: float
+    within_joint_limits: bool
+    dt: float
+
+    @property
+    def collision_free(self) -> bool:
+        """Whether no pair's clearance is negative on the grid."""
+        return bool(self.min_clearance >= 0)
+
+
+def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT_MEASURE_DT) -> MotionMetrics:
+    """Measure ``trajectory`` for ``problem`` on a grid of step ``dt`` [s] (the leg ends
+    and the paper's interpolation points are added to the grid)."""
+    t, q = trajectory.sample(dt)
+    legs = trajectory.leg_samples(problem.samples_per_leg).reshape(-1, problem.dof)
+    q_all = np.concatenate([q, legs])
+    segments, tips = problem.arm.compute_body_points(q_all)
+    tip = tips[: len(q)]
+    clearance = problem.clearance_model.compute(segments)
+    if clearance.shape[-1]:
+        pair = clearance.min(axis=0)
+        overall = float(pair.min())
+    else:
+        pair = np.empty(0)
+        overall = float("inf")
+    pair.setflags(write=False)
+    arm = problem.arm
+    within = bool(np.all(q_all >= arm.lower - 1e-9) and np.all(q_all <= arm.upper + 1e-9))
+    return MotionMetrics(
+        joint_variation=float(np.abs(np.diff(q, axis=0)).sum()),
+        ee_path_length=float(np.linalg.norm(np.diff(tip, axis=0), axis=1).sum()),
+        min_clearance=overall,
+        pair_clearances=pair,
+        duration=trajectory.duration,
+        within_joint_limits=within,
+        dt=dt,
+    )

@@ -1,0 +1,181 @@
+"""What every optimiser takes and returns.
+
+An optimiser minimises a *batch* objective ``f(X) -> values`` with ``X`` of shape
+``(B, n)`` inside box bounds, from a start point, under a seed, and returns an
+:class:`OptimizeResult` with the per-generation history (best and mean fitness, the
+paper's Figures 4 and 8).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from typing import Any, Protocol, TypeVar
+
+import numpy as np
+
+from ..errors import InvalidInputError, UnknownNameError
+
+__all__ = ["BatchObjective", "History", "OptimizeResult", "Optimizer", "parse_options", "Deadline", "StallDetector"]
+
+BatchObjective = Callable[[np.ndarray], np.ndarray]
+"""``f(X) -> values``: ``X`` of shape ``(B, n)``, values of shape ``(B,)``."""
+
+
+@dataclass(frozen=True, eq=False)
+class History:
+    """Fitness per generation.
+
+    Attributes:
+        best: Best fitness found so far, after each generation (never increases).
+        mean: Mean fitness of each generation's population.
+        evaluations: Objective evaluations so far, after each generation.
+    """
+
+    best: np.ndarray
+    mean: np.ndarray
+    evaluations: np.ndarray
+
+    @classmethod
+    def from_lists(cls, best: list[float], mean: list[float], evaluations: list[int]) -> "History":
+        """Freeze lists collected during a run."""
+        arrays = [np.array(best, dtype=float), np.array(mean, dtype=float), np.array(evaluations, dtype=int)]
+        for a in arrays:
+            a.setflags(write=False)
+        return cls(*arrays)
+
+    @property
+    def generations(self) -> int:
+        """Number of generations recorded."""
+        return int(self.best.shape[0])
+
+
+@dataclass(frozen=True, eq=False)
+class OptimizeResult:
+    """Outcome of one optimiser run.
+
+    Attributes:
+        x: Best point found, shape ``(n,)``.
+        fun: Objective value at ``x``.
+        evaluations: Objective evaluations used.
+        history: Per-generation best and mean.
+        stop_reason: Why the run ended (``"stall"``, ``"max_generations"``, ``"time_limit"``,
+            ``"converged"``).
+    """
+
+    x: np.ndarray
+    fun: float
+    evaluations: int
+    history: History
+    stop_reason: str
+
+
+class Optimizer(Protocol):
+    """The signature shared by every optimiser back-end."""
+
+    def __call__(
+        self,
+        objective: BatchObjective,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        x0: np.ndarray,
+        seed: int | np.random.Generator,
+        options: Mapping[str, Any] | None = None,
+        deadline: "Deadline | None" = None,
+        spread: float | None = None,
+    ) -> OptimizeResult:
+        """Minimise ``objective`` in ``[lower, upper]``.
+
+        ``spread`` (a fraction of each variable's range) asks for a local search around
+        ``x0`` instead of a global one: the initial population (GA) or step size (CMA-ES) is
+        that wide. The planner uses it to refine a solution.
+        """
+
+
+T = TypeVar("T")
+
+
+def parse_options(cls: type[T], options: Mapping[str, Any] | None, optimizer: str) -> T:
+    """Build the options dataclass ``cls`` from a mapping, naming unknown or bad keys.
+
+    Raises:
+        UnknownNameError: A key that ``cls`` does not have (the known ones are listed).
+        InvalidInputError: A value of the wrong type.
+    """
+    if options is None:
+        return cls()
+    if isinstance(options, cls):
+        return options
+    if not isinstance(options, Mapping):
+        raise InvalidInputError("options", options, "must be an object of optimiser settings")
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    kwargs = {}
+    for key, value in options.items():
+        if key not in fields:
+            raise UnknownNameError(f"options.{key}", key, sorted(fields), f"option of {optimizer!r}")
+        default = getattr(cls(), key)
+        if isinstance(default, bool):
+            if not isinstance(value, bool):
+                raise InvalidInputError(f"options.{key}", value, "must be true or false")
+        elif isinstance(default, int) or (default is None and key.endswith(("size", "count", "generations"))):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+                raise InvalidInputError(f"options.{key}", value, "must be an integer")
+        elif isinstance(default, float):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise InvalidInputError(f"options.{key}", value, "must be a finite number")
+            value = float(value)
+        kwargs[key] = value
+    return cls(**kwargs)
+
+
+class Deadline:
+    """A wall-clock limit: ``expired()`` turns true ``seconds`` after construction."""
+
+    def __init__(self, seconds: float | None) -> None:
+        self.seconds = seconds
+        self._end = None if seconds is None else time.perf_counter() + seconds
+
+    def expired(self) -> bool:
+        """Whether the time is up."""
+        return self._end is not None and time.perf_counter() >= self._end
+
+
+class StallDetector:
+    """MATLAB ``ga``'s stall rule: stop when the best value improved by less than
+    ``tolerance * max(1, |best|)`` over the last ``generations`` generations."""
+
+    def __init__(self, generations: int, tolerance: float) -> None:
+        self.generations = generations
+        self.tolerance = tolerance
+
+    def stalled(self, best: list[float]) -> bool:
+        """Whether the run of best values has stalled."""
+        g = self.generations
+        if len(best) <= g:
+            return False
+        old, new = best[-g - 1], best[-1]
+        return old - new <= self.tolerance * max(1.0, abs(new))
+
+
+def check_bounds(lower: np.ndarray, upper: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Validate and return float copies of the bounds and the start point (clipped)."""
+    lower = np.array(lower, dtype=float)
+    upper = np.array(upper, dtype=float)
+    x0 = np.array(x0, dtype=float)
+    if lower.ndim != 1 or lower.shape != upper.shape or x0.shape != lower.shape:
+        raise InvalidInputError("x0", x0.shape, f"bounds and start point must all have shape {lower.shape}")
+    if not np.all(lower < upper):
+        raise InvalidInputError("bounds", (lower, upper), "every lower bound must be below its upper bound")
+    return lower, upper, np.clip(x0, lower, upper)
+
+
+def make_rng(seed: int | np.random.Generator) -> np.random.Generator:
+    """A generator from a seed (or the generator itself); never the global state."""
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise InvalidInputError("seed", seed, "must be an integer")
+    return np.random.default_rng(int(seed))

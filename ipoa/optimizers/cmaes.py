@@ -1,0 +1,151 @@
+"""CMA-ES through the ``cma`` package, driven by ask/tell with whole populations.
+
+The search runs in coordinates normalised to the bounds (``y = (x - lower) / (upper -
+lower)``), so one step size fits joints of different ranges. Bounds are handled outside
+``cma`` (its own bound handling costs about as much per generation as our whole fitness):
+a candidate outside the box is evaluated at its projection onto the box, plus a quadratic
+penalty on the distance to it, which keeps the ranking right and the optimum inside.
+
+Randomness comes from a ``numpy.random.Generator`` handed to ``cma`` as its ``randn``
+option, so the global numpy state is never touched and a seed reproduces a run bit for bit.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import cma
+import numpy as np
+
+from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, make_rng, parse_options
+
+__all__ = ["CMAESOptions", "minimize_cmaes"]
+
+_BOUNDARY_WEIGHT = 100.0  # penalty per squared normalised distance outside the box
+
+
+@dataclass(frozen=True)
+class CMAESOptions:
+    """Settings of :func:`minimize_cmaes`.
+
+    Attributes:
+        population_size: Candidates per generation; default ``cma``'s ``4 + 3 ln n``.
+        sigma0: Initial step size, as a fraction of each variable's range.
+        max_generations: Upper bound on generations.
+        stall_generations: Stop when the best improved by less than ``function_tolerance``
+            (relative) over this many generations.
+        function_tolerance: See ``stall_generations``.
+        x_tolerance: Stop when the search distribution's largest standard deviation falls
+            below this fraction of the range.
+        initial_samples: Uniform samples in the bounds evaluated (in one batch) before the
+            run; the search starts from the best of them and ``x0``. CMA-ES is a local
+            method; this makes it far less likely to settle on the wrong side of an
+            obstacle (0 starts from ``x0``).
+    """
+
+    population_size: int | None = None
+    sigma0: float = 0.2
+    max_generations: int = 300
+    stall_generations: int = 15
+    function_tolerance: float = 1e-6
+    x_tolerance: float = 1e-4
+    initial_samples: int = 64
+
+    def __post_init__(self) -> None:
+        from ..errors import InvalidInputError
+
+        if self.population_size is not None and self.population_size < 2:
+            raise InvalidInputError("options.population_size", self.population_size, "must be >= 2")
+        if not 0 < self.sigma0 <= 1:
+            raise InvalidInputError("options.sigma0", self.sigma0, "must be in (0, 1] (a fraction of the range)")
+        if self.max_generations < 1 or self.stall_generations < 1:
+            raise InvalidInputError("options.max_generations", self.max_generations, "generations must be >= 1")
+        if self.initial_samples < 0:
+            raise InvalidInputError("options.initial_samples", self.initial_samples, "must be >= 0")
+
+
+def minimize_cmaes(
+    objective: BatchObjective,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    x0: np.ndarray,
+    seed: int | np.random.Generator,
+    options: Mapping[str, Any] | CMAESOptions | None = None,
+    deadline: Deadline | None = None,
+    spread: float | None = None,
+) -> OptimizeResult:
+    """Minimise ``objective`` in the box ``[lower, upper]`` with CMA-ES, from ``x0``.
+
+    Args:
+        objective: Batch objective, ``(B, n) -> (B,)``.
+        lower: Lower bounds, shape ``(n,)``.
+        upper: Upper bounds.
+        x0: Initial mean of the search distribution.
+        seed: Seed or generator; the same seed gives the same result bit for bit.
+        options: :class:`CMAESOptions` or a mapping of its fields.
+        deadline: Optional wall-clock limit.
+        spread: If given, search locally: start from ``x0`` alone with this step size
+            (fraction of the range) instead of ``sigma0`` and the initial samples.
+    """
+    opts = parse_options(CMAESOptions, options, "cmaes")
+    lower, upper, x0 = check_bounds(lower, upper, x0)
+    rng = make_rng(seed)
+    span = upper - lower
+    n_samples = opts.initial_samples if spread is None else 0
+    sigma0 = opts.sigma0 if spread is None else float(spread)
+    starts = np.concatenate([x0[None], lower + rng.random((n_samples, len(x0))) * span])
+    start_values = np.asarray(objective(starts), dtype=float)
+    k0 = int(np.argmin(start_values))
+    x0, f0 = starts[k0], float(start_values[k0])
+    evaluations = len(starts)
+    y0 = (x0 - lower) / span
+    cma_options: dict[str, Any] = {
+        "randn": lambda *shape: rng.standard_normal(shape),
+        "seed": np.nan,
+        "verbose": -9,
+        "verb_log": 0,
+        "verb_disp": 0,
+        "verb_time": False,
+    }
+    if opts.population_size is not None:
+        cma_options["popsize"] = opts.population_size
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        es = cma.CMAEvolutionStrategy(y0, sigma0, cma_options)
+
+    def evaluate(Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        inside = np.clip(Y, 0.0, 1.0)
+        values = np.asarray(objective(lower + inside * span), dtype=float)
+        return values, values + _BOUNDARY_WEIGHT * ((Y - inside) ** 2).sum(axis=1)
+
+    best_x, best_f = x0.copy(), f0
+    best, mean, evals = [best_f], [float(start_values.mean())], [evaluations]
+    stall = StallDetector(opts.stall_generations, opts.function_tolerance)
+    stop_reason = "max_generations"
+    for _ in range(opts.max_generations):
+        if stall.stalled(best):
+            stop_reason = "stall"
+            break
+        if deadline is not None and deadline.expired():
+            stop_reason = "time_limit"
+            break
+        Y = np.array(es.ask())
+        values, ranked = evaluate(Y)
+        evaluations += len(Y)
+        es.tell(list(Y), ranked.tolist())
+        k = int(np.argmin(values))
+        if values[k] < best_f:
+            best_f = float(values[k])
+            best_x = lower + np.clip(Y[k], 0.0, 1.0) * span
+        best.append(best_f)
+        mean.append(float(values.mean()))
+        evals.append(evaluations)
+        if es.sigma * float(np.max(np.sqrt(es.sm.variances))) < opts.x_tolerance:
+            stop_reason = "converged"
+            break
+    best_x = np.array(best_x)
+    best_x.setflags(write=False)
+    return OptimizeResult(best_x, best_f, evaluations, History.from_lists(best, mean, evals), stop_reason)

@@ -1,0 +1,115 @@
+"""The result of planning: a frozen :class:`Plan` that carries its own diagnostics."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .certificate import Certificate
+from .optimizers import History
+from .problem import Problem
+from .trajectory import Trajectory
+
+__all__ = ["Plan", "PlanMetrics", "RESULT_FORMAT"]
+
+RESULT_FORMAT = 1
+"""Version of the result file format (``scene-format.md``)."""
+
+
+@dataclass(frozen=True, eq=False)
+class PlanMetrics:
+    """Numbers that describe a plan.
+
+    Attributes:
+        fitness: The paper's fitness of the intermediate points, at ``samples_per_leg``
+            interpolation points per leg, without safety margin.
+        joint_variation: ``sum_j sum_t |dq_j|`` over the executed motion [rad].
+        ee_path_length: End-effector path length of the executed motion [m].
+        min_clearance: Smallest clearance of any pair over the motion, measured on a 1 ms
+            grid [m] (negative when bodies intersect).
+        pair_clearances: Smallest clearance of each pair (rod/obstacle, rod/floor,
+            rod/rod) over the motion [m], keyed ``"<body>-<other>"``.
+        duration_s: Duration of the motion [s].
+        plan_time_s: Wall time of the planning call [s].
+        evaluations: Fitness evaluations used.
+        generations: Optimiser generations used.
+    """
+
+    fitness: float
+    joint_variation: float
+    ee_path_length: float
+    min_clearance: float
+    pair_clearances: Mapping[str, float]
+    duration_s: float
+    plan_time_s: float
+    evaluations: int
+    generations: int
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A planned motion, or the best attempt when none was found.
+
+    Attributes:
+        success: True only when the certificate proves the whole motion collision-free and
+            within the joint and kinematic limits.
+        message: What happened, in one sentence.
+        problem: The problem that was solved.
+        trajectory: The motion (start -> intermediate points -> goal).
+        certificate: The continuous-time proof (or the failed attempt at one).
+        metrics: Fitness, joint variation, path length, clearances, times, counts.
+        history: Best and mean fitness per generation of the main optimisation run.
+        optimizer: Name of the optimiser used.
+        seed: The seed used.
+        refinements: Re-optimisation rounds with a safety margin that certification needed.
+    """
+
+    success: bool
+    message: str
+    problem: Problem
+    trajectory: Trajectory
+    certificate: Certificate
+    metrics: PlanMetrics
+    history: History
+    optimizer: str
+    seed: int
+    refinements: int = 0
+
+    @property
+    def intermediate_points(self) -> np.ndarray:
+        """The intermediate points, shape ``(n, dof)`` [rad]."""
+        return self.trajectory.intermediate_points
+
+    @property
+    def min_clearance(self) -> float:
+        """Smallest clearance over the motion [m] (see :class:`PlanMetrics`)."""
+        return self.metrics.min_clearance
+
+    def to_result(self, dt: float = 0.01) -> dict[str, Any]:
+        """The result file (``scene-format.md``), with the motion sampled every ``dt`` [s]."""
+        t, q = self.trajectory.sample(dt)
+        m = self.metrics
+
+        def finite(x: float) -> float | None:
+            return float(x) if math.isfinite(x) else None
+
+        return {
+            "format": RESULT_FORMAT,
+            "success": bool(self.success),
+            "message": self.message,
+            "intermediate_points": self.intermediate_points.tolist(),
+            "trajectory": {"t": t.tolist(), "q": q.tolist()},
+            "metrics": {
+                "fitness": finite(m.fitness),
+                "joint_variation": m.joint_variation,
+                "ee_path_length": m.ee_path_length,
+                "min_clearance": finite(m.min_clearance),
+                "plan_time_s": m.plan_time_s,
+                "evaluations": m.evaluations,
+            },
+            "certificate": self.certificate.to_data(),
+        }

@@ -1,0 +1,264 @@
+"""Planning: choose intermediate points that minimise the fitness, then prove the motion safe.
+
+``plan(problem)`` runs ``Problem -> Fitness -> optimiser -> Trajectory -> certificate ->
+Plan``. The optimiser works on the paper's sampled fitness; a plan is reported successful
+only when :func:`ipoa.certificate.certify` proves the continuous motion collision-free and
+within limits. When the sampled optimum fails that proof (it touches an obstacle between
+two of the paper's samples, as tangent optima do), the optimiser searches again around its
+best point, with collisions checked at twice the density and a safety margin raised by the
+shortfall (plus 1 mm), up to ``max_refinements`` times.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .certificate import Certificate, certify
+from .errors import InvalidInputError
+from .fitness import Fitness
+from .metrics import measure_motion
+from .optimizers import Deadline, History, get_optimizer
+from .optimizers.base import parse_options
+from .optimizers.cmaes import CMAESOptions
+from .optimizers.ga import GAOptions
+from .plan import Plan, PlanMetrics
+from .problem import Problem
+from .trajectory import Trajectory
+
+__all__ = ["plan", "DEFAULT_MAX_INTERMEDIATE_POINTS", "AUTO_IMPROVEMENT"]
+
+DEFAULT_MAX_INTERMEDIATE_POINTS = 4
+"""Cap on the number of intermediate points ``"auto"`` tries."""
+AUTO_IMPROVEMENT = 1e-3
+"""Relative fitness gain an intermediate point must bring over a collision-free direct move."""
+_OPTION_TYPES = {"ga": GAOptions, "cmaes": CMAESOptions}
+_REFINEMENT_MARGIN = 1e-3  # [m] added to the shortfall when the margin is raised
+_REFINEMENT_SPREAD = 0.03  # local search width of a refinement round (fraction of the range)
+
+
+@dataclass(frozen=True, eq=False)
+class _Attempt:
+    """One number of intermediate points, optimised and certified."""
+
+    n: int
+    ips: np.ndarray
+    trajectory: Trajectory
+    certificate: Certificate
+    fitness: float
+    history: History
+    evaluations: int
+    generations: int
+    refinements: int
+    stop_reason: str
+
+
+def _check_n(value: Any) -> int | str:
+    if value == "auto":
+        return "auto"
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+        raise InvalidInputError("intermediate_points", value, 'must be an integer >= 0 or "auto"')
+    return int(value)
+
+
+def _attempt(problem: Problem, n: int, optimizer: str, options: Any, rng: np.random.Generator, deadline: Deadline, max_refinements: int) -> _Attempt:
+    """Optimise ``n`` intermediate points and certify the result, refining if needed."""
+    arm = problem.arm
+    base_fitness = Fitness(problem, n)
+    if n == 0:
+        trajectory = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), arm.limits, problem.style)
+        value = base_fitness(np.zeros((0, problem.dof)))
+        history = History.from_lists([value], [value], [1])
+        return _Attempt(0, np.zeros((0, problem.dof)), trajectory, certify(problem, trajectory), value, history, 1, 0, 0, "direct")
+    active = arm.active_joints
+    base_ips = problem.straight_line_points(n)  # inactive joints stay on the straight line
+    lower = np.tile(arm.lower[active], n)
+    upper = np.tile(arm.upper[active], n)
+
+    def to_ips(X: np.ndarray) -> np.ndarray:
+        ips = np.broadcast_to(base_ips, (X.shape[0], n, problem.dof)).copy()
+        ips[:, :, active] = X.reshape(X.shape[0], n, -1)
+        return ips
+
+    minimize = get_optimizer(optimizer)
+    x = base_ips[:, active].ravel()
+    fitness = base_fitness
+    histories = []
+    evaluations = generations = 0
+    refinements = 0
+    stop_reason = ""
+    spread = None
+    margin = 0.0
+    while True:
+        result = minimize(lambda X: fitness.evaluate(to_ips(X)).total, lower, upper, x, rng, options, deadline, spread)
+        histories.append(result.history)
+        evaluations += result.evaluations
+        generations += result.history.generations
+        stop_reason = result.stop_reason
+        x = np.array(result.x)
+        ips = to_ips(x[None])[0]
+        trajectory = Trajectory.from_waypoints(np.concatenate([problem.start[None], ips, problem.goal[None]]), arm.limits, problem.style)
+        certificate = certify(problem, trajectory)
+        if certificate.collision_free or refinements >= max_refinements or deadline.expired():
+            break
+        if fitness.evaluate(ips).min_clearance[0] < fitness.safety_margin:
+            break  # the optimiser found no candidate clear even at its samples
+        # The sampled optimum dips into an obstacle between samples: search again around
+        # it, checking collisions at twice the density and keeping a margin of the
+        # certificate's tolerance plus the shortfall.
+        refinements += 1
+        margin += max(-certificate.min_clearance_lower_bound, 0.0) + _REFINEMENT_MARGIN
+        fitness = Fitness(problem, n, safety_margin=margin, collision_density=problem.collision_density * 2**refinements)
+        spread = _REFINEMENT_SPREAD
+    value = float(base_fitness.evaluate(ips).total[0])
+    return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements, stop_reason)
+
+
+def _better(a: _Attempt, b: _Attempt) -> bool:
+    """Whether attempt ``a`` is preferable to ``b``: valid first, then lower fitness."""
+    if a.certificate.valid != b.certificate.valid:
+        return a.certificate.valid
+    if not a.certificate.valid:
+        return a.certificate.min_clearance_lower_bound > b.certificate.min_clearance_lower_bound
+    return a.fitness < b.fitness
+
+
+def plan(
+    problem: Problem,
+    intermediate_points: int | str = "auto",
+    optimizer: str = "cmaes",
+    seed: int | np.random.Generator = 0,
+    options: Mapping[str, Any] | None = None,
+    time_limit: float | None = None,
+    max_intermediate_points: int = DEFAULT_MAX_INTERMEDIATE_POINTS,
+    max_refinements: int = 3,
+) -> Plan:
+    """Plan a collision-free, smooth and short motion for ``problem``.
+
+    Args:
+        problem: The planning problem.
+        intermediate_points: How many intermediate points, or ``"auto"``:
+
+            - if the direct quintic move is certified collision-free, one intermediate
+              point is optimised as well and kept only when it lowers the fitness by more
+              than ``AUTO_IMPROVEMENT`` (relative); otherwise the plan has none;
+            - otherwise 1, 2, ... intermediate points are tried in turn until a certified
+              collision-free plan is found or ``max_intermediate_points`` is reached; the
+              first success is returned (more points cost time and rarely lower the
+              fitness: see the paper's Tables 2 and 3).
+        optimizer: ``"cmaes"`` or ``"ga"``.
+        seed: Seed (or generator) for the optimiser; the same seed gives the same plan,
+            bit for bit.
+        options: Optimiser settings (:class:`~ipoa.optimizers.GAOptions` or
+            :class:`~ipoa.optimizers.CMAESOptions` fields).
+        time_limit: Wall-clock budget [s]; the optimiser stops when it is spent and the best
+            attempt so far is returned.
+        max_intermediate_points: Cap for ``"auto"``.
+        max_refinements: Re-optimisation rounds with a raised safety margin when the
+            sampled optimum fails certification.
+
+    Returns:
+        A :class:`~ipoa.plan.Plan`; ``success`` is False (with the reason and the best
+        attempt) when no certified collision-free motion was found.
+    """
+    started = time.perf_counter()
+    n_spec = _check_n(intermediate_points)
+    get_optimizer(optimizer)  # validate the name before any work
+    parsed = parse_options(_OPTION_TYPES[optimizer], options, optimizer)
+    if time_limit is not None and (isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not time_limit > 0 or not math.isfinite(time_limit)):
+        raise InvalidInputError("time_limit", time_limit, "must be a positive number of seconds")
+    if isinstance(max_intermediate_points, bool) or not isinstance(max_intermediate_points, int) or max_intermediate_points < 1:
+        raise InvalidInputError("max_intermediate_points", max_intermediate_points, "must be an integer >= 1")
+    from .optimizers.base import make_rng
+
+    rng = make_rng(seed)
+    deadline = Deadline(time_limit)
+
+    def run(n: int) -> _Attempt:
+        return _attempt(problem, n, optimizer, parsed, rng, deadline, max_refinements)
+
+    attempts: list[_Attempt] = []
+    if n_spec == "auto":
+        direct = run(0)
+        attempts.append(direct)
+        if direct.certificate.valid:
+            if not deadline.expired():
+                one = run(1)
+                attempts.append(one)
+                if one.certificate.valid and one.fitness < direct.fitness * (1 - AUTO_IMPROVEMENT):
+                    chosen = one
+                else:
+                    chosen = direct
+            else:
+                chosen = direct
+        else:
+            chosen = direct
+            for n in range(1, max_intermediate_points + 1):
+                if deadline.expired():
+                    break
+                attempt = run(n)
+                attempts.append(attempt)
+                if _better(attempt, chosen):
+                    chosen = attempt
+                if attempt.certificate.valid:
+                    break
+    else:
+        chosen = run(n_spec)
+        attempts.append(chosen)
+
+    elapsed = time.perf_counter() - started
+    measured = measure_motion(problem, chosen.trajectory)
+    pairs = problem.clearance_model.pairs
+    metrics = PlanMetrics(
+        fitness=chosen.fitness,
+        joint_variation=measured.joint_variation,
+        ee_path_length=measured.ee_path_length,
+        min_clearance=measured.min_clearance,
+        pair_clearances={str(p): float(c) for p, c in zip(pairs, measured.pair_clearances)},
+        duration_s=chosen.trajectory.duration,
+        plan_time_s=elapsed,
+        evaluations=sum(a.evaluations for a in attempts),
+        generations=sum(a.generations for a in attempts),
+    )
+    success = chosen.certificate.valid
+    return Plan(
+        success=success,
+        message=_message(chosen, success, deadline),
+        problem=problem,
+        trajectory=chosen.trajectory,
+        certificate=chosen.certificate,
+        metrics=metrics,
+        history=chosen.history,
+        optimizer=optimizer,
+        seed=seed if isinstance(seed, int) else -1,
+        refinements=chosen.refinements,
+    )
+
+
+def _message(attempt: _Attempt, success: bool, deadline: Deadline) -> str:
+    c = attempt.certificate
+    points = f"{attempt.n} intermediate point{'s' if attempt.n != 1 else ''}"
+    if success:
+        return (
+            f"collision-free with {points}: clearance >= {c.min_clearance_lower_bound * 1000:.1f} mm "
+            f"proven over the whole motion ({c.intervals} intervals)"
+        )
+    if not c.within_joint_limits:
+        return f"no valid plan: the best attempt ({points}) leaves the joint limits"
+    if not c.within_kinematic_limits:
+        return f"no valid plan: the best attempt ({points}) exceeds the kinematic limits"
+    reason = "time limit reached; " if deadline.expired() else ""
+    if c.sampled_min_clearance < 0:
+        return (
+            f"no collision-free plan found: {reason}the best attempt ({points}) collides, "
+            f"{c.pair[0]} and {c.pair[1]} overlap by {-c.sampled_min_clearance * 1000:.1f} mm"
+        )
+    return (
+        f"no certified plan found: {reason}the best attempt ({points}) could not be proven collision-free "
+        f"(clearance bound {c.min_clearance_lower_bound * 1000:.1f} mm at {c.pair[0]}-{c.pair[1]})"
+    )

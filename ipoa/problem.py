@@ -1,0 +1,140 @@
+"""The planning problem: an arm, a scene, start and goal, and what the fitness weighs.
+
+A :class:`Problem` is checked when it is built, so everything downstream can trust it:
+joint counts, finite values inside the joint limits, positive radii, and start and goal
+free of collision. It holds no optimiser settings; those are arguments of
+:func:`ipoa.plan`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from .arm import Arm, load_arm
+from .clearance import ClearanceModel
+from .errors import CollisionError, InvalidInputError, UnknownNameError
+from .obstacles import Box, Cylinder, Floor, Obstacle, Sphere
+from .trajectory import STYLES
+
+__all__ = ["Problem", "DEFAULT_SAMPLES_PER_LEG"]
+
+DEFAULT_SAMPLES_PER_LEG = 25
+"""The paper's number of interpolation points per leg."""
+
+
+def _number(value: Any, field: str, minimum: float | None = None, strict: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise InvalidInputError(field, value, "must be a number")
+    value = float(value)
+    if not math.isfinite(value):
+        raise InvalidInputError(field, value, "must be a finite number")
+    if minimum is not None and (value <= minimum if strict else value < minimum):
+        raise InvalidInputError(field, value, f"must be {'>' if strict else '>='} {minimum:g}")
+    return value
+
+
+@dataclass(frozen=True, eq=False)
+class Problem:
+    """What to plan: move ``arm`` from ``start`` to ``goal`` among ``obstacles``.
+
+    Attributes:
+        arm: The arm, or the name of a built-in one (``"ipoa6"``, ``"ur5"``, ...).
+        start: Start joint values [rad], one per chain joint.
+        goal: Goal joint values [rad].
+        obstacles: Spheres, boxes and cylinders in the world frame.
+        rod_radius: The paper's rod radius [m] >= 0, added to every obstacle ("expansion
+            radius"). For URDF arms, whose capsules have their own radii, it is an extra
+            safety margin.
+        floor: A floor (half-space below ``floor.height``) to keep clear of, or None.
+        joint_weights: Weights of each joint's variation in the fitness (paper: equal);
+            default all 1 [1/rad].
+        path_weight: Weight of the end-effector path length in the fitness [1/m].
+        samples_per_leg: Interpolation points per leg, both ends included (paper: 25).
+        collision_density: Collisions are checked at this many times the interpolation
+            points (1: at the paper's points; 4 lets rods pass obstacles ~4x closer, at
+            ~3x the cost of a fitness evaluation).
+        collision_weight: Penalty per metre of penetration, summed over samples and pairs
+            [1/m].
+        collision_offset: Penalty added once to any candidate that collides somewhere, so
+            that every collision-free candidate ranks above every colliding one.
+        style: ``"stop"`` (rest at every intermediate point, the paper's) or ``"through"``
+            (pass the intermediate points with continuous velocity and acceleration).
+    """
+
+    arm: Arm
+    start: np.ndarray
+    goal: np.ndarray
+    obstacles: tuple[Obstacle, ...] = ()
+    rod_radius: float = 0.0
+    floor: Floor | None = None
+    joint_weights: np.ndarray | None = None
+    path_weight: float = 1.0
+    samples_per_leg: int = DEFAULT_SAMPLES_PER_LEG
+    collision_density: int = 1
+    collision_weight: float = 100.0
+    collision_offset: float = 10.0
+    style: str = "stop"
+
+    def __post_init__(self) -> None:
+        arm = load_arm(self.arm) if not isinstance(self.arm, Arm) else self.arm
+        object.__setattr__(self, "arm", arm)
+        object.__setattr__(self, "start", arm.check_configuration(self.start, "start"))
+        object.__setattr__(self, "goal", arm.check_configuration(self.goal, "goal"))
+        if isinstance(self.obstacles, (str, bytes)) or not isinstance(self.obstacles, (Sequence, np.ndarray)):
+            raise InvalidInputError("obstacles", self.obstacles, "must be a list of obstacles")
+        for i, obstacle in enumerate(self.obstacles):
+            if not isinstance(obstacle, (Sphere, Box, Cylinder)):
+                raise InvalidInputError(f"obstacles[{i}]", obstacle, "must be a Sphere, Box or Cylinder")
+        object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        object.__setattr__(self, "rod_radius", _number(self.rod_radius, "rod_radius", 0.0))
+        if self.floor is not None and not isinstance(self.floor, Floor):
+            raise InvalidInputError("floor", self.floor, "must be a Floor or None")
+        weights = np.ones(arm.dof) if self.joint_weights is None else np.array(self.joint_weights, dtype=float)
+        if weights.shape != (arm.dof,) or not np.all(np.isfinite(weights)) or np.any(weights < 0):
+            raise InvalidInputError("joint_weights", self.joint_weights, f"expected {arm.dof} finite weights >= 0")
+        weights.setflags(write=False)
+        object.__setattr__(self, "joint_weights", weights)
+        object.__setattr__(self, "path_weight", _number(self.path_weight, "path_weight", 0.0))
+        if isinstance(self.samples_per_leg, bool) or not isinstance(self.samples_per_leg, (int, np.integer)) or self.samples_per_leg < 2:
+            raise InvalidInputError("samples_per_leg", self.samples_per_leg, "must be an integer >= 2")
+        object.__setattr__(self, "samples_per_leg", int(self.samples_per_leg))
+        if isinstance(self.collision_density, bool) or not isinstance(self.collision_density, (int, np.integer)) or self.collision_density < 1:
+            raise InvalidInputError("collision_density", self.collision_density, "must be an integer >= 1")
+        object.__setattr__(self, "collision_density", int(self.collision_density))
+        object.__setattr__(self, "collision_weight", _number(self.collision_weight, "collision_weight", 0.0))
+        object.__setattr__(self, "collision_offset", _number(self.collision_offset, "collision_offset", 0.0))
+        if self.style not in STYLES:
+            raise UnknownNameError("style", self.style, STYLES, "trajectory style")
+        for name in ("start", "goal"):
+            self._check_free(name, getattr(self, name))
+
+    def _check_free(self, name: str, q: np.ndarray) -> None:
+        clearances = self.clearance_model.compute_reference(q)
+        if clearances.size and clearances.min() < 0:
+            k = int(np.argmin(clearances))
+            pair = self.clearance_model.pairs[k]
+            what = "self-collision" if pair.kind == "self" else "collision"
+            raise CollisionError(
+                name, q, f"the {name} configuration is in {what}: {pair.body} and {pair.other} overlap by {-clearances[k] * 1000:.1f} mm"
+            )
+
+    @cached_property
+    def clearance_model(self) -> ClearanceModel:
+        """The clearances tracked for this problem (obstacles, floor, self-collision)."""
+        return ClearanceModel(self.arm, self.obstacles, self.rod_radius, self.floor)
+
+    @property
+    def dof(self) -> int:
+        """Number of joints."""
+        return self.arm.dof
+
+    def straight_line_points(self, n: int) -> np.ndarray:
+        """``n`` points evenly spaced on the joint-space line from start to goal, shape ``(n, dof)``."""
+        fractions = np.arange(1, n + 1) / (n + 1)
+        return self.start + fractions[:, None] * (self.goal - self.start)

@@ -1,0 +1,289 @@
+"""meshcat preview of a plan: the arm (its URDF visuals), the obstacles with their expanded
+radius, the end-effector paths of the direct move and of the plan, and the motion animated.
+
+Two ways to look at it:
+
+- :func:`write_html` / :func:`preview_html`: a self-contained static HTML file (three.js and
+  the scene inlined, no server, no network), for the CLI's ``--html`` and for notebooks
+  (:func:`notebook_preview`);
+- :func:`show`: the same scene in a live meshcat server (``meshcat.Visualizer()``), to open
+  in a browser.
+
+Both build the scene through the same :func:`draw_plan` and Pinocchio's own
+``MeshcatVisualizer`` for the robot geometry; for the static file a recording window stands
+in for the meshcat server and produces exactly the HTML the server's ``static_html`` would.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from pathlib import Path
+from typing import Any
+
+import meshcat
+import meshcat.geometry as mg
+import meshcat.transformations as mtf
+import numpy as np
+import pinocchio as pin
+import umsgpack
+from meshcat.animation import Animation
+from meshcat.servers.tree import SceneTree, find_node, walk
+from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
+
+from .plan import Plan
+from .problem import Problem
+from .trajectory import Trajectory
+
+__all__ = ["draw_plan", "preview_html", "write_html", "show", "notebook_preview", "RecordingWindow"]
+
+_OBSTACLE_COLOUR = 0xC0392B
+_EXPANDED_COLOUR = 0xE67E22
+_DIRECT_COLOUR = 0xE74C3C
+_PLAN_COLOUR = 0x2E86DE
+_IP_COLOUR = 0x27AE60
+_CAPSULE_COLOUR = 0x8E44AD
+
+
+class RecordingWindow:
+    """Stands in for meshcat's ZMQ server: keeps the scene tree the server would keep and
+    renders it as the server's static HTML page, with no server process."""
+
+    def __init__(self) -> None:
+        self.tree = SceneTree()
+        self.web_url = None
+
+    def send(self, command: Any) -> None:
+        """Record a meshcat command (what the server does on ``set_*``/``delete``)."""
+        data = command.lower()
+        kind = data["type"]
+        path = [p for p in data["path"].split("/") if p]
+        packed = umsgpack.packb(data)
+        node = find_node(self.tree, path)
+        if kind == "set_transform":
+            node.transform = packed
+        elif kind == "set_object":
+            node.object = packed
+            node.properties = []
+        elif kind == "set_property":
+            node.properties.append(packed)
+        elif kind == "set_animation":
+            node.animation = packed
+        elif kind == "delete":
+            if path:
+                parent = find_node(self.tree, path[:-1])
+                parent.pop(path[-1], None)
+            else:
+                self.tree = SceneTree()
+
+    def get_scene(self) -> str:
+        """The static HTML page of the recorded scene."""
+        commands = []
+        for node in walk(self.tree):
+            if node.object is not None:
+                commands.append(create_command(node.object))
+            commands.extend(create_command(p) for p in node.properties)
+            if node.transform is not None:
+                commands.append(create_command(node.transform))
+            if node.animation is not None:
+                commands.append(create_command(node.animation))
+        script = Path(VIEWER_ROOT, "main.min.js").read_text(encoding="utf-8")
+        return (
+            "<!DOCTYPE html>\n<html>\n<head><meta charset=utf-8><title>ipoa preview</title></head>\n<body>\n"
+            '<div id="meshcat-pane"></div>\n'
+            f"<script>\n{script}\n</script>\n"
+            '<script>\nvar viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
+            + "".join(commands)
+            + "\n</script>\n"
+            "<style>body {margin: 0;} #meshcat-pane {width: 100vw; height: 100vh; overflow: hidden;}</style>\n"
+            "</body>\n</html>\n"
+        )
+
+    # meshcat.Visualizer asks its window for these; a recording has none of them.
+    def get_image(self) -> None:  # pragma: no cover - signature only
+        raise NotImplementedError("a static recording cannot capture images")
+
+
+def _transform(position: np.ndarray, rotation: np.ndarray | None = None) -> np.ndarray:
+    T = np.eye(4)
+    if rotation is not None:
+        T[:3, :3] = rotation
+    T[:3, 3] = position
+    return T
+
+
+def _line(points: np.ndarray, colour: int, width: float = 3.0) -> mg.Line:
+    return mg.Line(mg.PointsGeometry(np.asarray(points, dtype=np.float32).T), mg.LineBasicMaterial(color=colour, linewidth=width))
+
+
+def _draw_obstacles(vis: meshcat.Visualizer, problem: Problem) -> None:
+    margin = problem.rod_radius
+    for i, obstacle in enumerate(problem.obstacles):
+        node = vis["obstacles"][obstacle.label(i)]
+        solid = mg.MeshLambertMaterial(color=_OBSTACLE_COLOUR, opacity=0.9, transparent=True)
+        halo = mg.MeshLambertMaterial(color=_EXPANDED_COLOUR, opacity=0.25, transparent=True)
+        R = obstacle.rotation
+        if obstacle.type == "sphere":
+            node["body"].set_object(mg.Sphere(obstacle.radius), solid)
+            if margin > 0:
+                node["expanded"].set_object(mg.Sphere(obstacle.radius + margin), halo)
+            node.set_transform(_transform(obstacle.center))
+        elif obstacle.type == "box":
+            node["body"].set_object(mg.Box(obstacle.size.tolist()), solid)
+            node.set_transform(_transform(obstacle.center, R))
+        else:  # cylinder: meshcat's axis is y, ours z
+            node["body"].set_object(mg.Cylinder(obstacle.length, obstacle.radius), solid)
+            node["body"].set_transform(mtf.rotation_matrix(np.pi / 2, [1, 0, 0]))
+            node.set_transform(_transform(obstacle.center, R))
+    if problem.floor is not None:
+        vis["obstacles"]["floor"].set_object(
+            mg.Box([4.0, 4.0, 0.002]), mg.MeshLambertMaterial(color=0x95A5A6, opacity=0.35, transparent=True)
+        )
+        vis["obstacles"]["floor"].set_transform(_transform(np.array([0.0, 0.0, problem.floor.height - 0.001])))
+
+
+def _tip_path(problem: Problem, trajectory: Trajectory, dt: float) -> np.ndarray:
+    _, q = trajectory.sample(dt)
+    return problem.arm.compute_body_points(q)[1]
+
+
+def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show_capsules: bool | None = None) -> None:
+    """Draw a plan (or only a problem's scene and direct move) into a meshcat visualizer.
+
+    Args:
+        vis: The visualizer (live, or on a :class:`RecordingWindow`).
+        plan: The plan; a :class:`~ipoa.problem.Problem` draws the scene and the direct move.
+        fps: Frame rate of the animation.
+        show_capsules: Show the collision capsules; default only for arms whose visuals
+            are not meshes (the paper's arm, where the rods are the collision bodies).
+    """
+    from pinocchio.visualize import MeshcatVisualizer
+    from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform, createCapsule
+
+    from .kinematics import rotation_taking_z_to
+
+    problem = plan.problem if isinstance(plan, Plan) else plan
+    arm = problem.arm
+    vis.delete()
+    direct = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), arm.limits, problem.style)
+    trajectory = plan.trajectory if isinstance(plan, Plan) else direct
+
+    viz = MeshcatVisualizer(arm.model, arm.collision_model, arm.visual_model)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        viz.initViewer(viewer=vis)
+        viz.loadViewerModel(rootNodeName="arm")
+    _draw_obstacles(vis, problem)
+
+    vis["paths"]["direct"].set_object(_line(_tip_path(problem, direct, 0.01), _DIRECT_COLOUR))
+    if isinstance(plan, Plan):
+        vis["paths"]["plan"].set_object(_line(_tip_path(problem, trajectory, 0.01), _PLAN_COLOUR, 4.0))
+        if len(plan.intermediate_points):
+            tips = arm.compute_body_points(plan.intermediate_points)[1]
+            for k, tip in enumerate(tips):
+                vis["paths"][f"ip{k + 1}"].set_object(mg.Sphere(0.015), mg.MeshLambertMaterial(color=_IP_COLOUR))
+                vis["paths"][f"ip{k + 1}"].set_transform(_transform(tip))
+
+    # Capsules as a toggle: a group whose "visible" property can be switched in the GUI.
+    if show_capsules is None:
+        show_capsules = arm.visual_model is None or all(not g.meshPath for g in arm.visual_model.geometryObjects)
+    model, data = arm.model, arm.model.createData()
+    capsule_nodes = []
+    for capsule in arm.capsules:
+        radius = capsule.radius + problem.rod_radius
+        length = capsule.length
+        node = vis["capsules"][capsule.name]
+        if radius > 0:
+            material = mg.MeshLambertMaterial(color=_CAPSULE_COLOUR, opacity=0.3, transparent=True)
+            node["shape"].set_object(createCapsule(length, radius), material)
+        axis = capsule.b - capsule.a
+        rotation = rotation_taking_z_to(axis) if length > 0 else np.eye(3)
+        node["shape"].set_transform(_transform((capsule.a + capsule.b) / 2, rotation))
+        capsule_nodes.append((capsule.name, model.getFrameId(capsule.frame)))
+    vis["capsules"].set_property("visible", bool(show_capsules))
+
+    # Animation of the motion: every visual geometry and capsule, frame by frame.
+    animation = Animation(default_framerate=fps)
+    times, qs = trajectory.sample(1.0 / fps)
+    visual_model = arm.visual_model
+    visual_data = visual_model.createData() if visual_model is not None else None
+    for frame, q in enumerate(qs):
+        pin.framesForwardKinematics(model, data, arm.to_pinocchio(q))
+        with animation.at_frame(vis, frame) as f:
+            if visual_model is not None:
+                pin.updateGeometryPlacements(model, data, visual_model, visual_data)
+                for g, geometry in enumerate(visual_model.geometryObjects):
+                    T = applyScalingOnHomegeneousTransform(visual_data.oMg[g].homogeneous, geometry.meshScale)
+                    f[viz.getViewerNodeName(geometry, pin.GeometryType.VISUAL)].set_transform(T)
+            for name, frame_id in capsule_nodes:
+                f["capsules"][name].set_transform(data.oMf[frame_id].homogeneous)
+        if frame == 0:  # also the still pose, for viewers that do not play animations
+            if visual_model is not None:
+                for g, geometry in enumerate(visual_model.geometryObjects):
+                    T = applyScalingOnHomegeneousTransform(visual_data.oMg[g].homogeneous, geometry.meshScale)
+                    vis[viz.getViewerNodeName(geometry, pin.GeometryType.VISUAL)].set_transform(T)
+            for name, frame_id in capsule_nodes:
+                vis["capsules"][name].set_transform(data.oMf[frame_id].homogeneous)
+    vis.set_animation(animation, play=True, repetitions=0)
+    # The grid at the foot of the robot (the paper's arm has its base frame at the shoulder).
+    if visual_model is not None and len(visual_model.geometryObjects):
+        pin.framesForwardKinematics(model, data, arm.to_pinocchio(problem.start))
+        pin.updateGeometryPlacements(model, data, visual_model, visual_data)
+        foot = min(_lowest_point(g, visual_data.oMg[i]) for i, g in enumerate(visual_model.geometryObjects))
+        vis["/Grid"].set_transform(_transform(np.array([0.0, 0.0, min(foot, 0.0)])))
+    # A camera that frames the arm from the front-right, above (position in meshcat's
+    # camera coordinates: x, z, -y).
+    reach = float(np.max(np.linalg.norm(arm.compute_body_points(qs)[0].reshape(-1, 3), axis=1))) if len(qs) else 1.0
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [1.6 * reach, 1.2 * reach, 1.3 * reach])
+
+
+def _lowest_point(geometry: pin.GeometryObject, placement: pin.SE3) -> float:
+    """Lowest world z of a geometry object's bounding box [m]."""
+    shape = geometry.geometry
+    try:
+        shape.computeLocalAABB()
+        box = shape.aabb_local
+        lo, hi = np.array(box.min_), np.array(box.max_)
+    except (AttributeError, RuntimeError):
+        return float(placement.translation[2])
+    scale = np.asarray(geometry.meshScale).reshape(3)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]) * scale
+    return float((corners @ placement.rotation.T + placement.translation)[:, 2].min())
+
+
+def preview_html(plan: Plan | Problem, fps: int = 30) -> str:
+    """A self-contained HTML page (no network needed) showing the plan in meshcat."""
+    window = RecordingWindow()
+    vis = meshcat.Visualizer(window=window)
+    draw_plan(vis, plan, fps=fps)
+    return window.get_scene()
+
+
+def write_html(plan: Plan | Problem, path: str | os.PathLike[str], fps: int = 30) -> Path:
+    """Write :func:`preview_html` to ``path`` and return the path."""
+    path = Path(path)
+    path.write_text(preview_html(plan, fps=fps), encoding="utf-8")
+    return path
+
+
+def show(plan: Plan | Problem, vis: meshcat.Visualizer | None = None, open_browser: bool = False) -> meshcat.Visualizer:
+    """Show the plan in a live meshcat server (started if ``vis`` is None); returns the
+    visualizer, whose ``url()`` a browser can open."""
+    vis = vis if vis is not None else meshcat.Visualizer()
+    draw_plan(vis, plan)
+    if open_browser:
+        vis.open()
+    return vis
+
+
+def notebook_preview(plan: Plan | Problem, height: int = 480) -> Any:
+    """The static preview as an IPython HTML object for a notebook cell (works offline)."""
+    from html import escape
+
+    from IPython.display import HTML
+
+    page = escape(preview_html(plan), quote=True)
+    return HTML(
+        f'<div style="height: {height}px; width: 100%; resize: both; overflow: hidden">'
+        f'<iframe srcdoc="{page}" style="width: 100%; height: 100%; border: none"></iframe></div>'
+    )
