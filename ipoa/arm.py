@@ -27,7 +27,7 @@ import pinocchio as pin
 
 from .capsules import Capsule
 from .errors import InvalidInputError, JointLimitError, RobotLoadError, UnknownNameError
-from .kinematics import ChainKinematics, PointSpec
+from .kinematics import ChainKinematics, PointSpec, find_frame_id
 
 __all__ = ["Arm", "KinematicLimits", "load_arm", "DEFAULT_ACCELERATION_RATIO", "DEFAULT_JERK_RATIO"]
 
@@ -375,7 +375,7 @@ def _find_chain(model: pin.Model, tip: str | None) -> tuple[set[int], str]:
         if not isinstance(tip, str) or not model.existFrame(tip):
             bodies = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
             raise UnknownNameError("tip", tip, bodies, "frame")
-        last = model.frames[model.getFrameId(tip)].parentJoint
+        last = model.frames[find_frame_id(model, tip)].parentJoint
     else:
         children: dict[int, list[int]] = {j: [] for j in range(model.njoints)}
         for j in range(1, model.njoints):

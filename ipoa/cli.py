@@ -144,6 +144,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_INVALID
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # the reader went away (e.g. `ipoa demo | head`): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
     except Exception as err:  # an internal error: say so in one line, keep the exit code distinct
         print(f"ipoa: internal error: {type(err).__name__}: {err} (please report this)", file=sys.stderr)
         if "IPOA_DEBUG" in os.environ:

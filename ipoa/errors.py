@@ -29,7 +29,7 @@ def format_value(value: Any, max_chars: int = 80) -> str:
     try:
         import numpy as np
 
-        if isinstance(value, np.ndarray):
+        if isinstance(value, (np.ndarray, np.generic)):
             value = value.tolist()
     except ImportError:  # pragma: no cover - numpy is a hard dependency
         pass

@@ -9,7 +9,7 @@ with ``J_j = sum_k |q_j(k+1) - q_j(k)|`` the variation of joint ``j`` over the s
 (paper: joint variations with equal weights), ``L = sum_k |p(k+1) - p(k)|`` the length of the
 end-effector polyline [m], and the collision penalty
 
-    penalty = collision_weight * sum max(0, m - c)  +  collision_offset * [min c < m]
+    penalty = collision_weight * sum max(0, m - c)  +  offset * [min c < m]
 
 The sum and the minimum run over every tracked pair and over two kinds of clearance ``c``:
 
@@ -22,7 +22,8 @@ The sum and the minimum run over every tracked pair and over two kinds of cleara
 
 ``m`` is the fitness's safety margin (0 unless the planner asks for one). The penalty grows
 with the depth and the duration of the penetration, so the optimiser is pulled out of
-collision, and any collision-free candidate ranks above any colliding one.
+collision; the offset (by default a bound on the largest ``J + w_L L`` possible) makes every
+collision-free candidate rank above every colliding one.
 
 With ``collision_density = d > 1`` the clearances are taken at ``d`` times as many samples
 (``(S - 1) d + 1`` per leg, a superset of the ``S``), while ``J`` and ``L`` stay those of the
@@ -41,6 +42,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import InvalidInputError
+from .kinematics import find_frame_id
 from .problem import Problem
 from .trajectory import compute_leg_samples
 
@@ -101,8 +103,24 @@ class Fitness:
         self.taus = np.linspace(0.0, 1.0, (self.samples_per_leg - 1) * self.collision_density + 1)
         model = problem.clearance_model
         self._pair_capsules = model.pair_capsules
+        self.collision_offset = problem.collision_offset if problem.collision_offset is not None else self._largest_objective()
         self._start_segments, self._start_tip = problem.arm.compute_body_points(problem.start[None])
         self._start_clearance = model.compute(self._start_segments)
+
+    def _largest_objective(self) -> float:
+        """An upper bound on ``J + w_L L`` for any motion through ``n`` intermediate points.
+
+        Each leg changes joint ``j`` by at most its range, so ``J <= (n + 1) sum_j w_j
+        range_j``; the tip moves at most ``reach`` per radian of any joint, so
+        ``L <= reach * (n + 1) sum_j range_j`` (``reach``: the chain's length to the tip).
+        """
+        p = self.problem
+        arm = p.arm
+        kin = arm.kinematics
+        span = arm.upper - arm.lower
+        reach = float(kin.joint_offsets.sum() + kin.point_offsets[-1] + np.sum(np.where(kin.prismatic, np.abs(span[: len(kin.prismatic)]), 0.0)))
+        legs = self.n_intermediate + 1
+        return float(legs * (span @ p.joint_weights + p.path_weight * reach * span.sum()) + 1.0)
 
     @property
     def n_legs(self) -> int:
@@ -177,7 +195,7 @@ class Fitness:
             m = self.safety_margin
             depth = np.maximum(m - clearance, 0.0).reshape(B, -1).sum(axis=1) + np.maximum(m - between, 0.0).reshape(B, -1).sum(axis=1)
             min_clearance = np.minimum(clearance.reshape(B, -1).min(axis=1), between.reshape(B, -1).min(axis=1))
-            penalty = p.collision_weight * depth + p.collision_offset * (min_clearance < m)
+            penalty = p.collision_weight * depth + self.collision_offset * (min_clearance < m)
         else:
             min_clearance = np.full(B, np.inf)
             penalty = np.zeros(B)
@@ -195,8 +213,8 @@ class Fitness:
         p = self.problem
         arm = p.arm
         model, data = arm.model, arm.model.createData()
-        tip_id = model.getFrameId(arm.tip)
-        frame_ids = [model.getFrameId(c.frame) for c in arm.capsules]
+        tip_id = find_frame_id(model, arm.tip)
+        frame_ids = [find_frame_id(model, c.frame) for c in arm.capsules]
         q_all = self.sample_configurations(intermediate_points)
         tips, segments, clearances = [], [], []
         for q in q_all:

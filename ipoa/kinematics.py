@@ -23,7 +23,7 @@ import pinocchio as pin
 
 from .errors import InvalidInputError, UnknownNameError
 
-__all__ = ["ChainKinematics", "PointSpec", "rotation_taking_z_to"]
+__all__ = ["ChainKinematics", "PointSpec", "rotation_taking_z_to", "find_frame_id"]
 
 _ON_AXIS = 1e-12  # [m]: a point this close to a revolute axis is taken to lie on it
 
@@ -40,6 +40,20 @@ def rotation_taking_z_to(axis: np.ndarray) -> np.ndarray:
     x /= np.linalg.norm(x)
     y = np.cross(z, x)
     return np.column_stack([x, y, z])
+
+
+def find_frame_id(model: pin.Model, name: str) -> int:
+    """Index of the frame called ``name``, preferring the link (BODY) frame when a joint
+    and a link share the name (as in some URDFs).
+
+    Raises:
+        UnknownNameError: No frame has that name (the message lists them).
+    """
+    matches = [i for i, f in enumerate(model.frames) if f.name == name]
+    if not matches:
+        raise UnknownNameError("frame", name, [f.name for f in model.frames], "frame")
+    bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
+    return (bodies or matches)[0]
 
 
 @dataclass(frozen=True)
@@ -67,7 +81,6 @@ class ChainKinematics:
     """
 
     def __init__(self, model: pin.Model, points: Sequence[PointSpec]) -> None:
-        frame_names = [f.name for f in model.frames]
         self.n_joints = model.njoints - 1
         self.n_points = len(points)
         # Per joint (1-based in Pinocchio; 0-based here): folded placement and kind.
@@ -104,9 +117,7 @@ class ChainKinematics:
         self._point_joint = np.empty(len(points), dtype=int)
         local = np.empty((len(points), 3))
         for i, spec in enumerate(points):
-            if spec.frame not in frame_names:
-                raise UnknownNameError("frame", spec.frame, frame_names, "frame")
-            frame = model.frames[model.getFrameId(spec.frame)]
+            frame = model.frames[find_frame_id(model, spec.frame)]
             j = frame.parentJoint
             x = aligned[j].T @ frame.placement.act(np.asarray(spec.local, dtype=float))
             # Hoist the point to the shallowest joint frame it is rigid in: a point on the

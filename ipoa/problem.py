@@ -61,8 +61,10 @@ class Problem:
             ~3x the cost of a fitness evaluation).
         collision_weight: Penalty per metre of penetration, summed over samples and pairs
             [1/m].
-        collision_offset: Penalty added once to any candidate that collides somewhere, so
-            that every collision-free candidate ranks above every colliding one.
+        collision_offset: Penalty added once to any candidate that collides somewhere. By
+            default (None) a bound on the largest ``J + w_L L`` any motion through the
+            intermediate points can have, so every collision-free candidate ranks above
+            every colliding one (a feasibility-first rule; both optimisers only use ranks).
         style: ``"stop"`` (rest at every intermediate point, the paper's) or ``"through"``
             (pass the intermediate points with continuous velocity and acceleration).
     """
@@ -78,7 +80,7 @@ class Problem:
     samples_per_leg: int = DEFAULT_SAMPLES_PER_LEG
     collision_density: int = 1
     collision_weight: float = 100.0
-    collision_offset: float = 10.0
+    collision_offset: float | None = None
     style: str = "stop"
 
     def __post_init__(self) -> None:
@@ -108,7 +110,8 @@ class Problem:
             raise InvalidInputError("collision_density", self.collision_density, "must be an integer >= 1")
         object.__setattr__(self, "collision_density", int(self.collision_density))
         object.__setattr__(self, "collision_weight", _number(self.collision_weight, "collision_weight", 0.0))
-        object.__setattr__(self, "collision_offset", _number(self.collision_offset, "collision_offset", 0.0))
+        if self.collision_offset is not None:
+            object.__setattr__(self, "collision_offset", _number(self.collision_offset, "collision_offset", 0.0))
         if self.style not in STYLES:
             raise UnknownNameError("style", self.style, STYLES, "trajectory style")
         for name in ("start", "goal"):

@@ -160,7 +160,7 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
     from pinocchio.visualize import MeshcatVisualizer
     from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform, createCapsule
 
-    from .kinematics import rotation_taking_z_to
+    from .kinematics import find_frame_id, rotation_taking_z_to
 
     problem = plan.problem if isinstance(plan, Plan) else plan
     arm = problem.arm
@@ -199,7 +199,7 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
         axis = capsule.b - capsule.a
         rotation = rotation_taking_z_to(axis) if length > 0 else np.eye(3)
         node["shape"].set_transform(_transform((capsule.a + capsule.b) / 2, rotation))
-        capsule_nodes.append((capsule.name, model.getFrameId(capsule.frame)))
+        capsule_nodes.append((capsule.name, find_frame_id(model, capsule.frame)))
     vis["capsules"].set_property("visible", bool(show_capsules))
 
     # Animation of the motion: every visual geometry and capsule, frame by frame.

@@ -1,0 +1,84 @@
+"""The paper's fitness: batched against the Pinocchio + Coal reference, and its terms."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ipoa
+from ipoa.fitness import Fitness
+
+
+@pytest.mark.parametrize("n", [1, 2])
+@pytest.mark.parametrize("density", [1, 3])
+def test_batched_equals_reference(one_obstacle, rng, n, density):
+    p = one_obstacle
+    fitness = Fitness(p, n, collision_density=density)
+    X = rng.uniform(p.arm.lower, p.arm.upper, (6, n, p.dof))
+    fast, ref = fitness.evaluate(X), fitness.evaluate_reference(X)
+    for term in ("total", "joint_variation", "path_length", "penalty", "min_clearance"):
+        np.testing.assert_allclose(getattr(fast, term), getattr(ref, term), atol=1e-9, rtol=0, err_msg=term)
+
+
+def test_single_candidate_call_and_shapes(one_obstacle):
+    p = one_obstacle
+    fitness = Fitness(p, 1)
+    ip = p.straight_line_points(1)
+    value = fitness(ip)
+    assert isinstance(value, float)
+    assert fitness(ip[None]).shape == (1,)
+    with pytest.raises(ipoa.InvalidInputError, match="intermediate_points"):
+        fitness(np.zeros((2, p.dof)))
+
+
+def test_direct_move_terms(one_obstacle):
+    p = one_obstacle
+    fitness = Fitness(p, 0)
+    terms = fitness.evaluate(np.zeros((1, 0, p.dof)))
+    # Straight joint-space line: J is exactly the summed |goal - start|.
+    assert terms.joint_variation[0] == pytest.approx(np.abs(p.goal - p.start).sum(), abs=1e-12)
+    # The demo obstacle sits across the direct move: penalised.
+    assert terms.min_clearance[0] < 0 and terms.penalty[0] > fitness.collision_offset
+
+
+def test_ip_on_the_straight_line_reproduces_the_direct_move(one_obstacle):
+    p = one_obstacle
+    direct = Fitness(p, 0).evaluate(np.zeros((1, 0, p.dof)))
+    one = Fitness(p, 1).evaluate(p.straight_line_points(1)[None])
+    assert one.joint_variation[0] == pytest.approx(direct.joint_variation[0], abs=1e-12)
+    # Same path, sampled at other points: the polyline lengths agree closely.
+    assert one.path_length[0] == pytest.approx(direct.path_length[0], rel=1e-2)
+
+
+def test_penalty_grows_with_penetration(arm):
+    start = np.array([-1.2, 0.5, -2.3, 0.3, 0.4, 0.0])
+    goal = np.array([1.2, 0.9, -2.5, -0.3, -0.2, 0.5])
+    values = []
+    for radius in (0.02, 0.05, 0.08):
+        p = ipoa.Problem(arm, start, goal, [ipoa.Sphere([0.544, 0.0, 0.25], radius)], rod_radius=0.01)
+        values.append(Fitness(p, 0).evaluate(np.zeros((1, 0, 6))).penalty[0])
+    assert values[0] < values[1] < values[2]
+
+
+def test_collision_free_candidates_rank_above_colliding_ones(one_obstacle, rng):
+    p = one_obstacle
+    fitness = Fitness(p, 1)
+    X = rng.uniform(p.arm.lower, p.arm.upper, (400, 1, p.dof))
+    terms = fitness.evaluate(X)
+    free = terms.min_clearance >= 0
+    assert free.any() and (~free).any()
+    assert terms.total[free].max() < terms.total[~free].min()
+    np.testing.assert_array_equal(terms.penalty[free], 0.0)
+
+
+def test_weights(one_obstacle):
+    p = one_obstacle
+    ip = p.straight_line_points(1)
+    base = Fitness(p, 1).evaluate(ip)
+    weights = np.arange(1.0, 7.0)
+    weighted = ipoa.Problem(p.arm, p.start, p.goal, p.obstacles, p.rod_radius, joint_weights=weights, path_weight=3.0)
+    t = Fitness(weighted, 1).evaluate(ip)
+    per_joint = np.abs(ip[0] - p.start) + np.abs(p.goal - ip[0])
+    assert t.joint_variation[0] == pytest.approx(per_joint @ weights)
+    assert t.path_length[0] == pytest.approx(base.path_length[0])
+    assert t.total[0] - t.penalty[0] == pytest.approx(per_joint @ weights + 3.0 * base.path_length[0])

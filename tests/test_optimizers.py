@@ -1,0 +1,86 @@
+"""The optimiser back-ends: one signature, determinism, bounds, history, errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ipoa
+from ipoa.optimizers import OPTIMIZERS, get_optimizer
+
+
+def rastrigin(X: np.ndarray) -> np.ndarray:
+    return 10 * X.shape[1] + (X**2 - 10 * np.cos(2 * np.pi * X)).sum(axis=1)
+
+
+def sphere_shifted(X: np.ndarray) -> np.ndarray:
+    return ((X - 0.7) ** 2).sum(axis=1)
+
+
+@pytest.mark.parametrize("name", sorted(OPTIMIZERS))
+def test_same_seed_same_bits_and_global_rng_untouched(name):
+    state = np.random.get_state()
+    minimize = get_optimizer(name)
+    a = minimize(rastrigin, -np.ones(4) * 3, np.ones(4) * 3, np.full(4, 1.3), 7)
+    b = minimize(rastrigin, -np.ones(4) * 3, np.ones(4) * 3, np.full(4, 1.3), 7)
+    c = minimize(rastrigin, -np.ones(4) * 3, np.ones(4) * 3, np.full(4, 1.3), 8)
+    assert np.array_equal(a.x, b.x) and a.fun == b.fun and a.evaluations == b.evaluations
+    assert np.array_equal(a.history.best, b.history.best) and np.array_equal(a.history.mean, b.history.mean)
+    assert not np.array_equal(a.x, c.x)
+    after = np.random.get_state()
+    assert after[0] == state[0] and np.array_equal(after[1], state[1]) and after[2] == state[2]
+
+
+@pytest.mark.parametrize("name", sorted(OPTIMIZERS))
+def test_finds_a_simple_minimum_inside_the_bounds(name):
+    result = get_optimizer(name)(sphere_shifted, np.zeros(3), np.ones(3), np.full(3, 0.1), 0)
+    assert result.fun < 1e-4
+    np.testing.assert_allclose(result.x, 0.7, atol=1e-2)
+
+
+@pytest.mark.parametrize("name", sorted(OPTIMIZERS))
+def test_respects_bounds(name):
+    seen = []
+
+    def objective(X):
+        seen.append(X.copy())
+        return ((X - 5.0) ** 2).sum(axis=1)  # minimum outside the box
+
+    result = get_optimizer(name)(objective, -np.ones(2), np.ones(2), np.zeros(2), 1)
+    allx = np.concatenate(seen)
+    assert np.all(allx >= -1) and np.all(allx <= 1)
+    np.testing.assert_allclose(result.x, 1.0, atol=1e-3)
+
+
+@pytest.mark.parametrize("name", sorted(OPTIMIZERS))
+def test_history_is_recorded_and_best_never_increases(name):
+    result = get_optimizer(name)(rastrigin, -np.ones(3) * 3, np.ones(3) * 3, np.full(3, 2.5), 3)
+    h = result.history
+    assert h.generations >= 2 and len(h.mean) == len(h.best) == len(h.evaluations)
+    assert np.all(np.diff(h.best) <= 0)
+    assert np.all(h.mean >= h.best - 1e-12)
+    assert h.evaluations[-1] == result.evaluations and np.all(np.diff(h.evaluations) > 0)
+    assert result.fun == h.best[-1]
+    assert result.stop_reason in {"stall", "max_generations", "converged", "time_limit"}
+
+
+def test_ga_elitism_keeps_the_start_point_when_it_is_best():
+    result = get_optimizer("ga")(sphere_shifted, np.zeros(2), np.ones(2), np.full(2, 0.7), 0, {"max_generations": 5})
+    assert result.fun == 0.0 and np.array_equal(result.x, [0.7, 0.7])
+
+
+def test_unknown_optimizer_lists_the_known_ones():
+    with pytest.raises(ipoa.UnknownNameError, match="'cmaes'.*'ga'|'ga'.*'cmaes'"):
+        get_optimizer("pso")
+
+
+@pytest.mark.parametrize("name, bad", [("ga", {"populationsize": 10}), ("cmaes", {"sigma": 0.1})])
+def test_unknown_option_is_named(name, bad, one_obstacle):
+    with pytest.raises(ipoa.UnknownNameError, match=f"options.{next(iter(bad))}"):
+        ipoa.plan(one_obstacle, intermediate_points=1, optimizer=name, options=bad)
+
+
+@pytest.mark.parametrize("name, bad", [("ga", {"population_size": "big"}), ("cmaes", {"sigma0": 2.0}), ("ga", {"crossover_fraction": 1.5})])
+def test_bad_option_value_is_named(name, bad, one_obstacle):
+    with pytest.raises(ipoa.InvalidInputError, match=f"options.{next(iter(bad))}"):
+        ipoa.plan(one_obstacle, intermediate_points=1, optimizer=name, options=bad)

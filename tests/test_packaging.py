@@ -1,0 +1,45 @@
+"""An installed wheel (not only a source checkout) carries and finds the built-in robots."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    pytest.importorskip("hatchling", reason="building the wheel needs hatchling (pip install '.[test]')")
+    out = tmp_path_factory.mktemp("wheel")
+    subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out), str(ROOT)],
+        check=True, capture_output=True,
+    )
+    (path,) = out.glob("ipoa-*.whl")
+    return path
+
+
+def test_wheel_contains_robots_and_scenes(wheel):
+    names = zipfile.ZipFile(wheel).namelist()
+    for required in ("ipoa/robot_data/ipoa6.urdf", "ipoa/robot_data/ipoa6.json", "ipoa/scenes/paper-one.json", "ipoa/py.typed"):
+        assert required in names, required
+
+
+def test_installed_wheel_loads_ipoa6_outside_the_checkout(wheel, tmp_path):
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(wheel)], check=True, capture_output=True)
+    code = (
+        "import ipoa, ipoa.robots as r; "
+        "assert ipoa.__file__.startswith(%r), ipoa.__file__; "
+        "print(r.robots_dir()); print(ipoa.load_arm('ipoa6').dof)" % str(target)
+    )
+    result = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env={"PYTHONPATH": str(target), "PATH": ""}, capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    folder, dof = result.stdout.split()
+    assert folder.startswith(str(target)) and folder.endswith("robot_data")
+    assert dof == "6"

@@ -1,0 +1,108 @@
+"""Planning end to end on the paper's arm: success, independent checks, determinism."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ipoa
+from independent import check_motion
+
+SCENES = Path(__file__).parent / "scenes"
+PAPER_SCENES = sorted(p.name for p in SCENES.glob("paper-arm-*.json"))
+
+
+@pytest.mark.parametrize("optimizer", ["cmaes", "ga"])
+@pytest.mark.parametrize("name", PAPER_SCENES)
+def test_scenes_are_solved_and_independently_collision_free(name, optimizer):
+    scene_path = SCENES / name
+    scene = ipoa.load_scene(scene_path)
+    plan = ipoa.plan(scene.to_problem(), intermediate_points=scene.intermediate_points, optimizer=optimizer, seed=0)
+    assert plan.success, plan.message
+    assert plan.certificate.valid and plan.certificate.min_clearance_lower_bound >= 0
+    result = plan.to_result(dt=0.001)
+    q = np.array(result["trajectory"]["q"])
+    np.testing.assert_array_equal(q[0], scene.start)
+    np.testing.assert_array_equal(q[-1], scene.goal)
+    worst, within = check_motion(q, json.loads(scene_path.read_text()))
+    assert within
+    assert worst >= 0, f"independent check finds a collision: {worst * 1000:.2f} mm"
+    # The certificate is a lower bound of what dense sampling sees.
+    assert plan.certificate.min_clearance_lower_bound <= worst + 1e-9
+
+
+@pytest.mark.parametrize("optimizer", ["cmaes", "ga"])
+def test_same_seed_same_plan_bit_for_bit(one_obstacle, optimizer):
+    a = ipoa.plan(one_obstacle, intermediate_points=1, optimizer=optimizer, seed=3)
+    b = ipoa.plan(one_obstacle, intermediate_points=1, optimizer=optimizer, seed=3)
+    assert np.array_equal(a.intermediate_points, b.intermediate_points)
+    assert np.array_equal(a.history.best, b.history.best) and np.array_equal(a.history.mean, b.history.mean)
+    assert a.metrics.fitness == b.metrics.fitness and a.metrics.evaluations == b.metrics.evaluations
+
+
+def test_plan_is_frozen_and_carries_diagnostics(one_obstacle):
+    plan = ipoa.plan(one_obstacle, intermediate_points=1, seed=0)
+    assert plan.success
+    with pytest.raises(AttributeError):
+        plan.success = False  # type: ignore[misc]
+    assert plan.intermediate_points.shape == (1, 6)
+    assert not plan.intermediate_points.flags.writeable
+    m = plan.metrics
+    assert m.plan_time_s > 0 and m.evaluations > 0 and m.generations > 0 and m.duration_s == plan.trajectory.duration
+    assert set(m.pair_clearances) == {"upper_arm-ball", "forearm-ball"}
+    assert min(m.pair_clearances.values()) == pytest.approx(m.min_clearance)
+    assert plan.min_clearance >= plan.certificate.min_clearance_lower_bound
+    assert plan.history.generations >= 2 and np.all(np.diff(plan.history.best) <= 0)
+
+
+def test_several_intermediate_points(one_obstacle):
+    plan = ipoa.plan(one_obstacle, intermediate_points=3, optimizer="cmaes", seed=0)
+    assert plan.success, plan.message
+    assert plan.intermediate_points.shape == (3, 6) and plan.trajectory.n_legs == 4
+
+
+def test_auto_uses_no_intermediate_point_for_a_free_direct_move_it_cannot_improve(arm):
+    start = np.array([0.0, 0.5, -1.0, 0.0, 0.0, 0.0])
+    goal = start.copy()
+    goal[3:] = [1.0, 0.5, -1.0]  # only the wrist moves: nothing to shorten or avoid
+    plan = ipoa.plan(ipoa.Problem(arm, start, goal), intermediate_points="auto", seed=0)
+    assert plan.success and len(plan.intermediate_points) == 0
+    assert "0 intermediate points" in plan.message
+
+
+def test_auto_adds_points_until_collision_free(one_obstacle):
+    plan = ipoa.plan(one_obstacle, intermediate_points="auto", seed=0)
+    assert plan.success and len(plan.intermediate_points) >= 1
+
+
+def test_start_equals_goal(arm):
+    q = np.array([0.0, 0.5, -1.0, 0.0, 0.0, 0.0])
+    plan = ipoa.plan(ipoa.Problem(arm, q, q, [ipoa.Sphere([0.5, 0.5, 0.5], 0.05)], 0.02), seed=0)
+    assert plan.success and plan.trajectory.duration == 0.0
+    assert plan.to_result()["trajectory"]["q"] == [q.tolist()]
+
+
+def test_time_limit_returns_a_result(one_obstacle):
+    plan = ipoa.plan(one_obstacle, intermediate_points=2, optimizer="ga", seed=0, time_limit=1e-4)
+    assert isinstance(plan, ipoa.Plan)
+    assert plan.metrics.plan_time_s < 5.0
+    if not plan.success:
+        assert plan.message
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"intermediate_points": -1}, "intermediate_points"),
+        ({"intermediate_points": "many"}, "intermediate_points"),
+        ({"optimizer": "pso"}, "optimizer"),
+        ({"time_limit": 0}, "time_limit"),
+        ({"seed": "x"}, "seed"),
+    ],
+)
+def test_bad_planner_arguments(one_obstacle, kwargs, field):
+    with pytest.raises(ipoa.InvalidInputError, match=field):
+        ipoa.plan(one_obstacle, **kwargs)
