@@ -29,6 +29,7 @@ from .errors import (
     UnreachablePoseError,
 )
 from .fitness import Fitness, FitnessTerms
+from .ik import PoseGoal, solve_pose
 from .metrics import MotionMetrics, measure_motion
 from .obstacles import Box, Cylinder, Floor, Sphere
 from .optimizers import CMAESOptions, GAOptions, History, optimizer_names
@@ -59,6 +60,8 @@ __all__ = [
     "UnreachablePoseError",
     "Fitness",
     "FitnessTerms",
+    "PoseGoal",
+    "solve_pose",
     "MotionMetrics",
     "measure_motion",
     "Sphere",

@@ -107,8 +107,12 @@ def example_robot_data_file(relative: str) -> Path:
 
 
 def example_robot_data_package_dir() -> Path:
-    """The folder to pass as a ``package_dirs`` entry for ``package://`` mesh paths."""
-    return _example_robot_data_root()
+    """The folder to pass as a ``package_dirs`` entry for ``package://`` mesh paths.
+
+    The URDFs name meshes ``package://example-robot-data/robots/...``, so it is the
+    ``share`` folder two levels above ``robots/``.
+    """
+    return _example_robot_data_root().parent.parent
 
 
 def builtin_robot(name: str) -> BuiltinRobot:

@@ -189,7 +189,7 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
     if "goal_pose" in data:
         from .ik import goal_from_pose
 
-        goal = goal_from_pose(arm, data["goal_pose"], start, obstacles, float(rod_radius), floor)
+        goal = goal_from_pose(arm, data["goal_pose"], start, obstacles, float(rod_radius), floor, seed=seed)
     else:
         goal = arm.check_configuration(_joint_list(data["goal"], "goal"), "goal")
     return Scene(
