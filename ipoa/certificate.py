@@ -34,10 +34,10 @@ subtracted for rounding) or Coal's distance (capsule-box, -cylinder; 1e-6 m is s
 for the tolerance of its iterative solver).
 
 Branch and bound: each leg starts as ``samples_per_leg - 1`` intervals; every interval whose
-bound is more than ``tolerance`` below the smallest clearance sampled so far is halved,
-until none is (then the certified minimum is within ``tolerance`` of the sampled one), a
-sample is found in collision (then no bound >= 0 can exist), or ``max_intervals`` is
-reached. The certificate also checks the joint limits over continuous time (exact, from the
+bound is more than ``tolerance`` below the smallest clearance sampled so far is split (into
+2 to 16 pieces, as many as its motion bound suggests are needed), until none is (then the
+certified minimum is within ``tolerance`` of the sampled one), a sample is found in
+collision (then no bound >= 0 can exist), or ``max_intervals`` is reached. The certificate also checks the joint limits over continuous time (exact, from the
 same roots) and the kinematic limits (closed-form peaks).
 """
 
@@ -119,9 +119,12 @@ class Certificate:
 
 def _turning_points(trajectory: Trajectory) -> np.ndarray:
     """Roots of each leg's joint velocities inside the leg, shape ``(legs, dof, 4)``,
-    padded with 0 (a padded entry clips to an interval end and adds nothing)."""
+    padded with 0 (a padded entry clips to an interval end and adds nothing). Rest-to-rest
+    legs are monotone in every joint: no roots inside."""
     legs, _, dof = trajectory.coefficients.shape
     out = np.zeros((legs, dof, 4))
+    if trajectory.style == "stop":
+        return out
     for k in range(legs):
         T = float(trajectory.durations[k])
         for j in range(dof):
@@ -282,21 +285,32 @@ def certify(
         pair_idx = np.argmin(lb, axis=1)
         interval_lb = lb[np.arange(len(leg)), pair_idx]
         total = len(leg) + sum(len(x) for x in done_leg)
-        refine = interval_lb < sampled_min - tolerance
+        target = sampled_min - tolerance
+        refine = interval_lb < target
         if sampled_min < 0:  # a sample collides: no non-negative bound exists, stop here
             refine[:] = False
-        if total + int(refine.sum()) > max_intervals:
+        # Pieces per refined interval: the motion bound shrinks about linearly with the
+        # width, so aim each piece's bound at the room between its clearance and the target.
+        motion = clearance[np.arange(len(leg)), pair_idx] - interval_lb
+        room = np.maximum(clearance[np.arange(len(leg)), pair_idx] - target, 1e-12)
+        pieces = np.where(refine, np.clip(np.ceil(1.5 * motion / room), 2, 16), 0).astype(int)
+        if total + int(pieces.sum()) - int(refine.sum()) > max_intervals:
             complete = not refine.any()
             refine[:] = False
+            pieces[:] = 0
         keep = ~refine
         done_leg.append(leg[keep])
         done_t0.append(t0[keep])
         done_t1.append(t1[keep])
         done_lb.append(interval_lb[keep])
         done_pair.append(pair_idx[keep])
-        mid = 0.5 * (t0[refine] + t1[refine])
-        leg = np.repeat(leg[refine], 2)
-        t0, t1 = np.stack([t0[refine], mid], axis=1).ravel(), np.stack([mid, t1[refine]], axis=1).ravel()
+        counts = pieces[refine]
+        parent = np.repeat(np.arange(int(refine.sum())), counts)  # index of each piece's interval
+        index = np.arange(len(parent)) - np.repeat(np.cumsum(counts) - counts, counts)  # piece number within it
+        lo, hi = t0[refine][parent], t1[refine][parent]
+        leg = leg[refine][parent]
+        t0 = lo + (hi - lo) * index / counts[parent]
+        t1 = np.where(index == counts[parent] - 1, hi, lo + (hi - lo) * (index + 1) / counts[parent])
     all_leg = np.concatenate(done_leg)
     all_t0, all_t1 = np.concatenate(done_t0), np.concatenate(done_t1)
     all_lb, all_pair = np.concatenate(done_lb), np.concatenate(done_pair)

@@ -335,9 +335,17 @@ class Trajectory:
         return out
 
     def peaks(self) -> KinematicPeaks:
-        """Peak |velocity|, |acceleration| and |jerk| per joint (closed form: extrema of the
-        polynomials at the ends of each leg and at the real roots of their derivatives)."""
-        velocity, acceleration, jerk = _coefficient_peaks(self.coefficients, self.durations)
+        """Peak |velocity|, |acceleration| and |jerk| per joint, in closed form: for
+        rest-to-rest legs the constants of the module docstring, otherwise the extrema of the
+        polynomials at the ends of each leg and at the real roots of their derivatives."""
+        if self.style == "stop":
+            delta = np.abs(np.diff(self.waypoints, axis=0))
+            T = np.where(self.durations > 0, self.durations, np.inf)[:, None]
+            velocity = (PEAK_VELOCITY * delta / T).max(axis=0)
+            acceleration = (PEAK_ACCELERATION * delta / T**2).max(axis=0)
+            jerk = (PEAK_JERK * delta / T**3).max(axis=0)
+        else:
+            velocity, acceleration, jerk = _coefficient_peaks(self.coefficients, self.durations)
         rel = 1e-9
         within = bool(
             np.all(velocity <= self.limits.velocity * (1 + rel))
