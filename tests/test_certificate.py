@@ -1,0 +1,87 @@
+"""The clearance certificate: a lower bound over continuous time, tight, and honest."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import ipoa
+from ipoa.certificate import certify
+from ipoa.metrics import measure_motion
+
+
+def random_problem(arm, rng, n_obstacles=2):
+    while True:
+        start, goal = rng.uniform(arm.lower, arm.upper, (2, arm.dof))
+        obstacles = [ipoa.Sphere(rng.uniform([-0.6, -0.6, -0.2], [0.6, 0.6, 0.8]), rng.uniform(0.03, 0.1)) for _ in range(n_obstacles)]
+        try:
+            return ipoa.Problem(arm, start, goal, obstacles, rng.uniform(0.0, 0.04))
+        except ipoa.CollisionError:
+            continue
+
+
+@pytest.mark.parametrize("style", ["stop", "through"])
+def test_bound_never_exceeds_densely_sampled_clearance(arm, style):
+    rng = np.random.default_rng(7)
+    for _ in range(12):
+        problem = random_problem(arm, rng)
+        ips = rng.uniform(arm.lower, arm.upper, (rng.integers(0, 3), arm.dof))
+        trajectory = ipoa.Trajectory.from_waypoints(np.concatenate([problem.start[None], ips, problem.goal[None]]), arm.limits, style)
+        certificate = certify(problem, trajectory)
+        dense = measure_motion(problem, trajectory, dt=2e-4).min_clearance
+        assert certificate.min_clearance_lower_bound <= dense + 1e-9
+        assert certificate.min_clearance_lower_bound <= certificate.sampled_min_clearance
+        if certificate.sampled_min_clearance >= 0:
+            # Refined to the tolerance: the bound is within 1 mm of what was sampled.
+            assert certificate.gap <= 1e-3 + 1e-9
+            assert certificate.collision_free == (certificate.min_clearance_lower_bound >= 0)
+        else:
+            assert not certificate.collision_free
+
+
+def test_certificate_of_a_plan_is_tight_on_the_paper_scenes(one_obstacle):
+    plan = ipoa.plan(one_obstacle, intermediate_points=1, seed=0)
+    dense = measure_motion(one_obstacle, plan.trajectory, dt=1e-4).min_clearance
+    c = plan.certificate
+    assert c.valid and 0 <= c.min_clearance_lower_bound <= dense
+    assert dense - c.min_clearance_lower_bound < 2e-3  # "within a few millimetres"
+    lo, hi = c.interval
+    assert 0 <= lo < hi <= plan.trajectory.duration and c.intervals > 0
+    assert c.pair[0] in {"upper_arm", "forearm"} and c.pair[1] == "ball"
+    assert set(c.to_data()) == {"min_clearance_lower_bound", "pair", "leg", "interval", "intervals"}
+
+
+def test_a_colliding_motion_is_not_certified(one_obstacle):
+    direct = ipoa.Trajectory.from_waypoints(np.stack([one_obstacle.start, one_obstacle.goal]), one_obstacle.arm.limits)
+    c = certify(one_obstacle, direct)
+    assert not c.collision_free and not c.valid and c.sampled_min_clearance < 0
+
+
+def test_through_style_overshoot_beyond_a_joint_limit_is_caught(arm):
+    start = np.zeros(arm.dof)
+    start[1] = 1.0
+    upper = arm.upper[1]
+    ip, goal = start.copy(), start.copy()
+    ip[1], goal[1] = upper - 0.002, upper - 0.001
+    trajectory = ipoa.Trajectory.from_waypoints(np.stack([start, ip, goal]), arm.limits, "through")
+    t = np.linspace(0, trajectory.duration, 20001)
+    overshoots = trajectory.evaluate(t)[0][:, 1].max() > upper
+    c = certify(ipoa.Problem(arm, start, goal), trajectory)
+    assert c.within_joint_limits == (not overshoots)
+    assert overshoots  # the heuristic via velocity carries the joint past the limit here
+    stop = ipoa.Trajectory.from_waypoints(np.stack([start, ip, goal]), arm.limits, "stop")
+    assert certify(ipoa.Problem(arm, start, goal), stop).within_joint_limits
+
+
+def test_kinematic_limits_hold_for_both_styles(arm, rng):
+    for style in ("stop", "through"):
+        w = rng.uniform(arm.lower, arm.upper, (4, arm.dof))
+        c = certify(ipoa.Problem(arm, w[0], w[-1]), ipoa.Trajectory.from_waypoints(w, arm.limits, style))
+        assert c.within_kinematic_limits
+
+
+def test_max_intervals_reports_an_incomplete_but_sound_bound(one_obstacle):
+    plan = ipoa.plan(one_obstacle, intermediate_points=1, seed=0)
+    c = certify(one_obstacle, plan.trajectory, max_intervals=30)
+    assert not c.complete
+    assert c.min_clearance_lower_bound <= plan.certificate.min_clearance_lower_bound + 1e-12
