@@ -469,7 +469,9 @@ def self_collision_pairs(
     - the SRDF disables the pair of their links (``disable_collisions``); a capsule's link
       is the link named like the capsule, or else its frame (for fitted capsules both are
       the link's name);
-    - they already touch or overlap at the neutral configuration ``pin.neutral(model)``:
+    - they already touch or overlap at the neutral configuration ``pin.neutral(model)``
+      (clipped to the joint limits), as MoveIt's setup assistant disables pairs that
+      collide in the default pose:
       such a pair would put every configuration near it in collision; a note names it.
 
     Args:
@@ -492,7 +494,10 @@ def self_collision_pairs(
     links = [c.name if c.name in link_names else c.frame for c in capsules]
 
     data = model.createData()
-    pin.framesForwardKinematics(model, data, pin.neutral(model))
+    # The neutral configuration, moved inside the joint limits where it lies outside them
+    # (the Panda's neutral has joint 4 at 0, outside [-3.07, -0.07]).
+    reference = np.clip(pin.neutral(model), model.lowerPositionLimit, model.upperPositionLimit)
+    pin.framesForwardKinematics(model, data, reference)
     ends = np.array([[data.oMf[k].act(c.a), data.oMf[k].act(c.b)] for k, c in zip(frame_ids, capsules)]).reshape(-1, 2, 3)
 
     adjacent = n_disabled = 0

@@ -15,10 +15,13 @@ The sum and the minimum run over every tracked pair and over two kinds of cleara
 
 - ``c_k``, the clearance at sample ``k`` (negative inside an obstacle), as in the paper;
 - ``e_k = (c_k + c_{k+1} - s_k) / 2`` between samples ``k`` and ``k+1``, where ``s_k`` is the
-  largest distance a capsule end point travels from one sample to the next. Were the bodies
-  to move in straight lines, ``e_k`` would bound the clearance from below on the whole step
-  (distance is 1-Lipschitz). It is not a proof (the certificate is), but it sees what the
-  paper's 25 samples cannot: a rod that jumps over an obstacle thinner than its step.
+  largest distance a capsule end point travels from one sample to the next (for the floor:
+  its largest change of height; for a self-collision pair: the sum of both capsules').
+  Were the bodies to move in straight lines, ``e_k`` would bound the clearance from below on
+  the whole step (distance is 1-Lipschitz). It is not a proof (the certificate is), but it
+  sees what the paper's 25 samples cannot: a rod that jumps over an obstacle thinner than
+  its step. ``Fitness(..., between_samples=False)`` leaves it out: that is the paper's
+  fitness, which plans report.
 
 ``m`` is the fitness's safety margin (0 unless the planner asks for one). The penalty grows
 with the depth and the duration of the penetration, so the optimiser is pulled out of
@@ -58,8 +61,8 @@ class FitnessTerms:
         joint_variation: Weighted joint variation ``sum_j w_j J_j`` [rad].
         path_length: End-effector path length ``L`` [m] (unweighted).
         penalty: Collision penalty.
-        min_clearance: Smallest clearance, at the samples and between them (``e_k``), over
-            all pairs [m] (+inf when no pairs are tracked).
+        min_clearance: Smallest clearance over all pairs, at the samples and (unless
+            ``between_samples`` is off) between them (``e_k``) [m]; +inf without pairs.
     """
 
     total: np.ndarray
@@ -79,13 +82,16 @@ class Fitness:
         safety_margin: Clearance [m] below which the penalty starts (default 0).
         collision_density: Clearances are taken at this many times the samples (>= 1);
             default ``problem.collision_density``.
+        between_samples: Also penalise the between-sample estimates ``e_k`` (default);
+            False gives the paper's fitness, with clearances at the samples only.
 
     Call it on an array of intermediate points, ``(n, dof)`` for one candidate (returns a
     float) or ``(B, n, dof)`` for a batch (returns ``(B,)``).
     """
 
     def __init__(
-        self, problem: Problem, n_intermediate: int, samples_per_leg: int | None = None, safety_margin: float = 0.0, collision_density: int | None = None
+        self, problem: Problem, n_intermediate: int, samples_per_leg: int | None = None, safety_margin: float = 0.0, collision_density: int | None = None,
+        between_samples: bool = True,
     ) -> None:
         if isinstance(n_intermediate, bool) or not isinstance(n_intermediate, (int, np.integer)) or n_intermediate < 0:
             raise InvalidInputError("intermediate_points", n_intermediate, "must be an integer >= 0")
@@ -102,7 +108,9 @@ class Fitness:
         self.collision_density = int(collision_density)
         self.taus = np.linspace(0.0, 1.0, (self.samples_per_leg - 1) * self.collision_density + 1)
         model = problem.clearance_model
+        self.between_samples = bool(between_samples)
         self._pair_capsules = model.pair_capsules
+        self._pair_is_floor = np.array([pair.kind == "floor" for pair in model.pairs], dtype=bool)
         self.collision_offset = problem.collision_offset if problem.collision_offset is not None else self._largest_objective()
         self._start_segments, self._start_tip = problem.arm.compute_body_points(problem.start[None])
         self._start_clearance = model.compute(self._start_segments)
@@ -187,14 +195,21 @@ class Fitness:
         joint_variation = np.abs(np.diff(q[:, ::d], axis=1)).sum(axis=1) @ p.joint_weights
         path_length = np.sqrt((np.diff(tip[:, ::d], axis=1) ** 2).sum(axis=-1)).sum(axis=1)
         if clearance.shape[-1]:
-            step = np.sqrt((np.diff(segments, axis=1) ** 2).sum(axis=-1)).max(axis=-1)  # (B, K-1, C)
-            pc = self._pair_capsules
-            travel = np.where(pc[:, 0] >= 0, step[..., np.maximum(pc[:, 0], 0)], 0.0)
-            travel = travel + np.where(pc[:, 1] >= 0, step[..., np.maximum(pc[:, 1], 0)], 0.0)
-            between = 0.5 * (clearance[:, :-1] + clearance[:, 1:] - travel)
             m = self.safety_margin
-            depth = np.maximum(m - clearance, 0.0).reshape(B, -1).sum(axis=1) + np.maximum(m - between, 0.0).reshape(B, -1).sum(axis=1)
-            min_clearance = np.minimum(clearance.reshape(B, -1).min(axis=1), between.reshape(B, -1).min(axis=1))
+            depth = np.maximum(m - clearance, 0.0).reshape(B, -1).sum(axis=1)
+            min_clearance = clearance.reshape(B, -1).min(axis=1)
+            if self.between_samples:
+                displacement = np.diff(segments, axis=1)  # (B, K-1, C, 2, 3)
+                step = np.sqrt((displacement**2).sum(axis=-1)).max(axis=-1)  # (B, K-1, C)
+                pc = self._pair_capsules
+                travel = step[..., np.maximum(pc[:, 0], 0)]
+                if self._pair_is_floor.any():
+                    rise = np.abs(displacement[..., 2]).max(axis=-1)
+                    travel = np.where(self._pair_is_floor, rise[..., np.maximum(pc[:, 0], 0)], travel)
+                travel = travel + np.where(pc[:, 1] >= 0, step[..., np.maximum(pc[:, 1], 0)], 0.0)
+                between = 0.5 * (clearance[:, :-1] + clearance[:, 1:] - travel)
+                depth = depth + np.maximum(m - between, 0.0).reshape(B, -1).sum(axis=1)
+                min_clearance = np.minimum(min_clearance, between.reshape(B, -1).min(axis=1))
             penalty = p.collision_weight * depth + self.collision_offset * (min_clearance < m)
         else:
             min_clearance = np.full(B, np.inf)

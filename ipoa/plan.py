@@ -25,8 +25,9 @@ class PlanMetrics:
     """Numbers that describe a plan.
 
     Attributes:
-        fitness: The paper's fitness of the intermediate points, at ``samples_per_leg``
-            interpolation points per leg, without safety margin.
+        fitness: The paper's fitness of the intermediate points: clearances checked at the
+            ``samples_per_leg`` interpolation points per leg only (no between-sample
+            estimate), no safety margin; for a certified plan it is ``J + w_L L``.
         joint_variation: ``sum_j sum_t |dq_j|`` over the executed motion [rad].
         ee_path_length: End-effector path length of the executed motion [m].
         min_clearance: Smallest clearance of any pair over the motion, measured on a 1 ms

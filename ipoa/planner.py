@@ -72,7 +72,7 @@ def _attempt(problem: Problem, n: int, optimizer: str, options: Any, rng: np.ran
     base_fitness = Fitness(problem, n)
     if n == 0:
         trajectory = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), arm.limits, problem.style)
-        value = base_fitness(np.zeros((0, problem.dof)))
+        value = Fitness(problem, 0, between_samples=False)(np.zeros((0, problem.dof)))
         history = History.from_lists([value], [value], [1])
         return _Attempt(0, np.zeros((0, problem.dof)), trajectory, certify(problem, trajectory), value, history, 1, 0, 0, "direct")
     active = arm.active_joints
@@ -115,7 +115,7 @@ def _attempt(problem: Problem, n: int, optimizer: str, options: Any, rng: np.ran
         margin += max(-certificate.min_clearance_lower_bound, 0.0) + _REFINEMENT_MARGIN
         fitness = Fitness(problem, n, safety_margin=margin, collision_density=problem.collision_density * 2**refinements)
         spread = _REFINEMENT_SPREAD
-    value = float(base_fitness.evaluate(ips).total[0])
+    value = float(Fitness(problem, n, between_samples=False).evaluate(ips).total[0])
     return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements, stop_reason)
 
 

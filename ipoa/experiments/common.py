@@ -131,7 +131,7 @@ def direct_record(problem: Problem, **labels: Any) -> dict[str, Any]:
         "optimizer": "direct",
         "success": c.valid,
         "intermediate_points": 0,
-        "fitness": Fitness(problem, 0)(np.zeros((0, problem.dof))),
+        "fitness": Fitness(problem, 0, between_samples=False)(np.zeros((0, problem.dof))),
         "joint_variation": m.joint_variation,
         "ee_path_length": m.ee_path_length,
         "min_clearance": m.min_clearance,
