@@ -29,9 +29,9 @@ The argument, for one time interval ``I = [t0, t1]`` with midpoint ``tm``:
 3. ``V_j`` is exact: each leg is a polynomial, so ``V_j`` is the sum of ``|q_j|`` differences
    between the interval's ends and the roots of ``qdot_j`` inside it.
 
-The clearance at ``tm`` is the exact closed form (capsule-sphere, -capsule, -floor; 1e-9 is
-subtracted for rounding) or Coal's distance (capsule-box, -cylinder; 1e-6 m is subtracted
-for the tolerance of its iterative solver).
+The clearance at ``tm`` comes from the closed forms of :mod:`ipoa.clearance` (capsule-sphere,
+-box, -capsule and -floor exact; capsule-cylinder certified to 1e-13 m); 1e-9 m is subtracted
+for rounding.
 
 Branch and bound: each leg starts as ``samples_per_leg - 1`` intervals; every interval whose
 bound is more than ``tolerance`` below the smallest clearance sampled so far is split (into
@@ -58,8 +58,7 @@ DEFAULT_TOLERANCE = 1e-3
 DEFAULT_MAX_INTERVALS = 200_000
 """Most intervals the proof may use before it reports the bound it has."""
 
-_CLOSED_FORM_SLACK = 1e-9  # [m] rounding allowance of the closed-form distances
-_COAL_SLACK = 1e-6  # [m] tolerance allowance of Coal's GJK distance
+_SLACK = 1e-9  # [m] rounding allowance of the closed-form distances
 
 
 @dataclass(frozen=True)
@@ -192,7 +191,6 @@ class _Bounder:
         # joint, 1 for a prismatic one; zero for joints that do not move e.
         self.lever = np.where(self.prismatic[None, :], 1.0, G) * self.depends
         self.turning = _turning_points(trajectory)
-        self.slack = np.where(self.model.pair_uses_coal, _COAL_SLACK, _CLOSED_FORM_SLACK)
 
     def bound(self, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-interval lower bounds and midpoint clearances, both of shape ``(M, n_pairs)``."""
@@ -228,7 +226,7 @@ class _Bounder:
         pc = self.model.pair_capsules
         delta_pair = np.where(pc[:, 0] >= 0, delta[:, np.maximum(pc[:, 0], 0)], 0.0)
         delta_pair = delta_pair + np.where(pc[:, 1] >= 0, delta[:, np.maximum(pc[:, 1], 0)], 0.0)
-        return clearance - delta_pair - self.slack, clearance
+        return clearance - delta_pair - _SLACK, clearance
 
 
 def _limits_hold(problem: Problem, trajectory: Trajectory, turning: np.ndarray) -> bool:

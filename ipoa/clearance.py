@@ -8,12 +8,18 @@ centre to the rod's axis is below ``sphere radius + capsule radius + margin``.
 
 Two paths compute the same numbers:
 
-- :meth:`ClearanceModel.compute` is batched over any number of configurations with closed
-  forms in numpy (capsule-sphere, capsule-capsule, capsule-floor) and is what the optimiser
-  uses;
+- :meth:`ClearanceModel.compute` is batched over any number of configurations in numpy and
+  is what the optimiser uses: closed forms for capsule-sphere, -capsule, -floor and -box
+  (:func:`compute_segment_box_distances`), and for capsule-cylinder closed forms where they
+  exist plus a safeguarded Newton iteration with a convexity certificate near the rims
+  (:func:`compute_segment_cylinder_distances`, within 1e-13 m of the exact value);
 - :meth:`ClearanceModel.compute_reference` places Coal shapes by Pinocchio forward kinematics
-  and asks Coal, one configuration at a time. It is the exact reference; tests hold the
-  closed forms to it at 1e-9, and boxes and cylinders are computed with Coal in both.
+  and asks Coal, one configuration at a time. It is the reference; tests hold ``compute`` to
+  it at 1e-9 wherever the bodies are apart.
+
+When a capsule overlaps a box or a cylinder the two paths differ in magnitude but not in
+sign: ``compute`` gives minus the depth of the axis' deepest point (plus the radii), Coal its
+EPA penetration depth.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from .arm import Arm
+from .kinematics import find_frame_id
 from .obstacles import Box, Cylinder, Floor, Obstacle, Sphere
 
 __all__ = [
@@ -33,6 +40,8 @@ __all__ = [
     "ClearanceModel",
     "compute_segment_point_distances",
     "compute_segment_segment_distances",
+    "compute_segment_box_distances",
+    "compute_segment_cylinder_distances",
     "capsule_to_coal",
 ]
 
@@ -68,12 +77,18 @@ def compute_segment_point_distances(a: np.ndarray, b: np.ndarray, p: np.ndarray)
         ``t = clamp(((p - a) . (b - a)) / |b - a|^2, 0, 1)``.
     """
     ab = b - a  # (..., C, 3)
-    ap = p - a[..., None, :]  # (..., C, O, 3)
-    ab2 = np.einsum("...k,...k->...", ab, ab)[..., None]  # (..., C, 1)
-    dot = np.einsum("...ok,...k->...o", ap, ab)  # (..., C, O)
-    t = np.clip(np.divide(dot, ab2, out=np.zeros_like(dot), where=ab2 > 0), 0.0, 1.0)
-    diff = ap - t[..., None] * ab[..., None, :]
-    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+    # Coordinate by coordinate on (..., C, O) arrays: no (..., C, O, 3) temporaries.
+    abx, aby, abz = ab[..., 0, None], ab[..., 1, None], ab[..., 2, None]
+    apx = p[:, 0] - a[..., 0, None]
+    apy = p[:, 1] - a[..., 1, None]
+    apz = p[:, 2] - a[..., 2, None]
+    ab2 = abx * abx + aby * aby + abz * abz  # (..., C, 1)
+    dot = apx * abx + apy * aby + apz * abz  # (..., C, O)
+    t = np.clip(np.divide(dot, ab2, out=np.zeros_like(dot), where=np.broadcast_to(ab2 > 0, dot.shape)), 0.0, 1.0)
+    apx -= t * abx
+    apy -= t * aby
+    apz -= t * abz
+    return np.sqrt(apx * apx + apy * apy + apz * apz)
 
 
 def compute_segment_segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.ndarray, q2: np.ndarray) -> np.ndarray:
@@ -115,6 +130,421 @@ def compute_segment_segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.nda
     return np.sqrt(np.einsum("...k,...k->...", diff, diff))
 
 
+def _to_frames(a: np.ndarray, b: np.ndarray, centers: np.ndarray, rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Segment starts and directions in every obstacle's frame.
+
+    Args:
+        a, b: Segment ends, shape ``(..., C, 3)``.
+        centers: Frame origins, shape ``(O, 3)``.
+        rotations: Frame rotations (columns: the frame's axes in the world), ``(O, 3, 3)``.
+
+    Returns:
+        ``(A, D)``, coordinates first, each of shape ``(3, ..., C, O)`` and C-contiguous:
+        ``A = R^T (a - c)``, ``D = R^T (b - a)``.
+    """
+    O = len(centers)
+    # One matmul for all obstacles: column j O + o is axis j of obstacle o.
+    stacked = rotations.transpose(1, 2, 0).reshape(3, 3 * O)
+    shape = a.shape[:-1] + (3, O)
+    offset = np.einsum("ok,okj->jo", centers, rotations).reshape((3,) + (1,) * (a.ndim - 1) + (O,))
+    A = np.moveaxis((a @ stacked).reshape(shape), -2, 0) - offset
+    D = np.ascontiguousarray(np.moveaxis(((b - a) @ stacked).reshape(shape), -2, 0))
+    return A, D
+
+
+def compute_segment_box_distances(a: np.ndarray, b: np.ndarray, centers: np.ndarray, rotations: np.ndarray, half_sizes: np.ndarray) -> np.ndarray:
+    """Signed distances from segments to oriented boxes, exact (closed form).
+
+    Args:
+        a: Segment starts, shape ``(..., C, 3)`` [m].
+        b: Segment ends, same shape.
+        centers: Box centres, shape ``(O, 3)`` [m].
+        rotations: Box orientations as rotation matrices (box frame to world), ``(O, 3, 3)``.
+        half_sizes: Half edge lengths, shape ``(O, 3)`` [m], > 0.
+
+    Returns:
+        Shape ``(..., C, O)`` [m]: the distance between segment and box when they are apart;
+        otherwise ``min_t sd(a + t (b - a))`` <= 0 with ``sd(p) = max_i (|p_i| - h_i)`` the
+        signed distance of a point inside the box (minus the depth of the segment's deepest
+        point).
+
+    Method, in the box frame with ``p(t) = A + t D``: the squared distance
+    ``f(t) = sum_i max(|p_i(t)| - h_i, 0)^2`` is convex and continuously differentiable,
+    and between the (up to six) parameters where a coordinate crosses ``+-h_i`` it is a
+    single quadratic (the coordinates outside their slab, and on which side, do not change
+    within a piece), so ``f'`` is continuous, nondecreasing and linear on every piece.
+    ``f'`` is evaluated at the breakpoints and at 0 and 1: a minimiser lies between the
+    last of them where ``f' < 0`` and the first where ``f' >= 0`` (at 0 or 1 when ``f'``
+    has one sign), a single piece, on which the root of the linear ``f'`` is interpolated
+    exactly. (Most pairs stop earlier: ``f'(0) >= 0`` or ``f'(1) <= 0`` puts the minimiser
+    at an end.) The result is exact up to rounding (a few ulps of the coordinates), and is
+    the distance of an actual point of the segment. When it is (numerically) zero, the depth
+    ``min_t max_i (|p_i(t)| - h_i)`` -- the minimum of a maximum of six linear functions
+    of ``t`` -- is found exactly by evaluating it at 0, 1 and the 15 pairwise crossings,
+    and replaces the distance when it is negative.
+    """
+    A, D = _to_frames(a, b, centers, rotations)
+    return _box_signed_distance_local(A, D, np.asarray(half_sizes, dtype=float).T)
+
+
+_TOUCH = 1e-18
+"""[m^2] Pairs with a squared distance up to this (1 nm, far above rounding) are checked for
+overlap: where the segment passes through the box the minimiser found may be its entry point,
+at a rounding-level distance. Exact either way: the depth replaces the distance only where it
+is negative."""
+
+
+def _box_signed_distance_local(A: np.ndarray, D: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """:func:`compute_segment_box_distances` in the box frames, coordinates first:
+    ``A, D (3, ..., O)``, ``h (3, O)`` (candidates go along a leading axis too: fast
+    reductions)."""
+    shape = A.shape[1:]
+    Ac, Dc = list(A), list(D)
+    hc = [np.broadcast_to(x, shape) for x in h]
+    # f' is nondecreasing: the minimiser is 0 if f'(0) >= 0, 1 if f'(1) <= 0 (most pairs).
+    g0 = _box_slope(Ac, Dc, hc, 0.0)
+    g1 = _box_slope(Ac, Dc, hc, 1.0)
+    t_min = np.where(g0 >= 0.0, 0.0, 1.0)
+    inner = (g0 < 0.0) & (g1 > 0.0)
+    if inner.any():
+        idx = np.nonzero(inner)
+        t_min[idx] = _box_inner_minimiser([x[idx] for x in Ac], [x[idx] for x in Dc], [x[idx] for x in hc], g0[idx], g1[idx])
+    f = np.zeros(shape)
+    for i in range(3):
+        e = np.abs(Ac[i] + t_min * Dc[i])
+        e -= hc[i]
+        np.maximum(e, 0.0, out=e)
+        f += e * e
+    out = np.sqrt(f)
+    touch = f <= _TOUCH
+    if touch.any():
+        idx = np.nonzero(touch)
+        depth = _box_depth(np.stack([x[idx] for x in Ac], -1), np.stack([x[idx] for x in Dc], -1), np.stack([x[idx] for x in hc], -1))
+        out[idx] = np.where(depth < 0.0, depth, out[idx])
+    return out
+
+
+def _box_inner_minimiser(A: list[np.ndarray], D: list[np.ndarray], h: list[np.ndarray], g0: np.ndarray, g1: np.ndarray) -> np.ndarray:
+    """The minimiser of ``f`` when ``f'(0) < 0 < f'(1)``; coordinates of shape ``(M,)``.
+
+    It lies between the last breakpoint where ``f' < 0`` and the first where ``f' >= 0``, a
+    single piece on which ``f'`` is linear: its root there is interpolated.
+    """
+    t = np.empty((6,) + g0.shape)
+    for i in range(3):
+        nonzero = D[i] != 0.0
+        inverse = 1.0 / np.where(nonzero, D[i], 1.0)
+        np.clip(np.where(nonzero, (-h[i] - A[i]) * inverse, 0.0), 0.0, 1.0, out=t[i])
+        np.clip(np.where(nonzero, (h[i] - A[i]) * inverse, 0.0), 0.0, 1.0, out=t[3 + i])
+    g = _box_slope(A, D, h, t)
+    neg = g < 0.0
+    lo = np.where(neg, t, 0.0)
+    k_lo = lo.argmax(axis=0)[None]
+    t_lo = np.take_along_axis(lo, k_lo, axis=0)[0]
+    g_lo = np.where(t_lo > 0.0, np.take_along_axis(g, k_lo, axis=0)[0], g0)  # t_lo = 0: f'(0)
+    hi = np.where(neg, 1.0, t)
+    k_hi = hi.argmin(axis=0)[None]
+    t_hi = np.take_along_axis(hi, k_hi, axis=0)[0]
+    g_hi = np.where(t_hi < 1.0, np.take_along_axis(g, k_hi, axis=0)[0], g1)  # t_hi = 1: f'(1)
+    rise = g_hi - g_lo
+    crossing = (g_lo < 0.0) & (rise > 0.0)
+    t_min = t_lo + np.where(crossing, (t_hi - t_lo) * (-g_lo / np.where(crossing, rise, 1.0)), 0.0)
+    return np.minimum(t_min, t_hi)
+
+
+def _box_slope(A: list[np.ndarray], D: list[np.ndarray], h: list[np.ndarray], t: np.ndarray) -> np.ndarray:
+    """Half the derivative of the squared distance ``f`` at parameters ``t`` (a number, or
+    shape ``(...)`` or ``(K, ...)``): ``sum_i e_i(t) sign(p_i) D_i`` with ``e_i = max(|p_i| - h_i, 0)``;
+    ``A, D, h`` are the three coordinates, each of shape ``(...)``."""
+    g = np.zeros(np.broadcast_shapes(np.shape(t), A[0].shape))
+    for i in range(3):
+        p = A[i] + t * D[i]
+        e = np.abs(p)
+        e -= h[i]
+        np.maximum(e, 0.0, out=e)
+        np.copysign(e, p, out=e)
+        e *= D[i]
+        g += e
+    return g
+
+
+_PAIRS_6 = np.array([(i, j) for i in range(6) for j in range(i + 1, 6)]).T
+
+
+def _box_depth(A: np.ndarray, D: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """``min_{t in [0, 1]} max_i (|A_i + t D_i| - h_i)`` for rows ``A, D, h`` of shape ``(M, 3)``.
+
+    The objective is the maximum of the six lines ``+-(A_i + t D_i) - h_i``; its minimum over
+    [0, 1] is at an end or where two lines cross, all of which are evaluated.
+    """
+    alpha = np.concatenate([A - h, -A - h], axis=-1)  # (M, 6)
+    beta = np.concatenate([D, -D], axis=-1)
+    i, j = _PAIRS_6
+    slope = beta[:, i] - beta[:, j]
+    crossing = np.divide(alpha[:, j] - alpha[:, i], slope, out=np.zeros_like(slope), where=slope != 0.0)
+    t = np.concatenate([np.zeros((len(A), 1)), np.ones((len(A), 1)), np.clip(crossing, 0.0, 1.0)], axis=-1)  # (M, 17)
+    g = (alpha[:, None, :] + t[:, :, None] * beta[:, None, :]).max(axis=-1)
+    return g.min(axis=-1)
+
+
+def compute_segment_cylinder_distances(
+    a: np.ndarray, b: np.ndarray, centers: np.ndarray, rotations: np.ndarray, radii: np.ndarray, half_lengths: np.ndarray
+) -> np.ndarray:
+    """Signed distances from segments to solid finite cylinders (axis = local z).
+
+    Args:
+        a: Segment starts, shape ``(..., C, 3)`` [m].
+        b: Segment ends, same shape.
+        centers: Cylinder centres, shape ``(O, 3)`` [m].
+        rotations: Orientations as rotation matrices (cylinder frame to world), ``(O, 3, 3)``.
+        radii: Radii, shape ``(O,)`` [m].
+        half_lengths: Half lengths along the axis, shape ``(O,)`` [m].
+
+    Returns:
+        Shape ``(..., C, O)`` [m]: ``min_t sd(a + t (b - a))`` with ``sd`` the signed distance
+        of a point to the cylinder (``rho = |(x, y)|``, ``dr = rho - R``, ``dz = |z| - H``:
+        ``sqrt(max(dr, 0)^2 + max(dz, 0)^2)`` outside, ``max(dr, dz)`` inside). It is the
+        segment-cylinder distance when they are apart, else minus the depth of the segment's
+        deepest point.
+
+    Method, in the cylinder frame with ``phi(t) = sd(A + t D)``, which is convex (the signed
+    distance to a convex set is) and 1-Lipschitz in the point:
+
+    1. Segments that meet the cylinder (exact test: clip [0, 1] to the slab ``|z| <= H``,
+       then compare the least ``rho`` there with ``R``): the minimum of
+       ``psi = max(rho - R, |z| - H)``, the signed distance inside and a lower bound outside,
+       in closed form (:func:`_cylinder_depth`).
+    2. Segments apart from it: ``phi`` is then continuously differentiable (so is the
+       distance to a convex set, outside it). Its minimiser is 0 if ``phi'(0) >= 0``, 1 if
+       ``phi'(1) <= 0``, and the parameter where ``rho`` is least if that point is on the
+       lateral side (``rho > R``, ``|z| <= H``), where ``phi = rho - R`` is stationary.
+       Exact up to rounding.
+    3. The rest (the nearest feature is a rim circle, where stationarity is a quartic):
+       safeguarded Newton on ``phi'`` (:func:`_cylinder_newton`). It keeps a bracket
+       ``[lo, hi]`` around a minimiser ``t*`` and stops at the first ``t`` with
+       ``|phi'(t)| (hi - lo) <= 1e-13``: by convexity
+       ``phi(t) - phi(t*) <= |phi'(t)| |t - t*|``, so the value is within 1e-13 m of the
+       minimum. It takes about ten steps; any element still running after 40 goes to
+       bisection on the sign of a subgradient (:func:`_cylinder_bisection`: 46 halvings,
+       value within ``|b - a| * 2**-47`` of the minimum, ``phi`` being
+       ``|b - a|``-Lipschitz in ``t``).
+
+    Every value is that of an actual point of the segment, so none is below the minimum
+    (but for rounding), and none is more than 1e-13 m above it (plus rounding, a few ulps
+    of the coordinates; a sign of ``phi'`` that rounding flips is one whose magnitude is at
+    rounding level, which the convexity bound turns into a rounding-level value error).
+    Hence well within the 1e-9 m the certificate allows a closed form.
+    """
+    A, D = _to_frames(a, b, centers, rotations)
+    return _cylinder_signed_distance_local(A, D, np.asarray(radii, dtype=float), np.asarray(half_lengths, dtype=float))
+
+
+def _cylinder_signed_distance_local(A: np.ndarray, D: np.ndarray, R: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """:func:`compute_segment_cylinder_distances` in the cylinder frames, coordinates first:
+    ``A, D (3, ..., O)``, ``R, H (O,)``."""
+    shape = A.shape[1:]
+    R = np.broadcast_to(R, shape)
+    H = np.broadcast_to(H, shape)
+    ax, ay, az = A
+    dx, dy, dz = D
+    c1 = ax * dx + ay * dy
+    c2 = dx * dx + dy * dy
+    radial = c2 > 0.0
+    t_rho = np.where(radial, -c1 / np.where(radial, c2, 1.0), 0.0)  # where rho is least (unclipped)
+    # Does the segment meet the (closed) cylinder? Clip [0, 1] to the slab |z| <= H, then
+    # look at the smallest rho on what is left.
+    axial = dz != 0.0
+    inverse = 1.0 / np.where(axial, dz, 1.0)
+    t1 = (-H - az) * inverse
+    t2 = (H - az) * inverse
+    lo = np.where(axial, np.maximum(np.minimum(t1, t2), 0.0), np.where(np.abs(az) <= H, 0.0, np.inf))
+    hi = np.where(axial, np.minimum(np.maximum(t1, t2), 1.0), 1.0)
+    t = np.minimum(np.maximum(t_rho, lo), hi)
+    x = ax + t * dx
+    y = ay + t * dy
+    meets = (lo <= hi) & (x * x + y * y <= R * R)
+    # Apart, phi is continuously differentiable: its minimiser is 0 if phi'(0) >= 0, 1 if
+    # phi'(1) <= 0, and t_rho if that is a stationary point on the side (rho > R, |z| <= H).
+    slope0 = _cylinder_outside_slope(ax, ay, az, dx, dy, dz, 0.0, R, H)
+    slope1 = _cylinder_outside_slope(ax, ay, az, dx, dy, dz, 1.0, R, H)
+    at_start = slope0 >= 0.0
+    at_end = slope1 <= 0.0
+    x = ax + t_rho * dx
+    y = ay + t_rho * dy
+    on_side = radial & (t_rho > 0.0) & (t_rho < 1.0) & (x * x + y * y > R * R) & (np.abs(az + t_rho * dz) <= H)
+    t = np.where(at_start, 0.0, np.where(at_end, 1.0, t_rho))
+    out = _cylinder_point_sd(ax, ay, az, dx, dy, dz, t, R, H)
+    # Otherwise apart (mostly near a rim): safeguarded Newton, then bisection for any left.
+    rest = ~(meets | at_start | at_end | on_side)
+    if rest.any():
+        idx = np.nonzero(rest)
+        out[idx] = _cylinder_newton(ax[idx], ay[idx], az[idx], dx[idx], dy[idx], dz[idx], R[idx], H[idx], slope0[idx], slope1[idx])
+    if meets.any():
+        idx = np.nonzero(meets)
+        out[idx] = _cylinder_depth(ax[idx], ay[idx], az[idx], dx[idx], dy[idx], dz[idx], R[idx], H[idx])
+    return out
+
+
+def _cylinder_depth(ax, ay, az, dx, dy, dz, R, H) -> np.ndarray:
+    """``min_t psi(t)`` with ``psi = max(rho - R, |z| - H)``, in closed form.
+
+    ``psi`` is the signed distance inside the cylinder and a lower bound of it outside, so
+    where the segment meets the cylinder its minimum is the (non-positive) minimum of
+    ``phi``. Both terms are convex, so the minimum is at 0 or 1, where ``rho`` is least,
+    where ``z = 0``, or where the two terms are equal: ``rho = +-z + R - H``, the roots of
+    a quadratic (squared; the extra roots are harmless, every candidate being an actual
+    point of the segment). The minimiser is a crossing only when the two slopes have
+    opposite signs there, where the root is well conditioned.
+    """
+    c0 = ax * ax + ay * ay
+    c1 = ax * dx + ay * dy
+    c2 = dx * dx + dy * dy
+    candidates = [np.zeros(ax.shape), np.ones(ax.shape)]
+    candidates.append(np.where(c2 > 0.0, -c1 / np.where(c2 > 0.0, c2, 1.0), 0.0))
+    candidates.append(np.where(dz != 0.0, -az / np.where(dz != 0.0, dz, 1.0), 0.0))
+    for sign in (1.0, -1.0):
+        u = sign * az + R - H
+        v = sign * dz
+        qa = c2 - v * v
+        qb = c1 - u * v  # half the linear coefficient
+        qc = c0 - u * u
+        disc = np.maximum(qb * qb - qa * qc, 0.0)
+        q = -(qb + np.copysign(np.sqrt(disc), qb))
+        candidates.append(np.where(qa != 0.0, q / np.where(qa != 0.0, qa, 1.0), np.where(qb != 0.0, -0.5 * qc / np.where(qb != 0.0, qb, 1.0), 0.0)))
+        candidates.append(np.where(q != 0.0, qc / np.where(q != 0.0, q, 1.0), 0.0))
+    t = np.clip(np.stack(candidates), 0.0, 1.0)  # (8, M)
+    x = ax + t * dx
+    y = ay + t * dy
+    z = az + t * dz
+    return np.maximum(np.sqrt(x * x + y * y) - R, np.abs(z) - H).min(axis=0)
+
+
+_CYLINDER_ITERATIONS = 46
+"""Steps of :func:`_cylinder_bisection`, the capsule-cylinder fallback: the bracket on the
+segment parameter ends ``2**-46 < 1.5e-14`` wide."""
+
+
+_NEWTON_TOLERANCE = 1e-13
+"""[m] Newton stops once convexity proves its value within this of the minimum."""
+_NEWTON_ITERATIONS = 40
+
+
+def _cylinder_newton(ax, ay, az, dx, dy, dz, R, H, slope0, slope1) -> np.ndarray:
+    """``min_t phi(t)`` for segments apart from the cylinder with ``phi'(0) < 0 < phi'(1)``.
+
+    ``phi`` is then continuously differentiable and convex. Each step evaluates ``g = phi'(t)``,
+    moves the bracket ``[lo, hi]`` that holds a minimiser ``t*`` (``t`` becomes ``lo`` if
+    ``g < 0``, else ``hi``), and takes a Newton step on ``phi'`` when it lands inside the
+    bracket and is at most half the previous step, else bisects (``rtsafe``). By convexity
+    ``phi(t) - phi(t*) <= |g| |t - t*| <= |g| (hi - lo)``; an element stops when that bound is below ``_NEWTON_TOLERANCE`` and its value
+    ``phi(t)`` is returned. Elements not done after ``_NEWTON_ITERATIONS`` steps (none seen
+    in practice) go to :func:`_cylinder_bisection`. ``slope0, slope1``: ``phi'(0) phi(0)``
+    and ``phi'(1) phi(1)``; the first probe is the secant root of ``phi'`` on [0, 1].
+    """
+    M = ax.shape[0]
+    best = np.empty(M)
+    active = np.arange(M)
+    lo = np.zeros(M)
+    hi = np.ones(M)
+    g0 = slope0 / _cylinder_point_sd(ax, ay, az, dx, dy, dz, 0.0, R, H)
+    g1 = slope1 / _cylinder_point_sd(ax, ay, az, dx, dy, dz, 1.0, R, H)
+    t = np.clip(g0 / (g0 - g1), 1e-3, 1.0 - 1e-3)
+    step_size = np.full(M, 0.5)  # size of the last step
+    c2 = dx * dx + dy * dy
+    for _ in range(_NEWTON_ITERATIONS):
+        x = ax + t * dx
+        y = ay + t * dy
+        z = az + t * dz
+        rho = np.sqrt(x * x + y * y)
+        er = rho - R
+        ez = np.abs(z) - H
+        rim = er > 0.0
+        cap = ez > 0.0
+        rho_t = np.where(rim, (x * dx + y * dy) / np.where(rim, rho, 1.0), 0.0)  # d(rho)/dt
+        zp = np.where(cap, np.where(z >= 0.0, dz, -dz), 0.0)  # d(max(|z| - H, 0))/dt
+        erp = np.maximum(er, 0.0)
+        ezp = np.maximum(ez, 0.0)
+        phi = np.sqrt(erp * erp + ezp * ezp)
+        apart = phi > 0.0
+        safe_phi = np.where(apart, phi, 1.0)
+        g = np.where(apart, (erp * rho_t + ezp * zp) / safe_phi, 0.0)
+        right = g < 0.0
+        lo = np.where(right, t, lo)
+        hi = np.where(right, hi, t)
+        done = np.abs(g) * (hi - lo) <= _NEWTON_TOLERANCE
+        best[active[done]] = np.where(apart, phi, 0.0)[done]
+        keep = ~done
+        if not keep.any():
+            return best
+        # phi'' = ((phi^2)'' / 2 - phi'^2) / phi, with rho'' = (|D_xy|^2 - rho'^2) / rho.
+        rho_tt = np.where(rim, (c2 - rho_t * rho_t) / np.where(rim, rho, 1.0), 0.0)
+        curvature = (rho_t * rho_t + erp * rho_tt + zp * zp - g * g) / safe_phi
+        newton = curvature > 0.0
+        step = g / np.where(newton, curvature, 1.0)
+        ok = newton & (t - step > lo) & (t - step < hi) & (2.0 * np.abs(step) <= step_size)
+        t = np.where(ok, t - step, 0.5 * (lo + hi))
+        step_size = np.where(ok, np.abs(step), 0.5 * (hi - lo))
+        active, t, lo, hi, step_size = active[keep], t[keep], lo[keep], hi[keep], step_size[keep]
+        ax, ay, az, dx, dy, dz, R, H, c2 = (v[keep] for v in (ax, ay, az, dx, dy, dz, R, H, c2))
+    best[active] = _cylinder_bisection(ax, ay, az, dx, dy, dz, R, H)
+    return best
+
+
+def _cylinder_outside_slope(ax, ay, az, dx, dy, dz, t, R, H) -> np.ndarray:
+    """``phi'(t)`` up to the positive factor ``1 / phi``, for a point outside the cylinder:
+    ``max(dr, 0) rho' + max(dz, 0) |z|'``."""
+    x = ax + t * dx
+    y = ay + t * dy
+    z = az + t * dz
+    rho = np.sqrt(x * x + y * y)
+    er = rho - R
+    ez = np.abs(z) - H
+    outside = er > 0.0
+    radial = np.where(outside, er * (x * dx + y * dy) / np.where(outside, rho, 1.0), 0.0)
+    return radial + np.maximum(ez, 0.0) * np.where(z >= 0.0, dz, -dz)
+
+
+def _cylinder_bisection(ax, ay, az, dx, dy, dz, R, H) -> np.ndarray:
+    """``min_t phi(t)`` by bisection on the sign of a subgradient (any segment, any case)."""
+    lo = np.zeros(ax.shape)
+    hi = np.ones(ax.shape)
+    for _ in range(_CYLINDER_ITERATIONS):
+        t = 0.5 * (lo + hi)
+        x = ax + t * dx
+        y = ay + t * dy
+        z = az + t * dz
+        w = x * dx + y * dy  # rho * d(rho)/dt
+        rho = np.sqrt(x * x + y * y)
+        er = rho - R
+        ez = np.abs(z) - H
+        zp = np.where(z >= 0.0, dz, -dz)  # a subgradient of |z|
+        # A subgradient of phi, up to a positive factor, for each region.
+        slope = np.where(
+            er > 0.0,
+            er * w + np.maximum(ez, 0.0) * zp * rho,  # (er w / rho + max(ez, 0) zp) / sd, times rho sd
+            np.where((ez > 0.0) | (ez > er), zp, w),  # over a cap: |z|; inside: the larger of er, ez
+        )
+        right = slope < 0.0
+        lo = np.where(right, t, lo)
+        hi = np.where(right, hi, t)
+    return np.minimum(_cylinder_point_sd(ax, ay, az, dx, dy, dz, lo, R, H), _cylinder_point_sd(ax, ay, az, dx, dy, dz, hi, R, H))
+
+
+def _cylinder_point_sd(ax, ay, az, dx, dy, dz, t, R, H) -> np.ndarray:
+    """Signed distance of ``A + t D`` to the cylinder of radius ``R`` and half length ``H``."""
+    x = ax + t * dx
+    y = ay + t * dy
+    z = az + t * dz
+    er = np.sqrt(x * x + y * y) - R
+    ez = np.abs(z) - H
+    outside = np.hypot(np.maximum(er, 0.0), np.maximum(ez, 0.0))
+    return np.where((er > 0.0) | (ez > 0.0), outside, np.maximum(er, ez))
+
+
+_REFERENCE_GJK_TOLERANCE = 1e-10
+"""GJK tolerance of :meth:`ClearanceModel.compute_reference` (relative, Coal's default criterion)."""
+
+
 def capsule_to_coal(a: np.ndarray, b: np.ndarray, radius: float) -> tuple[coal.Capsule, coal.Transform3s]:
     """A Coal capsule (axis along its local z) spanning world points ``a`` -> ``b``."""
     from .kinematics import rotation_taking_z_to
@@ -150,11 +580,21 @@ class ClearanceModel:
         self.radii = np.array([c.radius for c in capsules])
         labels = [o.label(i) for i, o in enumerate(self.obstacles)]
         pairs = [ClearancePair(c.name, label, "obstacle") for c in capsules for label in labels]
-        self._sphere_idx = np.array([i for i, o in enumerate(self.obstacles) if isinstance(o, Sphere)], dtype=int)
-        self._coal_idx = np.array([i for i, o in enumerate(self.obstacles) if not isinstance(o, Sphere)], dtype=int)
-        self._sphere_centers = np.array([self.obstacles[i].center for i in self._sphere_idx]).reshape(-1, 3)
-        self._sphere_radii = np.array([self.obstacles[i].radius for i in self._sphere_idx])
-        self._coal_shapes = [(self.obstacles[i].to_coal(), self.obstacles[i].transform) for i in self._coal_idx]
+        self._sphere_idx = _indices(self.obstacles, Sphere)
+        self._box_idx = _indices(self.obstacles, Box)
+        self._cylinder_idx = _indices(self.obstacles, Cylinder)
+        spheres = [self.obstacles[i] for i in self._sphere_idx]
+        boxes = [self.obstacles[i] for i in self._box_idx]
+        cylinders = [self.obstacles[i] for i in self._cylinder_idx]
+        self._sphere_centers = np.array([o.center for o in spheres]).reshape(-1, 3)
+        self._sphere_radii = np.array([o.radius for o in spheres])
+        self._box_centers = np.array([o.center for o in boxes]).reshape(-1, 3)
+        self._box_rotations = np.array([o.rotation for o in boxes]).reshape(-1, 3, 3)
+        self._box_half_sizes = np.array([0.5 * o.size for o in boxes]).reshape(-1, 3)
+        self._cylinder_centers = np.array([o.center for o in cylinders]).reshape(-1, 3)
+        self._cylinder_rotations = np.array([o.rotation for o in cylinders]).reshape(-1, 3, 3)
+        self._cylinder_radii = np.array([o.radius for o in cylinders])
+        self._cylinder_half_lengths = np.array([0.5 * o.length for o in cylinders])
         self._floor_capsules = np.array([], dtype=int)
         if floor is not None:
             moving = _capsules_moved_by_first_joint(arm)
@@ -168,12 +608,6 @@ class ClearanceModel:
         body = [c for c in range(len(capsules)) for _ in self.obstacles] + list(self._floor_capsules) + list(self._self_pairs[:, 0])
         other = [-1] * (self.n_obstacle_pairs + len(self._floor_capsules)) + list(self._self_pairs[:, 1])
         self.pair_capsules = np.array([body, other], dtype=int).T.reshape(-1, 2)
-        # Pairs whose distance comes from Coal's iterative solver rather than a closed form.
-        coal_obstacles = np.zeros(len(self.obstacles), dtype=bool)
-        coal_obstacles[self._coal_idx] = True
-        self.pair_uses_coal = np.concatenate(
-            [np.tile(coal_obstacles, len(capsules)), np.zeros(len(self._floor_capsules) + len(self._self_pairs), dtype=bool)]
-        )
 
     @property
     def n_pairs(self) -> int:
@@ -201,8 +635,15 @@ class ClearanceModel:
             if self._sphere_idx.size:
                 d = compute_segment_point_distances(a, b, self._sphere_centers)
                 obstacle[..., self._sphere_idx] = d - self._sphere_radii - self.radii[:, None] - self.margin
-            if self._coal_idx.size:
-                obstacle[..., self._coal_idx] = self._compute_coal(a, b)
+            rc = self.radii[:, None] + self.margin
+            if self._box_idx.size:
+                d = compute_segment_box_distances(a, b, self._box_centers, self._box_rotations, self._box_half_sizes)
+                obstacle[..., self._box_idx] = d - rc
+            if self._cylinder_idx.size:
+                d = compute_segment_cylinder_distances(
+                    a, b, self._cylinder_centers, self._cylinder_rotations, self._cylinder_radii, self._cylinder_half_lengths
+                )
+                obstacle[..., self._cylinder_idx] = d - rc
             parts.append(obstacle.reshape(batch + (C * O,)))
         if self._floor_capsules.size:
             z = np.minimum(a[..., self._floor_capsules, 2], b[..., self._floor_capsules, 2])
@@ -214,21 +655,6 @@ class ClearanceModel:
         if not parts:
             return np.empty(batch + (0,))
         return np.concatenate(parts, axis=-1)
-
-    def _compute_coal(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Capsule-box and capsule-cylinder clearances by Coal, shape ``(..., C, n_coal)``."""
-        flat_a = a.reshape(-1, a.shape[-2], 3)
-        flat_b = b.reshape(-1, b.shape[-2], 3)
-        out = np.empty(flat_a.shape[:2] + (len(self._coal_shapes),))
-        request = coal.DistanceRequest()
-        result = coal.DistanceResult()
-        for n in range(flat_a.shape[0]):
-            for c in range(flat_a.shape[1]):
-                capsule, pose = capsule_to_coal(flat_a[n, c], flat_b[n, c], self.radii[c] + self.margin)
-                for k, (shape, transform) in enumerate(self._coal_shapes):
-                    result.clear()
-                    out[n, c, k] = coal.distance(capsule, pose, shape, transform, request, result)
-        return out.reshape(a.shape[:-1] + (len(self._coal_shapes),))
 
     def compute_reference(self, q: np.ndarray) -> np.ndarray:
         """Clearances at one configuration, the straightforward way: Pinocchio forward
@@ -246,9 +672,13 @@ class ClearanceModel:
         pin.framesForwardKinematics(model, data, arm.to_pinocchio(q))
         placed = []
         for capsule in arm.capsules:
-            pose = data.oMf[model.getFrameId(capsule.frame)]
+            pose = data.oMf[find_frame_id(model, capsule.frame)]
             placed.append((pose.act(capsule.a), pose.act(capsule.b), capsule.radius))
         request = coal.DistanceRequest()
+        # GJK's default tolerance (1e-6, relative) leaves capsule-cylinder distances up to
+        # ~2.5e-6 m too large; 1e-10 brings them within ~3e-10 m (1e-12 and below make GJK
+        # fail on some cylinders). Polytopes (boxes) are exact either way.
+        request.gjk_tolerance = _REFERENCE_GJK_TOLERANCE
         result = coal.DistanceResult()
 
         def distance(shape1, pose1, shape2, pose2) -> float:
@@ -272,7 +702,12 @@ class ClearanceModel:
         return np.array(out)
 
 
+def _indices(obstacles: Sequence[Obstacle], kind: type) -> np.ndarray:
+    """Positions of the obstacles of one type."""
+    return np.array([i for i, o in enumerate(obstacles) if isinstance(o, kind)], dtype=int)
+
+
 def _capsules_moved_by_first_joint(arm: Arm) -> np.ndarray:
     """Mask of capsules on links that move with the chain (not fixed to the base)."""
     model = arm.model
-    return np.array([model.frames[model.getFrameId(c.frame)].parentJoint > 0 for c in arm.capsules], dtype=bool)
+    return np.array([model.frames[find_frame_id(model, c.frame)].parentJoint > 0 for c in arm.capsules], dtype=bool)

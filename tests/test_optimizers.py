@@ -33,7 +33,8 @@ def test_same_seed_same_bits_and_global_rng_untouched(name):
 
 @pytest.mark.parametrize("name", sorted(OPTIMIZERS))
 def test_finds_a_simple_minimum_inside_the_bounds(name):
-    result = get_optimizer(name)(sphere_shifted, np.zeros(3), np.ones(3), np.full(3, 0.1), 0)
+    tight = {"stall_generations": 20, "function_tolerance": 1e-9}
+    result = get_optimizer(name)(sphere_shifted, np.zeros(3), np.ones(3), np.full(3, 0.1), 0, tight)
     assert result.fun < 1e-4
     np.testing.assert_allclose(result.x, 0.7, atol=1e-2)
 
