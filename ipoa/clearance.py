@@ -608,18 +608,28 @@ class ClearanceModel:
         body = [c for c in range(len(capsules)) for _ in self.obstacles] + list(self._floor_capsules) + list(self._self_pairs[:, 0])
         other = [-1] * (self.n_obstacle_pairs + len(self._floor_capsules)) + list(self._self_pairs[:, 1])
         self.pair_capsules = np.array([body, other], dtype=int).T.reshape(-1, 2)
+        # Every obstacle lies inside a ball around its centre: the cheap lower bounds of
+        # compute(..., exact_below=...) use it.
+        self._centers = np.array([o.center for o in self.obstacles]).reshape(-1, 3)
+        self._bounding = np.array([o.bounding_radius for o in self.obstacles])
 
     @property
     def n_pairs(self) -> int:
         """Number of tracked pairs."""
         return len(self.pairs)
 
-    def compute(self, segments: np.ndarray) -> np.ndarray:
+    def compute(self, segments: np.ndarray, exact_below: float | None = None) -> np.ndarray:
         """Clearances for a batch of capsule placements.
 
         Args:
             segments: Capsule axes in the world, shape ``(..., n_capsules, 2, 3)`` [m], as
                 :meth:`Arm.compute_body_points` gives them.
+            exact_below: If given [m], a pair whose cheap lower bound (distance between
+                bounding balls: segment midpoint, half length plus radius, obstacle centre
+                and bounding radius) is at least this for every configuration of the batch
+                gets that lower bound instead of its exact clearance. Every value below
+                ``exact_below`` stays exact, which is all a penalty that starts below it
+                needs; far obstacles and self-collision pairs then cost almost nothing.
 
         Returns:
             Clearances of shape ``(..., n_pairs)`` [m], in the order of ``self.pairs``.
@@ -629,29 +639,51 @@ class ClearanceModel:
         O = len(self.obstacles)
         a = segments[..., 0, :]
         b = segments[..., 1, :]
+        if exact_below is not None:
+            middle = 0.5 * (a + b)
+            reach = 0.5 * np.sqrt(((b - a) ** 2).sum(axis=-1)) + self.radii  # (..., C)
         parts = []
         if O:
-            obstacle = np.empty(batch + (C, O))
-            if self._sphere_idx.size:
-                d = compute_segment_point_distances(a, b, self._sphere_centers)
-                obstacle[..., self._sphere_idx] = d - self._sphere_radii - self.radii[:, None] - self.margin
+            if exact_below is None:
+                near = np.ones(O, dtype=bool)
+            else:
+                gap = np.sqrt(((middle[..., None, :] - self._centers) ** 2).sum(axis=-1)) - reach[..., None] - self._bounding - self.margin
+                near = (gap < exact_below).reshape(-1, O).any(axis=0)
+            obstacle = np.empty(batch + (C, O)) if near.all() else gap.copy()
             rc = self.radii[:, None] + self.margin
-            if self._box_idx.size:
-                d = compute_segment_box_distances(a, b, self._box_centers, self._box_rotations, self._box_half_sizes)
-                obstacle[..., self._box_idx] = d - rc
-            if self._cylinder_idx.size:
-                d = compute_segment_cylinder_distances(
-                    a, b, self._cylinder_centers, self._cylinder_rotations, self._cylinder_radii, self._cylinder_half_lengths
-                )
-                obstacle[..., self._cylinder_idx] = d - rc
+            for idx, kind in ((self._sphere_idx, "sphere"), (self._box_idx, "box"), (self._cylinder_idx, "cylinder")):
+                keep = near[idx]
+                if not keep.any():
+                    continue
+                cols = idx[keep]
+                if kind == "sphere":
+                    d = compute_segment_point_distances(a, b, self._sphere_centers[keep]) - self._sphere_radii[keep]
+                elif kind == "box":
+                    d = compute_segment_box_distances(a, b, self._box_centers[keep], self._box_rotations[keep], self._box_half_sizes[keep])
+                else:
+                    d = compute_segment_cylinder_distances(
+                        a, b, self._cylinder_centers[keep], self._cylinder_rotations[keep], self._cylinder_radii[keep], self._cylinder_half_lengths[keep]
+                    )
+                obstacle[..., cols] = d - rc
             parts.append(obstacle.reshape(batch + (C * O,)))
         if self._floor_capsules.size:
             z = np.minimum(a[..., self._floor_capsules, 2], b[..., self._floor_capsules, 2])
             parts.append(z - self.floor.height - self.radii[self._floor_capsules] - self.margin)
         if self._self_pairs.size:
             i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
-            d = compute_segment_segment_distances(a[..., i, :], b[..., i, :], a[..., j, :], b[..., j, :])
-            parts.append(d - self.radii[i] - self.radii[j])
+            if exact_below is None:
+                near_pairs = np.ones(len(i), dtype=bool)
+            else:
+                gap = np.sqrt(((middle[..., i, :] - middle[..., j, :]) ** 2).sum(axis=-1)) - reach[..., i] - reach[..., j]
+                near_pairs = (gap < exact_below).reshape(-1, len(i)).any(axis=0)
+            if near_pairs.all():
+                d = compute_segment_segment_distances(a[..., i, :], b[..., i, :], a[..., j, :], b[..., j, :]) - self.radii[i] - self.radii[j]
+            else:
+                d = gap.copy()
+                if near_pairs.any():
+                    ni, nj = i[near_pairs], j[near_pairs]
+                    d[..., near_pairs] = compute_segment_segment_distances(a[..., ni, :], b[..., ni, :], a[..., nj, :], b[..., nj, :]) - self.radii[ni] - self.radii[nj]
+            parts.append(d)
         if not parts:
             return np.empty(batch + (0,))
         return np.concatenate(parts, axis=-1)

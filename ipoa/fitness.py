@@ -63,6 +63,8 @@ class FitnessTerms:
         penalty: Collision penalty.
         min_clearance: Smallest clearance over all pairs, at the samples and (unless
             ``between_samples`` is off) between them (``e_k``) [m]; +inf without pairs.
+            Exact whenever it is small enough to be penalised; above that, pairs far from
+            everything may report a lower bound (see ``ClearanceModel.compute``).
     """
 
     total: np.ndarray
@@ -179,16 +181,29 @@ class Fitness:
         q = self.sample_configurations(intermediate_points)
         B = q.shape[0]
         segments, tip = p.arm.compute_body_points(q[:, 1:, :])
-        clearance = p.clearance_model.compute(segments)
-        P = clearance.shape[-1]
         segments = np.concatenate([np.broadcast_to(self._start_segments, (B, 1) + segments.shape[2:]), segments], axis=1)
+        # Pairs farther than any penalty can reach need no exact distance: the margin plus
+        # the largest step two capsules can make between samples (see _terms).
+        step = self._steps(segments) if self.between_samples else None
+        exact_below = self.safety_margin + (2.0 * float(step[0].max()) if step is not None and step[0].size else 0.0) + 1e-9
+        clearance = p.clearance_model.compute(segments[:, 1:], exact_below=exact_below)
+        P = clearance.shape[-1]
         clearance = np.concatenate([np.broadcast_to(self._start_clearance, (B, 1, P)), clearance], axis=1)
         tip = np.concatenate([np.broadcast_to(self._start_tip, (B, 1, 3)), tip], axis=1)
-        return self._terms(q, tip, segments, clearance)
+        return self._terms(q, tip, segments, clearance, step)
 
-    def _terms(self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray) -> FitnessTerms:
+    def _steps(self, segments: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Largest travel of each capsule's end points between consecutive samples, shape
+        ``(B, K-1, C)`` [m], and their largest change of height (for the floor) or None."""
+        displacement = np.diff(segments, axis=1)  # (B, K-1, C, 2, 3)
+        step = np.sqrt(np.einsum("...k,...k->...", displacement, displacement)).max(axis=-1)
+        rise = np.abs(displacement[..., 2]).max(axis=-1) if self._pair_is_floor.any() else None
+        return step, rise
+
+    def _terms(self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray, steps: tuple | None = None) -> FitnessTerms:
         """Fitness terms from the samples: ``q (B, K, dof)``, ``tip (B, K, 3)``, capsule
-        ``segments (B, K, C, 2, 3)``, ``clearance (B, K, P)``."""
+        ``segments (B, K, C, 2, 3)``, ``clearance (B, K, P)``, and optionally the
+        precomputed :meth:`_steps`."""
         p = self.problem
         d = self.collision_density
         B = q.shape[0]
@@ -199,12 +214,10 @@ class Fitness:
             depth = np.maximum(m - clearance, 0.0).reshape(B, -1).sum(axis=1)
             min_clearance = clearance.reshape(B, -1).min(axis=1)
             if self.between_samples:
-                displacement = np.diff(segments, axis=1)  # (B, K-1, C, 2, 3)
-                step = np.sqrt((displacement**2).sum(axis=-1)).max(axis=-1)  # (B, K-1, C)
+                step, rise = steps if steps is not None else self._steps(segments)
                 pc = self._pair_capsules
                 travel = step[..., np.maximum(pc[:, 0], 0)]
-                if self._pair_is_floor.any():
-                    rise = np.abs(displacement[..., 2]).max(axis=-1)
+                if rise is not None:
                     travel = np.where(self._pair_is_floor, rise[..., np.maximum(pc[:, 0], 0)], travel)
                 travel = travel + np.where(pc[:, 1] >= 0, step[..., np.maximum(pc[:, 1], 0)], 0.0)
                 between = 0.5 * (clearance[:, :-1] + clearance[:, 1:] - travel)

@@ -26,6 +26,7 @@ from .errors import InvalidInputError, UnknownNameError
 __all__ = ["ChainKinematics", "PointSpec", "rotation_taking_z_to", "find_frame_id"]
 
 _ON_AXIS = 1e-12  # [m]: a point this close to a revolute axis is taken to lie on it
+_ZERO = 1e-15  # coefficients of folded placements below this are exact zeros (cos(pi/2))
 
 
 def rotation_taking_z_to(axis: np.ndarray) -> np.ndarray:
@@ -129,8 +130,18 @@ class ChainKinematics:
             local[i] = x
         self._local = local
         self._depth = int(self._point_joint.max()) if len(points) else 0
-        # Points grouped by the joint they ride on, for one product per joint.
-        self._groups = [(j, np.flatnonzero(self._point_joint == j)) for j in np.unique(self._point_joint)]
+        # Distinct points (a capsule end is often another's start, or the tip), and for each
+        # joint the sparse terms of its folded placement and of the points riding on it.
+        keys = [(int(j), tuple(np.round(x, 15))) for j, x in zip(self._point_joint, local)]
+        self._unique = list(dict.fromkeys(keys))
+        self._unique_index = np.array([self._unique.index(k) for k in keys], dtype=int)
+        self._point_terms: list[list[tuple[int, tuple[tuple[float, int], ...]]]] = [[] for _ in range(self._depth + 1)]
+        for slot, (j, x) in enumerate(self._unique):
+            self._point_terms[j].append((slot, tuple((float(x[i]), i) for i in range(3) if abs(x[i]) > _ZERO)))
+        self._joint_terms = [
+            (_terms(self._R_M[k]), tuple((float(self._t_M[k][i]), i) for i in range(3) if abs(self._t_M[k][i]) > _ZERO))
+            for k in range(self._depth)
+        ]
 
     @property
     def depth(self) -> int:
@@ -184,45 +195,62 @@ class ChainKinematics:
         return self._compute(q, with_joints=True)
 
     def _compute(self, q: np.ndarray, with_joints: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Walk the chain with the rotation kept as its three world-frame columns, each an
+        ``(N, 3)`` array. The folded placements are mostly signed permutations (URDF joints
+        sit at right angles), so each column of ``R_parent @ R_M`` is usually one parent
+        column times +-1: the terms with zero coefficients are skipped (precomputed in
+        ``_plan``), which is exact and saves most of the arithmetic."""
         q = np.asarray(q, dtype=float)
         batch_shape = q.shape[:-1]
         q = q.reshape(-1, q.shape[-1])
         N = q.shape[0]
         depth = self._depth
-        out = np.empty((N, self.n_points, 3))
+        out = np.empty((N, len(self._unique), 3))
         origins = np.empty((N, depth, 3)) if with_joints else np.empty((0,))
         axes = np.empty((N, depth, 3)) if with_joints else np.empty((0,))
-        groups = iter(self._groups)
-        group = next(groups, None)
-        if group is not None and group[0] == 0:  # points fixed to the base
-            out[:, group[1]] = self._local[group[1]]
-            group = next(groups, None)
-        R = np.broadcast_to(np.eye(3), (N, 3, 3))
-        p = np.zeros((N, 3))
-        cos = np.cos(q[:, :depth])
-        sin = np.sin(q[:, :depth])
-        for k in range(depth):
-            R_flat = R.reshape(N * 3, 3)
-            p = p + (R_flat @ self._t_M[k]).reshape(N, 3)
-            A = (R_flat @ self._R_M[k]).reshape(N, 3, 3)
+        if depth:
+            cos = np.cos(q[:, :depth])
+            sin = np.sin(q[:, :depth])
+        # World frame of the base: columns of the identity, origin 0 (as constants).
+        columns: list[np.ndarray] = [np.eye(3)[0], np.eye(3)[1], np.eye(3)[2]]
+        p: np.ndarray = np.zeros(3)
+        for k in range(depth + 1):
+            for slot, terms in self._point_terms[k]:
+                out[:, slot] = _combine(p, columns, terms)
+            if k == depth:
+                break
+            rotation_terms, translation_terms = self._joint_terms[k]
+            p = _combine(p, columns, translation_terms)
+            a = [_combine(None, columns, terms) for terms in rotation_terms]
             if with_joints:
                 origins[:, k] = p
-                axes[:, k] = A[:, :, 2]
+                axes[:, k] = a[2]
             if self._prismatic[k]:
-                p = p + A[:, :, 2] * q[:, k : k + 1]
-                R = A
+                p = p + a[2] * q[:, k : k + 1]
+                columns = a
             else:
                 c = cos[:, k : k + 1]
                 s = sin[:, k : k + 1]
-                R = np.empty((N, 3, 3))
-                R[:, :, 0] = A[:, :, 0] * c + A[:, :, 1] * s
-                R[:, :, 1] = A[:, :, 1] * c - A[:, :, 0] * s
-                R[:, :, 2] = A[:, :, 2]
-            if group is not None and group[0] == k + 1:
-                idx = group[1]
-                out[:, idx] = p[:, None, :] + (R.reshape(N * 3, 3) @ self._local[idx].T).reshape(N, 3, len(idx)).transpose(0, 2, 1)
-                group = next(groups, None)
-        points = out.reshape(*batch_shape, self.n_points, 3)
+                columns = [a[0] * c + a[1] * s, a[1] * c - a[0] * s, a[2]]
+        points = out[:, self._unique_index] if len(self._unique) != self.n_points else out
+        points = np.broadcast_to(points, (N, self.n_points, 3)).reshape(*batch_shape, self.n_points, 3)
         if not with_joints:
             return points, origins, axes
         return points, origins.reshape(*batch_shape, depth, 3), axes.reshape(*batch_shape, depth, 3)
+
+
+def _terms(matrix: np.ndarray) -> list[tuple[tuple[float, int], ...]]:
+    """For each column j of a constant 3x3 matrix, the non-zero (coefficient, row) pairs:
+    column j of ``R @ matrix`` is ``sum coefficient * R[:, row]``."""
+    return [tuple((float(matrix[i, j]), i) for i in range(3) if abs(matrix[i, j]) > _ZERO) for j in range(3)]
+
+
+def _combine(origin: np.ndarray | None, columns: list[np.ndarray], terms: tuple[tuple[float, int], ...]) -> np.ndarray:
+    """``origin + sum coefficient * columns[row]`` over ``terms`` (origin may be None)."""
+    result = origin
+    for coefficient, row in terms:
+        term = columns[row] if coefficient == 1.0 else (-columns[row] if coefficient == -1.0 else coefficient * columns[row])
+        result = term if result is None else result + term
+    if result is None:
+        return np.zeros(3) if origin is None else origin
+    return result
