@@ -86,6 +86,9 @@ class Fitness:
             default ``problem.collision_density``.
         between_samples: Also penalise the between-sample estimates ``e_k`` (default);
             False gives the paper's fitness, with clearances at the samples only.
+        reference: Evaluate with :meth:`evaluate_reference` (one sample at a time with
+            Pinocchio and Coal) instead of the batched path: the same numbers, slowly, for
+            benchmarks and checks.
 
     Call it on an array of intermediate points, ``(n, dof)`` for one candidate (returns a
     float) or ``(B, n, dof)`` for a batch (returns ``(B,)``).
@@ -93,7 +96,7 @@ class Fitness:
 
     def __init__(
         self, problem: Problem, n_intermediate: int, samples_per_leg: int | None = None, safety_margin: float = 0.0, collision_density: int | None = None,
-        between_samples: bool = True,
+        between_samples: bool = True, reference: bool = False,
     ) -> None:
         if isinstance(n_intermediate, bool) or not isinstance(n_intermediate, (int, np.integer)) or n_intermediate < 0:
             raise InvalidInputError("intermediate_points", n_intermediate, "must be an integer >= 0")
@@ -111,6 +114,7 @@ class Fitness:
         self.taus = np.linspace(0.0, 1.0, (self.samples_per_leg - 1) * self.collision_density + 1)
         model = problem.clearance_model
         self.between_samples = bool(between_samples)
+        self.reference = bool(reference)
         self._pair_capsules = model.pair_capsules
         self._pair_is_floor = np.array([pair.kind == "floor" for pair in model.pairs], dtype=bool)
         self.collision_offset = problem.collision_offset if problem.collision_offset is not None else self._largest_objective()
@@ -177,6 +181,8 @@ class Fitness:
         Args:
             intermediate_points: Shape ``(B, n, dof)`` or ``(n, dof)`` [rad].
         """
+        if self.reference:
+            return self.evaluate_reference(intermediate_points)
         p = self.problem
         q = self.sample_configurations(intermediate_points)
         B = q.shape[0]

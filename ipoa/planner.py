@@ -66,10 +66,12 @@ def _check_n(value: Any) -> int | str:
     return int(value)
 
 
-def _attempt(problem: Problem, n: int, optimizer: str, options: Any, rng: np.random.Generator, deadline: Deadline, max_refinements: int) -> _Attempt:
+def _attempt(
+    problem: Problem, n: int, optimizer: str, options: Any, rng: np.random.Generator, deadline: Deadline, max_refinements: int, reference: bool
+) -> _Attempt:
     """Optimise ``n`` intermediate points and certify the result, refining if needed."""
     arm = problem.arm
-    base_fitness = Fitness(problem, n)
+    base_fitness = Fitness(problem, n, reference=reference)
     if n == 0:
         trajectory = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), arm.limits, problem.style)
         value = Fitness(problem, 0, between_samples=False)(np.zeros((0, problem.dof)))
@@ -113,7 +115,7 @@ def _attempt(problem: Problem, n: int, optimizer: str, options: Any, rng: np.ran
         # certificate's tolerance plus the shortfall.
         refinements += 1
         margin += max(-certificate.min_clearance_lower_bound, 0.0) + _REFINEMENT_MARGIN
-        fitness = Fitness(problem, n, safety_margin=margin, collision_density=problem.collision_density * 2**refinements)
+        fitness = Fitness(problem, n, safety_margin=margin, collision_density=problem.collision_density * 2**refinements, reference=reference)
         spread = _REFINEMENT_SPREAD
     value = float(Fitness(problem, n, between_samples=False).evaluate(ips).total[0])
     return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements, stop_reason)
@@ -137,6 +139,7 @@ def plan(
     time_limit: float | None = None,
     max_intermediate_points: int = DEFAULT_MAX_INTERMEDIATE_POINTS,
     max_refinements: int = 3,
+    evaluation: str = "batched",
 ) -> Plan:
     """Plan a collision-free, smooth and short motion for ``problem``.
 
@@ -161,6 +164,9 @@ def plan(
         max_intermediate_points: Cap for ``"auto"``.
         max_refinements: Re-optimisation rounds with a raised safety margin when the
             sampled optimum fails certification.
+        evaluation: ``"batched"`` (numpy over whole populations) or ``"reference"`` (one
+            sample at a time with Pinocchio and Coal: the same fitness values, 100-1000x
+            slower; for benchmarks and checks).
 
     Returns:
         A :class:`~ipoa.plan.Plan`; ``success`` is False (with the reason and the best
@@ -174,13 +180,17 @@ def plan(
         raise InvalidInputError("time_limit", time_limit, "must be a positive number of seconds")
     if isinstance(max_intermediate_points, bool) or not isinstance(max_intermediate_points, int) or max_intermediate_points < 1:
         raise InvalidInputError("max_intermediate_points", max_intermediate_points, "must be an integer >= 1")
+    if evaluation not in ("batched", "reference"):
+        from .errors import UnknownNameError
+
+        raise UnknownNameError("evaluation", evaluation, ("batched", "reference"), "evaluation")
     from .optimizers.base import make_rng
 
     rng = make_rng(seed)
     deadline = Deadline(time_limit)
 
     def run(n: int) -> _Attempt:
-        return _attempt(problem, n, optimizer, parsed, rng, deadline, max_refinements)
+        return _attempt(problem, n, optimizer, parsed, rng, deadline, max_refinements, evaluation == "reference")
 
     attempts: list[_Attempt] = []
     if n_spec == "auto":

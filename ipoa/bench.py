@@ -1,0 +1,193 @@
+"""``ipoa bench``: plan times on a fixed, seeded set of scenes, and the speed-up of batched
+evaluation over the straightforward per-sample Pinocchio + Coal loop, measured side by side.
+
+Cases (each a list of seeded scenes, see :func:`benchmark_cases`):
+
+- ``paper-1obs-1ip``: ipoa6, one sphere on the direct move, one intermediate point;
+- ``paper-2obs-2ip``: ipoa6, two spheres on the direct move, two intermediate points;
+- ``paper-off-1ip``: ipoa6, one sphere near but off the direct move, one intermediate point;
+- ``ur5-2obs-auto``: the UR5 from example-robot-data with a floor and two spheres across its
+  direct move, ``intermediate_points="auto"``.
+
+For every case and optimiser: median and p90 plan time, fitness evaluations per second and
+success rate. Then the same fitness evaluated batched and with the reference loop on one
+population (ratio of times per candidate, agreement of the values), and one plan run end to
+end on the reference loop at equal settings (same result expected: the values agree to
+1e-9, so the optimiser takes the same decisions).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .arm import load_arm
+from .errors import IpoaError
+from .fitness import Fitness
+from .obstacles import Floor, Sphere
+from .planner import plan
+from .problem import Problem
+
+__all__ = ["benchmark_cases", "run_benchmark", "Case"]
+
+
+@dataclass(frozen=True)
+class Case:
+    """A benchmark case: a name, scenes, and the number of intermediate points."""
+
+    name: str
+    problems: tuple[Problem, ...]
+    intermediate_points: int | str
+
+
+def _off_path_problem(seed: int) -> Problem:
+    """ipoa6 with a sphere 3-8 cm beside the direct move (which is therefore free)."""
+    from .experiments.ip_count import random_on_path_problem
+
+    base = random_on_path_problem(seed, 1)
+    rng = np.random.default_rng([seed, 77])
+    obstacle = base.obstacles[0]
+    for _ in range(200):
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        moved = Sphere(obstacle.center + direction * rng.uniform(0.1, 0.25), obstacle.radius, obstacle.id)
+        try:
+            problem = Problem(base.arm, base.start, base.goal, [moved], base.rod_radius)
+        except IpoaError:
+            continue
+        direct = Fitness(problem, 0, between_samples=False).evaluate(np.zeros((1, 0, problem.dof)))
+        if 0.03 <= direct.min_clearance[0] <= 0.08:
+            return problem
+    return base
+
+
+def _ur5_problem(seed: int, n_obstacles: int = 2) -> Problem:
+    """The UR5 on a floor with spheres (radius 5-15 cm) across its direct move."""
+    arm = load_arm("ur5")
+    rng = np.random.default_rng([seed, 5])
+    lower, upper = np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi)
+    while True:
+        start, goal = rng.uniform(lower, upper), rng.uniform(lower, upper)
+        if np.any([arm.compute_body_points(q)[1][2] < 0.05 for q in (start, goal)]):
+            continue
+        obstacles = []
+        for k in range(n_obstacles):
+            f = (k + 1) / (n_obstacles + 1)
+            segments, _ = arm.compute_body_points(start + f * (goal - start))
+            a, b = segments[rng.integers(2, len(arm.capsules))]
+            obstacles.append(Sphere(a + rng.uniform(0.2, 0.8) * (b - a), float(rng.uniform(0.05, 0.15)), f"ball{k + 1}"))
+        try:
+            return Problem(arm, start, goal, obstacles, 0.0, floor=Floor(-0.005))
+        except IpoaError:
+            continue
+
+
+def benchmark_cases(scenes_per_case: int = 8) -> list[Case]:
+    """The fixed, seeded benchmark set."""
+    from .experiments.ip_count import random_on_path_problem
+
+    n = scenes_per_case
+    return [
+        Case("paper-1obs-1ip", tuple(random_on_path_problem(i, 1) for i in range(n)), 1),
+        Case("paper-2obs-2ip", tuple(random_on_path_problem(i, 2) for i in range(n)), 2),
+        Case("paper-off-1ip", tuple(_off_path_problem(i) for i in range(n)), 1),
+        Case("ur5-2obs-auto", tuple(_ur5_problem(i) for i in range(n)), "auto"),
+    ]
+
+
+def _time(f: Callable[[], Any], repeat: int) -> float:
+    f()
+    started = time.perf_counter()
+    for _ in range(repeat):
+        f()
+    return (time.perf_counter() - started) / repeat
+
+
+def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo: bool = True) -> dict[str, Any]:
+    """Run the benchmark, print its table and write the numbers to ``out`` (JSON)."""
+    cases = benchmark_cases(4 if quick else 12)
+    seeds = (0,) if quick else (0, 1)
+    results: dict[str, Any] = {
+        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+                    "python": platform.python_version()},
+        "cases": {},
+    }
+    lines = [
+        f"ipoa bench ({'quick' if quick else 'full'}): {results['machine']['processor']}, {os.cpu_count()} cores, one process",
+        "",
+        f"{'case':<16} {'optimiser':<9} {'plans':>5} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'evals/plan':>11} {'evals/s':>9}",
+    ]
+    for case in cases:
+        for optimizer in ("cmaes", "ga"):
+            times, evaluations, successes = [], [], []
+            for problem in case.problems:
+                for seed in seeds:
+                    p = plan(problem, intermediate_points=case.intermediate_points, optimizer=optimizer, seed=seed)
+                    times.append(p.metrics.plan_time_s)
+                    evaluations.append(p.metrics.evaluations)
+                    successes.append(p.success)
+            row = {
+                "plans": len(times), "success_rate": float(np.mean(successes)),
+                "median_s": float(np.median(times)), "p90_s": float(np.percentile(times, 90)),
+                "evaluations_per_plan": float(np.median(evaluations)),
+                "evaluations_per_s": float(np.sum(evaluations) / np.sum(times)),
+            }
+            results["cases"].setdefault(case.name, {})[optimizer] = row
+            lines.append(
+                f"{case.name:<16} {optimizer:<9} {row['plans']:>5} {row['success_rate'] * 100:>7.0f}% {row['median_s'] * 1000:>10.1f} "
+                f"{row['p90_s'] * 1000:>8.1f} {row['evaluations_per_plan']:>11.0f} {row['evaluations_per_s']:>9.0f}"
+            )
+    # Batched against the reference loop, side by side, on one population per arm.
+    lines += ["", f"{'fitness of 40 candidates':<28} {'batched ms':>11} {'reference ms':>13} {'speed-up':>9} {'max |diff|':>11}"]
+    results["speedup"] = {}
+    for label, problem, n in (("ipoa6, 1 obstacle, 1 IP", cases[0].problems[0], 1), ("ur5, 2 obstacles, 1 IP", cases[3].problems[0], 1)):
+        fitness = Fitness(problem, n)
+        rng = np.random.default_rng(0)
+        X = rng.uniform(problem.arm.lower, problem.arm.upper, (40, n, problem.dof))
+        fast = _time(lambda: fitness.evaluate(X), 20)
+        ref_started = time.perf_counter()
+        reference = fitness.evaluate_reference(X)
+        slow = time.perf_counter() - ref_started
+        diff = float(np.max(np.abs(fitness.evaluate(X).total - reference.total)))
+        results["speedup"][label] = {"batched_s": fast, "reference_s": slow, "ratio": slow / fast, "max_abs_difference": diff}
+        lines.append(f"{label:<28} {fast * 1000:>11.2f} {slow * 1000:>13.0f} {slow / fast:>8.0f}x {diff:>11.1e}")
+    # One whole plan on the reference loop at equal settings: same decisions, same result.
+    problem = cases[0].problems[0]
+    batched = plan(problem, intermediate_points=1, optimizer="cmaes", seed=0)
+    results["equal_settings"] = _reference_plan(problem, batched)
+    eq = results["equal_settings"]
+    lines += [
+        "",
+        f"one plan (ipoa6, CMA-ES, 1 IP) on the reference loop: {eq['reference_s']:.1f} s vs {eq['batched_s'] * 1000:.0f} ms batched; "
+        f"fitness {eq['reference_fitness']:.6f} vs {eq['batched_fitness']:.6f} ({eq['relative_difference'] * 100:.4f} %), "
+        f"success {eq['reference_success']} vs {eq['batched_success']}",
+        "",
+        "paper (MATLAB GA, i5-4590 3.3 GHz): ~300 s per plan",
+    ]
+    Path(out).write_text(json.dumps(results, indent=2))
+    lines.append(f"wrote {out}")
+    if echo:
+        print("\n".join(lines))
+    return results
+
+
+def _reference_plan(problem: Problem, batched: Any) -> dict[str, Any]:
+    """Plan with every fitness evaluation done by the reference loop (same optimiser, seed)."""
+    started = time.perf_counter()
+    reference = plan(problem, intermediate_points=1, optimizer="cmaes", seed=0, evaluation="reference")
+    elapsed = time.perf_counter() - started
+    return {
+        "batched_s": batched.metrics.plan_time_s, "reference_s": elapsed,
+        "batched_fitness": batched.metrics.fitness, "reference_fitness": reference.metrics.fitness,
+        "relative_difference": abs(reference.metrics.fitness - batched.metrics.fitness) / abs(batched.metrics.fitness),
+        "batched_success": batched.success, "reference_success": reference.success,
+        "same_intermediate_points": bool(np.allclose(reference.intermediate_points, batched.intermediate_points, atol=1e-9)),
+    }
