@@ -88,7 +88,7 @@ def _attempt(
         return ips
 
     minimize = get_optimizer(optimizer)
-    x = base_ips[:, active].ravel()
+    x = np.concatenate([base_ips[:, active].ravel()[None], _free_starts(problem, n, active, rng)])
     fitness = base_fitness
     histories = []
     evaluations = generations = 0
@@ -102,8 +102,8 @@ def _attempt(
         evaluations += result.evaluations
         generations += result.history.generations
         stop_reason = result.stop_reason
-        x = np.array(result.x)
-        ips = to_ips(x[None])[0]
+        x = np.array(result.x)[None]
+        ips = to_ips(x)[0]
         trajectory = Trajectory.from_waypoints(np.concatenate([problem.start[None], ips, problem.goal[None]]), arm.limits, problem.style)
         certificate = certify(problem, trajectory)
         if certificate.collision_free or refinements >= max_refinements or deadline.expired():
@@ -119,6 +119,34 @@ def _attempt(
         spread = _REFINEMENT_SPREAD
     value = float(Fitness(problem, n, between_samples=False).evaluate(ips).total[0])
     return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements, stop_reason)
+
+
+_FREE_STARTS = 16  # start points made of collision-free configurations (see _free_starts)
+
+
+def _free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Start points for the optimiser whose intermediate points are collision-free
+    configurations, drawn uniformly in the joint limits and ordered along the move.
+
+    A straight-line start (and uniform samples) may all lie in a region where every motion
+    collides; a start made of free configurations gives the search a foothold on the free
+    side. Returns shape ``(k, n * n_active)``, ``k <= 16`` (fewer if few samples are free).
+    """
+    arm = problem.arm
+    pool = rng.uniform(arm.lower, arm.upper, (8 * _FREE_STARTS, arm.dof))
+    pool[:, ~active] = problem.start[~active]
+    clearance = problem.clearance_model.compute(arm.compute_body_points(pool)[0])
+    free = pool[clearance.min(axis=-1) > 0] if clearance.shape[-1] else pool
+    if len(free) < n:
+        return np.empty((0, n * int(active.sum())))
+    direction = problem.goal - problem.start
+    scale = float(direction @ direction) or 1.0
+    starts = []
+    for _ in range(_FREE_STARTS):
+        chosen = free[rng.choice(len(free), n, replace=False)]
+        order = np.argsort((chosen - problem.start) @ direction / scale)
+        starts.append(chosen[order][:, active].ravel())
+    return np.array(starts)
 
 
 def _better(a: _Attempt, b: _Attempt) -> bool:

@@ -89,9 +89,10 @@ class Optimizer(Protocol):
     ) -> OptimizeResult:
         """Minimise ``objective`` in ``[lower, upper]``.
 
+        ``x0`` is one start point ``(n,)`` or several ``(k, n)`` (all of them are tried).
         ``spread`` (a fraction of each variable's range) asks for a local search around
-        ``x0`` instead of a global one: the initial population (GA) or step size (CMA-ES) is
-        that wide. The planner uses it to refine a solution.
+        the first start point instead of a global one: the initial population (GA) or step
+        size (CMA-ES) is that wide. The planner uses it to refine a solution.
         """
 
 
@@ -161,12 +162,17 @@ class StallDetector:
 
 
 def check_bounds(lower: np.ndarray, upper: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Validate and return float copies of the bounds and the start point (clipped)."""
+    """Validate and return float copies of the bounds and the start points (clipped).
+
+    ``x0`` is one start point ``(n,)`` or several ``(k, n)``; it is returned as ``(k, n)``.
+    """
     lower = np.array(lower, dtype=float)
     upper = np.array(upper, dtype=float)
     x0 = np.array(x0, dtype=float)
-    if lower.ndim != 1 or lower.shape != upper.shape or x0.shape != lower.shape:
-        raise InvalidInputError("x0", x0.shape, f"bounds and start point must all have shape {lower.shape}")
+    if x0.ndim == 1:
+        x0 = x0[None]
+    if lower.ndim != 1 or lower.shape != upper.shape or x0.ndim != 2 or x0.shape[1:] != lower.shape or len(x0) == 0:
+        raise InvalidInputError("x0", x0.shape, f"bounds must have shape {lower.shape} and start points ({lower.shape[0]},) or (k, {lower.shape[0]})")
     if not np.all(lower < upper):
         raise InvalidInputError("bounds", (lower, upper), "every lower bound must be below its upper bound")
     return lower, upper, np.clip(x0, lower, upper)

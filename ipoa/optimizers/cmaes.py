@@ -85,7 +85,8 @@ def minimize_cmaes(
         objective: Batch objective, ``(B, n) -> (B,)``.
         lower: Lower bounds, shape ``(n,)``.
         upper: Upper bounds.
-        x0: Initial mean of the search distribution.
+        x0: Start point ``(n,)`` or several ``(k, n)``: the search starts from the best of
+            them and the initial samples.
         seed: Seed or generator; the same seed gives the same result bit for bit.
         options: :class:`CMAESOptions` or a mapping of its fields.
         deadline: Optional wall-clock limit.
@@ -98,7 +99,7 @@ def minimize_cmaes(
     span = upper - lower
     n_samples = opts.initial_samples if spread is None else 0
     sigma0 = opts.sigma0 if spread is None else float(spread)
-    starts = np.concatenate([x0[None], lower + rng.random((n_samples, len(x0))) * span])
+    starts = x0[:1] if spread is not None else np.concatenate([x0, lower + rng.random((n_samples, x0.shape[1])) * span])
     start_values = np.asarray(objective(starts), dtype=float)
     k0 = int(np.argmin(start_values))
     x0, f0 = starts[k0], float(start_values[k0])

@@ -103,7 +103,7 @@ def minimize_ga(
         objective: Batch objective, ``(B, n) -> (B,)``.
         lower: Lower bounds, shape ``(n,)``.
         upper: Upper bounds.
-        x0: A start point, put into the initial population.
+        x0: A start point ``(n,)`` or several ``(k, n)``, put into the initial population.
         seed: Seed or generator; the same seed gives the same result bit for bit.
         options: :class:`GAOptions` or a mapping of its fields.
         deadline: Optional wall-clock limit.
@@ -120,9 +120,9 @@ def minimize_ga(
         population = lower + rng.random((P, n)) * span
         mutation_scale = opts.mutation_scale
     else:
-        population = np.clip(x0 + rng.standard_normal((P, n)) * (spread * span), lower, upper)
+        population = np.clip(x0[0] + rng.standard_normal((P, n)) * (spread * span), lower, upper)
         mutation_scale = min(opts.mutation_scale, spread)
-    population[0] = x0
+    population[: min(len(x0), P)] = x0[:P]
     scores = np.asarray(objective(population), dtype=float)
     evaluations = P
     best_x, best_f = population[int(np.argmin(scores))].copy(), float(scores.min())
