@@ -256,7 +256,32 @@ def certify(
             minimum [m].
         max_intervals: Stop refining (``complete=False``) beyond this many intervals.
         initial_intervals_per_leg: Starting partition; default ``samples_per_leg - 1``.
+
+    Obstacles out of the arm's reach are not tracked by the clearance model; their bound
+    from the reach argument (``ClearanceModel.unreachable``) holds for every configuration,
+    and the certificate reports it when it is the smallest.
     """
+    import dataclasses
+
+    certificate = _certify_tracked(problem, trajectory, tolerance, max_intervals, initial_intervals_per_leg)
+    unreachable = problem.clearance_model.unreachable
+    if unreachable:
+        label, bound = min(unreachable, key=lambda item: item[1])
+        if bound < certificate.min_clearance_lower_bound:
+            certificate = dataclasses.replace(
+                certificate, min_clearance_lower_bound=bound, pair=("any capsule (reach)", label), leg=0, interval=(0.0, trajectory.duration)
+            )
+    return certificate
+
+
+def _certify_tracked(
+    problem: Problem,
+    trajectory: Trajectory,
+    tolerance: float = DEFAULT_TOLERANCE,
+    max_intervals: int = DEFAULT_MAX_INTERVALS,
+    initial_intervals_per_leg: int | None = None,
+) -> Certificate:
+    """:func:`certify` for the pairs the clearance model tracks."""
     bounder = _Bounder(problem, trajectory)
     pairs = problem.clearance_model.pairs
     within_joint = _limits_hold(problem, trajectory, bounder.turning)

@@ -566,19 +566,33 @@ class ClearanceModel:
         floor: A floor to keep clear of, or None. Capsules on links that the first joint
             does not move (the base) are not checked against it.
 
-    The pairs, in order (``self.pairs``): every capsule with every obstacle
-    (capsule-major), then every moving capsule with the floor, then the arm's
-    self-collision pairs.
+    The pairs, in order (``self.pairs``): every capsule with every obstacle within the arm's
+    reach (capsule-major), then every moving capsule with the floor, then the arm's
+    self-collision pairs. Obstacles the arm cannot reach in any configuration (farther from
+    its base than the chain is long, see :func:`compute_reach`) are not tracked: they are in
+    ``self.unreachable`` with the clearance bound that proves it, so a scene with hundreds
+    of distant obstacles costs little more than one without them.
     """
 
     def __init__(self, arm: Arm, obstacles: Sequence[Obstacle], margin: float = 0.0, floor: Floor | None = None) -> None:
         self.arm = arm
-        self.obstacles = tuple(obstacles)
         self.margin = float(margin)
         self.floor = floor
         capsules = arm.capsules
         self.radii = np.array([c.radius for c in capsules])
-        labels = [o.label(i) for i, o in enumerate(self.obstacles)]
+        all_obstacles = tuple(obstacles)
+        reach = compute_reach(arm)
+        tracked, labels, unreachable = [], [], []
+        for i, obstacle in enumerate(all_obstacles):
+            bound = float(np.linalg.norm(obstacle.center)) - obstacle.bounding_radius - reach - self.margin
+            if bound > 0:
+                unreachable.append((obstacle.label(i), bound))
+            else:
+                tracked.append(obstacle)
+                labels.append(obstacle.label(i))
+        self.obstacles = tuple(tracked)
+        self.unreachable: tuple[tuple[str, float], ...] = tuple(unreachable)
+        """Obstacles out of reach: (label, proven lower bound on their clearance [m])."""
         pairs = [ClearancePair(c.name, label, "obstacle") for c in capsules for label in labels]
         self._sphere_idx = _indices(self.obstacles, Sphere)
         self._box_idx = _indices(self.obstacles, Box)
@@ -624,12 +638,15 @@ class ClearanceModel:
         Args:
             segments: Capsule axes in the world, shape ``(..., n_capsules, 2, 3)`` [m], as
                 :meth:`Arm.compute_body_points` gives them.
-            exact_below: If given [m], a pair whose cheap lower bound (distance between
-                bounding balls: segment midpoint, half length plus radius, obstacle centre
-                and bounding radius) is at least this for every configuration of the batch
-                gets that lower bound instead of its exact clearance. Every value below
-                ``exact_below`` stays exact, which is all a penalty that starts below it
-                needs; far obstacles and self-collision pairs then cost almost nothing.
+            exact_below: If given [m], a pair whose cheap lower bound is at least this for
+                every configuration of the batch gets that lower bound instead of its exact
+                clearance. The bounds: for an obstacle, first its distance to the box around
+                all capsule axes of the batch, then the distance between bounding balls
+                (segment midpoint with half length plus radius, obstacle centre with its
+                bounding radius); for a self-collision pair, between the two capsules'
+                balls. Every value below ``exact_below`` stays exact, which is all a penalty
+                that starts below it needs; far obstacles and self-collision pairs then
+                cost almost nothing.
 
         Returns:
             Clearances of shape ``(..., n_pairs)`` [m], in the order of ``self.pairs``.
@@ -644,12 +661,23 @@ class ClearanceModel:
             reach = 0.5 * np.sqrt(((b - a) ** 2).sum(axis=-1)) + self.radii  # (..., C)
         parts = []
         if O:
+            obstacle = np.empty(batch + (C, O))
             if exact_below is None:
                 near = np.ones(O, dtype=bool)
             else:
-                gap = np.sqrt(((middle[..., None, :] - self._centers) ** 2).sum(axis=-1)) - reach[..., None] - self._bounding - self.margin
-                near = (gap < exact_below).reshape(-1, O).any(axis=0)
-            obstacle = np.empty(batch + (C, O)) if near.all() else gap.copy()
+                # Level 1, per obstacle: distance to the box around every capsule axis of the
+                # batch (O(n_obstacles) work, so hundreds of far obstacles cost little).
+                flat = segments.reshape(-1, 3)
+                lo, hi = flat.min(axis=0), flat.max(axis=0)
+                outside = np.maximum(lo - self._centers, 0.0) + np.maximum(self._centers - hi, 0.0)
+                coarse = np.sqrt((outside**2).sum(axis=-1)) - self._bounding - self.radii.max(initial=0.0) - self.margin
+                near = coarse < exact_below
+                obstacle[...] = coarse
+                # Level 2, per configuration and capsule, for the obstacles level 1 kept.
+                if near.any():
+                    gap = np.sqrt(((middle[..., None, :] - self._centers[near]) ** 2).sum(axis=-1)) - reach[..., None] - self._bounding[near] - self.margin
+                    obstacle[..., near] = np.maximum(gap, coarse[near])
+                    near[near] = (gap < exact_below).reshape(-1, int(near.sum())).any(axis=0)
             rc = self.radii[:, None] + self.margin
             for idx, kind in ((self._sphere_idx, "sphere"), (self._box_idx, "box"), (self._cylinder_idx, "cylinder")):
                 keep = near[idx]
@@ -737,6 +765,22 @@ class ClearanceModel:
 def _indices(obstacles: Sequence[Obstacle], kind: type) -> np.ndarray:
     """Positions of the obstacles of one type."""
     return np.array([i for i, o in enumerate(obstacles) if isinstance(o, kind)], dtype=int)
+
+
+def compute_reach(arm: Arm) -> float:
+    """An upper bound on the distance from the world origin of any point of any capsule, in
+    any configuration [m]: the fixed distances between consecutive joint origins down to the
+    capsule's joint, plus prismatic travel, plus the point's offset there, plus the radius
+    (triangle inequality)."""
+    kin = arm.kinematics
+    depth = kin.depth
+    links = kin.joint_offsets[:depth] + np.where(kin.prismatic[:depth], np.maximum(np.abs(arm.lower[:depth]), np.abs(arm.upper[:depth])), 0.0)
+    C = len(arm.capsules)
+    reach = 0.0
+    for e in range(2 * C):
+        joint = int(kin.point_joints[e])
+        reach = max(reach, float(links[:joint].sum() + kin.point_offsets[e] + arm.capsules[e % C].radius))
+    return reach
 
 
 def _capsules_moved_by_first_joint(arm: Arm) -> np.ndarray:
