@@ -106,3 +106,58 @@ def test_time_limit_returns_a_result(one_obstacle):
 def test_bad_planner_arguments(one_obstacle, kwargs, field):
     with pytest.raises(ipoa.InvalidInputError, match=field):
         ipoa.plan(one_obstacle, **kwargs)
+
+
+def caged_goal_problem(arm) -> ipoa.Problem:
+    """A goal whose forearm and outer upper arm sit in a sleeve of spheres: clear at the goal
+    (4 mm) but closed, so no motion can reach it."""
+    start = np.array([-1.2, 0.5, -2.3, 0.3, 0.4, 0.0])
+    goal = np.array([1.2, 0.9, -2.5, -0.3, -0.2, 0.5])
+    segments, _ = arm.compute_body_points(goal)
+    rod, r, gap = 0.02, 0.03, 0.004
+    obstacles = []
+    for (a, b), fractions in zip(segments, [np.linspace(0.5, 0.85, 4), np.linspace(0.15, 1.0, 8)]):
+        axis = (b - a) / np.linalg.norm(b - a)
+        u = np.cross(axis, [0.0, 0.0, 1.0])
+        u /= np.linalg.norm(u)
+        v = np.cross(axis, u)
+        for f in fractions:
+            for angle in np.linspace(0, 2 * np.pi, 7)[:-1]:
+                centre = a + f * (b - a) + (r + rod + gap) * (np.cos(angle) * u + np.sin(angle) * v)
+                obstacles.append(ipoa.Sphere(centre, r))
+    return ipoa.Problem(arm, start, goal, obstacles, rod)
+
+
+@pytest.mark.parametrize("optimizer", ["cmaes", "ga"])
+def test_unsolvable_problem_is_a_result_not_an_endless_search(arm, optimizer):
+    problem = caged_goal_problem(arm)
+    plan = ipoa.plan(problem, optimizer=optimizer, seed=0, time_limit=3.0)
+    assert not plan.success
+    assert plan.message.startswith("no collision-free plan found") and "collides" in plan.message
+    assert plan.metrics.plan_time_s < 6.0
+    assert plan.metrics.min_clearance < 0 and not plan.certificate.collision_free
+    result = plan.to_result()
+    assert result["success"] is False and len(result["trajectory"]["q"]) > 2
+
+
+def test_hundreds_of_distant_obstacles_are_culled(one_obstacle):
+    rng = np.random.default_rng(4)
+    far = []
+    while len(far) < 400:
+        centre = rng.uniform(-3, 3, 3)
+        if np.linalg.norm(centre) > 1.1:
+            far.append(ipoa.Sphere(centre, 0.1))
+    problem = ipoa.Problem(one_obstacle.arm, one_obstacle.start, one_obstacle.goal, list(one_obstacle.obstacles) + far, one_obstacle.rod_radius)
+    model = problem.clearance_model
+    assert len(model.obstacles) == 1 and len(model.unreachable) == 400
+    assert all(bound > 0 for _, bound in model.unreachable)
+    # The reach bound is sound: no capsule point ever gets that far.
+    from ipoa.clearance import compute_reach
+
+    q = rng.uniform(problem.arm.lower, problem.arm.upper, (2000, problem.dof))
+    segments, _ = problem.arm.compute_body_points(q)
+    assert np.linalg.norm(segments, axis=-1).max() <= compute_reach(problem.arm)
+    plan = ipoa.plan(problem, intermediate_points=1, seed=0)
+    base = ipoa.plan(one_obstacle, intermediate_points=1, seed=0)
+    assert plan.success
+    np.testing.assert_array_equal(plan.intermediate_points, base.intermediate_points)
