@@ -96,6 +96,7 @@ class Arm:
         fixed_joints: Locked joints and the value each is held at.
         source: Where the arm came from (a path or a built-in name).
         notes: Facts a user should know (joints held fixed, defaults that were applied).
+        srdf: The SRDF the self-collision pairs were read from, if any.
     """
 
     name: str
@@ -112,6 +113,7 @@ class Arm:
     fixed_joints: tuple[tuple[str, float], ...] = ()
     source: str = ""
     notes: tuple[str, ...] = field(default=())
+    srdf: str | None = None
 
     def __post_init__(self) -> None:
         n = len(self.joint_names)
@@ -149,6 +151,7 @@ class Arm:
         capsules: Sequence[Capsule] | None = None,
         limits: KinematicLimits | None = None,
         name: str | None = None,
+        extra_capsules: Sequence[Capsule] = (),
     ) -> "Arm":
         """Load an arm from a URDF file.
 
@@ -156,7 +159,8 @@ class Arm:
             urdf: Path of the URDF.
             srdf: Optional SRDF; its ``disable_collisions`` pairs are not checked for
                 self-collision.
-            package_dirs: Folders that resolve ``package://`` mesh paths.
+            package_dirs: Folders that resolve ``package://`` mesh paths; default: the
+                URDF's parent folders (which finds meshes of a URDF inside its package).
             tip: Frame whose origin is the end-effector point. Default: the last link of
                 the longest serial chain from the root (the chain stops where a link has
                 more than one moving child, as the Panda's hand with its two fingers).
@@ -167,6 +171,8 @@ class Arm:
             limits: Kinematic limits; default: URDF velocity limits, with acceleration and
                 jerk derived by :meth:`KinematicLimits.from_velocity`.
             name: Robot name; default: the URDF's.
+            extra_capsules: Capsules added to the fitted (or given) ones, e.g. a tool;
+                they are checked for self-collision like the links.
 
         Raises:
             RobotLoadError: The URDF or SRDF cannot be read or parsed (the path is named).
@@ -176,7 +182,11 @@ class Arm:
         urdf_path = Path(urdf)
         if not urdf_path.is_file():
             raise RobotLoadError("URDF file not found", str(urdf_path))
-        dirs = [str(Path(d)) for d in (package_dirs or [])]
+        if package_dirs is None:
+            # package://NAME/... resolves against a folder holding NAME: for a URDF inside
+            # its ROS package (or inside example-robot-data), one of its parent folders.
+            package_dirs = list(urdf_path.resolve().parents)[:6]
+        dirs = [str(Path(d)) for d in package_dirs]
         try:
             full_model = pin.buildModelFromUrdf(str(urdf_path))
         except Exception as err:  # Pinocchio raises plain RuntimeError/ValueError
@@ -241,11 +251,16 @@ class Arm:
                 f"{DEFAULT_JERK_RATIO:g}/s x acceleration assumed"
             )
         pairs: tuple[tuple[int, int], ...] = ()
-        if capsules is None:
-            from .capsule_fit import fit_link_capsules, self_collision_pairs
+        fitted = capsules is None
+        if fitted:
+            from .capsule_fit import fit_link_capsules
 
             capsules = fit_link_capsules(model, geometry[1])
-            pairs, pair_notes = self_collision_pairs(model, tuple(capsules), srdf)
+        capsules = tuple(capsules) + tuple(extra_capsules)
+        if fitted or extra_capsules or srdf is not None:
+            from .capsule_fit import self_collision_pairs
+
+            pairs, pair_notes = self_collision_pairs(model, capsules, srdf)
             notes.extend(pair_notes)
         return cls(
             name=name or full_model.name or urdf_path.stem,
@@ -262,6 +277,7 @@ class Arm:
             fixed_joints=tuple(held),
             source=str(urdf_path),
             notes=tuple(notes),
+            srdf=None if srdf is None else str(srdf),
         )
 
     # ----------------------------------------------------------------------------------
@@ -368,6 +384,18 @@ class Arm:
 
         return dataclasses.replace(self, capsules=tuple(capsules), self_collision_pairs=tuple(self_collision_pairs))
 
+    def add_capsules(self, capsules: Sequence[Capsule]) -> "Arm":
+        """A copy of this arm with more capsules (a tool, a gripper, a payload), checked for
+        self-collision against the non-adjacent links like the others (SRDF pairs stay
+        disabled)."""
+        import dataclasses
+
+        from .capsule_fit import self_collision_pairs
+
+        combined = self.capsules + tuple(capsules)
+        pairs, pair_notes = self_collision_pairs(self.model, combined, self.srdf)
+        return dataclasses.replace(self, capsules=combined, self_collision_pairs=pairs, notes=self.notes + tuple(pair_notes))
+
 
 def _find_chain(model: pin.Model, tip: str | None) -> tuple[set[int], str]:
     """The joints from the root to the tip, and the tip frame's name."""
@@ -417,26 +445,35 @@ def load_arm(robot: str | Mapping[str, Any] | Arm, base_dir: str | Path | None =
         return _load_builtin(robot, {})
     if isinstance(robot, Mapping):
         keys = set(robot)
+        base = Path(base_dir) if base_dir is not None else Path.cwd()
+
+        def resolve(value: Any, field: str) -> Path:
+            if not isinstance(value, str) or not value:
+                raise InvalidInputError(f"robot.{field}", value, "must be a file path")
+            path = Path(value)
+            return path if path.is_absolute() else base / path
+
+        def extra() -> tuple[Capsule, ...]:
+            from .capsules import load_capsules
+
+            return load_capsules(resolve(robot["extra_capsules"], "extra_capsules")) if "extra_capsules" in robot else ()
+
         if "name" in robot:
-            unknown = keys - {"name", "fixed", "tip"}
-            if unknown:
-                raise UnknownNameError("robot", sorted(unknown)[0], ["name", "fixed", "tip"], "key")
-            return _load_builtin(robot["name"], robot)
-        if "urdf" in robot:
-            allowed = ["urdf", "package_dirs", "srdf", "tip", "fixed", "capsules", "name"]
+            allowed = ["name", "fixed", "tip", "extra_capsules"]
             unknown = keys - set(allowed)
             if unknown:
                 raise UnknownNameError("robot", sorted(unknown)[0], allowed, "key")
-            base = Path(base_dir) if base_dir is not None else Path.cwd()
+            arm = _load_builtin(robot["name"], robot)
+            added = extra()
+            return arm.add_capsules(added) if added else arm
+        if "urdf" in robot:
+            allowed = ["urdf", "package_dirs", "srdf", "tip", "fixed", "capsules", "extra_capsules", "name"]
+            unknown = keys - set(allowed)
+            if unknown:
+                raise UnknownNameError("robot", sorted(unknown)[0], allowed, "key")
 
-            def resolve(value: Any, field: str) -> Path:
-                if not isinstance(value, str) or not value:
-                    raise InvalidInputError(f"robot.{field}", value, "must be a file path")
-                path = Path(value)
-                return path if path.is_absolute() else base / path
-
-            dirs = robot.get("package_dirs", [])
-            if not isinstance(dirs, list):
+            dirs = robot.get("package_dirs")
+            if dirs is not None and not isinstance(dirs, list):
                 raise InvalidInputError("robot.package_dirs", dirs, "must be a list of folders")
             capsules = None
             if "capsules" in robot:
@@ -447,11 +484,12 @@ def load_arm(robot: str | Mapping[str, Any] | Arm, base_dir: str | Path | None =
             return Arm.from_urdf(
                 resolve(robot["urdf"], "urdf"),
                 srdf=resolve(robot["srdf"], "srdf") if robot.get("srdf") is not None else None,
-                package_dirs=[resolve(d, "package_dirs[]") for d in dirs],
+                package_dirs=None if dirs is None else [resolve(d, "package_dirs[]") for d in dirs],
                 tip=robot.get("tip"),
                 fixed=fixed,
                 capsules=capsules,
                 name=robot.get("name"),
+                extra_capsules=extra(),
             )
         raise InvalidInputError("robot", dict(robot), 'a robot object needs "urdf" (a path) or "name" (a built-in robot)')
     raise UnknownNameError("robot", robot, builtin_robot_names(), "robot")

@@ -1,0 +1,103 @@
+"""Loading arms: built-in names, URDF objects in scenes, tools, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import ipoa
+from ipoa.robots import BUILTIN_ROBOTS, example_robot_data_file
+
+
+@pytest.mark.parametrize("name", sorted(BUILTIN_ROBOTS))
+def test_every_builtin_arm_loads_and_plans_an_unobstructed_move(name):
+    arm = ipoa.load_arm(name)
+    assert arm.dof == len(arm.joint_names) >= 6 and arm.capsules
+    assert np.all(arm.lower < arm.upper)
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        start, goal = rng.uniform(np.maximum(arm.lower, -2), np.minimum(arm.upper, 2), (2, arm.dof))
+        try:
+            problem = ipoa.Problem(arm, start, goal)
+            break
+        except ipoa.CollisionError:
+            continue
+    plan = ipoa.plan(problem, intermediate_points=0, seed=0)
+    assert plan.certificate.within_joint_limits and plan.certificate.within_kinematic_limits
+
+
+def test_panda_chain_stops_before_the_fingers():
+    arm = ipoa.load_arm("panda")
+    assert arm.dof == 7 and arm.tip == "panda_hand_tcp"
+    held = dict(arm.fixed_joints)
+    assert set(held) == {"panda_finger_joint1", "panda_finger_joint2"}
+    assert any("held fixed" in note for note in arm.notes)
+
+
+def test_tip_must_be_a_frame_and_fixed_must_be_a_joint():
+    urdf = example_robot_data_file("ur_description/urdf/ur5_robot.urdf")
+    with pytest.raises(ipoa.UnknownNameError, match=r"tip: unknown frame; known: .*'tool0'"):
+        ipoa.Arm.from_urdf(urdf, tip="flange")
+    with pytest.raises(ipoa.UnknownNameError, match="fixed"):
+        ipoa.Arm.from_urdf(urdf, fixed={"elbow": 0.1})
+    with pytest.raises(ipoa.JointLimitError, match="fixed.elbow_joint"):
+        ipoa.Arm.from_urdf(urdf, fixed={"elbow_joint": 99.0})
+    arm = ipoa.Arm.from_urdf(urdf, fixed={"wrist_3_joint": 0.5})
+    assert arm.dof == 5 and "wrist_3_joint" not in arm.joint_names
+
+
+def test_unreadable_urdf_and_srdf(tmp_path):
+    with pytest.raises(ipoa.RobotLoadError, match="nope.urdf"):
+        ipoa.Arm.from_urdf(tmp_path / "nope.urdf")
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'/><joint")
+    with pytest.raises(ipoa.RobotLoadError, match="bad.urdf"):
+        ipoa.Arm.from_urdf(bad)
+    srdf = tmp_path / "bad.srdf"
+    srdf.write_text("<robot><disable_collisions link1='a'/>")
+    with pytest.raises(ipoa.RobotLoadError, match="bad.srdf"):
+        ipoa.Arm.from_urdf(example_robot_data_file("ur_description/urdf/ur5_robot.urdf"), srdf=srdf)
+
+
+def test_a_tool_capsule_is_added_and_checked_for_self_collision():
+    arm = ipoa.load_arm("ur5")
+    tool = ipoa.Capsule("tool", "tool0", [0, 0, 0], [0, 0, 0.15], 0.03)
+    with_tool = arm.add_capsules([tool])
+    assert with_tool.capsule_names[-1] == "tool"
+    t = len(with_tool.capsules) - 1
+    tool_pairs = [pair for pair in with_tool.self_collision_pairs if t in pair]
+    assert tool_pairs and len(with_tool.self_collision_pairs) > len(arm.self_collision_pairs)
+    names = {with_tool.capsules[i if j == t else j].name for i, j in tool_pairs}
+    assert "upper_arm_link" in names and "wrist_3_link" not in names  # not its own link or neighbours
+
+
+def test_scene_robot_objects(tmp_path):
+    urdf = example_robot_data_file("ur_description/urdf/ur5_robot.urdf")
+    tool = tmp_path / "tool.json"
+    tool.write_text(json.dumps({"capsules": [{"name": "tool", "frame": "tool0", "a": [0, 0, 0], "b": [0, 0, 0.1], "radius": 0.02}]}))
+    base = {"format": 1, "start": [0.0, -1.5, 1.0, -1.0, -1.5, 0.0], "goal": [1.0, -1.2, 1.2, -1.2, -1.5, 0.0]}
+    for robot in (
+        {"urdf": str(urdf), "package_dirs": [str(urdf.parents[4])], "extra_capsules": "tool.json"},
+        {"name": "ur5", "extra_capsules": "tool.json"},
+    ):
+        (tmp_path / "s.json").write_text(json.dumps(dict(base, robot=robot)))
+        scene = ipoa.load_scene(tmp_path / "s.json")
+        assert scene.arm.capsule_names[-1] == "tool"
+    (tmp_path / "s.json").write_text(json.dumps(dict(base, robot={"name": "ur5", "tool": "x"})))
+    with pytest.raises(ipoa.UnknownNameError, match="robot"):
+        ipoa.load_scene(tmp_path / "s.json")
+    (tmp_path / "s.json").write_text(json.dumps(dict(base, robot={"name": "ur5"}, start=base["start"][:5])))
+    with pytest.raises(ipoa.InvalidInputError, match="start: expected 6 joint values"):
+        ipoa.load_scene(tmp_path / "s.json")
+
+
+def test_start_in_self_collision_is_named():
+    arm = ipoa.load_arm("ur5")
+    q = np.array([0.0, -1.5, 2.8, -1.3, 0.0, 0.0])  # elbow folded onto the upper arm
+    clearances = ipoa.Problem(arm, np.array([0.0, -1.5, 1.0, -1.0, -1.5, 0.0]), np.array([0.0, -1.5, 1.0, -1.0, -1.5, 0.0])).clearance_model.compute_reference(q)
+    if clearances.min() >= 0:
+        pytest.skip("this configuration is not self-colliding for the fitted capsules")
+    with pytest.raises(ipoa.CollisionError, match="start: the start configuration is in self-collision"):
+        ipoa.Problem(arm, q, np.array([0.0, -1.5, 1.0, -1.0, -1.5, 0.0]))
