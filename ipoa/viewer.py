@@ -137,7 +137,7 @@ def _draw_obstacles(vis: meshcat.Visualizer, problem: Problem) -> None:
             node.set_transform(_transform(obstacle.center, R))
     if problem.floor is not None:
         vis["obstacles"]["floor"].set_object(
-            mg.Box([4.0, 4.0, 0.002]), mg.MeshLambertMaterial(color=0x95A5A6, opacity=0.35, transparent=True)
+            mg.Box([2.4, 2.4, 0.002]), mg.MeshLambertMaterial(color=0x95A5A6, opacity=0.35, transparent=True)
         )
         vis["obstacles"]["floor"].set_transform(_transform(np.array([0.0, 0.0, problem.floor.height - 0.001])))
 
@@ -234,7 +234,7 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
     # A camera that frames the arm from the front-right, above (position in meshcat's
     # camera coordinates: x, z, -y).
     reach = float(np.max(np.linalg.norm(arm.compute_body_points(qs)[0].reshape(-1, 3), axis=1))) if len(qs) else 1.0
-    vis["/Cameras/default/rotated/<object>"].set_property("position", [1.6 * reach, 1.2 * reach, 1.3 * reach])
+    vis["/Cameras/default/rotated/<object>"].set_property("position", [1.3 * reach, 1.0 * reach, 1.3 * reach])
 
 
 def _lowest_point(geometry: pin.GeometryObject, placement: pin.SE3) -> float:

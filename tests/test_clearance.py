@@ -1,0 +1,70 @@
+"""Closed-form capsule-sphere, capsule-capsule and capsule-floor clearances against Coal."""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pytest
+
+import ipoa
+from ipoa.clearance import ClearanceModel, capsule_to_coal, compute_segment_point_distances, compute_segment_segment_distances
+
+
+def coal_distance(shape1, pose1, shape2, pose2) -> float:
+    return coal.distance(shape1, pose1, shape2, pose2, coal.DistanceRequest(), coal.DistanceResult())
+
+
+def test_capsule_sphere_matches_coal(rng):
+    a, b = rng.normal(size=(2, 3000, 3)) * 0.4
+    centres = rng.normal(size=(3000, 3)) * 0.4
+    capsule_r, sphere_r = rng.uniform(0.0, 0.05, 3000), rng.uniform(0.01, 0.1, 3000)
+    closed = np.array([compute_segment_point_distances(a[i][None], b[i][None], centres[i][None])[0, 0] for i in range(3000)]) - capsule_r - sphere_r
+    reference = np.array([coal_distance(*capsule_to_coal(a[i], b[i], capsule_r[i]), coal.Sphere(sphere_r[i]), coal.Transform3s(np.eye(3), centres[i])) for i in range(3000)])
+    apart = reference > 0
+    assert apart.sum() > 1000 and (~apart).sum() > 20
+    np.testing.assert_allclose(closed[apart], reference[apart], atol=1e-9, rtol=0)
+    assert np.all(closed[~apart] <= 1e-12)
+
+
+def test_capsule_capsule_matches_coal(rng):
+    p1, q1, p2, q2 = rng.normal(size=(4, 3000, 3)) * 0.3
+    q2[:200] = p2[:200]  # point-like segments
+    p1[200:400] = p2[200:400] + 0.1
+    q1[200:400] = q2[200:400] + 0.1  # parallel segments
+    r1, r2 = rng.uniform(0.01, 0.05, (2, 3000))
+    closed = compute_segment_segment_distances(p1, q1, p2, q2) - r1 - r2
+    reference = np.array([coal_distance(*capsule_to_coal(p1[i], q1[i], r1[i]), *capsule_to_coal(p2[i], q2[i], r2[i])) for i in range(3000)])
+    apart = reference > 0
+    np.testing.assert_allclose(closed[apart], reference[apart], atol=1e-9, rtol=0)
+    assert np.all(closed[~apart] <= 1e-12)
+
+
+@pytest.mark.parametrize("name", ["ipoa6", "ur5", "panda"])
+def test_model_matches_its_coal_reference_on_real_arms(name):
+    arm = ipoa.load_arm(name)
+    rng = np.random.default_rng(1)
+    obstacles = [ipoa.Sphere(rng.uniform(-0.6, 0.6, 3), rng.uniform(0.03, 0.1)) for _ in range(4)]
+    model = ClearanceModel(arm, obstacles, margin=0.02, floor=ipoa.Floor(-0.3))
+    q = rng.uniform(np.maximum(arm.lower, -3), np.minimum(arm.upper, 3), (60, arm.dof))
+    fast = model.compute(arm.compute_body_points(q)[0])
+    reference = np.array([model.compute_reference(x) for x in q])
+    apart = reference > 0
+    assert fast.shape == reference.shape == (60, model.n_pairs)
+    np.testing.assert_allclose(fast[apart], reference[apart], atol=1e-9, rtol=0)
+    assert np.all(fast[~apart] <= 1e-9)
+    kinds = {pair.kind for pair in model.pairs}
+    assert kinds >= {"obstacle", "floor"} and (name == "ipoa6" or "self" in kinds)
+
+
+def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):
+    arm = ipoa.load_arm("ur5")
+    obstacles = [ipoa.Sphere(rng.uniform(-0.8, 0.8, 3), 0.05) for _ in range(30)] + [ipoa.Box(rng.uniform(-0.8, 0.8, 3), [0.1, 0.2, 0.05]) for _ in range(5)]
+    model = ClearanceModel(arm, obstacles, margin=0.01)
+    q = rng.uniform(np.maximum(arm.lower, -3), np.minimum(arm.upper, 3), (40, arm.dof))
+    segments = arm.compute_body_points(q)[0]
+    exact = model.compute(segments)
+    culled = model.compute(segments, exact_below=0.05)
+    assert np.all(culled <= exact + 1e-12)
+    below = exact < 0.05
+    np.testing.assert_array_equal(culled[below], exact[below])
+    assert (culled < exact - 1e-6).any()  # something was culled
