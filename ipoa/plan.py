@@ -12,7 +12,7 @@ import numpy as np
 from .certificate import Certificate
 from .optimizers import History
 from .problem import Problem
-from .trajectory import Trajectory
+from .trajectory import KinematicPeaks, Trajectory
 
 __all__ = ["Plan", "PlanMetrics", "RESULT_FORMAT"]
 
@@ -86,6 +86,12 @@ class Plan:
         return self.trajectory.intermediate_points
 
     @property
+    def peaks(self) -> "KinematicPeaks":
+        """Peak |velocity|, |acceleration|, |jerk| per joint over the motion (closed form),
+        with whether they stay within ``problem.arm.limits``."""
+        return self.trajectory.peaks()
+
+    @property
     def min_clearance(self) -> float:
         """Smallest clearance over the motion [m] (see :class:`PlanMetrics`)."""
         return self.metrics.min_clearance
@@ -113,4 +119,20 @@ class Plan:
                 "evaluations": m.evaluations,
             },
             "certificate": self.certificate.to_data(),
+            "kinematics": self._kinematics_data(),
+        }
+
+    def _kinematics_data(self) -> dict[str, Any]:
+        """Optional result entry: the motion's duration and peaks beside the limits."""
+        peaks, limits = self.peaks, self.problem.arm.limits
+        return {
+            "style": self.trajectory.style,
+            "duration_s": self.trajectory.duration,
+            "peak_velocity": peaks.velocity.tolist(),
+            "velocity_limit": limits.velocity.tolist(),
+            "peak_acceleration": peaks.acceleration.tolist(),
+            "acceleration_limit": limits.acceleration.tolist(),
+            "peak_jerk": peaks.jerk.tolist(),
+            "jerk_limit": limits.jerk.tolist(),
+            "within_limits": peaks.within_limits,
         }

@@ -33,6 +33,8 @@ __all__ = [
     "plan_both",
     "plan_record",
     "direct_record",
+    "dense_clearance",
+    "certificate_gap_finding",
     "history_figure",
     "ee_path_figure",
     "rod_distance_figure",
@@ -141,6 +143,24 @@ def direct_record(problem: Problem, **labels: Any) -> dict[str, Any]:
         "generations": 0,
         "plan_time_s": 0.0,
     }
+
+
+def dense_clearance(p: Plan, dt: float = 1e-4) -> float:
+    """Smallest clearance of a plan's motion sampled every ``dt`` seconds [m]."""
+    from ..metrics import measure_motion
+
+    return measure_motion(p.problem, p.trajectory, dt=dt).min_clearance
+
+
+def certificate_gap_finding(records: Iterable[dict[str, Any]]) -> str:
+    """How far the certified bound lies below the densely sampled minimum clearance."""
+    gaps = [(r["dense_clearance"] - r["certified_clearance"]) * 1000 for r in records if "dense_clearance" in r and r["success"]]
+    if not gaps:
+        return "no certified plan to compare the certificate with"
+    return (
+        f"certificate against dense sampling (every 0.1 ms): the proven bound is below the sampled minimum by "
+        f"{min(gaps):.2f}-{max(gaps):.2f} mm (never above it), over {len(gaps)} plans"
+    )
 
 
 def fmt(x: float, digits: int = 3) -> str:

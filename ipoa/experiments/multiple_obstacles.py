@@ -11,6 +11,8 @@ import dataclasses
 from .common import (
     OPTIMIZER_LABELS,
     ExperimentResult,
+    certificate_gap_finding,
+    dense_clearance,
     direct_record,
     ee_path_figure,
     experiment_scene,
@@ -41,11 +43,12 @@ def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
     )
     plans = plan_both(problem, 2, seed)
     result.records.append(direct_record(problem))
-    result.records += [plan_record(p) for p in plans.values()]
+    result.records += [dict(plan_record(p), dense_clearance=dense_clearance(p)) for p in plans.values()]
     result.tables.append(run_table("Direct move against IPOA, two obstacles, two IPs", result.records))
     result.figures["fitness"] = history_figure({"two obstacles, 2 IPs": plans}, "Best and mean fitness per generation (paper Fig. 8)")
     result.figures["paths"] = ee_path_figure(problem, plans, "End-effector paths, two obstacles (paper Fig. 9)")
     result.figures["distances"] = rod_distance_figure(plans["ga"], "Rod-obstacle distances per leg (GA plan, paper Fig. 10)")
+    result.findings.append(certificate_gap_finding(result.records))
     for optimizer, p in plans.items():
         result.previews[optimizer] = p
         distances = rod_distances(p)[0]

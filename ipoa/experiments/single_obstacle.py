@@ -15,6 +15,8 @@ import dataclasses
 from .common import (
     OPTIMIZER_LABELS,
     ExperimentResult,
+    certificate_gap_finding,
+    dense_clearance,
     direct_record,
     ee_path_figure,
     experiment_scene,
@@ -60,7 +62,7 @@ def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
         plans = plan_both(problem, 1, seed)
         panels[case] = plans
         result.records.append(direct_record(problem, case=case))
-        result.records += [plan_record(p, case=case) for p in plans.values()]
+        result.records += [dict(plan_record(p, case=case), dense_clearance=dense_clearance(p)) for p in plans.values()]
         result.figures[f"paths_{expansion * 1000:.0f}mm"] = ee_path_figure(problem, plans, f"End-effector paths, {case}")
         result.figures[f"distances_{expansion * 1000:.0f}mm"] = rod_distance_figure(plans["ga"], f"Rod-obstacle distances (GA plan), {case}")
         for optimizer, p in plans.items():
@@ -69,6 +71,7 @@ def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
             tangent.append((case, optimizer, gap, p))
     result.figures["fitness"] = history_figure(panels, "Best and mean fitness per generation (1 IP)")
     result.tables.append(run_table("Direct move against IPOA, one obstacle", result.records, ("case",)))
+    result.findings.append(certificate_gap_finding(result.records))
     for case, optimizer, gap, p in tangent:
         result.findings.append(
             f"{case}, {OPTIMIZER_LABELS[optimizer]}: {'collision-free, certified' if p.success else 'NOT solved'}; at the paper's "
