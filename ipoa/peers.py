@@ -1,0 +1,777 @@
+"""Peer benchmark: ipoa against OMPL's RRT-Connect, on seeded scenes for the UR5 and the Panda.
+
+``python -m ipoa.peers [--scenes N] [--out FILE]`` runs it and prints a table.
+
+Scenes (:func:`peer_scenes`): start and goal uniform in the joint limits (clipped to
+``[-pi, pi]``), collision-free, a floor at ``z = -0.005`` m, and 1-4 spheres (the count cycles
+1, 2, 3, 4 over the scenes) of radius 5-15 cm, each centred on the axis of a capsule of a moving
+link at a configuration on the direct joint-space line (the ``k``-th of ``n`` spheres at a
+fraction in ``[(k + 0.25) / n, (k + 0.75) / n]`` of the move); a sphere is kept only when it
+also collides with the URDF's collision meshes there, so the direct move collides with the
+capsules and with the real meshes.
+
+The peer (:func:`plan_rrt_connect`) is OMPL's RRT-Connect as an OMPL user would set it up: a
+``RealVectorStateSpace`` with the arm's joint limits, a state validity checker on the REAL
+collision meshes (:class:`MeshChecker`), the motion check at OMPL's longest-valid-segment
+resolution (``check_resolution`` x the space's maximum extent, 1 % by default, as OMPL's own
+default), ``SimpleSetup.simplifySolution()``, and the path reported as joint waypoints joined by
+straight joint-space segments (no time parametrisation).
+
+The validity check (:class:`MeshChecker`), Pinocchio + Coal, a configuration ``q`` is valid
+when none of these pairs collide (Coal ``collide`` through ``pin.computeCollisions`` after
+``pin.updateGeometryPlacements`` with ``arm.to_pinocchio(q)``):
+
+1. every geometry object of the arm's ``collision_model`` (the URDF's collision meshes and
+   primitives of the chain, base included) with every obstacle (``obstacle.to_coal()`` at
+   ``obstacle.transform``), with a security margin of the scene's ``rod_radius``;
+2. every geometry object on a moving joint (``parentJoint > 0``; the base is not checked, as
+   ipoa does not check the base capsule) with the floor, with the same margin. The floor is
+   ``z <= floor.height``; it is checked as a box 100 m x 100 m x 50 m whose top face is at
+   ``floor.height`` (identical for arms within 50 m of the base; Coal's mesh-halfspace test
+   prunes nothing and costs ~50x more, the result is the same);
+3. every geometry object of link ``A`` with every one of link ``B`` for each pair ``(i, j)`` of
+   ``arm.self_collision_pairs`` (the non-adjacent link pairs ipoa checks, less those the SRDF
+   disables and those overlapping at the neutral pose), where a capsule's link is the capsule's
+   name when that is a link (BODY frame) and its frame otherwise, and a geometry object's link
+   is its ``parentFrame`` (the grouping of :func:`ipoa.capsule_fit.fit_link_capsules`).
+
+Joint limits are enforced by the state space. The dense check (:meth:`MeshChecker.check_path`)
+resamples a joint-space polyline so that no joint moves more than ``DENSE_STEP`` (0.002 rad)
+between samples and applies the same check at every sample; for ipoa, the polyline is the
+trajectory sampled every 2 ms (``plan.trajectory.sample(0.002)``, subdivided further where a
+joint moves more than 0.002 rad in 2 ms).
+
+Seeding: OMPL has one process-wide seed, which only takes effect before OMPL's first random
+number is drawn (``ompl.util.RNG.setSeed`` is ignored afterwards, and ignores 0). So each
+RRT-Connect run is made in a forked child process (``isolate=True``, the default where
+``os.fork`` exists) that seeds OMPL with ``seed + 1``: a run depends on the scene and the seed
+alone, whatever ran before it. Its time is measured inside the child (not counting the fork).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import pickle
+import platform
+import sys
+import time
+import warnings
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .arm import Arm, load_arm
+from .clearance import ClearanceModel
+from .errors import IpoaError
+from .kinematics import find_frame_id
+from .obstacles import Floor, Obstacle, Sphere
+from .problem import Problem
+
+__all__ = [
+    "PEER_ROBOTS",
+    "DEFAULT_CHECK_RESOLUTION",
+    "DENSE_STEP",
+    "FLOOR_HEIGHT",
+    "MeshChecker",
+    "RRTResult",
+    "peer_scenes",
+    "plan_rrt_connect",
+    "densify",
+    "ee_path_length",
+    "run_peer_benchmark",
+    "main",
+]
+
+PEER_ROBOTS = ("ur5", "panda")
+"""Robots :func:`peer_scenes` knows."""
+DEFAULT_CHECK_RESOLUTION = 0.01
+"""OMPL's longest valid segment as a fraction of the state space's maximum extent (OMPL's default)."""
+DENSE_STEP = 0.002
+"""Largest joint change between two samples of the dense check [rad]."""
+FLOOR_HEIGHT = -0.005
+"""Floor of the peer scenes [m]."""
+SPHERE_RADII = (0.05, 0.15)
+"""Range of the spheres' radii [m]."""
+MAX_SPHERES = 4
+_FLOOR_HALF_EXTENT = 50.0  # [m] half the side of the box that stands for the floor
+_FLOOR_DEPTH = 50.0  # [m]
+_ROBOT_KEYS = {"ur5": 5, "panda": 7}  # mixed into the scene seeds
+
+
+# --------------------------------------------------------------------------------------
+# the validity check on the real meshes
+# --------------------------------------------------------------------------------------
+
+
+def _geometry_link(model: pin.Model, obj: pin.GeometryObject) -> str:
+    """Name of the link a geometry object belongs to (its ``parentFrame``, as capsule_fit does)."""
+    frame_id = obj.parentFrame
+    if 0 <= frame_id < model.nframes and model.frames[frame_id].parentJoint == obj.parentJoint:
+        return model.frames[frame_id].name
+    for frame in model.frames:
+        if frame.parentJoint == obj.parentJoint and frame.type == pin.FrameType.BODY:
+            return frame.name
+    return model.names[obj.parentJoint]
+
+
+def _capsule_link(arm: Arm, index: int) -> str:
+    """Name of the link a capsule stands for (its name if that is a link, else its frame)."""
+    links = {f.name for f in arm.model.frames if f.type == pin.FrameType.BODY}
+    capsule = arm.capsules[index]
+    return capsule.name if capsule.name in links else capsule.frame
+
+
+@dataclass(frozen=True)
+class PairInfo:
+    """One checked pair of the mesh check: two geometry names and the kind of pair."""
+
+    first: str
+    second: str
+    kind: str  # "obstacle", "floor" or "self"
+
+
+class MeshChecker:
+    """Collision check of an arm's URDF collision geometry for a problem's scene.
+
+    See the module docstring for exactly what is checked. One instance holds a Pinocchio
+    geometry model (the arm's collision model plus the obstacles and the floor, fixed to the
+    world) with the checked pairs, and the data to evaluate it; it is not thread-safe.
+
+    Args:
+        arm: The arm (its ``collision_model`` and ``self_collision_pairs``).
+        obstacles: Obstacles in the world frame.
+        floor: The floor, or None.
+        margin: Security margin [m] for the obstacle and floor pairs (a problem's
+            ``rod_radius``); a pair closer than this counts as a collision.
+
+    Attributes:
+        pairs: What each collision pair of the geometry model stands for.
+        checks: Configurations checked so far.
+    """
+
+    def __init__(self, arm: Arm, obstacles: Sequence[Obstacle] = (), floor: Floor | None = None, margin: float = 0.0) -> None:
+        if arm.collision_model is None or len(arm.collision_model.geometryObjects) == 0:
+            raise IpoaError(f"arm {arm.name!r} has no collision geometry to check")
+        self.arm = arm
+        self.obstacles = tuple(obstacles)
+        self.floor = floor
+        self.margin = float(margin)
+        self.model = arm.model
+        self.data = arm.model.createData()
+        # What the arm's objects are, read before the copy grows (adding objects reallocates
+        # the vector that Python wrappers of its elements point into).
+        arm_objects = [(obj.parentJoint, _geometry_link(arm.model, obj)) for obj in arm.collision_model.geometryObjects]
+        n_arm = len(arm_objects)
+        geometry = arm.collision_model.copy()
+        pairs: list[tuple[int, int, str]] = []
+        for k, obstacle in enumerate(self.obstacles):
+            transform = obstacle.transform
+            placement = pin.SE3(np.array(transform.getRotation()), np.array(transform.getTranslation()))
+            index = geometry.addGeometryObject(pin.GeometryObject(f"obstacle:{obstacle.label(k)}", 0, 0, placement, obstacle.to_coal()))
+            pairs += [(g, index, "obstacle") for g in range(n_arm)]
+        if floor is not None:
+            placement = pin.SE3(np.eye(3), np.array([0.0, 0.0, floor.height - _FLOOR_DEPTH / 2]))
+            box = coal.Box(2 * _FLOOR_HALF_EXTENT, 2 * _FLOOR_HALF_EXTENT, _FLOOR_DEPTH)
+            index = geometry.addGeometryObject(pin.GeometryObject("floor", 0, 0, placement, box))
+            pairs += [(g, index, "floor") for g in range(n_arm) if arm_objects[g][0] > 0]
+        by_link: dict[str, list[int]] = {}
+        for g, (_, link) in enumerate(arm_objects):
+            by_link.setdefault(link, []).append(g)
+        self.self_link_pairs: tuple[tuple[str, str], ...] = tuple((_capsule_link(arm, i), _capsule_link(arm, j)) for i, j in arm.self_collision_pairs)
+        for link_i, link_j in self.self_link_pairs:
+            pairs += [(gi, gj, "self") for gi in by_link.get(link_i, ()) for gj in by_link.get(link_j, ())]
+        for first, second, _ in pairs:
+            geometry.addCollisionPair(pin.CollisionPair(first, second))
+        self.geometry_model = geometry
+        self.geometry_data = geometry.createData()
+        for k, (_, _, kind) in enumerate(pairs):
+            self.geometry_data.collisionRequests[k].security_margin = self.margin if kind != "self" else 0.0
+        names = [obj.name for obj in geometry.geometryObjects]
+        self.pairs: tuple[PairInfo, ...] = tuple(PairInfo(names[a], names[b], kind) for a, b, kind in pairs)
+        self.checks = 0
+        self._direct_q = arm.model.nq == arm.dof
+
+    @classmethod
+    def from_problem(cls, problem: Problem) -> "MeshChecker":
+        """The check for a problem's arm, obstacles, floor and ``rod_radius`` (as margin)."""
+        return cls(problem.arm, problem.obstacles, problem.floor, problem.rod_radius)
+
+    def describe(self) -> dict[str, Any]:
+        """Counts of the checked pairs, by kind, and the self-collision link pairs."""
+        counts = {kind: sum(p.kind == kind for p in self.pairs) for kind in ("obstacle", "floor", "self")}
+        return {"pairs": counts, "self_collision_links": [list(p) for p in self.self_link_pairs], "security_margin_m": self.margin}
+
+    def _pin_q(self, q: np.ndarray) -> np.ndarray:
+        return np.asarray(q, dtype=float) if self._direct_q else self.arm.to_pinocchio(q)
+
+    def collides(self, q: np.ndarray) -> bool:
+        """Whether configuration ``q`` (one value per chain joint) is in collision."""
+        self.checks += 1
+        return bool(pin.computeCollisions(self.model, self.data, self.geometry_model, self.geometry_data, self._pin_q(q), True))
+
+    def is_valid(self, q: np.ndarray) -> bool:
+        """``not collides(q)``."""
+        return not self.collides(q)
+
+    def colliding_pairs(self, q: np.ndarray) -> list[PairInfo]:
+        """Every checked pair in collision at ``q``."""
+        self.checks += 1
+        pin.computeCollisions(self.model, self.data, self.geometry_model, self.geometry_data, self._pin_q(q), False)
+        return [p for p, r in zip(self.pairs, self.geometry_data.collisionResults) if r.isCollision()]
+
+    def check_path(self, waypoints: np.ndarray, step: float = DENSE_STEP) -> dict[str, Any]:
+        """Dense check of the joint-space polyline through ``waypoints``.
+
+        Returns:
+            ``{"collides", "samples", "colliding_samples", "colliding_rad", "first_at",
+            "first_pair"}``: whether any sample collides, the number of samples, how many
+            collide, the joint-space length [rad, max-joint norm] of the colliding stretch
+            (``colliding_samples x`` the sample spacing), where along the path the first
+            collision is (fraction of the samples) and its pairs (``"a|b"`` strings).
+        """
+        samples = densify(waypoints, step)
+        hits = np.fromiter((self.collides(q) for q in samples), dtype=bool, count=len(samples))
+        out: dict[str, Any] = {"collides": bool(hits.any()), "samples": int(len(samples)), "colliding_samples": int(hits.sum())}
+        if hits.any():
+            spacing = np.abs(np.diff(samples, axis=0)).max(axis=1)
+            k = int(np.argmax(hits))
+            out["colliding_rad"] = float(spacing[hits[1:]].sum()) if len(spacing) else 0.0
+            out["first_at"] = k / max(len(samples) - 1, 1)
+            out["first_pair"] = [f"{p.first}|{p.second}" for p in self.colliding_pairs(samples[k])]
+        else:
+            out.update(colliding_rad=0.0, first_at=None, first_pair=[])
+        return out
+
+
+def densify(waypoints: np.ndarray, step: float = DENSE_STEP) -> np.ndarray:
+    """Samples of the joint-space polyline through ``waypoints`` with no joint moving more than
+    ``step`` [rad] between neighbours; every waypoint is a sample. Shape ``(N, dof)``."""
+    waypoints = np.asarray(waypoints, dtype=float)
+    if len(waypoints) < 2:
+        return waypoints.copy()
+    parts = [waypoints[:1]]
+    for a, b in zip(waypoints[:-1], waypoints[1:]):
+        n = max(int(math.ceil(float(np.max(np.abs(b - a))) / step - 1e-9)), 1)
+        s = np.arange(1, n + 1)[:, None] / n
+        parts.append(a + s * (b - a))
+    return np.concatenate(parts)
+
+
+def ee_path_length(arm: Arm, waypoints: np.ndarray, step: float = DENSE_STEP) -> float:
+    """Length [m] of the tip's path along the joint-space polyline through ``waypoints``,
+    measured on :func:`densify` samples."""
+    _, tips = arm.compute_body_points(densify(waypoints, step))
+    return float(np.linalg.norm(np.diff(tips, axis=0), axis=1).sum())
+
+
+# --------------------------------------------------------------------------------------
+# scenes
+# --------------------------------------------------------------------------------------
+
+
+def peer_scenes(robot: str, n_scenes: int, seed: int = 0) -> list[Problem]:
+    """Seeded scenes for ``robot`` (``"ur5"`` or ``"panda"``) whose direct moves collide.
+
+    Scene ``i`` is drawn from ``np.random.default_rng([seed, robot key, i])`` alone, so the
+    first scenes are the same for any ``n_scenes``. See the module docstring.
+
+    Raises:
+        ValueError: Unknown robot or ``n_scenes < 0``.
+    """
+    if robot not in _ROBOT_KEYS:
+        raise ValueError(f"peer scenes exist for {', '.join(PEER_ROBOTS)}, not {robot!r}")
+    if isinstance(n_scenes, bool) or not isinstance(n_scenes, (int, np.integer)) or n_scenes < 0:
+        raise ValueError(f"n_scenes must be an integer >= 0, not {n_scenes!r}")
+    arm = load_arm(robot)
+    return [_scene(arm, np.random.default_rng([seed, _ROBOT_KEYS[robot], i]), i % MAX_SPHERES + 1) for i in range(n_scenes)]
+
+
+def _scene(arm: Arm, rng: np.random.Generator, n_spheres: int) -> Problem:
+    lower, upper = np.maximum(arm.lower, -math.pi), np.minimum(arm.upper, math.pi)
+    floor = Floor(FLOOR_HEIGHT)
+    moving = [i for i, c in enumerate(arm.capsules) if arm.model.frames[find_frame_id(arm.model, c.frame)].parentJoint > 0]
+    free_of_floor = ClearanceModel(arm, [], 0.0, floor)
+    while True:
+        start, goal = rng.uniform(lower, upper), rng.uniform(lower, upper)
+        # The batched clearances screen the candidates (Problem's own check, with Coal, is
+        # ~50x slower); the Problem below is the judge.
+        ends, _ = arm.compute_body_points(np.stack([start, goal]))
+        if free_of_floor.compute(ends).min() < 0:
+            continue
+        spheres: list[Sphere] = []
+        for k in range(n_spheres):
+            for _ in range(20):
+                f = (k + rng.uniform(0.25, 0.75)) / n_spheres
+                q = start + f * (goal - start)
+                segments, _ = arm.compute_body_points(q)
+                a, b = segments[moving[int(rng.integers(len(moving)))]]
+                sphere = Sphere(a + rng.uniform(0.0, 1.0) * (b - a), float(rng.uniform(*SPHERE_RADII)), f"ball{k + 1}")
+                if ClearanceModel(arm, [sphere]).compute(ends).min() < 0:
+                    continue  # the sphere touches the start or the goal
+                if MeshChecker(arm, [sphere]).collides(q):  # across the real meshes too, not only the capsules
+                    spheres.append(sphere)
+                    break
+            else:
+                break
+        if len(spheres) < n_spheres:
+            continue
+        try:
+            return Problem(arm, start, goal, spheres, 0.0, floor=floor)
+        except IpoaError:
+            continue
+
+
+# --------------------------------------------------------------------------------------
+# RRT-Connect
+# --------------------------------------------------------------------------------------
+
+
+@dataclass
+class RRTResult:
+    """One RRT-Connect run.
+
+    Attributes:
+        success: OMPL found an exact solution within the time limit.
+        time_s: Wall time [s]: checker and OMPL set-up, solve and simplification.
+        solve_time_s: Of which OMPL's solve [s].
+        simplify_time_s: Of which ``simplifySolution`` [s].
+        waypoints: The simplified path, joint waypoints, shape ``(n, dof)`` (empty on failure).
+        ee_path_length: Tip path length of the straight joint-space segments [m] (nan on failure).
+        joint_path_length: Sum over segments of the Euclidean joint-space length [rad].
+        dense: :meth:`MeshChecker.check_path` of the path at ``DENSE_STEP`` (empty on failure).
+        validity_checks: State validity checks OMPL made.
+        check_resolution: Longest valid segment as a fraction of the maximum extent.
+        longest_valid_segment: The same [rad, Euclidean in joint space].
+        seed: The seed given; OMPL was seeded with ``seed + 1``.
+        reproducible: Whether OMPL's seed took effect: the run was the first in its process
+            (always, with ``isolate``) to draw OMPL random numbers, as far as this module knows.
+        status: OMPL's planner status, or the error.
+    """
+
+    success: bool
+    time_s: float
+    solve_time_s: float
+    simplify_time_s: float
+    waypoints: np.ndarray
+    ee_path_length: float
+    joint_path_length: float
+    dense: dict[str, Any] = field(default_factory=dict)
+    validity_checks: int = 0
+    check_resolution: float = DEFAULT_CHECK_RESOLUTION
+    longest_valid_segment: float = math.nan
+    seed: int = 0
+    reproducible: bool = False
+    status: str = ""
+
+    def to_data(self, waypoints: bool = False) -> dict[str, Any]:
+        """JSON-ready form (the waypoints only if asked)."""
+        data = asdict(self)
+        data["waypoints"] = self.waypoints.tolist() if waypoints else len(self.waypoints)
+        return data
+
+
+_OMPL_SEEDED_HERE = False  # whether this process has drawn OMPL random numbers
+
+
+def _rrt_connect(problem: Problem, time_limit: float, seed: int, check_resolution: float, simplify: bool) -> RRTResult:
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+
+    global _OMPL_SEEDED_HERE
+    ou.setLogLevel(ou.LOG_ERROR)
+    reproducible = not _OMPL_SEEDED_HERE  # as far as this module knows: nothing else drew OMPL numbers
+    if not _OMPL_SEEDED_HERE:
+        ou.RNG.setSeed(int(seed) + 1)
+        _OMPL_SEEDED_HERE = True
+    started = time.perf_counter()
+    arm = problem.arm
+    dof = arm.dof
+    checker = MeshChecker.from_problem(problem)
+    space = ob.RealVectorStateSpace(dof)
+    bounds = ob.RealVectorBounds(dof)
+    for j in range(dof):
+        bounds.setLow(j, float(arm.lower[j]))
+        bounds.setHigh(j, float(arm.upper[j]))
+    space.setBounds(bounds)
+    setup = og.SimpleSetup(space)
+    collides = checker.collides
+
+    def valid(state: Any) -> bool:
+        return not collides(np.array(state[0:dof]))
+
+    setup.setStateValidityChecker(valid)
+    si = setup.getSpaceInformation()
+    si.setStateValidityCheckingResolution(float(check_resolution))
+    start, goal = si.allocState(), si.allocState()
+    for j in range(dof):
+        start[j] = float(problem.start[j])
+        goal[j] = float(problem.goal[j])
+    setup.setStartAndGoalStates(start, goal)
+    setup.setPlanner(og.RRTConnect(si))
+    setup.setup()
+    longest = float(si.getMaximumExtent() * si.getStateValidityCheckingResolution())
+    solve_started = time.perf_counter()
+    status = setup.solve(float(time_limit))
+    solve_time = time.perf_counter() - solve_started
+    success = bool(setup.haveExactSolutionPath())
+    simplify_time = 0.0
+    waypoints = np.empty((0, dof))
+    if success:
+        if simplify:
+            simplify_started = time.perf_counter()
+            setup.simplifySolution()
+            simplify_time = time.perf_counter() - simplify_started
+        path = setup.getSolutionPath()
+        waypoints = np.array([state[0:dof] for state in path.getStates()], dtype=float)
+    elapsed = time.perf_counter() - started
+    return RRTResult(
+        success=success, time_s=elapsed, solve_time_s=solve_time, simplify_time_s=simplify_time, waypoints=waypoints,
+        ee_path_length=math.nan, joint_path_length=math.nan, validity_checks=checker.checks,
+        check_resolution=float(check_resolution), longest_valid_segment=longest, seed=int(seed), reproducible=reproducible, status=str(status),
+    )
+
+
+def _in_child(fn: Any, *args: Any) -> Any:
+    """``fn(*args)`` in a forked child process; its result comes back pickled."""
+    read_end, write_end = os.pipe()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # Python >= 3.12 warns about fork with threads
+        pid = os.fork()
+    if pid == 0:  # the child: never return into the caller's code
+        try:
+            os.close(read_end)
+            try:
+                payload = pickle.dumps(("ok", fn(*args)))
+            except BaseException as err:  # noqa: BLE001 - report anything to the parent
+                payload = pickle.dumps(("error", f"{type(err).__name__}: {err}"))
+            with os.fdopen(write_end, "wb") as pipe:
+                pipe.write(payload)
+        finally:
+            os._exit(0)  # no interpreter teardown (and no nanobind leak report) in the child
+    os.close(write_end)
+    with os.fdopen(read_end, "rb") as pipe:
+        payload = pipe.read()
+    _, code = os.waitpid(pid, 0)
+    if not payload:
+        return ("error", f"the child process died (wait status {code})")
+    return pickle.loads(payload)
+
+
+def plan_rrt_connect(
+    problem: Problem,
+    time_limit: float = 5.0,
+    seed: int = 0,
+    check_resolution: float = DEFAULT_CHECK_RESOLUTION,
+    simplify: bool = True,
+    isolate: bool | None = None,
+    dense_step: float | None = DENSE_STEP,
+) -> RRTResult:
+    """Plan ``problem`` with OMPL's RRT-Connect on the real collision meshes.
+
+    Args:
+        problem: The scene (its arm needs collision geometry).
+        time_limit: OMPL's solve time [s].
+        seed: Seed; OMPL is seeded with ``seed + 1`` (OMPL ignores 0).
+        check_resolution: OMPL's state validity checking resolution: the longest segment
+            checked as one motion, as a fraction of the state space's maximum extent.
+        simplify: Run ``SimpleSetup.simplifySolution()`` (what OMPL users do).
+        isolate: Run in a forked child so that the seed takes effect (default: where
+            ``os.fork`` exists). Without it only the first run in a process is reproducible.
+        dense_step: Check the returned path densely at this joint step [rad], and measure its
+            tip path length; None skips both (not timed either way).
+
+    Raises:
+        ImportError: ``ompl`` is not installed.
+        IpoaError: The arm has no collision geometry, or OMPL failed (the message says how).
+    """
+    import ompl.base  # noqa: F401 - fail here, in the caller, when OMPL is missing
+
+    if isolate is None:
+        isolate = hasattr(os, "fork")
+    args = (problem, float(time_limit), int(seed), float(check_resolution), bool(simplify))
+    if isolate:
+        kind, value = _in_child(_rrt_connect, *args)
+        if kind != "ok":
+            raise IpoaError(f"RRT-Connect failed: {value}")
+        result: RRTResult = value
+    else:
+        result = _rrt_connect(*args)
+    if result.success:
+        w = result.waypoints
+        result.joint_path_length = float(np.linalg.norm(np.diff(w, axis=0), axis=1).sum())
+        if dense_step is not None:
+            result.ee_path_length = ee_path_length(problem.arm, w, dense_step)
+            result.dense = MeshChecker.from_problem(problem).check_path(w, dense_step)
+    return result
+
+
+# --------------------------------------------------------------------------------------
+# the benchmark
+# --------------------------------------------------------------------------------------
+
+
+def _ipoa_run(problem: Problem, optimizer: str, dense_step: float, time_limit: float | None = None) -> dict[str, Any]:
+    from .planner import plan
+
+    started = time.perf_counter()
+    result = plan(problem, intermediate_points="auto", optimizer=optimizer, seed=0, time_limit=time_limit)
+    elapsed = time.perf_counter() - started
+    out: dict[str, Any] = {
+        "success": bool(result.success), "time_s": elapsed, "plan_time_s": result.metrics.plan_time_s,
+        "intermediate_points": len(result.intermediate_points), "message": result.message,
+        "ee_path_length": math.nan, "dense": {},
+    }
+    if result.success:
+        _, q = result.trajectory.sample(0.002)
+        out["ee_path_length"] = ee_path_length(problem.arm, q, dense_step)
+        out["ee_path_length_ipoa"] = result.metrics.ee_path_length
+        out["joint_path_length"] = float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum())
+        out["dense"] = MeshChecker.from_problem(problem).check_path(q, dense_step)
+    return out
+
+
+def _nan_stat(values: Sequence[float], q: float) -> float | None:
+    values = [v for v in values if v is not None and math.isfinite(v)]
+    return float(np.percentile(values, q)) if values else None
+
+
+def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    times = [r["time_s"] for r in runs]
+    good = [r for r in runs if r["success"]]
+    return {
+        "runs": len(runs),
+        "successes": len(good),
+        "success_rate": len(good) / len(runs) if runs else None,
+        "median_s": _nan_stat(times, 50),
+        "p90_s": _nan_stat(times, 90),
+        "median_success_s": _nan_stat([r["time_s"] for r in good], 50),
+        "median_ee_path_length_m": _nan_stat([r["ee_path_length"] for r in good], 50),
+        "dense_collision_fraction": (sum(bool(r["dense"].get("collides")) for r in good) / len(good)) if good else None,
+        "dense_collisions": sum(bool(r["dense"].get("collides")) for r in good),
+    }
+
+
+PLANNERS = ("rrt_connect", "ipoa_cmaes", "ipoa_ga")
+"""Planner keys of :func:`run_peer_benchmark`'s results."""
+
+
+def run_peer_benchmark(
+    robots: Sequence[str] = PEER_ROBOTS,
+    n_scenes: int = 20,
+    out: str | Path | None = None,
+    echo: bool = True,
+    rrt_seeds: Sequence[int] = (0, 1, 2),
+    optimizers: Sequence[str] = ("cmaes", "ga"),
+    time_limit: float = 5.0,
+    check_resolution: float = DEFAULT_CHECK_RESOLUTION,
+    scene_seed: int = 0,
+    dense_step: float = DENSE_STEP,
+    ipoa_time_limit: float | None = None,
+) -> dict[str, Any]:
+    """Run RRT-Connect and ipoa on :func:`peer_scenes` and summarise.
+
+    Every scene is planned by RRT-Connect once per seed of ``rrt_seeds`` and by ipoa
+    (``ipoa.plan(problem, intermediate_points="auto", optimizer=..., seed=0)``) once per
+    optimiser (``ipoa_time_limit`` passed as its ``time_limit``; default none); every
+    successful path is checked densely against the meshes. One untimed warm-up plan per
+    robot and planner runs first. Runs are one after the other in this process (RRT-Connect
+    in forked children, see :func:`plan_rrt_connect`).
+
+    Returns:
+        ``{"settings": {...}, "machine": {...}, "robots": {robot: {"check": {...},
+        "longest_valid_segment_rad": float, "planners": {planner: summary}, "scenes":
+        [...]}}}`` with planner keys ``"rrt_connect"``, ``"ipoa_cmaes"``, ``"ipoa_ga"`` (those
+        of ``optimizers``), each summary holding ``runs``, ``successes``, ``success_rate``,
+        ``median_s`` and ``p90_s`` (wall time of all runs, failures included),
+        ``median_success_s``, ``median_ee_path_length_m`` (successes),
+        ``dense_collision_fraction`` (share of the successes whose path collides with the meshes
+        at the dense resolution) and ``dense_collisions``; RRT-Connect's also ``scenes_solved``
+        (scenes that at least one seed solved) and ``scene_success_rate``; ipoa's also
+        ``success_among_rrt_solved`` (share of the scenes RRT-Connect solved that ipoa solved),
+        ``success_among_rrt_solved_clean`` (the same over the scenes where some RRT-Connect
+        path is also clean at the dense resolution; RRT-Connect's ``scenes_solved_clean``
+        counts them) and ``solved_not_by_rrt``. ``"targets"`` (when CMA-ES ran) checks the
+        issue's targets: ``cmaes_median_le_50ms``, ``cmaes_success_among_rrt_solved_ge_95pct``
+        and ``every_ipoa_success_mesh_clean``. The per-scene records hold every run. Non-finite
+        numbers are None. If ``out`` is given the same dictionary is written there as JSON.
+    """
+    import ompl.base  # noqa: F401 - fail early when OMPL is missing
+
+    results: dict[str, Any] = {
+        "settings": {
+            "n_scenes": int(n_scenes), "scene_seed": int(scene_seed), "rrt_seeds": [int(s) for s in rrt_seeds],
+            "optimizers": list(optimizers), "rrt_time_limit_s": float(time_limit), "check_resolution": float(check_resolution),
+            "dense_step_rad": float(dense_step), "ipoa_sampling_dt_s": 0.002, "ipoa_time_limit_s": ipoa_time_limit,
+            "validity_check": (
+                "Pinocchio placement + Coal collide of the URDF collision geometry: every geometry object vs every "
+                "obstacle, every geometry object on a moving joint vs the floor, and every geometry object of link A vs "
+                "every one of link B for ipoa's self-collision link pairs; joint limits by the state space"
+            ),
+        },
+        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+                    "python": platform.python_version()},
+        "robots": {},
+    }
+    lines: list[str] = []
+    say = print if echo else (lambda *a, **k: None)
+    for robot in robots:
+        scenes = peer_scenes(robot, n_scenes, scene_seed)
+        record: dict[str, Any] = {"scenes": []}
+        if scenes:
+            # untimed warm-up: imports, cached kinematics, first allocations
+            plan_rrt_connect(scenes[0], time_limit=min(time_limit, 1.0), seed=0, check_resolution=check_resolution, dense_step=None)
+            from .planner import plan
+
+            for optimizer in optimizers:
+                plan(scenes[0], intermediate_points="auto", optimizer=optimizer, seed=0)
+            checker = MeshChecker.from_problem(scenes[0])
+            record["check"] = checker.describe()
+        for i, problem in enumerate(scenes):
+            scene: dict[str, Any] = {
+                "index": i, "spheres": len(problem.obstacles),
+                "start": problem.start.tolist(), "goal": problem.goal.tolist(),
+                "obstacles": [o.to_data() for o in problem.obstacles], "rrt_connect": [],
+            }
+            for seed in rrt_seeds:
+                r = plan_rrt_connect(problem, time_limit=time_limit, seed=seed, check_resolution=check_resolution, dense_step=dense_step)
+                record["longest_valid_segment_rad"] = r.longest_valid_segment
+                scene["rrt_connect"].append(r.to_data())
+            for optimizer in optimizers:
+                scene[f"ipoa_{optimizer}"] = _ipoa_run(problem, optimizer, dense_step, ipoa_time_limit)
+            record["scenes"].append(scene)
+            say(_scene_line(robot, scene, optimizers), flush=True)
+        planners: dict[str, Any] = {}
+        rrt_runs = [r for s in record["scenes"] for r in s["rrt_connect"]]
+        rrt = _summary(rrt_runs)
+        solved = [any(r["success"] for r in s["rrt_connect"]) for s in record["scenes"]]
+        clean = [any(r["success"] and not r["dense"].get("collides") for r in s["rrt_connect"]) for s in record["scenes"]]
+        rrt["scenes_solved"] = int(sum(solved))
+        rrt["scene_success_rate"] = sum(solved) / len(solved) if solved else None
+        rrt["scenes_solved_clean"] = int(sum(clean))
+        planners["rrt_connect"] = rrt
+        for optimizer in optimizers:
+            runs = [s[f"ipoa_{optimizer}"] for s in record["scenes"]]
+            summary = _summary(runs)
+            among = [r["success"] for r, ok in zip(runs, solved) if ok]
+            among_clean = [r["success"] for r, ok in zip(runs, clean) if ok]
+            summary["success_among_rrt_solved"] = sum(among) / len(among) if among else None
+            summary["success_among_rrt_solved_clean"] = sum(among_clean) / len(among_clean) if among_clean else None
+            summary["solved_not_by_rrt"] = int(sum(r["success"] and not ok for r, ok in zip(runs, solved)))
+            planners[f"ipoa_{optimizer}"] = summary
+        record["planners"] = planners
+        if "ipoa_cmaes" in planners and planners["ipoa_cmaes"]["runs"]:
+            cm = planners["ipoa_cmaes"]
+            record["targets"] = {
+                "cmaes_median_le_50ms": cm["median_s"] <= 0.050,
+                "cmaes_success_among_rrt_solved_ge_95pct": cm["success_among_rrt_solved"] is not None and cm["success_among_rrt_solved"] >= 0.95,
+                "every_ipoa_success_mesh_clean": all(planners[f"ipoa_{o}"]["dense_collisions"] == 0 for o in optimizers),
+            }
+        results["robots"][robot] = record
+    results = _plain(results)
+    lines += _table(results)
+    if out is not None:
+        Path(out).write_text(json.dumps(results, indent=2, allow_nan=False))
+        lines.append(f"wrote {out}")
+    say("\n".join(lines))
+    return results
+
+
+def _plain(value: Any) -> Any:
+    """``value`` with numpy scalars and arrays as Python ones and non-finite floats as None."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _plain(value.tolist())
+    if isinstance(value, (np.bool_, bool)):
+        return bool(value)
+    if isinstance(value, (np.integer, int)):
+        return int(value)
+    if isinstance(value, (np.floating, float)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def _scene_line(robot: str, scene: dict[str, Any], optimizers: Sequence[str]) -> str:
+    def rrt(r: dict[str, Any]) -> str:
+        if not r["success"]:
+            return "fail"
+        return f"{r['time_s'] * 1000:.0f}ms{'*' if r['dense'].get('collides') else ''}"
+
+    parts = [f"{robot} scene {scene['index']:>2} ({scene['spheres']} spheres): rrt " + " ".join(rrt(r) for r in scene["rrt_connect"])]
+    for optimizer in optimizers:
+        r = scene[f"ipoa_{optimizer}"]
+        state = f"{r['time_s'] * 1000:.0f}ms{'*' if r['dense'].get('collides') else ''}" if r["success"] else f"fail ({r['time_s'] * 1000:.0f}ms)"
+        parts.append(f"{optimizer} {state}")
+    return "; ".join(parts)
+
+
+def _table(results: dict[str, Any]) -> list[str]:
+    s = results["settings"]
+
+    def fmt(x: float | None, scale: float = 1.0, digits: int = 0, suffix: str = "") -> str:
+        return "-" if x is None else f"{x * scale:.{digits}f}{suffix}"
+
+    lines = [
+        "",
+        f"peer benchmark: {s['n_scenes']} scenes per robot (seed {s['scene_seed']}), RRT-Connect seeds {s['rrt_seeds']} "
+        f"(time limit {s['rrt_time_limit_s']:g} s, resolution {s['check_resolution'] * 100:g} % of the extent), "
+        f"dense mesh check every {s['dense_step_rad']:g} rad; {results['machine']['cpus']} cores, times are wall time of one run",
+        f"{'robot':<6} {'planner':<12} {'runs':>4} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'EE m':>6} {'mesh hit':>9} {'of RRT-solved':>14}",
+    ]
+    for robot, record in results["robots"].items():
+        for name, row in record["planners"].items():
+            among = row.get("success_among_rrt_solved")
+            extra = fmt(among, 100, 0, "%") if name != "rrt_connect" else f"{row['scenes_solved']} scenes"
+            lines.append(
+                f"{robot:<6} {name:<12} {row['runs']:>4} {fmt(row['success_rate'], 100, 0, '%'):>8} {fmt(row['median_s'], 1000, 1):>10} "
+                f"{fmt(row['p90_s'], 1000, 1):>8} {fmt(row['median_ee_path_length_m'], 1, 2):>6} "
+                f"{fmt(row['dense_collision_fraction'], 100, 1, '%'):>9} {extra:>14}"
+            )
+        if "longest_valid_segment_rad" in record:
+            lines.append(f"{robot:<6} OMPL longest valid segment {record['longest_valid_segment_rad']:.4f} rad (Euclidean, joint space)")
+        if "targets" in record:
+            lines.append(f"{robot:<6} targets: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in record["targets"].items()))
+    lines.append("mesh hit: share of the successful paths that collide with the URDF meshes at the dense resolution")
+    return lines
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m ipoa.peers``: run :func:`run_peer_benchmark` from the command line."""
+    parser = argparse.ArgumentParser(prog="python -m ipoa.peers", description="ipoa against OMPL's RRT-Connect on seeded UR5 and Panda scenes.")
+    parser.add_argument("--scenes", type=int, default=20, help="scenes per robot (default 20)")
+    parser.add_argument("--out", default=None, help="write the numbers to this JSON file")
+    parser.add_argument("--robots", nargs="+", default=list(PEER_ROBOTS), choices=PEER_ROBOTS)
+    parser.add_argument("--rrt-seeds", type=int, default=3, help="RRT-Connect runs per scene, seeds 0..N-1 (default 3)")
+    parser.add_argument("--time-limit", type=float, default=5.0, help="RRT-Connect time limit [s] (default 5)")
+    parser.add_argument("--resolution", type=float, default=DEFAULT_CHECK_RESOLUTION, help="OMPL validity checking resolution (default 0.01)")
+    parser.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
+    parser.add_argument("--ipoa-time-limit", type=float, default=None, help="time_limit [s] of ipoa.plan (default: none)")
+    parser.add_argument("--quiet", action="store_true", help="print nothing")
+    args = parser.parse_args(argv)
+    try:
+        import ompl.base  # noqa: F401
+    except ImportError:
+        print("the peer benchmark needs OMPL's Python bindings: pip install ompl", file=sys.stderr)
+        return 1
+    if args.scenes < 0 or args.rrt_seeds < 1 or not args.time_limit > 0 or not args.resolution > 0:
+        parser.error("--scenes >= 0, --rrt-seeds >= 1, --time-limit > 0 and --resolution > 0 please")
+    run_peer_benchmark(
+        robots=args.robots, n_scenes=args.scenes, out=args.out, echo=not args.quiet, rrt_seeds=tuple(range(args.rrt_seeds)),
+        time_limit=args.time_limit, check_resolution=args.resolution, scene_seed=args.seed, ipoa_time_limit=args.ipoa_time_limit,
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
