@@ -545,14 +545,19 @@ _REFERENCE_GJK_TOLERANCE = 1e-10
 """GJK tolerance of :meth:`ClearanceModel.compute_reference` (relative, Coal's default criterion)."""
 
 
-def capsule_to_coal(a: np.ndarray, b: np.ndarray, radius: float) -> tuple[coal.Capsule, coal.Transform3s]:
-    """A Coal capsule (axis along its local z) spanning world points ``a`` -> ``b``."""
+def _capsule_pose(a: np.ndarray, b: np.ndarray) -> coal.Transform3s:
+    """Pose of a Coal capsule (axis along its local z) spanning world points ``a`` -> ``b``."""
     from .kinematics import rotation_taking_z_to
 
-    axis = np.asarray(b, dtype=float) - np.asarray(a, dtype=float)
-    length = float(np.linalg.norm(axis))
-    rotation = rotation_taking_z_to(axis) if length > 0 else np.eye(3)
-    return coal.Capsule(radius, length), coal.Transform3s(rotation, (np.asarray(a) + np.asarray(b)) / 2)
+    axis = b - a
+    rotation = rotation_taking_z_to(axis) if axis.any() else np.eye(3)
+    return coal.Transform3s(rotation, 0.5 * (a + b))
+
+
+def capsule_to_coal(a: np.ndarray, b: np.ndarray, radius: float) -> tuple[coal.Capsule, coal.Transform3s]:
+    """A Coal capsule (axis along its local z) spanning world points ``a`` -> ``b``."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return coal.Capsule(radius, float(np.linalg.norm(b - a))), _capsule_pose(a, b)
 
 
 class ClearanceModel:
@@ -563,8 +568,9 @@ class ClearanceModel:
         obstacles: Spheres, boxes and cylinders.
         margin: Extra distance kept from every obstacle and the floor [m] (the paper's rod
             radius, the scene's ``rod_radius``).
-        floor: A floor to keep clear of, or None. Capsules on links that the first joint
-            does not move (the base) are not checked against it.
+        floor: A floor to keep clear of, or None. Capsules whose height cannot change (on
+            the base, or moved only by a first joint about a vertical axis) are not checked
+            against it.
 
     The pairs, in order (``self.pairs``): every capsule with every obstacle within the arm's
     reach (capsule-major), then every moving capsule with the floor, then the arm's
@@ -611,7 +617,7 @@ class ClearanceModel:
         self._cylinder_half_lengths = np.array([0.5 * o.length for o in cylinders])
         self._floor_capsules = np.array([], dtype=int)
         if floor is not None:
-            moving = _capsules_moved_by_first_joint(arm)
+            moving = _capsules_changing_height(arm)
             self._floor_capsules = np.flatnonzero(moving)
             pairs += [ClearancePair(capsules[i].name, "floor", "floor") for i in self._floor_capsules]
         self._self_pairs = np.array(arm.self_collision_pairs, dtype=int).reshape(-1, 2)
@@ -728,11 +734,19 @@ class ClearanceModel:
         """
         arm = self.arm
         model = arm.model
-        data = model.createData()
+        if not hasattr(self, "_reference_cache"):
+            self._reference_cache = (
+                model.createData(),
+                [find_frame_id(model, c.frame) for c in arm.capsules],
+                [(o.to_coal(), o.transform) for o in self.obstacles],
+                [coal.Capsule(c.radius + self.margin, c.length) for c in arm.capsules],
+                [coal.Capsule(c.radius, c.length) for c in arm.capsules],
+            )
+        data, frame_ids, shapes, inflated_shapes, bare_shapes = self._reference_cache
         pin.framesForwardKinematics(model, data, arm.to_pinocchio(q))
         placed = []
-        for capsule in arm.capsules:
-            pose = data.oMf[find_frame_id(model, capsule.frame)]
+        for capsule, frame_id in zip(arm.capsules, frame_ids):
+            pose = data.oMf[frame_id]
             placed.append((pose.act(capsule.a), pose.act(capsule.b), capsule.radius))
         request = coal.DistanceRequest()
         # GJK's default tolerance (1e-6, relative) leaves capsule-cylinder distances up to
@@ -745,20 +759,15 @@ class ClearanceModel:
             result.clear()
             return coal.distance(shape1, pose1, shape2, pose2, request, result)
 
-        out = []
-        for a, b, r in placed:
-            capsule, pose = capsule_to_coal(a, b, r + self.margin)
-            for obstacle in self.obstacles:
-                out.append(distance(capsule, pose, obstacle.to_coal(), obstacle.transform))
+        poses = [_capsule_pose(a, b) for a, b, _ in placed]
+        inflated = list(zip(inflated_shapes, poses))
+        out = [distance(*inflated[i], shape, transform) for i in range(len(placed)) for shape, transform in shapes]
         if self.floor is not None:
-            for i in self._floor_capsules:
-                a, b, r = placed[i]
-                capsule, pose = capsule_to_coal(a, b, r + self.margin)
-                out.append(distance(capsule, pose, self.floor.to_coal(), self.floor.transform))
-        for i, j in self._self_pairs:
-            c1, p1 = capsule_to_coal(*placed[i])
-            c2, p2 = capsule_to_coal(*placed[j])
-            out.append(distance(c1, p1, c2, p2))
+            floor = (self.floor.to_coal(), self.floor.transform)
+            out += [distance(*inflated[i], *floor) for i in self._floor_capsules]
+        if self._self_pairs.size:
+            bare = list(zip(bare_shapes, poses))
+            out += [distance(*bare[i], *bare[j]) for i, j in self._self_pairs]
         return np.array(out)
 
 
@@ -783,7 +792,17 @@ def compute_reach(arm: Arm) -> float:
     return reach
 
 
-def _capsules_moved_by_first_joint(arm: Arm) -> np.ndarray:
-    """Mask of capsules on links that move with the chain (not fixed to the base)."""
-    model = arm.model
-    return np.array([model.frames[find_frame_id(model, c.frame)].parentJoint > 0 for c in arm.capsules], dtype=bool)
+def _capsules_changing_height(arm: Arm) -> np.ndarray:
+    """Mask of capsules whose height above the floor can change: not those fixed to the base,
+    nor those moved only by a first joint turning about a vertical axis (a UR's shoulder),
+    whose clearance to the floor is the same in every configuration (and, for a robot
+    mounted on the floor, may be ~0 by construction)."""
+    kin = arm.kinematics
+    C = len(arm.capsules)
+    joints = np.maximum(kin.point_joints[:C], kin.point_joints[C : 2 * C])
+    if kin.depth:
+        _, _, axes = kin.compute_points_and_axes(np.zeros(arm.dof))
+        vertical_first = not kin.prismatic[0] and abs(abs(axes[0, 2]) - 1.0) < 1e-12
+    else:
+        vertical_first = False
+    return (joints > 1) | ((joints == 1) & (not vertical_first))

@@ -15,6 +15,7 @@ z axis, which costs four products and two sums of ``(N, 3)`` arrays.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -30,17 +31,22 @@ _ZERO = 1e-15  # coefficients of folded placements below this are exact zeros (c
 
 
 def rotation_taking_z_to(axis: np.ndarray) -> np.ndarray:
-    """A rotation matrix whose third column is the unit vector ``axis``."""
-    z = np.asarray(axis, dtype=float)
-    z = z / np.linalg.norm(z)
-    if abs(z[2]) > 1.0 - 1e-12:
+    """A rotation matrix whose third column is the unit vector along ``axis`` (scalar code:
+    it is called per capsule and sample by the Coal reference path)."""
+    ax, ay, az = (float(v) for v in axis)
+    norm = math.sqrt(ax * ax + ay * ay + az * az)
+    zx, zy, zz = ax / norm, ay / norm, az / norm
+    if abs(zz) > 1.0 - 1e-12:
         # z or -z: keep it exact (a half turn about x for -z).
-        return np.eye(3) if z[2] > 0 else np.diag([1.0, -1.0, -1.0])
-    helper = np.array([0.0, 0.0, 1.0]) if abs(z[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    y = np.cross(z, x)
-    return np.column_stack([x, y, z])
+        return np.eye(3) if zz > 0 else np.diag([1.0, -1.0, -1.0])
+    if abs(zz) < 0.9:  # x = e_z cross z, normalised
+        xx, xy, xz = -zy, zx, 0.0
+    else:  # x = e_x cross z, normalised
+        xx, xy, xz = 0.0, -zz, zy
+    n = math.sqrt(xx * xx + xy * xy + xz * xz)
+    xx, xy, xz = xx / n, xy / n, xz / n
+    yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
+    return np.array([[xx, yx, zx], [xy, yy, zy], [xz, yz, zz]])
 
 
 def find_frame_id(model: pin.Model, name: str) -> int:

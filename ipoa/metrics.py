@@ -7,7 +7,9 @@ grid instead, so they describe the motion the robot will execute.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 
@@ -29,8 +31,8 @@ class MotionMetrics:
             result file defines it).
         ee_path_length: Length of the end-effector path [m].
         min_clearance: Smallest clearance of any pair over the grid [m] (+inf if no pairs).
-        pair_clearances: Smallest clearance of each tracked pair [m], in the order of
-            ``problem.clearance_model.pairs``.
+        pair_clearances: Smallest clearance of each tracked pair [m], keyed
+            ``"<body>-<other>"`` in the order of ``problem.clearance_model.pairs``.
         duration: Duration of the motion [s].
         within_joint_limits: Whether every grid sample lies within the joint limits.
         dt: The grid's time step [s].
@@ -39,7 +41,7 @@ class MotionMetrics:
     joint_variation: float
     ee_path_length: float
     min_clearance: float
-    pair_clearances: np.ndarray
+    pair_clearances: Mapping[str, float]
     duration: float
     within_joint_limits: bool
     dt: float
@@ -59,20 +61,15 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     segments, tips = problem.arm.compute_body_points(q_all)
     tip = tips[: len(q)]
     clearance = problem.clearance_model.compute(segments)
-    if clearance.shape[-1]:
-        pair = clearance.min(axis=0)
-        overall = float(pair.min())
-    else:
-        pair = np.empty(0)
-        overall = float("inf")
-    pair.setflags(write=False)
+    pair = clearance.min(axis=0) if clearance.shape[-1] else np.empty(0)
+    overall = float(pair.min()) if pair.size else float("inf")
     arm = problem.arm
     within = bool(np.all(q_all >= arm.lower - 1e-9) and np.all(q_all <= arm.upper + 1e-9))
     return MotionMetrics(
         joint_variation=float(np.abs(np.diff(q, axis=0)).sum()),
         ee_path_length=float(np.linalg.norm(np.diff(tip, axis=0), axis=1).sum()),
         min_clearance=overall,
-        pair_clearances=pair,
+        pair_clearances=MappingProxyType({str(p): float(c) for p, c in zip(problem.clearance_model.pairs, pair)}),
         duration=trajectory.duration,
         within_joint_limits=within,
         dt=dt,

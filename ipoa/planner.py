@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .certificate import Certificate, certify
+from .clearance import ClearancePair
 from .errors import InvalidInputError
 from .fitness import Fitness
 from .metrics import measure_motion
@@ -33,8 +34,13 @@ from .trajectory import Trajectory
 
 __all__ = ["plan", "DEFAULT_MAX_INTERMEDIATE_POINTS", "AUTO_IMPROVEMENT"]
 
-DEFAULT_MAX_INTERMEDIATE_POINTS = 4
+DEFAULT_MAX_INTERMEDIATE_POINTS = 3
 """Cap on the number of intermediate points ``"auto"`` tries."""
+AUTO_TRIES = 2
+"""Optimiser runs ``"auto"`` makes for each number of intermediate points before adding one:
+a second run from other random starts solves more scenes than a further point, and faster
+(measured on UR5 scenes with two large spheres: 83 % solved with 1,1,2,2,3,3 against 67 %
+with 1,2,3,4)."""
 AUTO_IMPROVEMENT = 1e-3
 """Relative fitness gain an intermediate point must bring over a collision-free direct move."""
 _OPTION_TYPES = {"ga": GAOptions, "cmaes": CMAESOptions}
@@ -106,6 +112,10 @@ def _attempt(
         ips = to_ips(x)[0]
         trajectory = Trajectory.from_waypoints(np.concatenate([problem.start[None], ips, problem.goal[None]]), arm.limits, problem.style)
         certificate = certify(problem, trajectory)
+        if not certificate.collision_free and certificate.sampled_min_clearance > 0:
+            # Clear wherever sampled, but the proof is short by less than its tolerance:
+            # a finer proof is far cheaper than optimising again.
+            certificate = certify(problem, trajectory, tolerance=0.25 * certificate.sampled_min_clearance)
         if certificate.collision_free or refinements >= max_refinements or deadline.expired():
             break
         if fitness.evaluate(ips).min_clearance[0] < fitness.safety_margin:
@@ -150,12 +160,16 @@ def _free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Ge
 
 
 def _better(a: _Attempt, b: _Attempt) -> bool:
-    """Whether attempt ``a`` is preferable to ``b``: valid first, then lower fitness."""
-    if a.certificate.valid != b.certificate.valid:
-        return a.certificate.valid
-    if not a.certificate.valid:
-        return a.certificate.min_clearance_lower_bound > b.certificate.min_clearance_lower_bound
-    return a.fitness < b.fitness
+    """Whether attempt ``a`` is preferable to ``b``: valid first, then lower fitness; among
+    failures, the one that collides least deeply (then the one closest to a proof)."""
+    ca, cb = a.certificate, b.certificate
+    if ca.valid != cb.valid:
+        return ca.valid
+    if ca.valid:
+        return a.fitness < b.fitness
+    if min(ca.sampled_min_clearance, 0.0) != min(cb.sampled_min_clearance, 0.0):
+        return ca.sampled_min_clearance > cb.sampled_min_clearance
+    return ca.min_clearance_lower_bound > cb.min_clearance_lower_bound
 
 
 def plan(
@@ -178,10 +192,12 @@ def plan(
             - if the direct quintic move is certified collision-free, one intermediate
               point is optimised as well and kept only when it lowers the fitness by more
               than ``AUTO_IMPROVEMENT`` (relative); otherwise the plan has none;
-            - otherwise 1, 2, ... intermediate points are tried in turn until a certified
+            - otherwise 1, 1, 2, 2, ... intermediate points are tried in turn (two runs
+              from different random starts per count, ``AUTO_TRIES``) until a certified
               collision-free plan is found or ``max_intermediate_points`` is reached; the
               first success is returned (more points cost time and rarely lower the
-              fitness: see the paper's Tables 2 and 3).
+              fitness: see the paper's Tables 2 and 3). When none succeeds, the attempt
+              that collides least deeply is returned.
         optimizer: ``"cmaes"`` or ``"ga"``.
         seed: Seed (or generator) for the optimiser; the same seed gives the same plan,
             bit for bit.
@@ -236,7 +252,7 @@ def plan(
                 chosen = direct
         else:
             chosen = direct
-            for n in range(1, max_intermediate_points + 1):
+            for n in [k for k in range(1, max_intermediate_points + 1) for _ in range(AUTO_TRIES)]:
                 if deadline.expired():
                     break
                 attempt = run(n)
@@ -257,7 +273,7 @@ def plan(
         joint_variation=measured.joint_variation,
         ee_path_length=measured.ee_path_length,
         min_clearance=measured.min_clearance,
-        pair_clearances={str(p): float(c) for p, c in zip(pairs, measured.pair_clearances)},
+        pair_clearances=measured.pair_clearances,
         duration_s=chosen.trajectory.duration,
         plan_time_s=elapsed,
         evaluations=sum(a.evaluations for a in attempts),
@@ -266,7 +282,7 @@ def plan(
     success = chosen.certificate.valid
     return Plan(
         success=success,
-        message=_message(chosen, success, deadline),
+        message=_message(chosen, success, deadline, pairs, np.array(list(measured.pair_clearances.values()))),
         problem=problem,
         trajectory=chosen.trajectory,
         certificate=chosen.certificate,
@@ -278,7 +294,7 @@ def plan(
     )
 
 
-def _message(attempt: _Attempt, success: bool, deadline: Deadline) -> str:
+def _message(attempt: _Attempt, success: bool, deadline: Deadline, pairs: Sequence[ClearancePair], clearances: np.ndarray) -> str:
     c = attempt.certificate
     points = f"{attempt.n} intermediate point{'s' if attempt.n != 1 else ''}"
     if success:
@@ -291,10 +307,11 @@ def _message(attempt: _Attempt, success: bool, deadline: Deadline) -> str:
     if not c.within_kinematic_limits:
         return f"no valid plan: the best attempt ({points}) exceeds the kinematic limits"
     reason = "time limit reached; " if deadline.expired() else ""
-    if c.sampled_min_clearance < 0:
+    if len(clearances) and clearances.min() < 0:
+        worst = pairs[int(np.argmin(clearances))]
         return (
-            f"no collision-free plan found: {reason}the best attempt ({points}) collides, "
-            f"{c.pair[0]} and {c.pair[1]} overlap by {-c.sampled_min_clearance * 1000:.1f} mm"
+            f"no collision-free plan found: {reason}the best attempt ({points}) collides: "
+            f"{worst.body} and {worst.other} overlap by {-float(clearances.min()) * 1000:.1f} mm"
         )
     return (
         f"no certified plan found: {reason}the best attempt ({points}) could not be proven collision-free "

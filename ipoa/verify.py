@@ -94,6 +94,10 @@ def compute_mesh_clearance(problem: Problem, q_samples: np.ndarray) -> float:
     model, data = arm.model, arm.model.createData()
     gdata = geometry.createData()
     others = [(o.to_coal(), o.transform) for o in problem.obstacles]
+    # The floor as a 100 m x 100 m x 50 m box with its top face at the floor's height: the
+    # same distance as Coal's half-space for anything above it, some 50x faster for meshes.
+    if problem.floor is not None:
+        floor = (coal.Box(100.0, 100.0, 50.0), coal.Transform3s(np.eye(3), np.array([0.0, 0.0, problem.floor.height - 25.0])))
     request, result = coal.DistanceRequest(), coal.DistanceResult()
     worst = math.inf
     for q in q_samples:
@@ -102,7 +106,7 @@ def compute_mesh_clearance(problem: Problem, q_samples: np.ndarray) -> float:
             pose = coal.Transform3s(gdata.oMg[g].rotation, gdata.oMg[g].translation)
             targets = list(others)
             if problem.floor is not None and obj.parentJoint > 0:
-                targets.append((problem.floor.to_coal(), problem.floor.transform))
+                targets.append(floor)
             for shape, transform in targets:
                 result.clear()
                 worst = min(worst, coal.distance(obj.geometry, pose, shape, transform, request, result) - problem.rod_radius)

@@ -251,38 +251,38 @@ def _lowest_point(geometry: pin.GeometryObject, placement: pin.SE3) -> float:
     return float((corners @ placement.rotation.T + placement.translation)[:, 2].min())
 
 
-def preview_html(plan: Plan | Problem, fps: int = 30) -> str:
+def preview_html(plan: Plan | Problem, fps: int = 30, show_capsules: bool | None = None) -> str:
     """A self-contained HTML page (no network needed) showing the plan in meshcat."""
     window = RecordingWindow()
     vis = meshcat.Visualizer(window=window)
-    draw_plan(vis, plan, fps=fps)
+    draw_plan(vis, plan, fps=fps, show_capsules=show_capsules)
     return window.get_scene()
 
 
-def write_html(plan: Plan | Problem, path: str | os.PathLike[str], fps: int = 30) -> Path:
+def write_html(plan: Plan | Problem, path: str | os.PathLike[str], fps: int = 30, show_capsules: bool | None = None) -> Path:
     """Write :func:`preview_html` to ``path`` and return the path."""
     path = Path(path)
-    path.write_text(preview_html(plan, fps=fps), encoding="utf-8")
+    path.write_text(preview_html(plan, fps=fps, show_capsules=show_capsules), encoding="utf-8")
     return path
 
 
-def show(plan: Plan | Problem, vis: meshcat.Visualizer | None = None, open_browser: bool = False) -> meshcat.Visualizer:
+def show(plan: Plan | Problem, vis: meshcat.Visualizer | None = None, open_browser: bool = False, show_capsules: bool | None = None) -> meshcat.Visualizer:
     """Show the plan in a live meshcat server (started if ``vis`` is None); returns the
     visualizer, whose ``url()`` a browser can open."""
     vis = vis if vis is not None else meshcat.Visualizer()
-    draw_plan(vis, plan)
+    draw_plan(vis, plan, show_capsules=show_capsules)
     if open_browser:
         vis.open()
     return vis
 
 
-def notebook_preview(plan: Plan | Problem, height: int = 480) -> Any:
+def notebook_preview(plan: Plan | Problem, height: int = 480, show_capsules: bool | None = None) -> Any:
     """The static preview as an IPython HTML object for a notebook cell (works offline)."""
     from html import escape
 
     from IPython.display import HTML
 
-    page = escape(preview_html(plan), quote=True)
+    page = escape(preview_html(plan, show_capsules=show_capsules), quote=True)
     return HTML(
         f'<div style="height: {height}px; width: 100%; resize: both; overflow: hidden">'
         f'<iframe srcdoc="{page}" style="width: 100%; height: 100%; border: none"></iframe></div>'
