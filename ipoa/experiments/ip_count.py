@@ -38,8 +38,9 @@ def random_on_path_problem(seed: int, n_obstacles: int) -> Problem:
     Start and goal are uniform in the joint limits, at least 0.5 m of end-effector travel
     apart. Obstacle ``k`` sits on a random point of a random rod at the configuration
     ``k + 1`` ``/ (n + 1)`` of the way along the direct move (jittered by +-5 %), moved by up to
-    2 cm; radii 30-60 mm, rod radius 20-40 mm. Start and goal keep >= 20 mm clearance and
-    the spheres do not overlap. Rejection sampling, deterministic in ``seed``.
+    2 cm; radii 30-60 mm, rod radius 20-40 mm. Start and goal keep >= 20 mm clearance, the
+    spheres do not overlap, and none comes within 20 mm (plus its radius and the rod radius)
+    of joint 1's vertical axis. Rejection sampling, deterministic in ``seed``.
     """
     arm = load_arm("ipoa6")
     rng = np.random.default_rng([seed, n_obstacles, 20181])
@@ -57,6 +58,10 @@ def random_on_path_problem(seed: int, n_obstacles: int) -> Problem:
             a, b = segments[rng.integers(2)]
             centre = a + rng.uniform(0.3, 1.0) * (b - a) + rng.uniform(-0.02, 0.02, 3)
             obstacles.append(Sphere(np.round(centre, 4), round(float(rng.uniform(0.03, 0.06)), 4), f"ball{k + 1}"))
+        # A sphere on joint 1's (vertical) axis sits where the arm folds to turn: every move
+        # around it is long or impossible, which says nothing about the number of IPs.
+        if any(np.hypot(o.center[0], o.center[1]) < o.radius + rod_radius + 0.02 for o in obstacles):
+            continue
         if any(np.linalg.norm(o1.center - o2.center) < o1.radius + o2.radius for i, o1 in enumerate(obstacles) for o2 in obstacles[i + 1 :]):
             continue
         try:
@@ -66,6 +71,32 @@ def random_on_path_problem(seed: int, n_obstacles: int) -> Problem:
         ends = problem.clearance_model.compute(arm.compute_body_points(np.stack([start, goal]))[0])
         if ends.min() >= 0.02:
             return problem
+
+
+def _study_figure(study: list[dict[str, Any]]) -> Any:
+    """Success rate and median fitness against the number of IPs, per obstacle count."""
+    from .common import new_figure
+
+    figure, (left, right) = new_figure(9.6, 3.8, nrows=1, ncols=2)
+    styles = {"ga": "-", "cmaes": "--"}
+    for k, colour in zip(OBSTACLE_COUNTS, ("tab:blue", "tab:orange", "tab:green")):
+        for optimizer in OPTIMIZERS:
+            runs = [r for r in study if r["obstacles"] == k and r["optimizer"] == optimizer]
+            rates = [100 * np.mean([r["success"] for r in runs if r["intermediate_points"] == n] or [0]) for n in IP_COUNTS]
+            medians = [np.median([r["fitness"] for r in runs if r["intermediate_points"] == n and r["success"]] or [np.nan]) for n in IP_COUNTS]
+            label = f"{k} obstacle{'s' if k > 1 else ''}, {OPTIMIZER_LABELS[optimizer]}"
+            left.plot(IP_COUNTS, rates, styles[optimizer], color=colour, marker="o", label=label)
+            right.plot(IP_COUNTS, medians, styles[optimizer], color=colour, marker="o", label=label)
+    left.set_xlabel("intermediate points")
+    left.set_ylabel("certified plans [% of scenes]")
+    right.set_xlabel("intermediate points")
+    right.set_ylabel("median fitness of certified plans (J [rad] + L [m])")
+    for ax in (left, right):
+        ax.set_xticks(IP_COUNTS)
+        ax.grid(True, alpha=0.3)
+    left.legend(fontsize=7)
+    figure.suptitle("Random scenes with spheres on the direct move: how many IPs?")
+    return figure
 
 
 def _run_one(task: tuple[int, int, int, str]) -> dict[str, Any]:
@@ -102,7 +133,7 @@ def run(quick: bool = False, seed: int = 0, workers: int | None = None) -> Exper
         for n in counts:
             for p in plan_both(problem, n, seed).values():
                 table_records.append(plan_record(p, case=label))
-    result.records += table_records
+    result.records += [dict(r, part="tables") for r in table_records]
     result.tables.append(run_table("Paper Tables 2 and 3: number of IPs for one and for two obstacles", table_records, ("case",)))
     for label in ("1 obstacle", "2 obstacles"):
         for optimizer in OPTIMIZERS:
@@ -114,7 +145,10 @@ def run(quick: bool = False, seed: int = 0, workers: int | None = None) -> Exper
 
     n_scenes = QUICK_RANDOM_SCENES if quick else RANDOM_SCENES
     study = _random_study(n_scenes, workers if workers is not None else (os.cpu_count() or 1))
-    result.records += study
+    result.records += [dict(r, part="study") for r in study]
+    result.figures["study"] = _study_figure(study)
+    example = random_on_path_problem(0, 2)
+    result.previews["random_2obstacles_2ip"] = plan(example, intermediate_points=2, optimizer="cmaes", seed=0)
     rows, best_counts = [], defaultdict(lambda: defaultdict(int))
     for k in OBSTACLE_COUNTS:
         for optimizer in OPTIMIZERS:

@@ -34,13 +34,19 @@ def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
         dL = (p.metrics.ee_path_length - direct["ee_path_length"]) / direct["ee_path_length"]
         dJ = p.metrics.joint_variation - direct["joint_variation"]
         dF = (p.metrics.fitness - direct["fitness"]) / direct["fitness"]
-        verdict = "holds" if dL < 0 and dF < 0 else "does not hold"
-        result.findings.append(
-            f"{OPTIMIZER_LABELS[optimizer]}: the paper's claim {verdict} for our arm: EE path {direct['ee_path_length']:.3f} -> "
-            f"{p.metrics.ee_path_length:.3f} m ({dL * 100:+.1f} %), joint variation {dJ:+.3f} rad, fitness {dF * 100:+.1f} %. "
-            "Why it can hold: the direct quintic is a straight line in joint space, which minimises the joint variation but "
-            "not the end-effector path; an IP inside the box spanned by start and goal keeps every joint monotone (so J does "
-            "not change) and bends the joint path so that the end effector travels a shorter, straighter curve. The gain is "
+        holds = dL < 0 and dF < 0
+        why = (
+            "Why: the direct quintic is a straight line in joint space, which minimises the joint variation but not the "
+            "end-effector path; an IP inside the box spanned by start and goal keeps every joint monotone (so J does not "
+            "change) and bends the joint path so that the end effector travels a shorter, straighter curve. The gain is "
             "bounded by how curved the direct end-effector path is."
+            if holds else
+            "Why not: the optimiser found no IP that shortens the end-effector path without adding joint variation; the "
+            "direct joint-space line is then already (near) optimal for this fitness, and an IP can only match it."
+        )
+        result.findings.append(
+            f"{OPTIMIZER_LABELS[optimizer]}: the paper's claim {'holds' if holds else 'does not hold'} for our arm: EE path "
+            f"{direct['ee_path_length']:.3f} -> {p.metrics.ee_path_length:.3f} m ({dL * 100:+.1f} %), joint variation "
+            f"{dJ:+.3f} rad, fitness {dF * 100:+.1f} %. {why}"
         )
     return result

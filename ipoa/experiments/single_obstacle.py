@@ -73,10 +73,14 @@ def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
     result.tables.append(run_table("Direct move against IPOA, one obstacle", result.records, ("case",)))
     result.findings.append(certificate_gap_finding(result.records))
     for case, optimizer, gap, p in tangent:
+        verdict = (
+            "nearly tangent to the inflated sphere, as the paper reports" if gap < 0.01
+            else "close to, but not tangent to, the inflated sphere" if gap < 0.03
+            else "well clear of the inflated sphere: here the paper's tangency is not reproduced"
+        )
         result.findings.append(
             f"{case}, {OPTIMIZER_LABELS[optimizer]}: {'collision-free, certified' if p.success else 'NOT solved'}; at the paper's "
             f"interpolation points the closest rod stays {gap * 1000:.1f} mm outside the inflated sphere, and over the whole "
-            f"motion at least {p.certificate.min_clearance_lower_bound * 1000:.1f} mm (proven), so the rod passes close to "
-            "tangent as the paper reports" + ("" if gap < 0.02 else " - here not very close: the optimiser traded clearance for a shorter path")
+            f"motion at least {p.certificate.min_clearance_lower_bound * 1000:.1f} mm (proven): {verdict}"
         )
     return result

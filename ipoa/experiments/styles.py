@@ -11,10 +11,33 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
+
 from ..planner import plan
 from .common import ExperimentResult, Table, experiment_scene, fmt
 
 __all__ = ["run"]
+
+
+def _figure(records: list[dict]) -> object:
+    """Duration and end-effector path of both styles, side by side per case and optimiser."""
+    from .common import new_figure
+
+    figure, (left, right) = new_figure(9.6, 3.6, nrows=1, ncols=2)
+    cases = sorted({(r["case"], r["optimizer"]) for r in records}, key=lambda c: (c[0], c[1]))
+    x = np.arange(len(cases))
+    for offset, style, colour in ((-0.2, "stop", "tab:gray"), (0.2, "through", "tab:blue")):
+        rows = [next(r for r in records if (r["case"], r["optimizer"]) == c and r["style"] == style) for c in cases]
+        left.bar(x + offset, [r["duration_s"] for r in rows], 0.4, color=colour, label=style)
+        right.bar(x + offset, [r["ee_path_length"] for r in rows], 0.4, color=colour, label=style)
+    labels = [f"{case}\n{'GA' if opt == 'ga' else 'CMA-ES'}" for case, opt in cases]
+    for ax, unit in ((left, "duration [s]"), (right, "end-effector path [m]")):
+        ax.set_xticks(x, labels, fontsize=8)
+        ax.set_ylabel(unit)
+        ax.grid(True, axis="y", alpha=0.3)
+        ax.legend(fontsize=8)
+    figure.suptitle("Stop at the IPs (paper) vs pass through them")
+    return figure
 
 
 def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
@@ -50,6 +73,7 @@ def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
                 f"EE path {through.metrics.ee_path_length:.3f} vs {stop.metrics.ee_path_length:.3f} m, joint variation "
                 f"{through.metrics.joint_variation:.3f} vs {stop.metrics.joint_variation:.3f} rad; both certified: {stop.success and through.success}"
             )
+    result.figures["comparison"] = _figure(result.records)
     result.tables.append(Table(
         "Trajectory styles (same optimiser and seed)",
         ("case", "optimiser", "style", "collision-free", "duration [s]", "joint var. [rad]", "EE path [m]", "certified [mm]", "peak v / limit"),
