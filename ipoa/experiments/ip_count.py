@@ -174,14 +174,38 @@ def run(quick: bool = False, seed: int = 0, workers: int | None = None) -> Exper
         for optimizer in OPTIMIZERS:
             winners = best_counts[(k, optimizer)]
             total = sum(winners.values())
-            if total:
-                top = max(winners, key=winners.get)
-                share = winners.get(k, 0) / total
-                result.findings.append(
-                    f"{k} obstacle{'s' if k > 1 else ''}, {OPTIMIZER_LABELS[optimizer]}: {k} IP{'s' if k > 1 else ''} gave the best fitness in "
-                    f"{winners.get(k, 0)} of {total} solved scenes ({share * 100:.0f} %); most often best: {top} IP"
-                    + (" - the paper's rule holds here" if top == k else " - the paper's rule (n obstacles, n IPs) does not hold here")
-                )
+            if not total:
+                continue
+            top = max(winners, key=winners.get)
+            # Near-ties are the rule: count, per IP count, the scenes where it came within
+            # 0.5 % of that scene's best fitness.
+            near = defaultdict(int)
+            medians = {}
+            for scene in {r["scene"] for r in study if r["obstacles"] == k and r["optimizer"] == optimizer}:
+                ok = {r["intermediate_points"]: r["fitness"] for r in study
+                      if r["obstacles"] == k and r["optimizer"] == optimizer and r["scene"] == scene and r["success"]}
+                if ok:
+                    best = min(ok.values())
+                    for n, f in ok.items():
+                        near[n] += f <= best * 1.005
+            for n in IP_COUNTS:
+                values = [r["fitness"] for r in study if r["obstacles"] == k and r["optimizer"] == optimizer and r["intermediate_points"] == n and r["success"]]
+                if values:
+                    medians[n] = float(np.median(values))
+            spread = (max(medians.values()) / min(medians.values()) - 1) * 100 if medians else math.nan
+            solved = {n: sum(r["success"] for r in study if r["obstacles"] == k and r["optimizer"] == optimizer and r["intermediate_points"] == n) for n in IP_COUNTS}
+            if solved[1] >= max(solved[n] for n in IP_COUNTS if n > 1):
+                reason = f"one IP already solves {solved[1]} scenes, as many as more IPs do, and more IPs change the fitness by little."
+            else:
+                reason = f"more IPs solve more scenes ({', '.join(f'{n} IP: {solved[n]}' for n in IP_COUNTS if n > 0)}), but the fitness changes by little."
+            result.findings.append(
+                f"{k} obstacle{'s' if k > 1 else ''}, {OPTIMIZER_LABELS[optimizer]}: strictly best fitness most often with {top} IP "
+                f"({k} IP{'s' if k > 1 else ''}: {winners.get(k, 0)} of {total} scenes); within 0.5 % of the scene's best: "
+                + ", ".join(f"{n} IP {near.get(n, 0)}/{total}" for n in IP_COUNTS if n > 0)
+                + f"; the median fitness of 1-3 IPs differs by {spread:.1f} %. "
+                + ("The paper's rule (n obstacles, n IPs) holds here." if top == k else "The paper's rule (n obstacles, n IPs) does not hold here: ")
+                + ("" if top == k else reason)
+            )
     times = [r["plan_time_s"] for r in study if r["intermediate_points"] > 0]
     if times:
         result.findings.append(f"random study plan times: median {np.median(times) * 1000:.0f} ms, p90 {np.percentile(times, 90) * 1000:.0f} ms over {len(times)} plans")

@@ -83,13 +83,11 @@ def write_report(results: dict[str, ExperimentResult], out: Path, elapsed: float
             path = out / f"{result.name}_{name}.png"
             figure.savefig(path, dpi=110)
             lines += [f"![{result.name} {name}]({path.name})", ""]
-        previews = []
-        for name, plan in result.previews.items():
-            path = out / f"{result.name}_{name}.html"
+        if result.previews:  # one preview per experiment: its first plan
+            name, plan = next(iter(result.previews.items()))
+            path = out / f"{result.name}_preview.html"
             write_html(plan, path)
-            previews.append(f"[{name}]({path.name})")
-        if previews:
-            lines += ["meshcat previews (open in a browser, no network needed): " + ", ".join(previews), ""]
+            lines += [f"meshcat preview of the {name} plan (open in a browser, no network needed): [{path.name}]({path.name})", ""]
         records[key] = result.records
     (out / "records.json").write_text(json.dumps(records, indent=1, default=lambda x: None if isinstance(x, float) and not math.isfinite(x) else str(x)))
     report = out / "report.md"
