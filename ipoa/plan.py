@@ -28,14 +28,16 @@ class PlanMetrics:
         fitness: The paper's fitness of the intermediate points: clearances checked at the
             ``samples_per_leg`` interpolation points per leg only (no between-sample
             estimate), no safety margin; for a certified plan it is ``J + w_L L``.
-        joint_variation: ``sum_j sum_t |dq_j|`` over the executed motion [rad].
-        ee_path_length: End-effector path length of the executed motion [m].
-        min_clearance: Smallest clearance of any pair over the motion, measured on a 1 ms
-            grid [m] (negative when bodies intersect).
+        joint_variation: ``sum_j sum_t |dq_j|`` over the executed motion [rad] (2.5 ms grid).
+        ee_path_length: End-effector path length of the executed motion [m] (2.5 ms grid).
+        min_clearance: Smallest clearance of any pair over the motion [m] (negative when
+            bodies intersect), measured on a 2.5 ms grid and at the certificate's sample
+            times (densest where clearance is smallest, so within its 1 mm tolerance of
+            the true minimum).
         pair_clearances: Smallest clearance of each pair (rod/obstacle, rod/floor,
-            rod/rod) over the motion [m], keyed ``"<body>-<other>"``.
+            rod/rod) over the 2.5 ms grid [m], keyed ``"<body>-<other>"``.
         duration_s: Duration of the motion [s].
-        plan_time_s: Wall time of the planning call [s].
+        plan_time_s: Wall time of the planning call, measuring included [s].
         evaluations: Fitness evaluations used.
         generations: Optimiser generations used.
     """

@@ -44,6 +44,7 @@ with 1,2,3,4)."""
 AUTO_IMPROVEMENT = 1e-3
 """Relative fitness gain an intermediate point must bring over a collision-free direct move."""
 _OPTION_TYPES = {"ga": GAOptions, "cmaes": CMAESOptions}
+_MEASURE_DT = 2.5e-3  # [s] grid the plan's metrics are measured on (plus the certificate's samples)
 _REFINEMENT_MARGIN = 1e-3  # [m] added to the shortfall when the margin is raised
 _REFINEMENT_SPREAD = 0.03  # local search width of a refinement round (fraction of the range)
 
@@ -265,14 +266,16 @@ def plan(
         chosen = run(n_spec)
         attempts.append(chosen)
 
-    elapsed = time.perf_counter() - started
-    measured = measure_motion(problem, chosen.trajectory)
+    measured = measure_motion(problem, chosen.trajectory, dt=_MEASURE_DT)
     pairs = problem.clearance_model.pairs
+    elapsed = time.perf_counter() - started
     metrics = PlanMetrics(
         fitness=chosen.fitness,
         joint_variation=measured.joint_variation,
         ee_path_length=measured.ee_path_length,
-        min_clearance=measured.min_clearance,
+        # The certificate samples densest where clearance is smallest: its minimum is
+        # within its tolerance (1 mm) of the true one.
+        min_clearance=min(measured.min_clearance, chosen.certificate.sampled_min_clearance),
         pair_clearances=measured.pair_clearances,
         duration_s=chosen.trajectory.duration,
         plan_time_s=elapsed,

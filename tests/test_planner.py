@@ -53,7 +53,7 @@ def test_plan_is_frozen_and_carries_diagnostics(one_obstacle):
     m = plan.metrics
     assert m.plan_time_s > 0 and m.evaluations > 0 and m.generations > 0 and m.duration_s == plan.trajectory.duration
     assert set(m.pair_clearances) == {"upper_arm-ball", "forearm-ball"}
-    assert min(m.pair_clearances.values()) == pytest.approx(m.min_clearance)
+    assert m.min_clearance <= min(m.pair_clearances.values()) <= m.min_clearance + 1e-3
     assert plan.min_clearance >= plan.certificate.min_clearance_lower_bound
     assert plan.history.generations >= 2 and np.all(np.diff(plan.history.best) <= 0)
 
