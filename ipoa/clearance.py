@@ -541,6 +541,7 @@ def _cylinder_point_sd(ax, ay, az, dx, dy, dz, t, R, H) -> np.ndarray:
     return np.where((er > 0.0) | (ez > 0.0), outside, np.maximum(er, ez))
 
 
+_CULL_ABOVE = 6  # obstacles (or self-collision pairs) beyond which compute() culls
 _REFERENCE_GJK_TOLERANCE = 1e-10
 """GJK tolerance of :meth:`ClearanceModel.compute_reference` (relative, Coal's default criterion)."""
 
@@ -662,13 +663,16 @@ class ClearanceModel:
         O = len(self.obstacles)
         a = segments[..., 0, :]
         b = segments[..., 1, :]
-        if exact_below is not None:
+        # Culling pays for itself only beyond a handful of obstacles or pairs.
+        cull_obstacles = exact_below is not None and O > _CULL_ABOVE
+        cull_pairs = exact_below is not None and len(self._self_pairs) > _CULL_ABOVE
+        if cull_obstacles or cull_pairs:
             middle = 0.5 * (a + b)
             reach = 0.5 * np.sqrt(((b - a) ** 2).sum(axis=-1)) + self.radii  # (..., C)
         parts = []
         if O:
             obstacle = np.empty(batch + (C, O))
-            if exact_below is None:
+            if not cull_obstacles:
                 near = np.ones(O, dtype=bool)
             else:
                 # Level 1, per obstacle: distance to the box around every capsule axis of the
@@ -705,7 +709,7 @@ class ClearanceModel:
             parts.append(z - self.floor.height - self.radii[self._floor_capsules] - self.margin)
         if self._self_pairs.size:
             i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
-            if exact_below is None:
+            if not cull_pairs:
                 near_pairs = np.ones(len(i), dtype=bool)
             else:
                 gap = np.sqrt(((middle[..., i, :] - middle[..., j, :]) ** 2).sum(axis=-1)) - reach[..., i] - reach[..., j]
