@@ -28,6 +28,7 @@ import pinocchio as pin
 from .capsules import Capsule
 from .errors import InvalidInputError, JointLimitError, RobotLoadError, UnknownNameError
 from .kinematics import ChainKinematics, PointSpec, find_frame_id
+from .validation import check_number, frozen_array
 
 __all__ = ["Arm", "KinematicLimits", "load_arm", "DEFAULT_ACCELERATION_RATIO", "DEFAULT_JERK_RATIO"]
 
@@ -36,14 +37,6 @@ DEFAULT_ACCELERATION_RATIO = 2.0
 DEFAULT_JERK_RATIO = 10.0
 """Default jerk limit per unit of acceleration limit [1/s] when the robot gives none."""
 _UNBOUNDED_LIMIT = 2 * math.pi  # [rad] range used for continuous joints
-
-
-def _frozen_array(values: Any, name: str, shape: tuple[int, ...] | None = None) -> np.ndarray:
-    array = np.array(values, dtype=float)
-    if shape is not None and array.shape != shape:
-        raise InvalidInputError(name, values, f"expected shape {shape}")
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,7 +55,7 @@ class KinematicLimits:
 
     def __post_init__(self) -> None:
         for name in ("velocity", "acceleration", "jerk"):
-            array = _frozen_array(getattr(self, name), f"limits.{name}")
+            array = frozen_array(getattr(self, name), f"limits.{name}")
             if array.ndim != 1 or not np.all(np.isfinite(array)) or not np.all(array > 0):
                 raise InvalidInputError(f"limits.{name}", array, "must be finite and > 0 for every joint")
             object.__setattr__(self, name, array)
@@ -117,8 +110,8 @@ class Arm:
 
     def __post_init__(self) -> None:
         n = len(self.joint_names)
-        object.__setattr__(self, "lower", _frozen_array(self.lower, "lower", (n,)))
-        object.__setattr__(self, "upper", _frozen_array(self.upper, "upper", (n,)))
+        object.__setattr__(self, "lower", frozen_array(self.lower, "lower", (n,)))
+        object.__setattr__(self, "upper", frozen_array(self.upper, "upper", (n,)))
         if self.limits.velocity.shape != (n,):
             raise InvalidInputError("limits.velocity", self.limits.velocity, f"expected {n} values, one per joint")
         if not np.all(self.lower < self.upper):
@@ -500,12 +493,7 @@ def _check_fixed(fixed: Any) -> dict[str, float]:
         return {}
     if not isinstance(fixed, Mapping):
         raise InvalidInputError("robot.fixed", fixed, "must map joint names to values")
-    out = {}
-    for key, value in fixed.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise InvalidInputError(f"robot.fixed.{key}", value, "must be a finite number")
-        out[str(key)] = float(value)
-    return out
+    return {str(key): check_number(value, f"robot.fixed.{key}") for key, value in fixed.items()}
 
 
 _BUILTIN_CACHE: dict[tuple[str, tuple[tuple[str, float], ...], str | None], Arm] = {}

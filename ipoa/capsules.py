@@ -17,16 +17,9 @@ from typing import Any
 import numpy as np
 
 from .errors import InvalidInputError, RobotLoadError
+from .validation import frozen_array
 
 __all__ = ["Capsule", "load_capsules", "capsules_from_data"]
-
-
-def _readonly(values: Any, shape: tuple[int, ...], name: str) -> np.ndarray:
-    array = np.array(values, dtype=float)
-    if array.shape != shape or not np.all(np.isfinite(array)):
-        raise InvalidInputError(name, values, f"expected {shape} finite numbers")
-    array.setflags(write=False)
-    return array
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,8 +41,8 @@ class Capsule:
     radius: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "a", _readonly(self.a, (3,), f"capsules[{self.name}].a"))
-        object.__setattr__(self, "b", _readonly(self.b, (3,), f"capsules[{self.name}].b"))
+        object.__setattr__(self, "a", frozen_array(self.a, f"capsules[{self.name}].a", (3,), finite=True))
+        object.__setattr__(self, "b", frozen_array(self.b, f"capsules[{self.name}].b", (3,), finite=True))
         radius = float(self.radius)
         if not math.isfinite(radius) or radius < 0:
             raise InvalidInputError(f"capsules[{self.name}].radius", self.radius, "must be a finite number >= 0")

@@ -70,6 +70,7 @@ def _parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmark plan times and the speed-up over a per-sample Pinocchio + Coal loop")
     b.add_argument("--out", type=Path, default=Path("benchmark.json"), help="JSON file for the numbers (default benchmark.json)")
     b.add_argument("--quick", action="store_true", help="fewer repetitions")
+    b.add_argument("--peers", action="store_true", help="also run the UR5/Panda comparison with OMPL's RRT-Connect (needs pip install 'ipoa[peers]')")
     return parser
 
 
@@ -128,6 +129,11 @@ def _bench(args: argparse.Namespace) -> int:
     from .bench import run_benchmark
 
     run_benchmark(args.out, quick=args.quick)
+    if args.peers:
+        from .peers import main as peers_main
+
+        out = Path(args.out)
+        return peers_main(["--scenes", "4" if args.quick else "20", "--out", str(out.with_name(out.stem + "-peers.json"))])
     return EXIT_OK
 
 

@@ -33,6 +33,7 @@ from .errors import InvalidInputError, UnknownNameError, UnreachablePoseError, f
 from .kinematics import find_frame_id
 from .obstacles import Box, Cylinder, Floor, Obstacle, Sphere, quaternion_to_matrix
 from .optimizers.base import make_rng
+from .validation import check_positive, check_vector, is_number
 
 __all__ = [
     "PoseGoal",
@@ -69,28 +70,6 @@ _MAX_DAMPING = 1e6  # an attempt stops when the damping has to grow beyond this
 _AT_LIMIT = 1e-12  # [rad or m]: a joint this close to a limit counts as on it
 
 
-def _is_number(value: Any) -> bool:
-    return not isinstance(value, bool) and isinstance(value, (int, float, np.integer, np.floating))
-
-
-def _vector(value: Any, field: str, n: int) -> np.ndarray:
-    """A read-only float vector of ``n`` finite numbers (no booleans, no strings)."""
-    if isinstance(value, np.ndarray):
-        items = list(value.ravel()) if value.shape == (n,) else None
-    elif isinstance(value, Sequence) and not isinstance(value, (str, bytes)):
-        items = list(value) if len(value) == n else None
-    else:
-        items = None
-    if items is None or not all(_is_number(v) for v in items):
-        raise InvalidInputError(field, value, f"expected a list of {n} numbers")
-    array = np.array([float(v) for v in items])
-    bad = np.flatnonzero(~np.isfinite(array))
-    if bad.size:
-        raise InvalidInputError(f"{field}[{bad[0]}]", items[bad[0]], "must be a finite number")
-    array.setflags(write=False)
-    return array
-
-
 @dataclass(frozen=True, eq=False)
 class PoseGoal:
     """Where the arm's tip frame should be.
@@ -105,9 +84,9 @@ class PoseGoal:
     orientation: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "position", _vector(self.position, "position", 3))
+        object.__setattr__(self, "position", check_vector(self.position, "position", 3))
         if self.orientation is not None:
-            q = _vector(self.orientation, "orientation", 4)
+            q = check_vector(self.orientation, "orientation", 4)
             norm = float(np.linalg.norm(q))
             if abs(norm - 1.0) > _QUATERNION_TOLERANCE:
                 raise InvalidInputError(
@@ -296,12 +275,6 @@ def _nearest_equivalent(q: np.ndarray, reference: np.ndarray, arm: Arm, revolute
     return out
 
 
-def _positive(value: Any, field: str) -> float:
-    if not _is_number(value) or not math.isfinite(float(value)) or float(value) <= 0:
-        raise InvalidInputError(field, value, "must be a finite number > 0")
-    return float(value)
-
-
 def _count(value: Any, field: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise InvalidInputError(field, value, "must be an integer >= 1")
@@ -385,10 +358,10 @@ def solve_pose(
             collides (the message names the pair that collides at the nearest one).
     """
     goal = PoseGoal(position, orientation)
-    tolerance = _positive(tolerance, "tolerance")
-    angular_tolerance = _positive(angular_tolerance, "angular_tolerance")
-    damping = _positive(damping, "damping")
-    max_step = _positive(max_step, "max_step")
+    tolerance = check_positive(tolerance, "tolerance")
+    angular_tolerance = check_positive(angular_tolerance, "angular_tolerance")
+    damping = check_positive(damping, "damping")
+    max_step = check_positive(max_step, "max_step")
     attempts = _count(attempts, "attempts")
     max_iterations = _count(max_iterations, "max_iterations")
     rng = make_rng(seed)
@@ -401,7 +374,7 @@ def solve_pose(
     for i, obstacle in enumerate(obstacles):
         if not isinstance(obstacle, (Sphere, Box, Cylinder)):
             raise InvalidInputError(f"obstacles[{i}]", obstacle, "must be a Sphere, Box or Cylinder")
-    if not _is_number(rod_radius) or not math.isfinite(float(rod_radius)) or rod_radius < 0:
+    if not is_number(rod_radius) or not math.isfinite(float(rod_radius)) or rod_radius < 0:
         raise InvalidInputError("rod_radius", rod_radius, "must be a number >= 0 [m]")
     if floor is not None and not isinstance(floor, Floor):
         raise InvalidInputError("floor", floor, "must be a Floor or None")

@@ -8,7 +8,7 @@ reference for distances.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Union
 
@@ -16,6 +16,7 @@ import coal
 import numpy as np
 
 from .errors import InvalidInputError, UnknownNameError
+from .validation import check_positive, check_vector
 
 __all__ = [
     "Sphere",
@@ -30,28 +31,11 @@ __all__ = [
 
 
 def _vector(value: Any, field: str, n: int = 3) -> np.ndarray:
-    if isinstance(value, (str, bytes)) or not isinstance(value, (Sequence, np.ndarray)):
-        raise InvalidInputError(field, value, f"expected a list of {n} numbers")
-    try:
-        array = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInputError(field, value, f"expected a list of {n} numbers") from None
-    if array.shape != (n,):
-        raise InvalidInputError(field, value, f"expected a list of {n} numbers")
-    bad = np.flatnonzero(~np.isfinite(array))
-    if bad.size:
-        raise InvalidInputError(f"{field}[{bad[0]}]", value[bad[0]] if isinstance(value, Sequence) else array[bad[0]], "must be a finite number")
-    array.setflags(write=False)
-    return array
+    return check_vector(value, field, n)
 
 
 def _positive(value: Any, field: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise InvalidInputError(field, value, "must be a number [m]")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0:
-        raise InvalidInputError(field, value, "must be a finite number > 0 [m]")
-    return value
+    return check_positive(value, field, unit="m")
 
 
 def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:

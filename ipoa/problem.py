@@ -8,11 +8,9 @@ free of collision. It holds no optimiser settings; those are arguments of
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
 
 import numpy as np
 
@@ -21,22 +19,12 @@ from .clearance import ClearanceModel
 from .errors import CollisionError, InvalidInputError, UnknownNameError
 from .obstacles import Box, Cylinder, Floor, Obstacle, Sphere
 from .trajectory import STYLES
+from .validation import check_number
 
 __all__ = ["Problem", "DEFAULT_SAMPLES_PER_LEG"]
 
 DEFAULT_SAMPLES_PER_LEG = 25
 """The paper's number of interpolation points per leg."""
-
-
-def _number(value: Any, field: str, minimum: float | None = None, strict: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InvalidInputError(field, value, "must be a number")
-    value = float(value)
-    if not math.isfinite(value):
-        raise InvalidInputError(field, value, "must be a finite number")
-    if minimum is not None and (value <= minimum if strict else value < minimum):
-        raise InvalidInputError(field, value, f"must be {'>' if strict else '>='} {minimum:g}")
-    return value
 
 
 @dataclass(frozen=True, eq=False)
@@ -94,7 +82,7 @@ class Problem:
             if not isinstance(obstacle, (Sphere, Box, Cylinder)):
                 raise InvalidInputError(f"obstacles[{i}]", obstacle, "must be a Sphere, Box or Cylinder")
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
-        object.__setattr__(self, "rod_radius", _number(self.rod_radius, "rod_radius", 0.0))
+        object.__setattr__(self, "rod_radius", check_number(self.rod_radius, "rod_radius", 0.0))
         if self.floor is not None and not isinstance(self.floor, Floor):
             raise InvalidInputError("floor", self.floor, "must be a Floor or None")
         weights = np.ones(arm.dof) if self.joint_weights is None else np.array(self.joint_weights, dtype=float)
@@ -102,16 +90,16 @@ class Problem:
             raise InvalidInputError("joint_weights", self.joint_weights, f"expected {arm.dof} finite weights >= 0")
         weights.setflags(write=False)
         object.__setattr__(self, "joint_weights", weights)
-        object.__setattr__(self, "path_weight", _number(self.path_weight, "path_weight", 0.0))
+        object.__setattr__(self, "path_weight", check_number(self.path_weight, "path_weight", 0.0))
         if isinstance(self.samples_per_leg, bool) or not isinstance(self.samples_per_leg, (int, np.integer)) or self.samples_per_leg < 2:
             raise InvalidInputError("samples_per_leg", self.samples_per_leg, "must be an integer >= 2")
         object.__setattr__(self, "samples_per_leg", int(self.samples_per_leg))
         if isinstance(self.collision_density, bool) or not isinstance(self.collision_density, (int, np.integer)) or self.collision_density < 1:
             raise InvalidInputError("collision_density", self.collision_density, "must be an integer >= 1")
         object.__setattr__(self, "collision_density", int(self.collision_density))
-        object.__setattr__(self, "collision_weight", _number(self.collision_weight, "collision_weight", 0.0))
+        object.__setattr__(self, "collision_weight", check_number(self.collision_weight, "collision_weight", 0.0))
         if self.collision_offset is not None:
-            object.__setattr__(self, "collision_offset", _number(self.collision_offset, "collision_offset", 0.0))
+            object.__setattr__(self, "collision_offset", check_number(self.collision_offset, "collision_offset", 0.0))
         if self.style not in STYLES:
             raise UnknownNameError("style", self.style, STYLES, "trajectory style")
         for name in ("start", "goal"):

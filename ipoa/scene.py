@@ -29,6 +29,7 @@ from .obstacles import Floor, Obstacle, obstacle_from_data
 from .optimizers import optimizer_names
 from .plan import Plan
 from .problem import Problem
+from .validation import check_integer
 
 __all__ = ["Scene", "SCENE_FORMAT", "SCENE_KEYS", "load_scene", "scene_from_data", "write_result", "read_json"]
 
@@ -116,14 +117,6 @@ def load_scene(path: str | Path) -> Scene:
     return scene_from_data(data, base_dir=path.parent, source=str(path))
 
 
-def _integer(value: Any, field: str, minimum: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InvalidInputError(field, value, "must be an integer")
-    if minimum is not None and value < minimum:
-        raise InvalidInputError(field, value, f"must be >= {minimum}")
-    return value
-
-
 def _joint_list(value: Any, field: str) -> list[float]:
     if not isinstance(value, list) or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
         raise InvalidInputError(field, value, "must be a list of joint values (numbers, radians)")
@@ -164,7 +157,7 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
         raise InvalidInputError("rod_radius", rod_radius, "must be a number >= 0 [m]")
     n = data.get("intermediate_points", "auto")
     if n != "auto":
-        n = _integer(n, "intermediate_points", 0)
+        n = check_integer(n, "intermediate_points", 0)
     optimizer = data.get("optimizer", "cmaes")
     if optimizer not in optimizer_names():
         raise UnknownNameError("optimizer", optimizer, optimizer_names(), "optimizer")
@@ -175,7 +168,7 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
     from .planner import _OPTION_TYPES
 
     parse_options(_OPTION_TYPES[optimizer], options, optimizer)  # unknown option names fail here
-    seed = _integer(data.get("seed", 0), "seed", 0)
+    seed = check_integer(data.get("seed", 0), "seed", 0)
     floor = _floor(data.get("floor"))
     style = data.get("style", "stop")
     from .trajectory import STYLES
@@ -185,7 +178,7 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
     time_limit = data.get("time_limit")
     if time_limit is not None and (isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not math.isfinite(time_limit) or time_limit <= 0):
         raise InvalidInputError("time_limit", time_limit, "must be a positive number of seconds")
-    samples = _integer(data.get("samples_per_leg", 25), "samples_per_leg", 2)
+    samples = check_integer(data.get("samples_per_leg", 25), "samples_per_leg", 2)
     if "goal_pose" in data:
         from .ik import goal_from_pose
 

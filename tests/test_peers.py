@@ -13,7 +13,6 @@ pytest.importorskip("ompl")
 
 import ipoa  # noqa: E402
 from ipoa import peers  # noqa: E402
-from ipoa.clearance import ClearanceModel  # noqa: E402
 
 
 def _scene_data(problem: ipoa.Problem) -> tuple:

@@ -17,6 +17,13 @@ def test_python_example_runs_as_is(capsys):
     assert out[0] == "True"
 
 
+def test_urdf_arm_example_runs_as_is(capsys):
+    (block,) = re.findall(r"### Any URDF arm\n.*?```python\n(.*?)```", README, re.S)
+    exec(compile(block, "README.md", "exec"), {})
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[:2] for line in lines] == [["ur5", "True"], ["panda", "True"]]
+
+
 def test_ci_runs_the_readme_test_command():
     commands = re.findall(r"```bash\n# install and run the whole test suite.*?\n(.*?)\n```", README, re.S)
     assert len(commands) == 1

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from . import EXPERIMENTS
-from .common import PAPER_RUNTIME_S, ExperimentResult, Table, fmt
+from .common import PAPER_RUNTIME_S, ExperimentResult, Table
 
 __all__ = ["run_paper", "headline_table", "write_report"]
 

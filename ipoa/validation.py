@@ -1,0 +1,86 @@
+"""Checking values that come from users: numbers, integers, vectors and arrays.
+
+Every failure is an :class:`~ipoa.errors.InvalidInputError` that names the field and the
+value; booleans and strings are never taken for numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .errors import InvalidInputError
+
+__all__ = ["is_number", "check_number", "check_positive", "check_integer", "check_vector", "frozen_array"]
+
+
+def is_number(value: Any) -> bool:
+    """A real number (Python or numpy), not a boolean."""
+    return not isinstance(value, (bool, np.bool_)) and isinstance(value, (int, float, np.integer, np.floating))
+
+
+def _unit(unit: str) -> str:
+    return f" [{unit}]" if unit else ""
+
+
+def check_number(value: Any, field: str, minimum: float | None = None, strict: bool = False, unit: str = "") -> float:
+    """A finite number, optionally ``>= minimum`` (``> minimum`` if ``strict``)."""
+    if not is_number(value):
+        raise InvalidInputError(field, value, f"must be a number{_unit(unit)}")
+    number = float(value)
+    if not math.isfinite(number):
+        raise InvalidInputError(field, value, f"must be a finite number{_unit(unit)}")
+    if minimum is not None and (number <= minimum if strict else number < minimum):
+        raise InvalidInputError(field, value, f"must be {'>' if strict else '>='} {minimum:g}{_unit(unit)}")
+    return number
+
+
+def check_positive(value: Any, field: str, unit: str = "") -> float:
+    """A finite number > 0."""
+    if not is_number(value) or not math.isfinite(float(value)) or float(value) <= 0:
+        raise InvalidInputError(field, value, f"must be a finite number > 0{_unit(unit)}")
+    return float(value)
+
+
+def check_integer(value: Any, field: str, minimum: int | None = None) -> int:
+    """An integer (not a boolean, not a float), optionally ``>= minimum``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)):
+        raise InvalidInputError(field, value, "must be an integer")
+    if minimum is not None and value < minimum:
+        raise InvalidInputError(field, value, f"must be an integer >= {minimum}")
+    return int(value)
+
+
+def check_vector(value: Any, field: str, n: int) -> np.ndarray:
+    """A read-only float vector of ``n`` finite numbers; ``field[i]`` names a bad entry."""
+    if isinstance(value, np.ndarray):
+        items = list(value.ravel()) if value.shape == (n,) else None
+    elif isinstance(value, Sequence) and not isinstance(value, (str, bytes)):
+        items = list(value) if len(value) == n else None
+    else:
+        items = None
+    if items is None or not all(is_number(v) for v in items):
+        raise InvalidInputError(field, value, f"expected a list of {n} numbers")
+    array = np.array([float(v) for v in items])
+    bad = np.flatnonzero(~np.isfinite(array))
+    if bad.size:
+        raise InvalidInputError(f"{field}[{bad[0]}]", items[bad[0]], "must be a finite number")
+    array.setflags(write=False)
+    return array
+
+
+def frozen_array(values: Any, field: str, shape: tuple[int, ...] | None = None, finite: bool = False) -> np.ndarray:
+    """A read-only float copy of ``values``, optionally of a given shape and all finite."""
+    try:
+        array = np.array(values, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInputError(field, values, "expected numbers") from None
+    if shape is not None and array.shape != shape:
+        raise InvalidInputError(field, values, f"expected shape {shape}")
+    if finite and not np.all(np.isfinite(array)):
+        raise InvalidInputError(field, values, "expected finite numbers")
+    array.setflags(write=False)
+    return array
