@@ -25,6 +25,7 @@ from ..trajectory import Trajectory
 
 __all__ = [
     "PAPER_RUNTIME_S",
+    "CONVERGED",
     "OPTIMIZERS",
     "OPTIMIZER_LABELS",
     "Table",
@@ -43,6 +44,10 @@ __all__ = [
 
 PAPER_RUNTIME_S = 300.0
 """The paper's optimisation time per plan (MATLAB GA, i5-4590 3.3 GHz)."""
+CONVERGED = {"stall_generations": 20, "function_tolerance": 1e-6}
+"""Optimiser settings of the experiments: run to convergence, as the paper's GA did, rather
+than the planner's real-time defaults (which stop at 0.1 % progress over 10 generations and
+can miss improvements that small, such as experiment 3's)."""
 OPTIMIZERS = ("ga", "cmaes")
 OPTIMIZER_LABELS = {"ga": "GA", "cmaes": "CMA-ES"}
 _COLOURS = {"ga": "tab:blue", "cmaes": "tab:green", "direct": "tab:red", "line": "tab:red"}
@@ -95,8 +100,8 @@ def experiment_scene(name: str) -> Scene:
 
 
 def plan_both(problem: Problem, n: int | str, seed: int = 0, optimizers: Sequence[str] = OPTIMIZERS) -> dict[str, Plan]:
-    """Plan ``problem`` with each optimiser (same seed)."""
-    return {opt: plan(problem, intermediate_points=n, optimizer=opt, seed=seed) for opt in optimizers}
+    """Plan ``problem`` with each optimiser (same seed, :data:`CONVERGED` settings)."""
+    return {opt: plan(problem, intermediate_points=n, optimizer=opt, seed=seed, options=CONVERGED) for opt in optimizers}
 
 
 def plan_record(p: Plan, **labels: Any) -> dict[str, Any]:

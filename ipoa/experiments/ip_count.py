@@ -20,7 +20,7 @@ from ..arm import load_arm
 from ..obstacles import Sphere
 from ..planner import plan
 from ..problem import Problem
-from .common import OPTIMIZER_LABELS, OPTIMIZERS, ExperimentResult, Table, experiment_scene, fmt, plan_both, plan_record, run_table
+from .common import CONVERGED, OPTIMIZER_LABELS, OPTIMIZERS, ExperimentResult, Table, experiment_scene, fmt, plan_both, plan_record, run_table
 
 __all__ = ["run", "random_on_path_problem", "RANDOM_SCENES", "QUICK_RANDOM_SCENES", "IP_COUNTS", "OBSTACLE_COUNTS"]
 
@@ -102,7 +102,7 @@ def _study_figure(study: list[dict[str, Any]]) -> Any:
 def _run_one(task: tuple[int, int, int, str]) -> dict[str, Any]:
     n_obstacles, index, n_ip, optimizer = task
     problem = random_on_path_problem(index, n_obstacles)
-    p = plan(problem, intermediate_points=n_ip, optimizer=optimizer, seed=index)
+    p = plan(problem, intermediate_points=n_ip, optimizer=optimizer, seed=index, options=CONVERGED)
     return plan_record(p, obstacles=n_obstacles, scene=index)
 
 
@@ -148,7 +148,7 @@ def run(quick: bool = False, seed: int = 0, workers: int | None = None) -> Exper
     result.records += [dict(r, part="study") for r in study]
     result.figures["study"] = _study_figure(study)
     example = random_on_path_problem(0, 2)
-    result.previews["random_2obstacles_2ip"] = plan(example, intermediate_points=2, optimizer="cmaes", seed=0)
+    result.previews["random_2obstacles_2ip"] = plan(example, intermediate_points=2, optimizer="cmaes", seed=0, options=CONVERGED)
     rows, best_counts = [], defaultdict(lambda: defaultdict(int))
     for k in OBSTACLE_COUNTS:
         for optimizer in OPTIMIZERS:

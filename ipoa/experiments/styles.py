@@ -14,7 +14,7 @@ import dataclasses
 import numpy as np
 
 from ..planner import plan
-from .common import ExperimentResult, Table, experiment_scene, fmt
+from .common import CONVERGED, ExperimentResult, Table, experiment_scene, fmt
 
 __all__ = ["run"]
 
@@ -52,7 +52,7 @@ def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
     for label, name, n in (("one obstacle", "paper-one", 1), ("two obstacles", "paper-two", 2)):
         base = experiment_scene(name).to_problem()
         for optimizer in ("ga", "cmaes"):
-            plans = {style: plan(dataclasses.replace(base, style=style), intermediate_points=n, optimizer=optimizer, seed=seed) for style in ("stop", "through")}
+            plans = {style: plan(dataclasses.replace(base, style=style), intermediate_points=n, optimizer=optimizer, seed=seed, options=CONVERGED) for style in ("stop", "through")}
             for style, p in plans.items():
                 peaks = p.trajectory.peaks()
                 record = {
