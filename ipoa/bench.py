@@ -7,7 +7,9 @@ Cases (each a list of seeded scenes, see :func:`benchmark_cases`):
 - ``paper-2obs-2ip``: ipoa6, two spheres on the direct move, two intermediate points;
 - ``paper-off-1ip``: ipoa6, one sphere near but off the direct move, one intermediate point;
 - ``ur5-2obs-auto``: the UR5 from example-robot-data with a floor and two spheres across its
-  direct move, ``intermediate_points="auto"``.
+  direct move, ``intermediate_points="auto"``;
+- ``ur5-1box-auto`` and ``ur5-12boxes-auto``: the same UR5 starts and goals with one box
+  across the move, then beside a shelf with eleven more boxes (what a dozen boxes cost).
 
 For every case and optimiser: median and p90 plan time, fitness evaluations per second and
 success rate. Then the same fitness evaluated batched and with the reference loop on one
@@ -90,6 +92,38 @@ def _ur5_problem(seed: int, n_obstacles: int = 2) -> Problem:
             continue
 
 
+def _shelf_problem(seed: int, n_boxes: int = 12) -> Problem:
+    """The UR5 on a floor beside a shelf (three boards, two side walls), with scattered
+    blocks and one box across the direct move: ``n_boxes`` boxes in all (1: only the one
+    across the move). The same start and goal for every ``n_boxes``."""
+    from .obstacles import Box
+
+    arm = load_arm("ur5")
+    rng = np.random.default_rng([seed, 12])
+    lower, upper = np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi)
+    while True:
+        start, goal = rng.uniform(lower, upper), rng.uniform(lower, upper)
+        angle = rng.uniform(0, 2 * np.pi)
+        facing = np.array([np.cos(angle), np.sin(angle), 0.0])
+        side = np.array([-facing[1], facing[0], 0.0])
+        turn = [0.0, 0.0, np.sin(angle / 2), np.cos(angle / 2)]
+        boxes = [Box(0.75 * facing + [0, 0, h], [0.3, 0.8, 0.02], turn) for h in (0.1, 0.45, 0.8)]
+        boxes += [Box(0.75 * facing + s * side + [0, 0, 0.45], [0.3, 0.02, 0.9], turn) for s in (-0.4, 0.4)]
+        while len(boxes) < 11:
+            centre = rng.uniform([-0.8, -0.8, 0.05], [0.8, 0.8, 0.9])
+            if np.linalg.norm(centre[:2]) > 0.35:
+                boxes.append(Box(centre, rng.uniform(0.05, 0.15, 3)))
+        segments, _ = arm.compute_body_points(start + 0.5 * (goal - start))
+        a, b = segments[rng.integers(3, len(arm.capsules))]
+        across = Box(a + 0.5 * (b - a), [0.08, 0.08, 0.08])
+        try:
+            Problem(arm, start, goal, boxes + [across], 0.0, floor=Floor(-0.005))
+        except IpoaError:
+            continue
+        chosen = [across] if n_boxes == 1 else boxes[: n_boxes - 1] + [across]
+        return Problem(arm, start, goal, chosen, 0.0, floor=Floor(-0.005))
+
+
 def benchmark_cases(scenes_per_case: int = 8) -> list[Case]:
     """The fixed, seeded benchmark set."""
     from .experiments.ip_count import random_on_path_problem
@@ -100,6 +134,8 @@ def benchmark_cases(scenes_per_case: int = 8) -> list[Case]:
         Case("paper-2obs-2ip", tuple(random_on_path_problem(i, 2) for i in range(n)), 2),
         Case("paper-off-1ip", tuple(_off_path_problem(i) for i in range(n)), 1),
         Case("ur5-2obs-auto", tuple(_ur5_problem(i) for i in range(n)), "auto"),
+        Case("ur5-1box-auto", tuple(_shelf_problem(i, 1) for i in range(n)), "auto"),
+        Case("ur5-12boxes-auto", tuple(_shelf_problem(i, 12) for i in range(n)), "auto"),
     ]
 
 
