@@ -1,0 +1,63 @@
+"""The meshcat preview: a self-contained static page, and the same scene in a live server."""
+
+from __future__ import annotations
+
+import base64
+import re
+
+import pytest
+import umsgpack
+
+import ipoa
+from ipoa.viewer import preview_html, show
+
+
+@pytest.fixture(scope="module")
+def plan():
+    from ipoa.experiments.common import experiment_scene
+
+    problem = experiment_scene("paper-one").to_problem()
+    return ipoa.plan(problem, intermediate_points=1, seed=0)
+
+
+def commands(page: str) -> list[dict]:
+    blobs = re.findall(r'fetch\("data:application/octet-binary;base64,([^"]+)"\)', page)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+def test_static_page_is_self_contained_and_has_the_whole_scene(plan):
+    page = preview_html(plan)
+    assert page.startswith("<!DOCTYPE html>") and "MeshCat.Viewer" in page
+    assert not re.search(r'(src|href)="https?://', page)  # nothing fetched from the network
+    paths = {c.get("path", "") for c in commands(page)}
+    for expected in ("/meshcat/obstacles/ball/body", "/meshcat/obstacles/ball/expanded", "/meshcat/paths/direct", "/meshcat/paths/plan", "/meshcat/paths/ip1"):
+        assert expected in paths, expected
+    assert any(p.startswith("/meshcat/arm/visuals/") for p in paths)
+    animations = [c for c in commands(page) if c["type"] == "set_animation"]
+    assert len(animations) == 1
+    tracks = animations[0]["animations"]
+    frames = len(tracks[0]["clip"]["tracks"][0]["keys"])
+    assert frames >= plan.trajectory.duration * 30 - 1  # 30 fps over the whole motion
+    expanded = next(c for c in commands(page) if c["path"] == "/meshcat/obstacles/ball/expanded")
+    radius = [g for g in expanded["object"]["geometries"] if g["type"] == "SphereGeometry"][0]["radius"]
+    assert radius == pytest.approx(plan.problem.obstacles[0].radius + plan.problem.rod_radius)
+
+
+def test_capsule_toggle(plan):
+    shown = [c for c in commands(preview_html(plan, show_capsules=True)) if c["type"] == "set_property" and c["path"] == "/meshcat/capsules"]
+    hidden = [c for c in commands(preview_html(plan, show_capsules=False)) if c["type"] == "set_property" and c["path"] == "/meshcat/capsules"]
+    assert shown[0]["value"] is True and hidden[0]["value"] is False
+
+
+def test_live_server_holds_the_same_scene(plan):
+    vis = show(plan)
+    try:
+        assert vis.url().startswith("http://127.0.0.1:")
+        live = commands(vis.static_html())
+        static = commands(preview_html(plan))
+        assert sorted(c["path"] for c in live if c["type"] == "set_object") == sorted(c["path"] for c in static if c["type"] == "set_object")
+    finally:
+        proc = getattr(vis.window, "server_proc", None)
+        if proc is not None:
+            proc.kill()
+            proc.wait()
