@@ -42,6 +42,16 @@ from .trajectory import Trajectory
 
 __version__ = "0.1.0"
 
+_SUBMODULES = ("viewer", "verify", "experiments", "bench", "peers", "ik", "dh", "robots", "kinematics", "clearance", "capsule_fit")
+
+
+def __getattr__(name: str):  # PEP 562: ``ipoa.viewer`` etc. without importing meshcat up front
+    if name in _SUBMODULES:
+        import importlib
+
+        return importlib.import_module(f".{name}", __name__)
+    raise AttributeError(f"module 'ipoa' has no attribute {name!r}")
+
 __all__ = [
     "Arm",
     "KinematicLimits",

@@ -63,7 +63,7 @@ def run_demo(out_dir: str | Path = "ipoa-demo", echo: bool = True) -> bool:
         label = f"IPOA {'GA' if optimizer == 'ga' else 'CMA-ES'} ({len(p.intermediate_points)} IP)"
         lines.append(_row(label, m.min_clearance < 0, m.joint_variation, m.ee_path_length, m.min_clearance, f"{m.plan_time_s * 1000:.0f}"))
     lines += [""] + [f"{optimizer}: {p.message}" for optimizer, p in plans.items()]
-    lines += ["", f"wrote {out}/: scene.json, result-ga.json, result-cmaes.json, preview-ga.html, preview-cmaes.html"]
+    lines += ["", f"wrote {out}/: scene.json, result-ga.json, result-cmaes.json, preview-ga.html, preview-cmaes.html, summary.txt, summary.json"]
     if echo:
         print("\n".join(lines))
     (out / "summary.txt").write_text("\n".join(lines) + "\n")

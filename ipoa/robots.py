@@ -127,7 +127,8 @@ def generate_builtin_robots(out_dir: str | Path | None = None) -> list[Path]:
     """(Re)generate the URDF of every D-H robot in ``robots/``.
 
     Args:
-        out_dir: Where to write; default ``robots_dir()`` itself.
+        out_dir: Where to write; default the checkout's ``robots/`` folder (for an installed
+            package, ``./robots``).
 
     Returns:
         The files written.
@@ -135,7 +136,12 @@ def generate_builtin_robots(out_dir: str | Path | None = None) -> list[Path]:
     from .dh import generate_urdf, load_dh_arm
 
     source = robots_dir()
-    target = Path(out_dir) if out_dir is not None else source
+    if out_dir is not None:
+        target = Path(out_dir)
+    elif source.name == "robots":  # a source checkout (or an editable install): robots/ itself
+        target = source
+    else:  # an installed wheel: never write into site-packages
+        target = Path.cwd() / "robots"
     target.mkdir(parents=True, exist_ok=True)
     written = []
     for table in sorted(source.glob("*.json")):

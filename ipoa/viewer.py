@@ -45,6 +45,24 @@ _IP_COLOUR = 0x27AE60
 _CAPSULE_COLOUR = 0x8E44AD
 
 
+def _swatch(colour: int, text: str) -> str:
+    return f'<span style="display:inline-block;width:12px;height:12px;background:#{colour:06x};margin:0 4px 0 10px"></span>{text}'
+
+
+_LEGEND = (
+    '<div style="position:fixed;left:8px;bottom:8px;padding:6px 10px;background:rgba(255,255,255,0.85);'
+    'font:12px sans-serif;border-radius:4px">'
+    + _swatch(_DIRECT_COLOUR, "end effector, direct move")
+    + _swatch(_PLAN_COLOUR, "planned")
+    + _swatch(_IP_COLOUR, "intermediate points")
+    + _swatch(_OBSTACLE_COLOUR, "obstacle")
+    + _swatch(_EXPANDED_COLOUR, "expanded radius")
+    + _swatch(_CAPSULE_COLOUR, "capsules (Open Controls: capsules)")
+    + "</div>\n"
+)
+"""A legend for the static page (meshcat itself has none)."""
+
+
 class RecordingWindow:
     """Stands in for meshcat's ZMQ server: keeps the scene tree the server would keep and
     renders it as the server's static HTML page, with no server process."""
@@ -96,7 +114,7 @@ class RecordingWindow:
             + "".join(commands)
             + "\n</script>\n"
             "<style>body {margin: 0;} #meshcat-pane {width: 100vw; height: 100vh; overflow: hidden;}</style>\n"
-            "</body>\n</html>\n"
+            f"{_LEGEND}</body>\n</html>\n"
         )
 
     # meshcat.Visualizer asks its window for these; a recording has none of them.

@@ -10,6 +10,7 @@ carry no outputs, no execution counts and no metadata but the kernelspec; to str
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -30,6 +31,10 @@ TIMEOUT_S = 600  # per cell
 def execute(nb: nbformat.NotebookNode, path: Path, monkeypatch: pytest.MonkeyPatch) -> nbformat.NotebookNode:
     """Run ``nb`` in quick mode with ``path`` as the kernel's working directory."""
     monkeypatch.setenv("IPOA_QUICK", "1")  # inherited by the kernel; restored after the test
+    # The kernel imports the same ipoa as these tests: under `python -m pytest` that is the
+    # checkout (first on sys.path), not the copy pip installed into site-packages.
+    package_root = str(Path(ipoa.__file__).resolve().parents[1])
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(filter(None, [package_root, os.environ.get("PYTHONPATH")])))
     client = NotebookClient(nb, timeout=TIMEOUT_S, kernel_name="python3", resources={"metadata": {"path": str(path)}})
     return client.execute()
 

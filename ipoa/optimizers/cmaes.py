@@ -17,8 +17,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-import cma
 import numpy as np
+
+with warnings.catch_warnings():
+    # cma warns on import when matplotlib is missing (for its own plots, which ipoa never uses).
+    warnings.simplefilter("ignore")
+    import cma
 
 from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, make_rng, parse_options
 
