@@ -274,11 +274,7 @@ def certify(
 
 
 def _certify_tracked(
-    problem: Problem,
-    trajectory: Trajectory,
-    tolerance: float = DEFAULT_TOLERANCE,
-    max_intervals: int = DEFAULT_MAX_INTERVALS,
-    initial_intervals_per_leg: int | None = None,
+    problem: Problem, trajectory: Trajectory, tolerance: float, max_intervals: int, initial_intervals_per_leg: int | None
 ) -> Certificate:
     """:func:`certify` for the pairs the clearance model tracks."""
     bounder = _Bounder(problem, trajectory)
