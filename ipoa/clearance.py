@@ -26,6 +26,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import coal
 import numpy as np
@@ -726,6 +727,19 @@ class ClearanceModel:
             return np.empty(batch + (0,))
         return np.concatenate(parts, axis=-1)
 
+    @cached_property
+    def _reference_shapes(self) -> tuple:
+        """What compute_reference reuses: Pinocchio data, capsule frame ids, obstacle shapes
+        and poses, and Coal capsules (with and without the margin)."""
+        arm, model = self.arm, self.arm.model
+        return (
+            model.createData(),
+            [find_frame_id(model, c.frame) for c in arm.capsules],
+            [(o.to_coal(), o.transform) for o in self.obstacles],
+            [coal.Capsule(c.radius + self.margin, c.length) for c in arm.capsules],
+            [coal.Capsule(c.radius, c.length) for c in arm.capsules],
+        )
+
     def compute_reference(self, q: np.ndarray) -> np.ndarray:
         """Clearances at one configuration, the straightforward way: Pinocchio forward
         kinematics places Coal capsules, Coal computes every distance.
@@ -738,15 +752,7 @@ class ClearanceModel:
         """
         arm = self.arm
         model = arm.model
-        if not hasattr(self, "_reference_cache"):
-            self._reference_cache = (
-                model.createData(),
-                [find_frame_id(model, c.frame) for c in arm.capsules],
-                [(o.to_coal(), o.transform) for o in self.obstacles],
-                [coal.Capsule(c.radius + self.margin, c.length) for c in arm.capsules],
-                [coal.Capsule(c.radius, c.length) for c in arm.capsules],
-            )
-        data, frame_ids, shapes, inflated_shapes, bare_shapes = self._reference_cache
+        data, frame_ids, shapes, inflated_shapes, bare_shapes = self._reference_shapes
         pin.framesForwardKinematics(model, data, arm.to_pinocchio(q))
         placed = []
         for capsule, frame_id in zip(arm.capsules, frame_ids):

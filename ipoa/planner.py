@@ -62,7 +62,6 @@ class _Attempt:
     evaluations: int
     generations: int
     refinements: int
-    stop_reason: str
 
 
 def _check_n(value: Any) -> int | str:
@@ -78,12 +77,11 @@ def _attempt(
 ) -> _Attempt:
     """Optimise ``n`` intermediate points and certify the result, refining if needed."""
     arm = problem.arm
-    base_fitness = Fitness(problem, n, reference=reference)
     if n == 0:
         trajectory = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), arm.limits, problem.style)
         value = Fitness(problem, 0, between_samples=False)(np.zeros((0, problem.dof)))
         history = History.from_lists([value], [value], [1])
-        return _Attempt(0, np.zeros((0, problem.dof)), trajectory, certify(problem, trajectory), value, history, 1, 0, 0, "direct")
+        return _Attempt(0, np.zeros((0, problem.dof)), trajectory, certify(problem, trajectory), value, history, 1, 0, 0)
     active = arm.active_joints
     base_ips = problem.straight_line_points(n)  # inactive joints stay on the straight line
     lower = np.tile(arm.lower[active], n)
@@ -96,11 +94,10 @@ def _attempt(
 
     minimize = get_optimizer(optimizer)
     x = np.concatenate([base_ips[:, active].ravel()[None], _free_starts(problem, n, active, rng)])
-    fitness = base_fitness
+    fitness = Fitness(problem, n, reference=reference)
     histories = []
     evaluations = generations = 0
     refinements = 0
-    stop_reason = ""
     spread = None
     margin = 0.0
     while True:
@@ -108,7 +105,6 @@ def _attempt(
         histories.append(result.history)
         evaluations += result.evaluations
         generations += result.history.generations
-        stop_reason = result.stop_reason
         x = np.array(result.x)[None]
         ips = to_ips(x)[0]
         trajectory = Trajectory.from_waypoints(np.concatenate([problem.start[None], ips, problem.goal[None]]), arm.limits, problem.style)
@@ -129,7 +125,7 @@ def _attempt(
         fitness = Fitness(problem, n, safety_margin=margin, collision_density=problem.collision_density * 2**refinements, reference=reference)
         spread = _REFINEMENT_SPREAD
     value = float(Fitness(problem, n, between_samples=False).evaluate(ips).total[0])
-    return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements, stop_reason)
+    return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements)
 
 
 _FREE_STARTS = 16  # start points made of collision-free configurations (see _free_starts)
