@@ -12,6 +12,7 @@ option, so the global numpy state is never touched and a seed reproduces a run b
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -73,6 +74,28 @@ class CMAESOptions:
             raise InvalidInputError("options.initial_samples", self.initial_samples, "must be >= 0")
 
 
+_QUIET = {"seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0, "verb_time": False}
+
+
+@functools.lru_cache(maxsize=64)
+def _evaluated_options(dimension: int, population_size: int | None) -> dict[str, Any]:
+    """``cma``'s options for a dimension and population size, every default evaluated.
+
+    ``cma`` keeps its defaults as expressions (``"4 + 3 * log(N)"``) and evaluates them all
+    on every construction, which is half of its 6 ms start-up. They depend on the
+    dimension and the population size alone (checked: a run from these gives the same bits
+    as one from the raw defaults), so they are evaluated once per pair.
+    """
+    options: dict[str, Any] = dict(_QUIET)
+    if population_size is not None:
+        options["popsize"] = population_size
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        evaluated = dict(cma.CMAEvolutionStrategy(np.full(dimension, 0.5), 0.1, options).opts)
+    evaluated.pop("randn", None)
+    return evaluated
+
+
 def minimize_cmaes(
     objective: BatchObjective,
     lower: np.ndarray,
@@ -109,16 +132,8 @@ def minimize_cmaes(
     x0, f0 = starts[k0], float(start_values[k0])
     evaluations = len(starts)
     y0 = (x0 - lower) / span
-    cma_options: dict[str, Any] = {
-        "randn": lambda *shape: rng.standard_normal(shape),
-        "seed": np.nan,
-        "verbose": -9,
-        "verb_log": 0,
-        "verb_disp": 0,
-        "verb_time": False,
-    }
-    if opts.population_size is not None:
-        cma_options["popsize"] = opts.population_size
+    cma_options = dict(_evaluated_options(len(y0), opts.population_size))
+    cma_options["randn"] = lambda *shape: rng.standard_normal(shape)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         es = cma.CMAEvolutionStrategy(y0, sigma0, cma_options)
