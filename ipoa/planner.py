@@ -43,6 +43,8 @@ a second run from other random starts solves more scenes than a further point, a
 with 1,2,3,4)."""
 AUTO_IMPROVEMENT = 1e-3
 """Relative fitness gain an intermediate point must bring over a collision-free direct move."""
+SEARCH_WIDENING = 1.0
+"""How far beyond the span of its move a joint of an intermediate point may go [rad]."""
 _OPTION_TYPES = {"ga": GAOptions, "cmaes": CMAESOptions}
 _MEASURE_DT = 2.5e-3  # [s] grid the plan's metrics are measured on (plus the certificate's samples)
 _REFINEMENT_MARGIN = 1e-3  # [m] added to the shortfall when the margin is raised
@@ -84,8 +86,9 @@ def _attempt(
         return _Attempt(0, np.zeros((0, problem.dof)), trajectory, certify(problem, trajectory), value, history, 1, 0, 0)
     active = arm.active_joints
     base_ips = problem.straight_line_points(n)  # inactive joints stay on the straight line
-    lower = np.tile(arm.lower[active], n)
-    upper = np.tile(arm.upper[active], n)
+    box_lower, box_upper = search_box(problem)
+    lower = np.tile(box_lower[active], n)
+    upper = np.tile(box_upper[active], n)
 
     def to_ips(X: np.ndarray) -> np.ndarray:
         ips = np.broadcast_to(base_ips, (X.shape[0], n, problem.dof)).copy()
@@ -128,19 +131,34 @@ def _attempt(
     return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements)
 
 
+def search_box(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """Where the optimiser looks for intermediate points: per joint, the span of the start
+    and the goal widened by ``SEARCH_WIDENING`` on each side, within the joint limits [rad].
+
+    A joint that swings more than that beyond both ends of its move makes a detour no good
+    plan takes; without the limit, an arm with +-2 pi joints (the URs) has the optimiser
+    start with steps of 2.5 rad and sample intermediate points whose legs sweep the whole
+    workspace.
+    """
+    arm = problem.arm
+    low = np.minimum(problem.start, problem.goal) - SEARCH_WIDENING
+    high = np.maximum(problem.start, problem.goal) + SEARCH_WIDENING
+    return np.maximum(arm.lower, low), np.minimum(arm.upper, high)
+
+
 _FREE_STARTS = 16  # start points made of collision-free configurations (see _free_starts)
 
 
 def _free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Start points for the optimiser whose intermediate points are collision-free
-    configurations, drawn uniformly in the joint limits and ordered along the move.
+    configurations, drawn uniformly in the :func:`search_box` and ordered along the move.
 
     A straight-line start (and uniform samples) may all lie in a region where every motion
     collides; a start made of free configurations gives the search a foothold on the free
     side. Returns shape ``(k, n * n_active)``, ``k <= 16`` (fewer if few samples are free).
     """
     arm = problem.arm
-    pool = rng.uniform(arm.lower, arm.upper, (8 * _FREE_STARTS, arm.dof))
+    pool = rng.uniform(*search_box(problem), (8 * _FREE_STARTS, arm.dof))
     pool[:, ~active] = problem.start[~active]
     clearance = problem.clearance_model.compute(arm.compute_body_points(pool)[0])
     free = pool[clearance.min(axis=-1) > 0] if clearance.shape[-1] else pool
@@ -195,7 +213,9 @@ def plan(
               first success is returned (more points cost time and rarely lower the
               fitness: see the paper's Tables 2 and 3). When none succeeds, the attempt
               that collides least deeply is returned.
-        optimizer: ``"cmaes"`` or ``"ga"``.
+        optimizer: ``"cmaes"`` or ``"ga"``. It searches the intermediate points in the
+            :func:`search_box` (the span of each joint's move widened by
+            ``SEARCH_WIDENING``, within the limits).
         seed: Seed (or generator) for the optimiser; the same seed gives the same plan,
             bit for bit.
         options: Optimiser settings (:class:`~ipoa.optimizers.GAOptions` or

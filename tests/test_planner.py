@@ -161,3 +161,23 @@ def test_hundreds_of_distant_obstacles_are_culled(one_obstacle):
     base = ipoa.plan(one_obstacle, intermediate_points=1, seed=0)
     assert plan.success
     np.testing.assert_array_equal(plan.intermediate_points, base.intermediate_points)
+
+
+def test_intermediate_points_stay_in_the_search_box():
+    """The UR5's joints span +-2 pi; the optimiser looks only within SEARCH_WIDENING of the
+    span of each joint's move (and within the limits), and the plan's intermediate points
+    lie there."""
+    from ipoa.peers import peer_scenes
+    from ipoa.planner import SEARCH_WIDENING, search_box
+
+    problem = peer_scenes("ur5", 1)[0]
+    arm, start, goal = problem.arm, problem.start, problem.goal
+    lower, upper = search_box(problem)
+    assert np.all(lower >= arm.lower) and np.all(upper <= arm.upper)
+    assert np.all(lower <= np.minimum(start, goal)) and np.all(upper >= np.maximum(start, goal))
+    inside = (np.minimum(start, goal) - SEARCH_WIDENING > arm.lower) & (np.maximum(start, goal) + SEARCH_WIDENING < arm.upper)
+    assert inside.sum() >= 4  # the +-2 pi joints
+    np.testing.assert_allclose((upper - lower)[inside], (np.abs(goal - start) + 2 * SEARCH_WIDENING)[inside])
+    p = ipoa.plan(problem, intermediate_points=1, seed=0)
+    assert p.success
+    assert np.all(p.intermediate_points >= lower - 1e-12) and np.all(p.intermediate_points <= upper + 1e-12)
