@@ -85,7 +85,7 @@ def compute_segment_point_distances(a: np.ndarray, b: np.ndarray, p: np.ndarray)
     apz = p[:, 2] - a[..., 2, None]
     ab2 = abx * abx + aby * aby + abz * abz  # (..., C, 1)
     dot = apx * abx + apy * aby + apz * abz  # (..., C, O)
-    t = np.clip(np.divide(dot, ab2, out=np.zeros_like(dot), where=np.broadcast_to(ab2 > 0, dot.shape)), 0.0, 1.0)
+    t = np.clip(dot / np.where(ab2 > 0, ab2, 1.0), 0.0, 1.0)  # a point segment has dot = 0
     apx -= t * abx
     apy -= t * aby
     apz -= t * abz

@@ -118,8 +118,6 @@ class Fitness:
         self._pair_capsules = model.pair_capsules
         self._pair_is_floor = np.array([pair.kind == "floor" for pair in model.pairs], dtype=bool)
         self.collision_offset = problem.collision_offset if problem.collision_offset is not None else self._largest_objective()
-        self._start_segments, self._start_tip = problem.arm.compute_body_points(problem.start[None])
-        self._start_clearance = model.compute(self._start_segments)
 
     def _largest_objective(self) -> float:
         """An upper bound on ``J + w_L L`` for any motion through ``n`` intermediate points.
@@ -185,17 +183,12 @@ class Fitness:
             return self.evaluate_reference(intermediate_points)
         p = self.problem
         q = self.sample_configurations(intermediate_points)
-        B = q.shape[0]
-        segments, tip = p.arm.compute_body_points(q[:, 1:, :])
-        segments = np.concatenate([np.broadcast_to(self._start_segments, (B, 1) + segments.shape[2:]), segments], axis=1)
+        segments, tip = p.arm.compute_body_points(q)
         # Pairs farther than any penalty can reach need no exact distance: the margin plus
         # the largest step two capsules can make between samples (see _terms).
         step = self._steps(segments) if self.between_samples else None
         exact_below = self.safety_margin + (2.0 * float(step[0].max()) if step is not None and step[0].size else 0.0) + 1e-9
-        clearance = p.clearance_model.compute(segments[:, 1:], exact_below=exact_below)
-        P = clearance.shape[-1]
-        clearance = np.concatenate([np.broadcast_to(self._start_clearance, (B, 1, P)), clearance], axis=1)
-        tip = np.concatenate([np.broadcast_to(self._start_tip, (B, 1, 3)), tip], axis=1)
+        clearance = p.clearance_model.compute(segments, exact_below=exact_below)
         return self._terms(q, tip, segments, clearance, step)
 
     def _steps(self, segments: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:

@@ -218,8 +218,8 @@ class ChainKinematics:
             cos = np.cos(q[:, :depth])
             sin = np.sin(q[:, :depth])
         # World frame of the base: columns of the identity, origin 0 (as constants).
-        columns: list[np.ndarray] = [np.eye(3)[0], np.eye(3)[1], np.eye(3)[2]]
-        p: np.ndarray = np.zeros(3)
+        columns: list[np.ndarray] = list(_BASE_COLUMNS)
+        p: np.ndarray = _BASE_ORIGIN
         for k in range(depth + 1):
             for slot, terms in self._point_terms[k]:
                 out[:, slot] = _combine(p, columns, terms)
@@ -239,10 +239,16 @@ class ChainKinematics:
                 s = sin[:, k : k + 1]
                 columns = [a[0] * c + a[1] * s, a[1] * c - a[0] * s, a[2]]
         points = out[:, self._unique_index] if len(self._unique) != self.n_points else out
-        points = np.broadcast_to(points, (N, self.n_points, 3)).reshape(*batch_shape, self.n_points, 3)
+        points = points.reshape(*batch_shape, self.n_points, 3)
         if not with_joints:
             return points, origins, axes
         return points, origins.reshape(*batch_shape, depth, 3), axes.reshape(*batch_shape, depth, 3)
+
+
+_BASE_COLUMNS = tuple(np.eye(3))  # the world frame's axes, constants of the chain walk
+_BASE_ORIGIN = np.zeros(3)
+for _constant in (*_BASE_COLUMNS, _BASE_ORIGIN):
+    _constant.setflags(write=False)
 
 
 def _terms(matrix: np.ndarray) -> list[tuple[tuple[float, int], ...]]:
