@@ -94,7 +94,7 @@ def _study_figure(study: list[dict[str, Any]]) -> Any:
     for ax in (left, right):
         ax.set_xticks(IP_COUNTS)
         ax.grid(True, alpha=0.3)
-    left.legend(fontsize=7)
+    left.legend(fontsize=7, handlelength=4)  # long enough to show the dashes
     figure.suptitle("Random scenes with spheres on the direct move: how many IPs?")
     return figure
 
