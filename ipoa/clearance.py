@@ -42,6 +42,7 @@ __all__ = [
     "compute_segment_point_distances",
     "compute_segment_segment_distances",
     "compute_segment_box_distances",
+    "compute_paired_segment_box_distances",
     "compute_segment_cylinder_distances",
     "capsule_to_coal",
 ]
@@ -185,6 +186,23 @@ def compute_segment_box_distances(a: np.ndarray, b: np.ndarray, centers: np.ndar
     and replaces the distance when it is negative.
     """
     A, D = _to_frames(a, b, centers, rotations)
+    return _box_signed_distance_local(A, D, np.asarray(half_sizes, dtype=float).T)
+
+
+def compute_paired_segment_box_distances(a: np.ndarray, b: np.ndarray, centers: np.ndarray, rotations: np.ndarray, half_sizes: np.ndarray) -> np.ndarray:
+    """:func:`compute_segment_box_distances` for pairs: segment ``m`` against box ``m``.
+
+    Args:
+        a, b: Segment ends, shape ``(M, 3)`` [m].
+        centers: Box centres, ``(M, 3)`` [m].
+        rotations: Box orientations, ``(M, 3, 3)``.
+        half_sizes: Half edge lengths, ``(M, 3)`` [m].
+
+    Returns:
+        Shape ``(M,)`` [m], signed as in :func:`compute_segment_box_distances`.
+    """
+    A = np.einsum("mij,mi->jm", rotations, a - centers)  # R^T (a - c), coordinates first
+    D = np.einsum("mij,mi->jm", rotations, b - a)
     return _box_signed_distance_local(A, D, np.asarray(half_sizes, dtype=float).T)
 
 
@@ -542,6 +560,7 @@ def _cylinder_point_sd(ax, ay, az, dx, dy, dz, t, R, H) -> np.ndarray:
     return np.where((er > 0.0) | (ez > 0.0), outside, np.maximum(er, ez))
 
 
+_SQUARE_SLACK = 1e-9  # [m] subtracted from the culling distances computed by expansion
 _CULL_ABOVE = 6  # obstacles (or self-collision pairs) beyond which compute() culls
 _REFERENCE_GJK_TOLERANCE = 1e-10
 """GJK tolerance of :meth:`ClearanceModel.compute_reference` (relative, Coal's default criterion)."""
@@ -588,6 +607,7 @@ class ClearanceModel:
         self.floor = floor
         capsules = arm.capsules
         self.radii = np.array([c.radius for c in capsules])
+        self._inflated_radii = self.radii + self.margin
         all_obstacles = tuple(obstacles)
         reach = compute_reach(arm)
         tracked, labels, unreachable = [], [], []
@@ -613,6 +633,7 @@ class ClearanceModel:
         self._box_centers = np.array([o.center for o in boxes]).reshape(-1, 3)
         self._box_rotations = np.array([o.rotation for o in boxes]).reshape(-1, 3, 3)
         self._box_half_sizes = np.array([0.5 * o.size for o in boxes]).reshape(-1, 3)
+        self._box_parameters = np.concatenate([self._box_centers, self._box_rotations.reshape(-1, 9), self._box_half_sizes], axis=1)
         self._cylinder_centers = np.array([o.center for o in cylinders]).reshape(-1, 3)
         self._cylinder_rotations = np.array([o.rotation for o in cylinders]).reshape(-1, 3, 3)
         self._cylinder_radii = np.array([o.radius for o in cylinders])
@@ -678,15 +699,19 @@ class ClearanceModel:
             else:
                 # Level 1, per obstacle: distance to the box around every capsule axis of the
                 # batch (O(n_obstacles) work, so hundreds of far obstacles cost little).
-                flat = segments.reshape(-1, 3)
-                lo, hi = flat.min(axis=0), flat.max(axis=0)
+                coordinates = np.ascontiguousarray(segments.reshape(-1, 3).T)  # fast reductions along rows
+                lo, hi = coordinates.min(axis=1), coordinates.max(axis=1)
                 outside = np.maximum(lo - self._centers, 0.0) + np.maximum(self._centers - hi, 0.0)
                 coarse = np.sqrt((outside**2).sum(axis=-1)) - self._bounding - self.radii.max(initial=0.0) - self.margin
                 near = coarse < exact_below
                 obstacle[...] = coarse
                 # Level 2, per configuration and capsule, for the obstacles level 1 kept.
                 if near.any():
-                    gap = np.sqrt(((middle[..., None, :] - self._centers[near]) ** 2).sum(axis=-1)) - reach[..., None] - self._bounding[near] - self.margin
+                    # |m - c|^2 = |m|^2 - 2 m.c + |c|^2 as one matmul (4x faster than the
+                    # differences); its rounding (~1e-14 m) is covered by _SQUARE_SLACK.
+                    centers = self._centers[near]
+                    square = (middle * middle).sum(axis=-1)[..., None] - 2.0 * (middle @ centers.T) + (centers * centers).sum(axis=-1)
+                    gap = np.sqrt(np.maximum(square, 0.0)) - _SQUARE_SLACK - reach[..., None] - self._bounding[near] - self.margin
                     obstacle[..., near] = np.maximum(gap, coarse[near])
                     near[near] = (gap < exact_below).reshape(-1, int(near.sum())).any(axis=0)
             rc = self.radii[:, None] + self.margin
@@ -697,6 +722,10 @@ class ClearanceModel:
                 cols = idx[keep]
                 if kind == "sphere":
                     d = compute_segment_point_distances(a, b, self._sphere_centers[keep]) - self._sphere_radii[keep]
+                elif kind == "box" and cull_obstacles:
+                    # Boxes cost ~100 array operations each: exact only where needed.
+                    obstacle[..., cols] = self._near_box_clearances(segments, obstacle[..., cols], keep, exact_below)
+                    continue
                 elif kind == "box":
                     d = compute_segment_box_distances(a, b, self._box_centers[keep], self._box_rotations[keep], self._box_half_sizes[keep])
                 else:
@@ -726,6 +755,21 @@ class ClearanceModel:
         if not parts:
             return np.empty(batch + (0,))
         return np.concatenate(parts, axis=-1)
+
+    def _near_box_clearances(self, segments: np.ndarray, bounds: np.ndarray, keep: np.ndarray, exact_below: float) -> np.ndarray:
+        """Clearances to the boxes ``keep`` selects, exact for every (configuration,
+        capsule, box) whose lower bound in ``bounds`` (shape ``(..., C, k)``) is below
+        ``exact_below``; the others keep their bound."""
+        C, k = bounds.shape[-2:]
+        out = bounds.copy()
+        flat = out.reshape(-1, C, k)
+        n, c, j = np.nonzero(flat < exact_below)
+        if len(n):
+            ends = segments.reshape(-1, C, 2, 3)[n, c]  # (M, 2, 3)
+            box = self._box_parameters[np.flatnonzero(keep)[j]]  # (M, 15): centre, rotation, half sizes
+            distance = compute_paired_segment_box_distances(ends[:, 0], ends[:, 1], box[:, :3], box[:, 3:12].reshape(-1, 3, 3), box[:, 12:])
+            flat[n, c, j] = distance - self._inflated_radii[c]
+        return out
 
     @cached_property
     def _reference_shapes(self) -> tuple:

@@ -66,5 +66,8 @@ def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):
     culled = model.compute(segments, exact_below=0.05)
     assert np.all(culled <= exact + 1e-12)
     below = exact < 0.05
-    np.testing.assert_array_equal(culled[below], exact[below])
+    # Exact below the threshold (boxes are computed pair by pair there: equal to rounding).
+    np.testing.assert_allclose(culled[below], exact[below], atol=1e-12, rtol=0)
     assert (culled < exact - 1e-6).any()  # something was culled
+    boxes = np.array([pair.other.startswith("box") for pair in model.pairs])
+    assert (below & boxes).any() and (~below & boxes & (culled < exact - 1e-6)).any()

@@ -21,6 +21,7 @@ from ipoa.arm import load_arm
 from ipoa.clearance import (
     ClearanceModel,
     capsule_to_coal,
+    compute_paired_segment_box_distances,
     compute_segment_box_distances,
     compute_segment_cylinder_distances,
 )
@@ -142,6 +143,21 @@ def test_batched_shapes_match_single_calls() -> None:
             assert d_box[idx + (k,)] == pytest.approx(fast_distance(a[idx], b[idx], 0.0, o), abs=1e-15)
         for k, o in enumerate(cylinders):
             assert d_cyl[idx + (k,)] == pytest.approx(fast_distance(a[idx], b[idx], 0.0, o), abs=1e-15)
+
+
+def test_paired_box_distances_match_the_batched_form() -> None:
+    """Segment m against box m (the culled path of the clearance model) equals the all-pairs
+    form's diagonal to rounding, also for segments through and inside the boxes."""
+    rng = np.random.default_rng(4)
+    boxes = [random_box(rng) for _ in range(200)]
+    centers, rotations = np.array([o.center for o in boxes]), np.array([o.rotation for o in boxes])
+    half = np.array([0.5 * o.size for o in boxes])
+    a = centers + rng.normal(size=(200, 3)) * 0.3
+    b = a + rng.normal(size=(200, 3)) * 0.4
+    paired = compute_paired_segment_box_distances(a, b, centers, rotations, half)
+    full = compute_segment_box_distances(a[:, None], b[:, None], centers, rotations, half)[:, 0, :]
+    np.testing.assert_allclose(paired, np.diag(full), atol=EXACT, rtol=0)
+    assert (paired < 0).sum() > 20 and (paired > 0).sum() > 20
 
 
 # --- independent checks: dense sampling along the segment ----------------------------------
