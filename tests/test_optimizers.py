@@ -31,6 +31,34 @@ def test_same_seed_same_bits_and_global_rng_untouched(name):
     assert after[0] == state[0] and np.array_equal(after[1], state[1]) and after[2] == state[2]
 
 
+def test_cmaes_cached_options_give_the_bits_of_cmas_own_defaults():
+    """The evaluated defaults are cached per dimension: a run from them is the run cma makes
+    from its raw defaults, and no run changes the cache."""
+    import copy
+    import warnings
+
+    import cma
+
+    from ipoa.optimizers.cmaes import _QUIET, _evaluated_options
+
+    cached = copy.deepcopy(_evaluated_options(4, None))
+    get_optimizer("cmaes")(rastrigin, -np.ones(4) * 3, np.ones(4) * 3, np.full(4, 1.3), 7)
+    assert repr(_evaluated_options(4, None)) == repr(cached)
+
+    def run(options):
+        rng = np.random.default_rng(1)
+        options = dict(options, randn=lambda *shape: rng.standard_normal(shape))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            es = cma.CMAEvolutionStrategy(np.full(4, 0.5), 0.2, options)
+        for _ in range(15):
+            Y = np.array(es.ask())
+            es.tell(list(Y), rastrigin(Y).tolist())
+        return es.mean.copy()
+
+    assert np.array_equal(run(copy.deepcopy(cached)), run(_QUIET))
+
+
 @pytest.mark.parametrize("name", sorted(OPTIMIZERS))
 def test_finds_a_simple_minimum_inside_the_bounds(name):
     tight = {"stall_generations": 20, "function_tolerance": 1e-9}

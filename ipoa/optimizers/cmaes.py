@@ -12,6 +12,7 @@ option, so the global numpy state is never touched and a seed reproduces a run b
 
 from __future__ import annotations
 
+import copy
 import functools
 import warnings
 from collections.abc import Mapping
@@ -132,7 +133,7 @@ def minimize_cmaes(
     x0, f0 = starts[k0], float(start_values[k0])
     evaluations = len(starts)
     y0 = (x0 - lower) / span
-    cma_options = dict(_evaluated_options(len(y0), opts.population_size))
+    cma_options = copy.deepcopy(_evaluated_options(len(y0), opts.population_size))  # cma may edit its lists
     cma_options["randn"] = lambda *shape: rng.standard_normal(shape)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
