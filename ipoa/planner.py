@@ -75,9 +75,10 @@ def _check_n(value: Any) -> int | str:
 
 
 def _attempt(
-    problem: Problem, n: int, optimizer: str, options: Any, rng: np.random.Generator, deadline: Deadline, max_refinements: int, reference: bool
+    problem: Problem, n: int, optimizer: str, options: Any, rng: np.random.Generator, deadline: Deadline, max_refinements: int, reference: bool,
+    box: tuple[np.ndarray, np.ndarray],
 ) -> _Attempt:
-    """Optimise ``n`` intermediate points and certify the result, refining if needed."""
+    """Optimise ``n`` intermediate points in ``box`` and certify the result, refining if needed."""
     arm = problem.arm
     if n == 0:
         trajectory = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), arm.limits, problem.style)
@@ -86,7 +87,7 @@ def _attempt(
         return _Attempt(0, np.zeros((0, problem.dof)), trajectory, certify(problem, trajectory), value, history, 1, 0, 0)
     active = arm.active_joints
     base_ips = problem.straight_line_points(n)  # inactive joints stay on the straight line
-    box_lower, box_upper = search_box(problem)
+    box_lower, box_upper = box
     lower = np.tile(box_lower[active], n)
     upper = np.tile(box_upper[active], n)
 
@@ -96,7 +97,7 @@ def _attempt(
         return ips
 
     minimize = get_optimizer(optimizer)
-    x = np.concatenate([base_ips[:, active].ravel()[None], _free_starts(problem, n, active, rng)])
+    x = np.concatenate([base_ips[:, active].ravel()[None], _free_starts(problem, n, active, rng, box)])
     fitness = Fitness(problem, n, reference=reference)
     histories = []
     evaluations = generations = 0
@@ -131,9 +132,9 @@ def _attempt(
     return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements)
 
 
-def search_box(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+def search_box(problem: Problem, widening: float = SEARCH_WIDENING) -> tuple[np.ndarray, np.ndarray]:
     """Where the optimiser looks for intermediate points: per joint, the span of the start
-    and the goal widened by ``SEARCH_WIDENING`` on each side, within the joint limits [rad].
+    and the goal widened by ``widening`` [rad] on each side, within the joint limits [rad].
 
     A joint that swings more than that beyond both ends of its move makes a detour no good
     plan takes; without the limit, an arm with +-2 pi joints (the URs) has the optimiser
@@ -141,24 +142,24 @@ def search_box(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     workspace.
     """
     arm = problem.arm
-    low = np.minimum(problem.start, problem.goal) - SEARCH_WIDENING
-    high = np.maximum(problem.start, problem.goal) + SEARCH_WIDENING
+    low = np.minimum(problem.start, problem.goal) - widening
+    high = np.maximum(problem.start, problem.goal) + widening
     return np.maximum(arm.lower, low), np.minimum(arm.upper, high)
 
 
 _FREE_STARTS = 16  # start points made of collision-free configurations (see _free_starts)
 
 
-def _free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def _free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Generator, box: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """Start points for the optimiser whose intermediate points are collision-free
-    configurations, drawn uniformly in the :func:`search_box` and ordered along the move.
+    configurations, drawn uniformly in the search ``box`` and ordered along the move.
 
     A straight-line start (and uniform samples) may all lie in a region where every motion
     collides; a start made of free configurations gives the search a foothold on the free
     side. Returns shape ``(k, n * n_active)``, ``k <= 16`` (fewer if few samples are free).
     """
     arm = problem.arm
-    pool = rng.uniform(*search_box(problem), (8 * _FREE_STARTS, arm.dof))
+    pool = rng.uniform(*box, (8 * _FREE_STARTS, arm.dof))
     pool[:, ~active] = problem.start[~active]
     clearance = problem.clearance_model.compute(arm.compute_body_points(pool)[0])
     free = pool[clearance.min(axis=-1) > 0] if clearance.shape[-1] else pool
@@ -197,6 +198,7 @@ def plan(
     max_intermediate_points: int = DEFAULT_MAX_INTERMEDIATE_POINTS,
     max_refinements: int = 3,
     evaluation: str = "batched",
+    search_widening: float = SEARCH_WIDENING,
 ) -> Plan:
     """Plan a collision-free, smooth and short motion for ``problem``.
 
@@ -214,8 +216,7 @@ def plan(
               fitness: see the paper's Tables 2 and 3). When none succeeds, the attempt
               that collides least deeply is returned.
         optimizer: ``"cmaes"`` or ``"ga"``. It searches the intermediate points in the
-            :func:`search_box` (the span of each joint's move widened by
-            ``SEARCH_WIDENING``, within the limits).
+            :func:`search_box` (see ``search_widening``).
         seed: Seed (or generator) for the optimiser; the same seed gives the same plan,
             bit for bit.
         options: Optimiser settings (:class:`~ipoa.optimizers.GAOptions` or
@@ -225,6 +226,9 @@ def plan(
         max_intermediate_points: Cap for ``"auto"``.
         max_refinements: Re-optimisation rounds with a raised safety margin when the
             sampled optimum fails certification.
+        search_widening: How far beyond the span of its move each joint of an
+            intermediate point may go [rad] (within the joint limits; ``math.inf``: the
+            whole limits). Default ``SEARCH_WIDENING`` (1 rad).
         evaluation: ``"batched"`` (numpy over whole populations) or ``"reference"`` (one
             sample at a time with Pinocchio and Coal: the same fitness values, 100-1000x
             slower; for benchmarks and checks).
@@ -241,6 +245,8 @@ def plan(
         raise InvalidInputError("time_limit", time_limit, "must be a positive number of seconds")
     if isinstance(max_intermediate_points, bool) or not isinstance(max_intermediate_points, int) or max_intermediate_points < 1:
         raise InvalidInputError("max_intermediate_points", max_intermediate_points, "must be an integer >= 1")
+    if isinstance(search_widening, bool) or not isinstance(search_widening, (int, float)) or not search_widening > 0:
+        raise InvalidInputError("search_widening", search_widening, "must be a positive number of radians (math.inf for the whole joint limits)")
     if evaluation not in ("batched", "reference"):
         from .errors import UnknownNameError
 
@@ -250,8 +256,10 @@ def plan(
     rng = make_rng(seed)
     deadline = Deadline(time_limit)
 
+    box = search_box(problem, float(search_widening))
+
     def run(n: int) -> _Attempt:
-        return _attempt(problem, n, optimizer, parsed, rng, deadline, max_refinements, evaluation == "reference")
+        return _attempt(problem, n, optimizer, parsed, rng, deadline, max_refinements, evaluation == "reference", box)
 
     attempts: list[_Attempt] = []
     if n_spec == "auto":

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -101,6 +102,8 @@ def test_time_limit_returns_a_result(one_obstacle):
         ({"optimizer": "pso"}, "optimizer"),
         ({"time_limit": 0}, "time_limit"),
         ({"seed": "x"}, "seed"),
+        ({"search_widening": 0}, "search_widening"),
+        ({"search_widening": "wide"}, "search_widening"),
     ],
 )
 def test_bad_planner_arguments(one_obstacle, kwargs, field):
@@ -181,3 +184,8 @@ def test_intermediate_points_stay_in_the_search_box():
     p = ipoa.plan(problem, intermediate_points=1, seed=0)
     assert p.success
     assert np.all(p.intermediate_points >= lower - 1e-12) and np.all(p.intermediate_points <= upper + 1e-12)
+    # A narrower box holds the plan too; math.inf is the whole joint limits.
+    narrow_lower, narrow_upper = search_box(problem, 0.2)
+    narrow = ipoa.plan(problem, intermediate_points=1, seed=0, search_widening=0.2)
+    assert np.all(narrow.intermediate_points >= narrow_lower - 1e-12) and np.all(narrow.intermediate_points <= narrow_upper + 1e-12)
+    np.testing.assert_array_equal(search_box(problem, math.inf), (arm.lower, arm.upper))
