@@ -560,7 +560,7 @@ def _cylinder_point_sd(ax, ay, az, dx, dy, dz, t, R, H) -> np.ndarray:
     return np.where((er > 0.0) | (ez > 0.0), outside, np.maximum(er, ez))
 
 
-_SQUARE_SLACK = 1e-9  # [m] subtracted from the culling distances computed by expansion
+_SQUARE_SLACK = 1e-13  # relative error allowance of squared distances computed by expansion (~450 ulps)
 _CULL_ABOVE = 6  # obstacles (or self-collision pairs) beyond which compute() culls
 _REFERENCE_GJK_TOLERANCE = 1e-10
 """GJK tolerance of :meth:`ClearanceModel.compute_reference` (relative, Coal's default criterion)."""
@@ -669,19 +669,22 @@ class ClearanceModel:
                 :meth:`Arm.compute_body_points` gives them.
             exact_below: If given [m], a pair whose cheap lower bound is at least this for
                 every configuration of the batch gets that lower bound instead of its exact
-                clearance. The bounds: for an obstacle, first its distance to the box around
-                all capsule axes of the batch, then the distance between bounding balls
-                (segment midpoint with half length plus radius, obstacle centre with its
-                bounding radius); for a self-collision pair, between the two capsules'
-                balls. Every value below ``exact_below`` stays exact, which is all a penalty
-                that starts below it needs; far obstacles and self-collision pairs then
-                cost almost nothing.
+                clearance; for boxes (the costliest closed form) this is decided for each
+                configuration and capsule separately. The bounds: for an obstacle, first its
+                distance to the box around all capsule axes of the batch, then the distance
+                between bounding balls (segment midpoint with half length plus radius,
+                obstacle centre with its bounding radius); for a self-collision pair,
+                between the two capsules' balls. Every value below ``exact_below`` stays
+                exact, which is all a penalty that starts below it needs; far obstacles and
+                self-collision pairs then cost almost nothing.
 
         Returns:
             Clearances of shape ``(..., n_pairs)`` [m], in the order of ``self.pairs``.
         """
         batch = segments.shape[:-3]
         C = segments.shape[-3]
+        if segments.size == 0:
+            return np.empty(batch + (self.n_pairs,))
         O = len(self.obstacles)
         a = segments[..., 0, :]
         b = segments[..., 1, :]
@@ -708,10 +711,12 @@ class ClearanceModel:
                 # Level 2, per configuration and capsule, for the obstacles level 1 kept.
                 if near.any():
                     # |m - c|^2 = |m|^2 - 2 m.c + |c|^2 as one matmul (4x faster than the
-                    # differences); its rounding (~1e-14 m) is covered by _SQUARE_SLACK.
+                    # differences). Its rounding error is below a few ulps of |m|^2 + |c|^2,
+                    # which _SQUARE_SLACK (relative) removes, so the bound stays a bound.
                     centers = self._centers[near]
-                    square = (middle * middle).sum(axis=-1)[..., None] - 2.0 * (middle @ centers.T) + (centers * centers).sum(axis=-1)
-                    gap = np.sqrt(np.maximum(square, 0.0)) - _SQUARE_SLACK - reach[..., None] - self._bounding[near] - self.margin
+                    lengths = (middle * middle).sum(axis=-1)[..., None] + (centers * centers).sum(axis=-1)
+                    square = lengths - 2.0 * (middle @ centers.T)
+                    gap = np.sqrt(np.maximum(square - _SQUARE_SLACK * lengths, 0.0)) - reach[..., None] - self._bounding[near] - self.margin
                     obstacle[..., near] = np.maximum(gap, coarse[near])
                     near[near] = (gap < exact_below).reshape(-1, int(near.sum())).any(axis=0)
             rc = self.radii[:, None] + self.margin

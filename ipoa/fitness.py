@@ -88,7 +88,8 @@ class Fitness:
             False gives the paper's fitness, with clearances at the samples only.
         reference: Evaluate with :meth:`evaluate_reference` (one sample at a time with
             Pinocchio and Coal) instead of the batched path: the same numbers, slowly, for
-            benchmarks and checks.
+            benchmarks and checks (except where a capsule overlaps a box or cylinder:
+            there the two measure penetration differently, see :mod:`ipoa.clearance`).
 
     Call it on an array of intermediate points, ``(n, dof)`` for one candidate (returns a
     float) or ``(B, n, dof)`` for a batch (returns ``(B,)``).

@@ -12,6 +12,7 @@ shortfall (plus 1 mm), up to ``max_refinements`` times.
 from __future__ import annotations
 
 import math
+import numbers
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -45,6 +46,7 @@ AUTO_IMPROVEMENT = 1e-3
 """Relative fitness gain an intermediate point must bring over a collision-free direct move."""
 SEARCH_WIDENING = 1.0
 """How far beyond the span of its move a joint of an intermediate point may go [rad]."""
+_MIN_WIDENING = 1e-3  # [rad] smallest search_widening: a joint that does not move keeps a box to search
 _OPTION_TYPES = {"ga": GAOptions, "cmaes": CMAESOptions}
 _MEASURE_DT = 2.5e-3  # [s] grid the plan's metrics are measured on (plus the certificate's samples)
 _REFINEMENT_MARGIN = 1e-3  # [m] added to the shortfall when the margin is raised
@@ -231,7 +233,8 @@ def plan(
             whole limits). Default ``SEARCH_WIDENING`` (1 rad).
         evaluation: ``"batched"`` (numpy over whole populations) or ``"reference"`` (one
             sample at a time with Pinocchio and Coal: the same fitness values, 100-1000x
-            slower; for benchmarks and checks).
+            slower, except for candidates that overlap a box or cylinder, whose penetration
+            Coal measures differently; for benchmarks and checks).
 
     Returns:
         A :class:`~ipoa.plan.Plan`; ``success`` is False (with the reason and the best
@@ -245,8 +248,8 @@ def plan(
         raise InvalidInputError("time_limit", time_limit, "must be a positive number of seconds")
     if isinstance(max_intermediate_points, bool) or not isinstance(max_intermediate_points, int) or max_intermediate_points < 1:
         raise InvalidInputError("max_intermediate_points", max_intermediate_points, "must be an integer >= 1")
-    if isinstance(search_widening, bool) or not isinstance(search_widening, (int, float)) or not search_widening > 0:
-        raise InvalidInputError("search_widening", search_widening, "must be a positive number of radians (math.inf for the whole joint limits)")
+    if isinstance(search_widening, bool) or not isinstance(search_widening, numbers.Real) or not search_widening >= _MIN_WIDENING:
+        raise InvalidInputError("search_widening", search_widening, f"must be at least {_MIN_WIDENING} rad (math.inf for the whole joint limits)")
     if evaluation not in ("batched", "reference"):
         from .errors import UnknownNameError
 

@@ -71,3 +71,6 @@ def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):
     assert (culled < exact - 1e-6).any()  # something was culled
     boxes = np.array([pair.other.startswith("box") for pair in model.pairs])
     assert (below & boxes).any() and (~below & boxes & (culled < exact - 1e-6)).any()
+    # An empty batch has no clearances, culled or not.
+    empty = arm.compute_body_points(np.zeros((0, arm.dof)))[0]
+    assert model.compute(empty, exact_below=0.05).shape == model.compute(empty).shape == (0, model.n_pairs)

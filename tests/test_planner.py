@@ -103,6 +103,7 @@ def test_time_limit_returns_a_result(one_obstacle):
         ({"time_limit": 0}, "time_limit"),
         ({"seed": "x"}, "seed"),
         ({"search_widening": 0}, "search_widening"),
+        ({"search_widening": 1e-19}, "search_widening"),
         ({"search_widening": "wide"}, "search_widening"),
     ],
 )
@@ -189,3 +190,5 @@ def test_intermediate_points_stay_in_the_search_box():
     narrow = ipoa.plan(problem, intermediate_points=1, seed=0, search_widening=0.2)
     assert np.all(narrow.intermediate_points >= narrow_lower - 1e-12) and np.all(narrow.intermediate_points <= narrow_upper + 1e-12)
     np.testing.assert_array_equal(search_box(problem, math.inf), (arm.lower, arm.upper))
+    direct = ipoa.plan(problem, intermediate_points=0, search_widening=np.int64(2))  # numpy numbers are accepted
+    assert direct.intermediate_points.shape == (0, arm.dof)
