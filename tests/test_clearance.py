@@ -58,7 +58,13 @@ def test_model_matches_its_coal_reference_on_real_arms(name):
 
 def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):
     arm = ipoa.load_arm("ur5")
+    def turn(rng):
+        q = rng.normal(size=4)
+        return q / np.linalg.norm(q)
+
     obstacles = [ipoa.Sphere(rng.uniform(-0.8, 0.8, 3), 0.05) for _ in range(30)] + [ipoa.Box(rng.uniform(-0.8, 0.8, 3), [0.1, 0.2, 0.05]) for _ in range(5)]
+    obstacles += [ipoa.Box(rng.uniform(-0.6, 0.6, 3), [0.3, 0.1, 0.05], turn(rng)) for _ in range(4)]
+    obstacles += [ipoa.Cylinder(rng.uniform(-0.6, 0.6, 3), 0.05, 0.3, turn(rng)) for _ in range(4)]
     model = ClearanceModel(arm, obstacles, margin=0.01)
     q = rng.uniform(np.maximum(arm.lower, -3), np.minimum(arm.upper, 3), (40, arm.dof))
     segments = arm.compute_body_points(q)[0]
@@ -69,8 +75,10 @@ def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):
     # Exact below the threshold (boxes are computed pair by pair there: equal to rounding).
     np.testing.assert_allclose(culled[below], exact[below], atol=1e-12, rtol=0)
     assert (culled < exact - 1e-6).any()  # something was culled
-    boxes = np.array([pair.other.startswith("box") for pair in model.pairs])
-    assert (below & boxes).any() and (~below & boxes & (culled < exact - 1e-6)).any()
+    kinds = np.array([pair.other.rstrip("0123456789") for pair in model.pairs])
+    assert all((below & (kinds == kind)).any() for kind in ("sphere", "box", "cylinder"))
+    # Boxes are culled configuration by configuration (cylinders column by column).
+    assert (~below & (kinds == "box") & (culled < exact - 1e-6)).any()
     # An empty batch has no clearances, culled or not.
     empty = arm.compute_body_points(np.zeros((0, arm.dof)))[0]
     assert model.compute(empty, exact_below=0.05).shape == model.compute(empty).shape == (0, model.n_pairs)
