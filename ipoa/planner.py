@@ -134,6 +134,14 @@ def _attempt(
     return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements)
 
 
+def check_search_widening(value: Any) -> float:
+    """``value`` as a search widening [rad], or a named error: a real number of at least
+    1 mrad (``math.inf``: the whole joint limits)."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not value >= _MIN_WIDENING:
+        raise InvalidInputError("search_widening", value, f"must be at least {_MIN_WIDENING} rad (math.inf, or any large number, for the whole joint limits)")
+    return float(value)
+
+
 def search_box(problem: Problem, widening: float = SEARCH_WIDENING) -> tuple[np.ndarray, np.ndarray]:
     """Where the optimiser looks for intermediate points: per joint, the span of the start
     and the goal widened by ``widening`` [rad] on each side, within the joint limits [rad].
@@ -248,8 +256,7 @@ def plan(
         raise InvalidInputError("time_limit", time_limit, "must be a positive number of seconds")
     if isinstance(max_intermediate_points, bool) or not isinstance(max_intermediate_points, int) or max_intermediate_points < 1:
         raise InvalidInputError("max_intermediate_points", max_intermediate_points, "must be an integer >= 1")
-    if isinstance(search_widening, bool) or not isinstance(search_widening, numbers.Real) or not search_widening >= _MIN_WIDENING:
-        raise InvalidInputError("search_widening", search_widening, f"must be at least {_MIN_WIDENING} rad (math.inf for the whole joint limits)")
+    search_widening = check_search_widening(search_widening)
     if evaluation not in ("batched", "reference"):
         from .errors import UnknownNameError
 
@@ -259,7 +266,7 @@ def plan(
     rng = make_rng(seed)
     deadline = Deadline(time_limit)
 
-    box = search_box(problem, float(search_widening))
+    box = search_box(problem, search_widening)
 
     def run(n: int) -> _Attempt:
         return _attempt(problem, n, optimizer, parsed, rng, deadline, max_refinements, evaluation == "reference", box)

@@ -7,9 +7,9 @@ naming the field and the value.
 
 ipoa reads these optional keys beyond the contract's examples (format 1 allows new optional
 keys): ``"floor"`` (``true`` for a floor at z = 0, or ``{"z": height}``), ``"style"``
-(``"stop"`` or ``"through"``), ``"time_limit"`` (seconds), ``"samples_per_leg"`` and
-``"goal_pose"`` (``{"position": [x, y, z], "orientation": [qx, qy, qz, qw]}``, instead of
-``goal``).
+(``"stop"`` or ``"through"``), ``"time_limit"`` (seconds), ``"samples_per_leg"``,
+``"search_widening"`` (radians, see :func:`ipoa.planner.search_box`) and ``"goal_pose"``
+(``{"position": [x, y, z], "orientation": [qx, qy, qz, qw]}``, instead of ``goal``).
 """
 
 from __future__ import annotations
@@ -28,6 +28,7 @@ from .errors import InvalidInputError, SceneFormatError, UnknownNameError
 from .obstacles import Floor, Obstacle, obstacle_from_data
 from .optimizers import optimizer_names
 from .plan import Plan
+from .planner import SEARCH_WIDENING, check_search_widening
 from .problem import Problem
 from .validation import check_integer
 
@@ -37,7 +38,7 @@ SCENE_FORMAT = 1
 """The scene format version this module reads and writes."""
 SCENE_KEYS = (
     "format", "robot", "start", "goal", "obstacles", "rod_radius", "intermediate_points", "optimizer",
-    "options", "seed", "floor", "style", "time_limit", "samples_per_leg", "goal_pose",
+    "options", "seed", "floor", "style", "time_limit", "samples_per_leg", "goal_pose", "search_widening",
 )
 """Every key a scene may have."""
 
@@ -60,6 +61,7 @@ class Scene:
         style: ``"stop"`` or ``"through"``.
         time_limit: Planning budget [s], or None.
         samples_per_leg: Interpolation points per leg.
+        search_widening: How far beyond its move's span a joint may go in the search [rad].
         source: Path of the file it was read from, if any.
     """
 
@@ -76,6 +78,7 @@ class Scene:
     style: str = "stop"
     time_limit: float | None = None
     samples_per_leg: int = 25
+    search_widening: float = SEARCH_WIDENING
     source: str | None = None
 
     def to_problem(self) -> Problem:
@@ -91,7 +94,7 @@ class Scene:
 
         return plan(
             self.to_problem(), intermediate_points=self.intermediate_points, optimizer=self.optimizer,
-            seed=self.seed, options=self.options, time_limit=self.time_limit,
+            seed=self.seed, options=self.options, time_limit=self.time_limit, search_widening=self.search_widening,
         )
 
 
@@ -179,6 +182,7 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
     if time_limit is not None and (isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not math.isfinite(time_limit) or time_limit <= 0):
         raise InvalidInputError("time_limit", time_limit, "must be a positive number of seconds")
     samples = check_integer(data.get("samples_per_leg", 25), "samples_per_leg", 2)
+    widening = check_search_widening(data.get("search_widening", SEARCH_WIDENING))
     if "goal_pose" in data:
         from .ik import goal_from_pose
 
@@ -188,7 +192,7 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
     return Scene(
         arm=arm, start=start, goal=goal, obstacles=obstacles, rod_radius=float(rod_radius),
         intermediate_points=n, optimizer=optimizer, options=dict(options), seed=seed, floor=floor,
-        style=style, time_limit=None if time_limit is None else float(time_limit), samples_per_leg=samples, source=source,
+        style=style, time_limit=None if time_limit is None else float(time_limit), samples_per_leg=samples, search_widening=widening, source=source,
     )
 
 

@@ -65,6 +65,20 @@ def test_plan_writes_the_result_file(tmp_path):
     assert "success" in proc.stderr
 
 
+def test_search_widening_from_the_scene_bounds_the_intermediate_points(tmp_path, capsys):
+    from ipoa.planner import search_box
+    from ipoa.scene import load_scene
+
+    path = write_scene(tmp_path, search_widening=0.3)
+    scene = load_scene(path)
+    assert scene.search_widening == 0.3
+    proc = run_here(capsys, "plan", str(path), "-o", str(tmp_path / "r.json"))
+    assert proc.returncode in (0, 3), proc.stderr
+    ips = np.array(json.loads((tmp_path / "r.json").read_text())["intermediate_points"])
+    lower, upper = search_box(scene.to_problem(), 0.3)
+    assert len(ips) and np.all(ips >= lower - 1e-12) and np.all(ips <= upper + 1e-12)
+
+
 def test_plan_to_stdout(tmp_path, capsys):
     proc = run_here(capsys, "plan", str(SCENES / "paper-arm-off-0.json"))
     assert proc.returncode == 0, proc.stderr
@@ -100,6 +114,8 @@ BAD_SCENES = [
     ({"intermediate_points": "some"}, "intermediate_points"),
     ({"seed": 1.5}, "seed"),
     ({"start": _DELETE}, "start"),
+    ({"search_widening": 0}, "search_widening"),
+    ({"search_widening": "wide"}, "search_widening"),
 ]
 
 
