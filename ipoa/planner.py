@@ -33,7 +33,7 @@ from .plan import Plan, PlanMetrics
 from .problem import Problem
 from .trajectory import Trajectory
 
-__all__ = ["plan", "DEFAULT_MAX_INTERMEDIATE_POINTS", "AUTO_IMPROVEMENT"]
+__all__ = ["plan", "search_box", "DEFAULT_MAX_INTERMEDIATE_POINTS", "AUTO_IMPROVEMENT", "SEARCH_WIDENING"]
 
 DEFAULT_MAX_INTERMEDIATE_POINTS = 3
 """Cap on the number of intermediate points ``"auto"`` tries."""
