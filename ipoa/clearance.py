@@ -432,10 +432,8 @@ def _cylinder_depth(ax, ay, az, dx, dy, dz, R, H) -> np.ndarray:
         candidates.append(np.where(qa != 0.0, q / np.where(qa != 0.0, qa, 1.0), np.where(qb != 0.0, -0.5 * qc / np.where(qb != 0.0, qb, 1.0), 0.0)))
         candidates.append(np.where(q != 0.0, qc / np.where(q != 0.0, q, 1.0), 0.0))
     t = np.clip(np.stack(candidates), 0.0, 1.0)  # (8, M)
-    x = ax + t * dx
-    y = ay + t * dy
-    z = az + t * dz
-    return np.maximum(np.sqrt(x * x + y * y) - R, np.abs(z) - H).min(axis=0)
+    _, _, _, _, er, ez = _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H)
+    return np.maximum(er, ez).min(axis=0)
 
 
 _CYLINDER_ITERATIONS = 46
@@ -471,12 +469,7 @@ def _cylinder_newton(ax, ay, az, dx, dy, dz, R, H, slope0, slope1) -> np.ndarray
     step_size = np.full(M, 0.5)  # size of the last step
     c2 = dx * dx + dy * dy
     for _ in range(_NEWTON_ITERATIONS):
-        x = ax + t * dx
-        y = ay + t * dy
-        z = az + t * dz
-        rho = np.sqrt(x * x + y * y)
-        er = rho - R
-        ez = np.abs(z) - H
+        x, y, z, rho, er, ez = _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H)
         rim = er > 0.0
         cap = ez > 0.0
         rho_t = np.where(rim, (x * dx + y * dy) / np.where(rim, rho, 1.0), 0.0)  # d(rho)/dt
@@ -512,12 +505,7 @@ def _cylinder_newton(ax, ay, az, dx, dy, dz, R, H, slope0, slope1) -> np.ndarray
 def _cylinder_outside_slope(ax, ay, az, dx, dy, dz, t, R, H) -> np.ndarray:
     """``phi'(t)`` up to the positive factor ``1 / phi``, for a point outside the cylinder:
     ``max(dr, 0) rho' + max(dz, 0) |z|'``."""
-    x = ax + t * dx
-    y = ay + t * dy
-    z = az + t * dz
-    rho = np.sqrt(x * x + y * y)
-    er = rho - R
-    ez = np.abs(z) - H
+    x, y, z, rho, er, ez = _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H)
     outside = er > 0.0
     radial = np.where(outside, er * (x * dx + y * dy) / np.where(outside, rho, 1.0), 0.0)
     return radial + np.maximum(ez, 0.0) * np.where(z >= 0.0, dz, -dz)
@@ -529,13 +517,8 @@ def _cylinder_bisection(ax, ay, az, dx, dy, dz, R, H) -> np.ndarray:
     hi = np.ones(ax.shape)
     for _ in range(_CYLINDER_ITERATIONS):
         t = 0.5 * (lo + hi)
-        x = ax + t * dx
-        y = ay + t * dy
-        z = az + t * dz
+        x, y, z, rho, er, ez = _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H)
         w = x * dx + y * dy  # rho * d(rho)/dt
-        rho = np.sqrt(x * x + y * y)
-        er = rho - R
-        ez = np.abs(z) - H
         zp = np.where(z >= 0.0, dz, -dz)  # a subgradient of |z|
         # A subgradient of phi, up to a positive factor, for each region.
         slope = np.where(
@@ -549,13 +532,19 @@ def _cylinder_bisection(ax, ay, az, dx, dy, dz, R, H) -> np.ndarray:
     return np.minimum(_cylinder_point_sd(ax, ay, az, dx, dy, dz, lo, R, H), _cylinder_point_sd(ax, ay, az, dx, dy, dz, hi, R, H))
 
 
-def _cylinder_point_sd(ax, ay, az, dx, dy, dz, t, R, H) -> np.ndarray:
-    """Signed distance of ``A + t D`` to the cylinder of radius ``R`` and half length ``H``."""
+def _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H) -> tuple[np.ndarray, ...]:
+    """The point ``A + t D`` in the cylinder's frame: ``(x, y, z)``, its distance ``rho``
+    from the axis, and its excess over the side (``rho - R``) and over the caps (``|z| - H``)."""
     x = ax + t * dx
     y = ay + t * dy
     z = az + t * dz
-    er = np.sqrt(x * x + y * y) - R
-    ez = np.abs(z) - H
+    rho = np.sqrt(x * x + y * y)
+    return x, y, z, rho, rho - R, np.abs(z) - H
+
+
+def _cylinder_point_sd(ax, ay, az, dx, dy, dz, t, R, H) -> np.ndarray:
+    """Signed distance of ``A + t D`` to the cylinder of radius ``R`` and half length ``H``."""
+    _, _, _, _, er, ez = _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H)
     outside = np.hypot(np.maximum(er, 0.0), np.maximum(ez, 0.0))
     return np.where((er > 0.0) | (ez > 0.0), outside, np.maximum(er, ez))
 

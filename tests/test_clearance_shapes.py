@@ -72,6 +72,18 @@ def to_world(obstacle, p_local: np.ndarray) -> np.ndarray:
     return obstacle.center + obstacle.rotation @ p_local
 
 
+def assert_overlaps(obstacle, cases, radius: float) -> None:
+    """Segments ``(a_local, b_local, exact)`` overlapping ``obstacle`` (in its frame): the
+    closed form is ``exact`` (< 0) for the bare axis and ``exact - radius`` for a capsule,
+    and Coal sees the capsule overlap too."""
+    for a_local, b_local, exact in cases:
+        a, b = to_world(obstacle, a_local), to_world(obstacle, b_local)
+        assert exact < 0
+        assert fast_distance(a, b, 0.0, obstacle) == pytest.approx(exact, abs=EXACT)
+        assert fast_distance(a, b, radius, obstacle) == pytest.approx(exact - radius, abs=EXACT)
+        assert coal_distance(a, b, radius, obstacle) < 0
+
+
 def check_against_coal(cases) -> tuple[int, int]:
     """Assert agreement for ``(a, b, radius, obstacle)`` cases; returns (#apart, #overlapping)."""
     apart = overlapping = 0
@@ -289,12 +301,7 @@ def test_box_segments_inside_and_through() -> None:
         (np.array([0.0, 0.0, 0.0]), np.array([0.0, 0.0, 0.0]), -min(h)),  # a point at the centre
         (np.array([0.0, 0.0, 0.1]), np.array([0.0, 0.0, 1.0]), max(0.1 - h[2], -h[0], -h[1])),  # from inside out
     ]
-    for a_local, b_local, exact in cases:
-        a, b = to_world(box, a_local), to_world(box, b_local)
-        assert exact < 0
-        assert fast_distance(a, b, 0.0, box) == pytest.approx(exact, abs=EXACT)
-        assert fast_distance(a, b, 0.01, box) == pytest.approx(exact - 0.01, abs=EXACT)
-        assert coal_distance(a, b, 0.01, box) < 0
+    assert_overlaps(box, cases, radius=0.01)
 
 
 @pytest.mark.parametrize("feature", ["side", "cap", "rim"])
@@ -373,12 +380,7 @@ def test_cylinder_segments_inside_and_through() -> None:
         (np.array([0.05, 0.0, 0.2]), np.array([0.05, 0.0, 0.2]), max(0.05 - R, 0.2 - H)),  # a point inside
         (np.array([-1.0, 0.1, 0.2]), np.array([1.0, 0.1, 0.2]), max(0.1 - R, 0.2 - H)),  # across, off centre
     ]
-    for a_local, b_local, exact in cases:
-        a, b = to_world(cylinder, a_local), to_world(cylinder, b_local)
-        assert exact < 0
-        assert fast_distance(a, b, 0.0, cylinder) == pytest.approx(exact, abs=EXACT)
-        assert fast_distance(a, b, 0.02, cylinder) == pytest.approx(exact - 0.02, abs=EXACT)
-        assert coal_distance(a, b, 0.02, cylinder) < 0
+    assert_overlaps(cylinder, cases, radius=0.02)
 
 
 @pytest.mark.parametrize("make", [random_box, random_cylinder], ids=["box", "cylinder"])
