@@ -11,8 +11,6 @@ shortfall (plus 1 mm), up to ``max_refinements`` times.
 
 from __future__ import annotations
 
-import math
-import numbers
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -32,6 +30,7 @@ from .optimizers.ga import GAOptions
 from .plan import Plan, PlanMetrics
 from .problem import Problem
 from .trajectory import Trajectory
+from .validation import check_positive, is_number
 
 __all__ = ["plan", "search_box", "DEFAULT_MAX_INTERMEDIATE_POINTS", "AUTO_IMPROVEMENT", "SEARCH_WIDENING"]
 
@@ -137,7 +136,7 @@ def _attempt(
 def check_search_widening(value: Any) -> float:
     """``value`` as a search widening [rad], or a named error: a real number of at least
     1 mrad (``math.inf``: the whole joint limits)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not value >= _MIN_WIDENING:
+    if not is_number(value) or not value >= _MIN_WIDENING:
         raise InvalidInputError("search_widening", value, f"must be at least {_MIN_WIDENING} rad (math.inf, or any large number, for the whole joint limits)")
     return float(value)
 
@@ -252,8 +251,8 @@ def plan(
     n_spec = _check_n(intermediate_points)
     get_optimizer(optimizer)  # validate the name before any work
     parsed = parse_options(_OPTION_TYPES[optimizer], options, optimizer)
-    if time_limit is not None and (isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not time_limit > 0 or not math.isfinite(time_limit)):
-        raise InvalidInputError("time_limit", time_limit, "must be a positive number of seconds")
+    if time_limit is not None:
+        time_limit = check_positive(time_limit, "time_limit", unit="s")
     if isinstance(max_intermediate_points, bool) or not isinstance(max_intermediate_points, int) or max_intermediate_points < 1:
         raise InvalidInputError("max_intermediate_points", max_intermediate_points, "must be an integer >= 1")
     search_widening = check_search_widening(search_widening)

@@ -15,7 +15,6 @@ keys): ``"floor"`` (``true`` for a floor at z = 0, or ``{"z": height}``), ``"sty
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -30,7 +29,7 @@ from .optimizers import optimizer_names
 from .plan import Plan
 from .planner import SEARCH_WIDENING, check_search_widening
 from .problem import Problem
-from .validation import check_integer
+from .validation import check_integer, check_number, check_positive
 
 __all__ = ["Scene", "SCENE_FORMAT", "SCENE_KEYS", "load_scene", "scene_from_data", "write_result", "read_json"]
 
@@ -155,9 +154,7 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
     if not isinstance(obstacles_data, list):
         raise InvalidInputError("obstacles", obstacles_data, "must be a list")
     obstacles = tuple(obstacle_from_data(o, f"obstacles[{i}]") for i, o in enumerate(obstacles_data))
-    rod_radius = data.get("rod_radius", 0.0)
-    if isinstance(rod_radius, bool) or not isinstance(rod_radius, (int, float)) or not math.isfinite(rod_radius) or rod_radius < 0:
-        raise InvalidInputError("rod_radius", rod_radius, "must be a number >= 0 [m]")
+    rod_radius = check_number(data.get("rod_radius", 0.0), "rod_radius", 0.0, unit="m")
     n = data.get("intermediate_points", "auto")
     if n != "auto":
         n = check_integer(n, "intermediate_points", 0)
@@ -179,20 +176,20 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
     if style not in STYLES:
         raise UnknownNameError("style", style, STYLES, "trajectory style")
     time_limit = data.get("time_limit")
-    if time_limit is not None and (isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)) or not math.isfinite(time_limit) or time_limit <= 0):
-        raise InvalidInputError("time_limit", time_limit, "must be a positive number of seconds")
+    if time_limit is not None:
+        time_limit = check_positive(time_limit, "time_limit", unit="s")
     samples = check_integer(data.get("samples_per_leg", 25), "samples_per_leg", 2)
     widening = check_search_widening(data.get("search_widening", SEARCH_WIDENING))
     if "goal_pose" in data:
         from .ik import goal_from_pose
 
-        goal = goal_from_pose(arm, data["goal_pose"], start, obstacles, float(rod_radius), floor, seed=seed)
+        goal = goal_from_pose(arm, data["goal_pose"], start, obstacles, rod_radius, floor, seed=seed)
     else:
         goal = arm.check_configuration(_joint_list(data["goal"], "goal"), "goal")
     return Scene(
-        arm=arm, start=start, goal=goal, obstacles=obstacles, rod_radius=float(rod_radius),
+        arm=arm, start=start, goal=goal, obstacles=obstacles, rod_radius=rod_radius,
         intermediate_points=n, optimizer=optimizer, options=dict(options), seed=seed, floor=floor,
-        style=style, time_limit=None if time_limit is None else float(time_limit), samples_per_leg=samples, search_widening=widening, source=source,
+        style=style, time_limit=time_limit, samples_per_leg=samples, search_widening=widening, source=source,
     )
 
 
