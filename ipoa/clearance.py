@@ -551,6 +551,7 @@ def _cylinder_point_sd(ax, ay, az, dx, dy, dz, t, R, H) -> np.ndarray:
 
 _SQUARE_SLACK = 1e-13  # relative error allowance of squared distances computed by expansion (~450 ulps)
 _CULL_ABOVE = 6  # obstacles (or self-collision pairs) beyond which compute() culls
+_DENSE_FRACTION = 0.5  # above this fraction of near elements, compute() computes every self pair
 _REFERENCE_GJK_TOLERANCE = 1e-10
 """GJK tolerance of :meth:`ClearanceModel.compute_reference` (relative, Coal's default criterion)."""
 
@@ -659,7 +660,8 @@ class ClearanceModel:
             exact_below: If given [m], a pair whose cheap lower bound is at least this for
                 every configuration of the batch gets that lower bound instead of its exact
                 clearance; for boxes (the costliest closed form) this is decided for each
-                configuration and capsule separately. The bounds: for an obstacle, first its
+                configuration and capsule separately, and for self-collision pairs for each
+                configuration and pair (unless most are near: then all are exact). The bounds: for an obstacle, first its
                 distance to the box around all capsule axes of the batch, then the distance
                 between bounding balls (segment midpoint with half length plus radius,
                 obstacle centre with its bounding radius); for a self-collision pair,
@@ -733,18 +735,23 @@ class ClearanceModel:
             parts.append(z - self.floor.height - self.radii[self._floor_capsules] - self.margin)
         if self._self_pairs.size:
             i, j = self._self_pairs[:, 0], self._self_pairs[:, 1]
-            if not cull_pairs:
-                near_pairs = np.ones(len(i), dtype=bool)
-            else:
+            near = None
+            if cull_pairs:
                 gap = np.sqrt(((middle[..., i, :] - middle[..., j, :]) ** 2).sum(axis=-1)) - reach[..., i] - reach[..., j]
-                near_pairs = (gap < exact_below).reshape(-1, len(i)).any(axis=0)
-            if near_pairs.all():
+                near = gap < exact_below
+                if np.count_nonzero(near) > _DENSE_FRACTION * near.size:
+                    near = None  # gathering most elements costs more than computing them all
+            if near is None:
                 d = compute_segment_segment_distances(a[..., i, :], b[..., i, :], a[..., j, :], b[..., j, :]) - self.radii[i] - self.radii[j]
             else:
-                d = gap.copy()
-                if near_pairs.any():
-                    ni, nj = i[near_pairs], j[near_pairs]
-                    d[..., near_pairs] = compute_segment_segment_distances(a[..., ni, :], b[..., ni, :], a[..., nj, :], b[..., nj, :]) - self.radii[ni] - self.radii[nj]
+                # Exact only for the (configuration, pair) elements whose bound is near.
+                d = gap
+                n, k = np.nonzero(near.reshape(-1, len(i)))
+                if len(n):
+                    ends = segments.reshape(-1, C, 2, 3)
+                    first, second = ends[n, i[k]], ends[n, j[k]]  # (M, 2, 3)
+                    flat = d.reshape(-1, len(i))
+                    flat[n, k] = compute_segment_segment_distances(first[:, 0], first[:, 1], second[:, 0], second[:, 1]) - self.radii[i[k]] - self.radii[j[k]]
             parts.append(d)
         if not parts:
             return np.empty(batch + (0,))

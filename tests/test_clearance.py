@@ -79,6 +79,15 @@ def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):
     assert all((below & (kinds == kind)).any() for kind in ("sphere", "box", "cylinder"))
     # Boxes are culled configuration by configuration (cylinders column by column).
     assert (~below & (kinds == "box") & (culled < exact - 1e-6)).any()
+    # Self-collision pairs too, element by element when few are near (a low threshold);
+    # when most are near, every one is exact.
+    self_pairs = np.array([pair.kind == "self" for pair in model.pairs])
+    for threshold, some_culled in ((0.02, True), (10.0, False)):
+        culled = model.compute(segments, exact_below=threshold)[:, self_pairs]
+        exact_self, near = exact[:, self_pairs], exact[:, self_pairs] < threshold
+        assert np.all(culled <= exact_self + 1e-12)
+        np.testing.assert_allclose(culled[near], exact_self[near], atol=1e-12, rtol=0)
+        assert near.any() and (culled < exact_self - 1e-6).any() == some_culled
     # An empty batch has no clearances, culled or not.
     empty = arm.compute_body_points(np.zeros((0, arm.dof)))[0]
     assert model.compute(empty, exact_below=0.05).shape == model.compute(empty).shape == (0, model.n_pairs)
