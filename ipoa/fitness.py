@@ -195,9 +195,10 @@ class Fitness:
     def _steps(self, segments: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """Largest travel of each capsule's end points between consecutive samples, shape
         ``(B, K-1, C)`` [m], and their largest change of height (for the floor) or None."""
-        displacement = np.diff(segments, axis=1)  # (B, K-1, C, 2, 3)
-        step = np.sqrt(np.einsum("...k,...k->...", displacement, displacement)).max(axis=-1)
-        rise = np.abs(displacement[..., 2]).max(axis=-1) if self._pair_is_floor.any() else None
+        squares = np.diff(segments, axis=1) ** 2  # (B, K-1, C, 2, 3)
+        lengths = squares[..., 0] + squares[..., 1] + squares[..., 2]
+        step = np.sqrt(np.maximum(lengths[..., 0], lengths[..., 1]))  # the larger of the two ends
+        rise = np.sqrt(np.maximum(squares[..., 0, 2], squares[..., 1, 2])) if self._pair_is_floor.any() else None
         return step, rise
 
     def _terms(self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray, steps: tuple | None = None) -> FitnessTerms:
