@@ -93,6 +93,22 @@ def test_history_is_recorded_and_best_never_increases(name):
     assert result.stop_reason in {"stall", "max_generations", "converged", "time_limit"}
 
 
+def test_cmaes_restarts_continue_the_first_run_and_keep_the_best():
+    """A restart begins where a run with no restarts ends (the same bits up to there) and
+    never returns a worse point; on Rastrigin, whose basins trap a local method, the
+    restarts find a better one."""
+    bounds = (-np.ones(4) * 3, np.ones(4) * 3)
+    minimize = get_optimizer("cmaes")
+    one = minimize(rastrigin, *bounds, np.full(4, 1.3), 5)
+    more = minimize(rastrigin, *bounds, np.full(4, 1.3), 5, {"restarts": 3})
+    g = one.history.generations
+    assert np.array_equal(more.history.best[:g], one.history.best) and np.array_equal(more.history.mean[:g], one.history.mean)
+    assert more.evaluations > one.evaluations and more.fun < one.fun
+    assert more.fun == more.history.best[-1] == float(rastrigin(more.x[None])[0])
+    with pytest.raises(ipoa.InvalidInputError, match="options.restarts"):
+        minimize(rastrigin, *bounds, np.full(4, 1.3), 5, {"restarts": -1})
+
+
 def test_ga_elitism_keeps_the_start_point_when_it_is_best():
     result = get_optimizer("ga")(sphere_shifted, np.zeros(2), np.ones(2), np.full(2, 0.7), 0, {"max_generations": 5})
     assert result.fun == 0.0 and np.array_equal(result.x, [0.7, 0.7])
