@@ -661,13 +661,14 @@ class ClearanceModel:
                 every configuration of the batch gets that lower bound instead of its exact
                 clearance; for boxes (the costliest closed form) this is decided for each
                 configuration and capsule separately, and for self-collision pairs for each
-                configuration and pair (unless most are near: then all are exact). The bounds: for an obstacle, first its
-                distance to the box around all capsule axes of the batch, then the distance
-                between bounding balls (segment midpoint with half length plus radius,
-                obstacle centre with its bounding radius); for a self-collision pair,
-                between the two capsules' balls. Every value below ``exact_below`` stays
-                exact, which is all a penalty that starts below it needs; far obstacles and
-                self-collision pairs then cost almost nothing.
+                configuration and pair (unless most are near: then all are exact). The
+                bounds: for an obstacle, first its distance to the box around all capsule
+                axes of the batch, then the distance between bounding balls (segment
+                midpoint with half length plus radius, obstacle centre with its bounding
+                radius); for a self-collision pair, between the two capsules' balls. Every
+                value below ``exact_below`` stays exact, which is all a penalty that starts
+                below it needs; far obstacles and self-collision pairs then cost almost
+                nothing.
 
         Returns:
             Clearances of shape ``(..., n_pairs)`` [m], in the order of ``self.pairs``.
