@@ -106,7 +106,7 @@ def _attempt(
     spread = None
     margin = 0.0
     while True:
-        result = minimize(lambda X: fitness.evaluate(to_ips(X)).total, lower, upper, x, rng, options, deadline, spread)
+        result = minimize(lambda X: fitness.evaluate(to_ips(X)).total, lower, upper, x, rng, options, deadline, spread, offset=fitness.collision_offset)
         histories.append(result.history)
         evaluations += result.evaluations
         generations += result.history.generations

@@ -109,6 +109,32 @@ def test_cmaes_restarts_continue_the_first_run_and_keep_the_best():
         minimize(rastrigin, *bounds, np.full(4, 1.3), 5, {"restarts": -1})
 
 
+def test_stall_rule_leaves_a_feasibility_offset_out_of_its_tolerance():
+    from ipoa.optimizers.base import StallDetector
+
+    colliding = [105.0 - 0.005 * k for k in range(12)]  # 0.005 better per generation, offset 100 included
+    assert StallDetector(10, 1e-3).stalled(colliding)  # 0.05 per window < 1e-3 * 104.9
+    assert not StallDetector(10, 1e-3, offset=100.0).stalled(colliding)  # 0.05 > 1e-3 * 4.9
+    free = [5.0 - 1e-4 * k for k in range(12)]  # below the offset: the plain rule
+    assert StallDetector(10, 1e-3, offset=100.0).stalled(free) == StallDetector(10, 1e-3).stalled(free) is True
+
+
+@pytest.mark.parametrize("name", sorted(OPTIMIZERS))
+def test_planner_hands_the_collision_offset_to_the_optimizer(name, one_obstacle, monkeypatch):
+    import ipoa.planner
+
+    seen = []
+    real = get_optimizer(name)
+
+    def spy(*args, **kwargs):
+        seen.append(kwargs["offset"])
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ipoa.planner, "get_optimizer", lambda _: spy)
+    ipoa.plan(one_obstacle, intermediate_points=1, optimizer=name, seed=0)
+    assert seen and all(o == ipoa.Fitness(one_obstacle, 1).collision_offset for o in seen)
+
+
 def test_ga_elitism_keeps_the_start_point_when_it_is_best():
     result = get_optimizer("ga")(sphere_shifted, np.zeros(2), np.ones(2), np.full(2, 0.7), 0, {"max_generations": 5})
     assert result.fun == 0.0 and np.array_equal(result.x, [0.7, 0.7])

@@ -86,13 +86,16 @@ class Optimizer(Protocol):
         options: Mapping[str, Any] | None = None,
         deadline: "Deadline | None" = None,
         spread: float | None = None,
+        offset: float = math.inf,
     ) -> OptimizeResult:
         """Minimise ``objective`` in ``[lower, upper]``.
 
         ``x0`` is one start point ``(n,)`` or several ``(k, n)`` (all of them are tried).
         ``spread`` (a fraction of each variable's range) asks for a local search around
         the first start point instead of a global one: the initial population (GA) or step
-        size (CMA-ES) is that wide. The planner uses it to refine a solution.
+        size (CMA-ES) is that wide. The planner uses it to refine a solution. ``offset``:
+        values at or above it carry that constant, which the stall rule leaves out (see
+        :class:`StallDetector`); the planner passes the fitness's collision offset.
         """
 
 
@@ -146,11 +149,18 @@ class Deadline:
 
 class StallDetector:
     """MATLAB ``ga``'s stall rule: stop when the best value improved by less than
-    ``tolerance * max(1, |best|)`` over the last ``generations`` generations."""
+    ``tolerance * max(1, |best|)`` over the last ``generations`` generations.
 
-    def __init__(self, generations: int, tolerance: float) -> None:
+    A best value at or above ``offset`` is taken to carry that constant (a feasibility
+    offset, such as the fitness's collision offset), which is left out of ``|best|``: an
+    offset of 170 would otherwise make a run among colliding candidates stop after
+    improving by less than 0.17 per window, long before it is done.
+    """
+
+    def __init__(self, generations: int, tolerance: float, offset: float = math.inf) -> None:
         self.generations = generations
         self.tolerance = tolerance
+        self.offset = offset
 
     def stalled(self, best: list[float]) -> bool:
         """Whether the run of best values has stalled."""
@@ -158,7 +168,8 @@ class StallDetector:
         if len(best) <= g:
             return False
         old, new = best[-g - 1], best[-1]
-        return old - new <= self.tolerance * max(1.0, abs(new))
+        scale = new - self.offset if new >= self.offset else new
+        return old - new <= self.tolerance * max(1.0, abs(scale))
 
 
 def check_bounds(lower: np.ndarray, upper: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

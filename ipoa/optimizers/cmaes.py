@@ -13,6 +13,7 @@ option, so the global numpy state is never touched and a seed reproduces a run b
 from __future__ import annotations
 
 import copy
+import math
 import functools
 import warnings
 from collections.abc import Mapping
@@ -116,6 +117,7 @@ def minimize_cmaes(
     options: Mapping[str, Any] | CMAESOptions | None = None,
     deadline: Deadline | None = None,
     spread: float | None = None,
+    offset: float = math.inf,
 ) -> OptimizeResult:
     """Minimise ``objective`` in the box ``[lower, upper]`` with CMA-ES, from ``x0``.
 
@@ -131,6 +133,8 @@ def minimize_cmaes(
         spread: If given, search locally: start from ``x0`` alone with this step size
             (fraction of the range) instead of ``sigma0`` and the initial samples (and
             without restarts).
+        offset: Values at or above it carry that constant; the stall rule leaves it out
+            (see :class:`~ipoa.optimizers.base.StallDetector`).
 
     The history has one entry for each run's start points, then one per generation.
     """
@@ -176,7 +180,7 @@ def minimize_cmaes(
             warnings.simplefilter("ignore")
             es = cma.CMAEvolutionStrategy((starts[k0] - lower) / span, sigma0, cma_options)
         run_best = [float(start_values[k0])]  # this run's best, for its stall rule
-        stall = StallDetector(opts.stall_generations, opts.function_tolerance)
+        stall = StallDetector(opts.stall_generations, opts.function_tolerance, offset)
         stop_reason = "max_generations"
         for _ in range(opts.max_generations):
             if stall.stalled(run_best):

@@ -96,6 +96,7 @@ def minimize_ga(
     options: Mapping[str, Any] | GAOptions | None = None,
     deadline: Deadline | None = None,
     spread: float | None = None,
+    offset: float = math.inf,
 ) -> OptimizeResult:
     """Minimise ``objective`` in the box ``[lower, upper]`` with the genetic algorithm.
 
@@ -109,6 +110,8 @@ def minimize_ga(
         deadline: Optional wall-clock limit.
         spread: If given, search locally: the initial population is Gaussian around ``x0``
             with this standard deviation (fraction of the range), and so is the mutation.
+        offset: Values at or above it carry that constant; the stall rule leaves it out
+            (see :class:`~ipoa.optimizers.base.StallDetector`).
     """
     opts = parse_options(GAOptions, options, "ga")
     lower, upper, x0 = check_bounds(lower, upper, x0)
@@ -127,7 +130,7 @@ def minimize_ga(
     evaluations = P
     best_x, best_f = population[int(np.argmin(scores))].copy(), float(scores.min())
     best, mean, evals = [best_f], [float(scores.mean())], [evaluations]
-    stall = StallDetector(opts.stall_generations, opts.function_tolerance)
+    stall = StallDetector(opts.stall_generations, opts.function_tolerance, offset)
     n_children = P - E
     n_cross = int(round(opts.crossover_fraction * n_children))
     n_mutants = n_children - n_cross
