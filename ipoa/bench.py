@@ -65,8 +65,8 @@ def _off_path_problem(seed: int) -> Problem:
             problem = Problem(base.arm, base.start, base.goal, [moved], base.rod_radius)
         except IpoaError:
             continue
-        direct = Fitness(problem, 0, between_samples=False).evaluate(np.zeros((1, 0, problem.dof)))
-        if 0.03 <= direct.min_clearance[0] <= 0.08:
+        direct = Fitness(problem, 0).compute_clearances(np.zeros((1, 0, problem.dof)))  # exact, at the samples
+        if 0.03 <= direct.min() <= 0.08:
             return problem
     return base
 

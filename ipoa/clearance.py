@@ -657,9 +657,10 @@ class ClearanceModel:
         Args:
             segments: Capsule axes in the world, shape ``(..., n_capsules, 2, 3)`` [m], as
                 :meth:`Arm.compute_body_points` gives them.
-            exact_below: If given [m], a pair whose cheap lower bound is at least this for
-                every configuration of the batch gets that lower bound instead of its exact
-                clearance; for boxes (the costliest closed form) this is decided for each
+            exact_below: If given [m] (a number, or an array broadcastable to the result's
+                shape: one threshold per configuration and pair), a pair whose cheap lower
+                bound is at least this for every configuration of the batch gets that lower
+                bound instead of its exact clearance; for boxes (the costliest closed form) this is decided for each
                 configuration and capsule separately, and for self-collision pairs for each
                 configuration and pair (unless most are near: then all are exact). The
                 bounds: for an obstacle, first its distance to the box around all capsule
@@ -678,6 +679,10 @@ class ClearanceModel:
         if segments.size == 0:
             return np.empty(batch + (self.n_pairs,))
         O = len(self.obstacles)
+        thresholds = None  # per-element thresholds, when given as an array
+        if exact_below is not None and np.ndim(exact_below):
+            thresholds = np.broadcast_to(exact_below, batch + (self.n_pairs,))
+            exact_below = float(thresholds.max())
         a = segments[..., 0, :]
         b = segments[..., 1, :]
         # Culling pays for itself only beyond a handful of obstacles or pairs.
@@ -721,7 +726,8 @@ class ClearanceModel:
                     d = compute_segment_point_distances(a, b, self._sphere_centers[keep]) - self._sphere_radii[keep]
                 elif kind == "box" and cull_obstacles:
                     # Boxes cost ~100 array operations each: exact only where needed.
-                    obstacle[..., cols] = self._near_box_clearances(segments, obstacle[..., cols], keep, exact_below)
+                    below = exact_below if thresholds is None else thresholds[..., : C * O].reshape(batch + (C, O))[..., cols]
+                    obstacle[..., cols] = self._near_box_clearances(segments, obstacle[..., cols], keep, below)
                     continue
                 elif kind == "box":
                     d = compute_segment_box_distances(a, b, self._box_centers[keep], self._box_rotations[keep], self._box_half_sizes[keep])
@@ -739,7 +745,7 @@ class ClearanceModel:
             near = None
             if cull_pairs:
                 gap = np.sqrt(((middle[..., i, :] - middle[..., j, :]) ** 2).sum(axis=-1)) - reach[..., i] - reach[..., j]
-                near = gap < exact_below
+                near = gap < (exact_below if thresholds is None else thresholds[..., self.n_pairs - len(i) :])
                 if np.count_nonzero(near) > _DENSE_FRACTION * near.size:
                     near = None  # gathering most elements costs more than computing them all
             if near is None:
@@ -758,14 +764,14 @@ class ClearanceModel:
             return np.empty(batch + (0,))
         return np.concatenate(parts, axis=-1)
 
-    def _near_box_clearances(self, segments: np.ndarray, bounds: np.ndarray, keep: np.ndarray, exact_below: float) -> np.ndarray:
+    def _near_box_clearances(self, segments: np.ndarray, bounds: np.ndarray, keep: np.ndarray, exact_below: float | np.ndarray) -> np.ndarray:
         """Clearances to the boxes ``keep`` selects, exact for every (configuration,
         capsule, box) whose lower bound in ``bounds`` (shape ``(..., C, k)``) is below
-        ``exact_below``; the others keep their bound."""
+        ``exact_below`` (a number, or one per element); the others keep their bound."""
         C, k = bounds.shape[-2:]
         out = bounds.copy()
         flat = out.reshape(-1, C, k)
-        n, c, j = np.nonzero(flat < exact_below)
+        n, c, j = np.nonzero(flat < (np.reshape(exact_below, (-1, C, k)) if np.ndim(exact_below) else exact_below))
         if len(n):
             ends = segments.reshape(-1, C, 2, 3)[n, c]  # (M, 2, 3)
             box = self._box_parameters[np.flatnonzero(keep)[j]]  # (M, 15): centre, rotation, half sizes

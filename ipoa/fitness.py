@@ -185,26 +185,38 @@ class Fitness:
         p = self.problem
         q = self.sample_configurations(intermediate_points)
         segments, tip = p.arm.compute_body_points(q)
-        # Pairs farther than any penalty can reach need no exact distance: the margin plus
-        # the largest step two capsules can make between samples (see _terms).
-        step = self._steps(segments) if self.between_samples else None
-        exact_below = self.safety_margin + (2.0 * float(step[0].max()) if step is not None and step[0].size else 0.0) + 1e-9
+        # A clearance needs to be exact only where a penalty can see it: below the margin
+        # plus the pair's travel on the steps before and after the sample. Above that, the
+        # sample and both between-sample estimates next to it stay clear of the margin
+        # (|c_k - c_k+1| <= travel), whatever the neighbours are.
+        if self.between_samples:
+            travel = self._travel(segments)
+            near = np.concatenate([travel[:, :1], np.maximum(travel[:, 1:], travel[:, :-1]), travel[:, -1:]], axis=1)
+            exact_below: float | np.ndarray = self.safety_margin + near + 1e-9
+        else:
+            travel, exact_below = None, self.safety_margin + 1e-9
         clearance = p.clearance_model.compute(segments, exact_below=exact_below)
-        return self._terms(q, tip, segments, clearance, step)
+        return self._terms(q, tip, segments, clearance, travel)
 
-    def _steps(self, segments: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-        """Largest travel of each capsule's end points between consecutive samples, shape
-        ``(B, K-1, C)`` [m], and their largest change of height (for the floor) or None."""
+    def _travel(self, segments: np.ndarray) -> np.ndarray:
+        """``s_k`` of every pair: how much its clearance can change from sample ``k`` to
+        ``k+1``, shape ``(B, K-1, P)`` [m]. A capsule's travel is the larger of its two end
+        points' (every axis point is their convex combination); for the floor, the larger
+        change of height; for a self-collision pair, the sum of both capsules' travels."""
         squares = np.diff(segments, axis=1) ** 2  # (B, K-1, C, 2, 3)
         lengths = squares[..., 0] + squares[..., 1] + squares[..., 2]
-        step = np.sqrt(np.maximum(lengths[..., 0], lengths[..., 1]))  # the larger of the two ends
-        rise = np.sqrt(np.maximum(squares[..., 0, 2], squares[..., 1, 2])) if self._pair_is_floor.any() else None
-        return step, rise
+        step = np.sqrt(np.maximum(lengths[..., 0], lengths[..., 1]))
+        pc = self._pair_capsules
+        travel = step[..., np.maximum(pc[:, 0], 0)]
+        if self._pair_is_floor.any():
+            rise = np.sqrt(np.maximum(squares[..., 0, 2], squares[..., 1, 2]))
+            travel = np.where(self._pair_is_floor, rise[..., np.maximum(pc[:, 0], 0)], travel)
+        return travel + np.where(pc[:, 1] >= 0, step[..., np.maximum(pc[:, 1], 0)], 0.0)
 
-    def _terms(self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray, steps: tuple | None = None) -> FitnessTerms:
+    def _terms(self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray, travel: np.ndarray | None = None) -> FitnessTerms:
         """Fitness terms from the samples: ``q (B, K, dof)``, ``tip (B, K, 3)``, capsule
         ``segments (B, K, C, 2, 3)``, ``clearance (B, K, P)``, and optionally the
-        precomputed :meth:`_steps`."""
+        precomputed :meth:`_travel`."""
         p = self.problem
         d = self.collision_density
         B = q.shape[0]
@@ -215,12 +227,8 @@ class Fitness:
             depth = np.maximum(m - clearance, 0.0).reshape(B, -1).sum(axis=1)
             min_clearance = clearance.reshape(B, -1).min(axis=1)
             if self.between_samples:
-                step, rise = steps if steps is not None else self._steps(segments)
-                pc = self._pair_capsules
-                travel = step[..., np.maximum(pc[:, 0], 0)]
-                if rise is not None:
-                    travel = np.where(self._pair_is_floor, rise[..., np.maximum(pc[:, 0], 0)], travel)
-                travel = travel + np.where(pc[:, 1] >= 0, step[..., np.maximum(pc[:, 1], 0)], 0.0)
+                if travel is None:
+                    travel = self._travel(segments)
                 between = 0.5 * (clearance[:, :-1] + clearance[:, 1:] - travel)
                 depth = depth + np.maximum(m - between, 0.0).reshape(B, -1).sum(axis=1)
                 min_clearance = np.minimum(min_clearance, between.reshape(B, -1).min(axis=1))

@@ -88,6 +88,15 @@ def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):
         assert np.all(culled <= exact_self + 1e-12)
         np.testing.assert_allclose(culled[near], exact_self[near], atol=1e-12, rtol=0)
         assert near.any() and (culled < exact_self - 1e-6).any() == some_culled
+    # One threshold per configuration and pair: exact wherever below its own threshold.
+    thresholds = rng.uniform(0.0, 0.1, exact.shape)
+    culled = model.compute(segments, exact_below=thresholds)
+    near = exact < thresholds
+    assert np.all(culled <= exact + 1e-12)
+    np.testing.assert_allclose(culled[near], exact[near], atol=1e-12, rtol=0)
+    for kind in ("box", "self"):
+        column = np.array([pair.kind == "self" if kind == "self" else pair.other.startswith("box") for pair in model.pairs])
+        assert (near & column).any() and (~near & column & (culled < exact - 1e-6)).any()
     # An empty batch has no clearances, culled or not.
     empty = arm.compute_body_points(np.zeros((0, arm.dof)))[0]
     assert model.compute(empty, exact_below=0.05).shape == model.compute(empty).shape == (0, model.n_pairs)

@@ -20,6 +20,27 @@ def test_batched_equals_reference(one_obstacle, rng, n, density):
         np.testing.assert_allclose(getattr(fast, term), getattr(ref, term), atol=1e-9, rtol=0, err_msg=term)
 
 
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_culled_batched_fitness_equals_the_reference_on_urdf_arms(robot, rng):
+    """Spheres, a floor and self-collision pairs, with candidates near and into them: the
+    batched path computes exact distances only where a penalty can see them, and gets the
+    same fitness as Pinocchio + Coal everywhere."""
+    from ipoa.peers import peer_scenes
+
+    p = peer_scenes(robot, 1)[0]  # a sphere across the direct move, and a floor
+    fitness = Fitness(p, 1)
+    solved = ipoa.plan(p, intermediate_points=1, seed=0).intermediate_points  # clear, and close to the sphere
+    X = np.concatenate([solved + rng.normal(0.0, 0.01, (4, 1, p.dof)), p.straight_line_points(1) + rng.normal(0.0, 0.6, (4, 1, p.dof))])
+    X = np.clip(X, p.arm.lower, p.arm.upper)
+    fast, ref = fitness.evaluate(X), fitness.evaluate_reference(X)
+    assert (ref.penalty > 0).any() and (ref.penalty == 0).any()
+    for term in ("total", "penalty"):
+        np.testing.assert_allclose(getattr(fast, term), getattr(ref, term), atol=1e-7, rtol=0, err_msg=term)
+    assert np.all(fast.min_clearance <= ref.min_clearance + 1e-9)
+    colliding = ref.min_clearance < 0
+    np.testing.assert_allclose(fast.min_clearance[colliding], ref.min_clearance[colliding], atol=1e-9, rtol=0)
+
+
 def test_single_candidate_call_and_shapes(one_obstacle):
     p = one_obstacle
     fitness = Fitness(p, 1)
