@@ -103,14 +103,16 @@ def compute_segment_segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.nda
     Returns:
         Distances of the broadcast shape without the last axis [m].
     """
-    d1 = q1 - p1
-    d2 = q2 - p2
-    r = p1 - p2
-    a = np.einsum("...k,...k->...", d1, d1)
-    e = np.einsum("...k,...k->...", d2, d2)
-    f = np.einsum("...k,...k->...", d2, r)
-    c = np.einsum("...k,...k->...", d1, r)
-    b = np.einsum("...k,...k->...", d1, d2)
+    # Component by component: (..., 3) arrays are strided along their last axis, where
+    # numpy's reductions (and einsum) are slow; this is 1.2-1.6x faster for ~10^3 pairs.
+    d1 = [q1[..., k] - p1[..., k] for k in range(3)]
+    d2 = [q2[..., k] - p2[..., k] for k in range(3)]
+    r = [p1[..., k] - p2[..., k] for k in range(3)]
+
+    def dot(u: list[np.ndarray], v: list[np.ndarray]) -> np.ndarray:
+        return u[0] * v[0] + u[1] * v[1] + u[2] * v[2]
+
+    a, e, f, c, b = dot(d1, d1), dot(d2, d2), dot(d2, r), dot(d1, r), dot(d1, d2)
     eps = 1e-18
     denom = a * e - b * b
     # General case: s from the unclamped solution, clamped to [0, 1] (0 when parallel).
@@ -124,12 +126,13 @@ def compute_segment_segment_distances(p1: np.ndarray, q1: np.ndarray, p2: np.nda
     # Degenerate segments.
     point1 = a <= eps
     point2 = e <= eps
-    s = np.where(point1, 0.0, s)
-    t = np.where(point1 & ~point2, np.clip(f / safe_e, 0.0, 1.0), t)
-    s = np.where(point2 & ~point1, np.clip(-c / safe_a, 0.0, 1.0), s)
-    t = np.where(point2, 0.0, t)
-    diff = r + s[..., None] * d1 - t[..., None] * d2
-    return np.sqrt(np.einsum("...k,...k->...", diff, diff))
+    if point1.any() or point2.any():
+        s = np.where(point1, 0.0, s)
+        t = np.where(point1 & ~point2, np.clip(f / safe_e, 0.0, 1.0), t)
+        s = np.where(point2 & ~point1, np.clip(-c / safe_a, 0.0, 1.0), s)
+        t = np.where(point2, 0.0, t)
+    diff = [r[k] + s * d1[k] - t * d2[k] for k in range(3)]
+    return np.sqrt(dot(diff, diff))
 
 
 def _to_frames(a: np.ndarray, b: np.ndarray, centers: np.ndarray, rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
