@@ -685,7 +685,7 @@ class ClearanceModel:
         thresholds = None  # per-element thresholds, when given as an array
         if exact_below is not None and np.ndim(exact_below):
             thresholds = np.broadcast_to(exact_below, batch + (self.n_pairs,))
-            exact_below = float(thresholds.max())
+            exact_below = float(thresholds.max(initial=0.0))  # (no pairs: nothing to compute)
         a = segments[..., 0, :]
         b = segments[..., 1, :]
         # Culling pays for itself only beyond a handful of obstacles or pairs.

@@ -14,14 +14,24 @@ end-effector polyline [m], and the collision penalty
 The sum and the minimum run over every tracked pair and over two kinds of clearance ``c``:
 
 - ``c_k``, the clearance at sample ``k`` (negative inside an obstacle), as in the paper;
-- ``e_k = (c_k + c_{k+1} - s_k) / 2`` between samples ``k`` and ``k+1``, where ``s_k`` is the
-  largest distance a capsule end point travels from one sample to the next (for the floor:
-  its largest change of height; for a self-collision pair: the sum of both capsules').
-  Were the bodies to move in straight lines, ``e_k`` would bound the clearance from below on
-  the whole step (distance is 1-Lipschitz). It is not a proof (the certificate is), but it
-  sees what the paper's 25 samples cannot: a rod that jumps over an obstacle thinner than
-  its step. ``Fitness(..., between_samples=False)`` leaves it out: that is the paper's
-  fitness, which plans report.
+- ``e_k`` between samples ``k`` and ``k+1``, an estimate of the smallest clearance on that
+  step: the largest of
+
+  - ``(c_k + c_{k+1} - s_k) / 2``, where ``s_k`` is the largest distance a capsule end point
+    travels from one sample to the next (for the floor: its largest change of height; for a
+    self-collision pair: the sum of both capsules'). Distance is 1-Lipschitz, so were the
+    bodies to move in straight lines this would bound the clearance on the whole step;
+  - ``c_k + min(0, c_k - c_{k-1})`` and ``c_{k+1} + min(0, c_{k+1} - c_{k+2})``: the lines
+    through the neighbouring samples, extended into the step. The clearance of a body
+    moving along a straight line is convex in time, so these bound it too where the motion
+    keeps its direction over three steps (a neighbour farther than its reach, see
+    ``Fitness._reach``, counts as its reach). Without them a body passing an obstacle at a
+    few centimetres in fast steps is taken for colliding: on the UR5 and the Panda most
+    candidates were, which both slowed and misled the search.
+
+  It is not a proof (the certificate is), but it sees what the paper's 25 samples cannot: a
+  rod that jumps over an obstacle thinner than its step. ``Fitness(...,
+  between_samples=False)`` leaves it out: that is the paper's fitness, which plans report.
 
 ``m`` is the fitness's safety margin (0 unless the planner asks for one). The penalty grows
 with the depth and the duration of the penetration, so the optimiser is pulled out of
@@ -185,18 +195,23 @@ class Fitness:
         p = self.problem
         q = self.sample_configurations(intermediate_points)
         segments, tip = p.arm.compute_body_points(q)
-        # A clearance needs to be exact only where a penalty can see it: below the margin
-        # plus the pair's travel on the steps before and after the sample. Above that, the
-        # sample and both between-sample estimates next to it stay clear of the margin
-        # (|c_k - c_k+1| <= travel), whatever the neighbours are.
-        if self.between_samples:
-            travel = self._travel(segments)
-            near = np.concatenate([travel[:, :1], np.maximum(travel[:, 1:], travel[:, :-1]), travel[:, -1:]], axis=1)
-            exact_below: float | np.ndarray = self.safety_margin + near + 1e-9
-        else:
-            travel, exact_below = None, self.safety_margin + 1e-9
+        # A clearance needs to be exact only where a penalty can see it: below its reach
+        # (see _reach). Above that, the culled value (a lower bound, itself above the
+        # reach) gives the same penalty.
+        travel = self._travel(segments) if self.between_samples else None
+        exact_below = self._reach(travel) if travel is not None else self.safety_margin + 1e-9
         clearance = p.clearance_model.compute(segments, exact_below=exact_below)
         return self._terms(q, tip, segments, clearance, travel)
+
+    def _reach(self, travel: np.ndarray) -> np.ndarray:
+        """Per sample and pair, the clearance above which the value does not change the
+        penalty, shape ``(B, K, P)`` [m]: the margin plus the pair's travel on the steps
+        before and after the sample (plus 1 nm). A clearance above it is clear of the
+        margin, and so are both between-sample estimates next to it (``|c_k - c_k+1| <=
+        s_k``, so ``e_k >= m``); as a neighbour in the estimates' extrapolation it counts
+        as its reach."""
+        near = np.concatenate([travel[:, :1], np.maximum(travel[:, 1:], travel[:, :-1]), travel[:, -1:]], axis=1)
+        return self.safety_margin + near + 1e-9
 
     def _travel(self, segments: np.ndarray) -> np.ndarray:
         """``s_k`` of every pair: how much its clearance can change from sample ``k`` to
@@ -230,6 +245,13 @@ class Fitness:
                 if travel is None:
                     travel = self._travel(segments)
                 between = 0.5 * (clearance[:, :-1] + clearance[:, 1:] - travel)
+                if clearance.shape[1] > 2:
+                    # The secants through the neighbouring samples, extended into the step.
+                    c, far = clearance, np.minimum(clearance, self._reach(travel))
+                    secant = np.full((2,) + between.shape, -np.inf)
+                    secant[0, :, 1:] = c[:, 1:-1] + np.minimum(c[:, 1:-1] - far[:, :-2], 0.0)  # from k-1, k
+                    secant[1, :, :-1] = c[:, 1:-1] + np.minimum(c[:, 1:-1] - far[:, 2:], 0.0)  # from k+1, k+2
+                    between = np.maximum(between, secant.max(axis=0))
                 depth = depth + np.maximum(m - between, 0.0).reshape(B, -1).sum(axis=1)
                 min_clearance = np.minimum(min_clearance, between.reshape(B, -1).min(axis=1))
             penalty = p.collision_weight * depth + self.collision_offset * (min_clearance < m)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -22,14 +24,22 @@ def test_batched_equals_reference(one_obstacle, rng, n, density):
 
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
 def test_culled_batched_fitness_equals_the_reference_on_urdf_arms(robot, rng):
-    """Spheres, a floor and self-collision pairs, with candidates near and into them: the
-    batched path computes exact distances only where a penalty can see them, and gets the
-    same fitness as Pinocchio + Coal everywhere."""
+    """Seven spheres (enough for the obstacles to be culled too), a floor and
+    self-collision pairs, with candidates near and into them: the batched path computes
+    exact distances only where a penalty can see them, and gets the same fitness as
+    Pinocchio + Coal everywhere."""
     from ipoa.peers import peer_scenes
 
     p = peer_scenes(robot, 1)[0]  # a sphere across the direct move, and a floor
+    while len(p.obstacles) < 7:  # more spheres around the arm, off its start and goal
+        angle, height = rng.uniform(0, 2 * np.pi), rng.uniform(0.2, 0.9)
+        try:
+            p = dataclasses.replace(p, obstacles=[*p.obstacles, ipoa.Sphere([0.7 * np.cos(angle), 0.7 * np.sin(angle), height], 0.05)])
+        except ipoa.CollisionError:
+            continue
     fitness = Fitness(p, 1)
-    solved = ipoa.plan(p, intermediate_points=1, seed=0).intermediate_points  # clear, and close to the sphere
+    padded = dataclasses.replace(p, obstacles=[ipoa.Sphere(o.center, o.radius + 0.02) for o in p.obstacles])
+    solved = ipoa.plan(padded, intermediate_points=1, seed=0).intermediate_points  # clear by ~2 cm
     X = np.concatenate([solved + rng.normal(0.0, 0.01, (4, 1, p.dof)), p.straight_line_points(1) + rng.normal(0.0, 0.6, (4, 1, p.dof))])
     X = np.clip(X, p.arm.lower, p.arm.upper)
     fast, ref = fitness.evaluate(X), fitness.evaluate_reference(X)

@@ -43,9 +43,11 @@ class CMAESOptions:
         sigma0: Initial step size, as a fraction of each variable's range.
         max_generations: Upper bound on generations.
         stall_generations: Stop when the best improved by less than ``function_tolerance``
-            (relative) over this many generations. The defaults (10, 1e-3) stop a typical
-            plan after about 30 generations, within about 0.4 % (mean) of the fitness a run to
-            1e-7 reaches in over 100; the paper, too, saw convergence after about 30.
+            (relative) over this many generations. The defaults (8, 1e-3) stop the paper
+            arm's plans after a median of 13 generations (one obstacle, one intermediate
+            point) and 29 (two and two), 0.7 % and 4 % (mean) above the best of three runs
+            to 1e-7, which take 100 and 190; a window of 10 gets within 0.7 % and 1.8 % at
+            1.2-1.5x the time (and did no better than 8 on UR5 and Panda scenes).
         function_tolerance: See ``stall_generations``.
         x_tolerance: Stop when the search distribution's largest standard deviation falls
             below this fraction of the range.
@@ -65,7 +67,7 @@ class CMAESOptions:
     population_size: int | None = None
     sigma0: float = 0.2
     max_generations: int = 300
-    stall_generations: int = 10
+    stall_generations: int = 8
     function_tolerance: float = 1e-3
     x_tolerance: float = 1e-4
     initial_samples: int = 64
