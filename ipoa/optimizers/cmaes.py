@@ -59,9 +59,9 @@ class CMAESOptions:
             samples and the ``x0`` rows no run has started from; the best point of all
             runs is returned. Each costs about as much as the first. A local method's
             result depends on the basin it starts in: on the peer scenes
-            (:mod:`ipoa.peers`, seeds 0 and 1) one restart lowers the mean fitness by 3 %
-            (UR5) and 7 % (Panda, median end-effector path 2.08 -> 1.83 m), at 1.8-1.9x
-            the median plan time.
+            (:mod:`ipoa.peers`, seeds 0 and 1) one restart lowers the Panda's mean
+            fitness by 5 % (median end-effector path 1.89 -> 1.82 m) and the UR5's by
+            0.2 %, at 1.7x (UR5) and 2.3x (Panda) the median plan time.
     """
 
     population_size: int | None = None
