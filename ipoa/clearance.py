@@ -682,15 +682,15 @@ class ClearanceModel:
         if segments.size == 0:
             return np.empty(batch + (self.n_pairs,))
         O = len(self.obstacles)
-        thresholds = None  # per-element thresholds, when given as an array
-        if exact_below is not None and np.ndim(exact_below):
-            thresholds = np.broadcast_to(exact_below, batch + (self.n_pairs,))
-            exact_below = float(thresholds.max(initial=0.0))  # (no pairs: nothing to compute)
         a = segments[..., 0, :]
         b = segments[..., 1, :]
         # Culling pays for itself only beyond a handful of obstacles or pairs.
         cull_obstacles = exact_below is not None and O > _CULL_ABOVE
         cull_pairs = exact_below is not None and len(self._self_pairs) > _CULL_ABOVE
+        thresholds = None  # per-element thresholds, when given as an array
+        if (cull_obstacles or cull_pairs) and np.ndim(exact_below):
+            thresholds = np.broadcast_to(exact_below, batch + (self.n_pairs,))
+            exact_below = float(thresholds.max())
         if cull_obstacles or cull_pairs:
             middle = 0.5 * (a + b)
             reach = 0.5 * np.sqrt(((b - a) ** 2).sum(axis=-1)) + self.radii  # (..., C)

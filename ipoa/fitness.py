@@ -200,9 +200,9 @@ class Fitness:
         # (see _reach). Above that, the culled value (a lower bound, itself above the
         # reach) gives the same penalty.
         travel = self._travel(segments) if self.between_samples else None
-        exact_below = self._reach(travel) if travel is not None else self.safety_margin + 1e-9
-        clearance = p.clearance_model.compute(segments, exact_below=exact_below)
-        return self._terms(q, tip, segments, clearance, travel)
+        reach = self._reach(travel) if travel is not None else None
+        clearance = p.clearance_model.compute(segments, exact_below=reach if reach is not None else self.safety_margin + 1e-9)
+        return self._terms(q, tip, segments, clearance, travel, reach)
 
     def _reach(self, travel: np.ndarray) -> np.ndarray:
         """Per sample and pair, the clearance above which the value does not change the
@@ -229,10 +229,12 @@ class Fitness:
             travel = np.where(self._pair_is_floor, rise[..., np.maximum(pc[:, 0], 0)], travel)
         return travel + np.where(pc[:, 1] >= 0, step[..., np.maximum(pc[:, 1], 0)], 0.0)
 
-    def _terms(self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray, travel: np.ndarray | None = None) -> FitnessTerms:
+    def _terms(
+        self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray, travel: np.ndarray | None = None, reach: np.ndarray | None = None,
+    ) -> FitnessTerms:
         """Fitness terms from the samples: ``q (B, K, dof)``, ``tip (B, K, 3)``, capsule
         ``segments (B, K, C, 2, 3)``, ``clearance (B, K, P)``, and optionally the
-        precomputed :meth:`_travel`."""
+        precomputed :meth:`_travel` and :meth:`_reach`."""
         p = self.problem
         d = self.collision_density
         B = q.shape[0]
@@ -245,14 +247,15 @@ class Fitness:
             if self.between_samples:
                 if travel is None:
                     travel = self._travel(segments)
+                if reach is None:
+                    reach = self._reach(travel)
                 between = 0.5 * (clearance[:, :-1] + clearance[:, 1:] - travel)
                 if clearance.shape[1] > 2:
-                    # The secants through the neighbouring samples, extended into the step.
-                    c, far = clearance, np.minimum(clearance, self._reach(travel))
-                    secant = np.full((2,) + between.shape, -np.inf)
-                    secant[0, :, 1:] = c[:, 1:-1] + np.minimum(c[:, 1:-1] - far[:, :-2], 0.0)  # from k-1, k
-                    secant[1, :, :-1] = c[:, 1:-1] + np.minimum(c[:, 1:-1] - far[:, 2:], 0.0)  # from k+1, k+2
-                    between = np.maximum(between, secant.max(axis=0))
+                    # The secants through the neighbouring samples, extended into the step:
+                    # from samples k-1, k into step k, and from k+2, k+1 into step k.
+                    inner, far = clearance[:, 1:-1], np.minimum(clearance, reach)
+                    np.maximum(between[:, 1:], inner + np.minimum(inner - far[:, :-2], 0.0), out=between[:, 1:])
+                    np.maximum(between[:, :-1], inner + np.minimum(inner - far[:, 2:], 0.0), out=between[:, :-1])
                 depth = depth + np.maximum(m - between, 0.0).reshape(B, -1).sum(axis=1)
                 min_clearance = np.minimum(min_clearance, between.reshape(B, -1).min(axis=1))
             penalty = p.collision_weight * depth + self.collision_offset * (min_clearance < m)
