@@ -46,8 +46,9 @@ class CMAESOptions:
             (relative) over this many generations. The defaults (8, 1e-3) stop the paper
             arm's plans after a median of 13 generations (one obstacle, one intermediate
             point) and 29 (two and two), 0.7 % and 4 % (mean) above the best of three runs
-            to 1e-7, which take 100 and 190; a window of 10 gets within 0.7 % and 1.8 % at
-            1.2-1.5x the time (and did no better than 8 on UR5 and Panda scenes).
+            to 1e-7, which take 100 and 190. A window of 10 gets within 0.7 % and 1.8 % at
+            1.15x and 1.35x the time; on the UR5 and Panda peer scenes it lowers the mean
+            fitness by 2 % and 3.5 % at 1.2x and 1.5x the median plan time.
         function_tolerance: See ``stall_generations``.
         x_tolerance: Stop when the search distribution's largest standard deviation falls
             below this fraction of the range.
