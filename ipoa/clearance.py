@@ -24,6 +24,7 @@ EPA penetration depth.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -33,6 +34,7 @@ import numpy as np
 import pinocchio as pin
 
 from .arm import Arm
+from .errors import InvalidInputError
 from .kinematics import find_frame_id
 from .obstacles import Box, Cylinder, Floor, Obstacle, Sphere
 
@@ -654,28 +656,32 @@ class ClearanceModel:
         """Number of tracked pairs."""
         return len(self.pairs)
 
-    def compute(self, segments: np.ndarray, exact_below: float | None = None) -> np.ndarray:
+    def compute(self, segments: np.ndarray, exact_below: float | np.ndarray | None = None) -> np.ndarray:
         """Clearances for a batch of capsule placements.
 
         Args:
             segments: Capsule axes in the world, shape ``(..., n_capsules, 2, 3)`` [m], as
                 :meth:`Arm.compute_body_points` gives them.
-            exact_below: If given [m] (a number, or an array broadcastable to the result's
-                shape: one threshold per configuration and pair), a pair whose cheap lower
-                bound is at least this for every configuration of the batch gets that lower
-                bound instead of its exact clearance; for boxes (the costliest closed form) this is decided for each
-                configuration and capsule separately, and for self-collision pairs for each
-                configuration and pair (unless most are near: then all are exact). The
-                bounds: for an obstacle, first its distance to the box around all capsule
-                axes of the batch, then the distance between bounding balls (segment
-                midpoint with half length plus radius, obstacle centre with its bounding
-                radius); for a self-collision pair, between the two capsules' balls. Every
-                value below ``exact_below`` stays exact, which is all a penalty that starts
-                below it needs; far obstacles and self-collision pairs then cost almost
-                nothing.
+            exact_below: If given [m]: a number, or an array broadcastable to the result's
+                shape (one threshold per configuration and pair). Every value below its
+                threshold stays exact, which is all a penalty that starts below it needs;
+                a value whose cheap lower bound is at or above it may get that bound
+                instead (itself at or above the threshold), so that far obstacles and
+                self-collision pairs cost almost nothing. Self-collision pairs are decided
+                for each configuration and pair against their own thresholds (unless most
+                are near: then all are exact), boxes (the costliest closed form) for each
+                configuration and capsule, other obstacles for the whole batch against the
+                largest threshold. The bounds: for an obstacle, first its distance to the
+                box around all capsule axes of the batch, then the distance between
+                bounding balls (segment midpoint with half length plus radius, obstacle
+                centre with its bounding radius); for a self-collision pair, between the
+                two capsules' balls.
 
         Returns:
             Clearances of shape ``(..., n_pairs)`` [m], in the order of ``self.pairs``.
+
+        Raises:
+            InvalidInputError: ``exact_below`` is NaN somewhere (nothing would be exact).
         """
         batch = segments.shape[:-3]
         C = segments.shape[-3]
@@ -688,9 +694,12 @@ class ClearanceModel:
         cull_obstacles = exact_below is not None and O > _CULL_ABOVE
         cull_pairs = exact_below is not None and len(self._self_pairs) > _CULL_ABOVE
         thresholds = None  # per-element thresholds, when given as an array
-        if (cull_obstacles or cull_pairs) and np.ndim(exact_below):
-            thresholds = np.broadcast_to(exact_below, batch + (self.n_pairs,))
-            exact_below = float(thresholds.max())
+        if cull_obstacles or cull_pairs:
+            if np.ndim(exact_below):
+                thresholds = np.broadcast_to(exact_below, batch + (self.n_pairs,))
+                exact_below = float(thresholds.max())
+            if math.isnan(exact_below):
+                raise InvalidInputError("exact_below", exact_below, "must not be NaN")
         if cull_obstacles or cull_pairs:
             middle = 0.5 * (a + b)
             reach = 0.5 * np.sqrt(((b - a) ** 2).sum(axis=-1)) + self.radii  # (..., C)

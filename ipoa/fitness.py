@@ -21,14 +21,19 @@ The sum and the minimum run over every tracked pair and over two kinds of cleara
     travels from one sample to the next (for the floor: its largest change of height; for a
     self-collision pair: the sum of both capsules'). Distance is 1-Lipschitz, so were the
     bodies to move in straight lines this would bound the clearance on the whole step;
-  - ``c_k + min(0, c_k - c_{k-1})`` and ``c_{k+1} + min(0, c_{k+1} - c_{k+2})``: the lines
-    through the neighbouring samples, extended into the step. The clearance of a body
-    moving along a straight line is convex in time, so these bound it too where the motion
-    keeps its direction over three steps (a neighbour farther than its reach, see
-    ``Fitness._reach``, counts as its reach). Without them a body passing an obstacle at a
-    few centimetres in fast steps is taken for colliding: on the UR5 and Panda peer scenes
-    76 of 120 CMA-ES runs never saw a candidate called free (with them, 21 of 99), which
-    both slowed and misled the search.
+  - ``c_k + min(0, c_k - c_{k-1})`` and ``c_{k+1} + min(0, c_{k+1} - c_{k+2})`` (only one
+    of them on the motion's first and last step): the lines through the
+    neighbouring samples, extended into the step. The clearance of a body moving along a
+    straight line at constant speed is convex in time, so these would bound it too. The
+    samples are even in time, not in distance (the legs are quintic: consecutive steps
+    differ, most near the waypoints), so this is an estimate like the first; a neighbour
+    at or above its culling threshold (``Fitness._exact_below``) enters at that threshold,
+    which keeps the value the same whether or not that neighbour was computed exactly.
+    Without these lines a body passing an obstacle at a few centimetres in fast steps is
+    taken for colliding: on the UR5 and Panda peer scenes (seeds 0 and 1) 76 of the 120
+    CMA-ES runs the planner made never saw a candidate called free; with them, 21 of 99
+    (fewer runs, as more scenes are solved at the first attempt). Rechecked at 16 times
+    the samples, no candidate they call free was found colliding (4,800 candidates).
 
   It is not a proof (the certificate is), but it sees what the paper's 25 samples cannot: a
   rod that jumps over an obstacle thinner than its step. ``Fitness(...,
@@ -59,6 +64,7 @@ from .errors import InvalidInputError
 from .kinematics import find_frame_id
 from .problem import Problem
 from .trajectory import compute_leg_samples
+from .validation import check_number
 
 __all__ = ["Fitness", "FitnessTerms"]
 
@@ -121,7 +127,7 @@ class Fitness:
         self.samples_per_leg = int(samples_per_leg or problem.samples_per_leg)
         if self.samples_per_leg < 2:
             raise InvalidInputError("samples_per_leg", samples_per_leg, "must be >= 2")
-        self.safety_margin = float(safety_margin)
+        self.safety_margin = check_number(safety_margin, "safety_margin", unit="m")
         self.collision_density = int(collision_density)
         self.taus = np.linspace(0.0, 1.0, (self.samples_per_leg - 1) * self.collision_density + 1)
         model = problem.clearance_model
@@ -194,23 +200,27 @@ class Fitness:
         if self.reference:
             return self.evaluate_reference(intermediate_points)
         p = self.problem
+        if np.ndim(intermediate_points) == 3 and len(intermediate_points) == 0:
+            self._waypoints(intermediate_points)  # checks the shape
+            empty = np.empty(0)
+            return FitnessTerms(empty, empty, empty, empty, empty)
         q = self.sample_configurations(intermediate_points)
         segments, tip = p.arm.compute_body_points(q)
-        # A clearance needs to be exact only where a penalty can see it: below its reach
-        # (see _reach). Above that, the culled value (a lower bound, itself above the
-        # reach) gives the same penalty.
+        # A clearance needs to be exact only below its threshold (see _exact_below): at or
+        # above it, the culled value (a lower bound, itself at or above the threshold)
+        # gives the same penalty, to rounding (~1e-12).
         travel = self._travel(segments) if self.between_samples else None
-        reach = self._reach(travel) if travel is not None else None
-        clearance = p.clearance_model.compute(segments, exact_below=reach if reach is not None else self.safety_margin + 1e-9)
-        return self._terms(q, tip, segments, clearance, travel, reach)
+        thresholds = self._exact_below(travel) if travel is not None else None
+        clearance = p.clearance_model.compute(segments, exact_below=thresholds if thresholds is not None else self.safety_margin + 1e-9)
+        return self._terms(q, tip, segments, clearance, travel, thresholds)
 
-    def _reach(self, travel: np.ndarray) -> np.ndarray:
-        """Per sample and pair, the clearance above which the value does not change the
-        penalty, shape ``(B, K, P)`` [m]: the margin plus the pair's travel on the steps
-        before and after the sample (plus 1 nm). A clearance above it is clear of the
-        margin, and so are both between-sample estimates next to it (``|c_k - c_k+1| <=
-        s_k``, so ``e_k >= m``); as a neighbour in the estimates' extrapolation it counts
-        as its reach."""
+    def _exact_below(self, travel: np.ndarray) -> np.ndarray:
+        """Per sample and pair, the clearance at or above which its value does not change
+        the penalty, shape ``(B, K, P)`` [m]: the margin plus the pair's travel on the
+        steps before and after the sample (plus 1 nm). A clearance at or above it is clear
+        of the margin, and so are both between-sample estimates next to it
+        (``|c_k - c_{k+1}| <= s_k``, so ``e_k >= m``); as a neighbour in the secants it
+        enters at this threshold."""
         near = np.concatenate([travel[:, :1], np.maximum(travel[:, 1:], travel[:, :-1]), travel[:, -1:]], axis=1)
         return self.safety_margin + near + 1e-9
 
@@ -230,11 +240,12 @@ class Fitness:
         return travel + np.where(pc[:, 1] >= 0, step[..., np.maximum(pc[:, 1], 0)], 0.0)
 
     def _terms(
-        self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray, travel: np.ndarray | None = None, reach: np.ndarray | None = None,
+        self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray, travel: np.ndarray | None = None,
+        thresholds: np.ndarray | None = None,
     ) -> FitnessTerms:
         """Fitness terms from the samples: ``q (B, K, dof)``, ``tip (B, K, 3)``, capsule
         ``segments (B, K, C, 2, 3)``, ``clearance (B, K, P)``, and optionally the
-        precomputed :meth:`_travel` and :meth:`_reach`."""
+        precomputed :meth:`_travel` and :meth:`_exact_below`."""
         p = self.problem
         d = self.collision_density
         B = q.shape[0]
@@ -247,15 +258,15 @@ class Fitness:
             if self.between_samples:
                 if travel is None:
                     travel = self._travel(segments)
-                if reach is None:
-                    reach = self._reach(travel)
+                if thresholds is None:
+                    thresholds = self._exact_below(travel)
                 between = 0.5 * (clearance[:, :-1] + clearance[:, 1:] - travel)
                 if clearance.shape[1] > 2:
                     # The secants through the neighbouring samples, extended into the step:
                     # from samples k-1, k into step k, and from k+2, k+1 into step k.
-                    inner, far = clearance[:, 1:-1], np.minimum(clearance, reach)
-                    np.maximum(between[:, 1:], inner + np.minimum(inner - far[:, :-2], 0.0), out=between[:, 1:])
-                    np.maximum(between[:, :-1], inner + np.minimum(inner - far[:, 2:], 0.0), out=between[:, :-1])
+                    inner, capped = clearance[:, 1:-1], np.minimum(clearance, thresholds)
+                    np.maximum(between[:, 1:], inner + np.minimum(inner - capped[:, :-2], 0.0), out=between[:, 1:])
+                    np.maximum(between[:, :-1], inner + np.minimum(inner - capped[:, 2:], 0.0), out=between[:, :-1])
                 depth = depth + np.maximum(m - between, 0.0).reshape(B, -1).sum(axis=1)
                 min_clearance = np.minimum(min_clearance, between.reshape(B, -1).min(axis=1))
             penalty = p.collision_weight * depth + self.collision_offset * (min_clearance < m)

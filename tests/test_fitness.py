@@ -51,6 +51,60 @@ def test_culled_batched_fitness_equals_the_reference_on_urdf_arms(robot, rng):
     np.testing.assert_allclose(fast.min_clearance[colliding], ref.min_clearance[colliding], atol=1e-9, rtol=0)
 
 
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+@pytest.mark.parametrize("settings", [{}, {"collision_density": 2}, {"safety_margin": 0.01}, {"samples_per_leg": 2}])
+def test_culled_fitness_equals_the_exact_one(robot, settings, rng):
+    """Tighter than against Coal, on boxes too: the batched fitness (culled) against the
+    same terms from every clearance computed exactly, over near, far and colliding
+    candidates, with 0-2 intermediate points."""
+    from ipoa.peers import peer_scenes
+
+    p = peer_scenes(robot, 4)[3]
+    boxes = [ipoa.Box([0.5 * np.cos(a), 0.5 * np.sin(a), 0.3], [0.1, 0.2, 0.05]) for a in np.linspace(0.5, 5.5, 4)]
+    for box in boxes:
+        try:
+            p = dataclasses.replace(p, obstacles=[*p.obstacles, box])
+        except ipoa.CollisionError:
+            continue
+    assert len(p.obstacles) > 6  # obstacles are culled too
+    from ipoa.planner import search_box
+
+    lower, upper = search_box(p)
+    for n in (0, 1, 2):
+        fitness = Fitness(p, n, **settings)
+        line = p.straight_line_points(n)
+        X = np.concatenate([line + rng.normal(0.0, scale, (6, n, p.dof)) for scale in (0.05, 0.3, 1.0)])
+        X = np.clip(X, lower, upper) if n else X[:1]
+        fast = fitness.evaluate(X)
+        q = fitness.sample_configurations(X)
+        segments, tip = p.arm.compute_body_points(q)
+        exact = fitness._terms(q, tip, segments, p.clearance_model.compute(segments))
+        np.testing.assert_allclose(fast.total, exact.total, atol=1e-9, rtol=0)
+        np.testing.assert_allclose(fast.penalty, exact.penalty, atol=1e-9, rtol=0)
+
+
+def test_between_sample_estimate_by_hand(one_obstacle):
+    """e_k is the largest of the Lipschitz bound and the two secants (neighbours capped at
+    their thresholds), on made-up clearances of one pair."""
+    fitness = Fitness(one_obstacle, 0)
+    K = 4
+    q, tip, segments = np.zeros((1, K, 6)), np.zeros((1, K, 3)), np.zeros((1, K, 1, 2, 3))
+
+    def terms(c, s):
+        return fitness._terms(q, tip, segments, np.array(c, dtype=float).reshape(1, K, 1), np.array(s, dtype=float).reshape(1, K - 1, 1))
+
+    # Passing at 5-6 cm in 13 cm steps: the Lipschitz bound alone says -1.5 cm, the
+    # secants 4 cm (the smallest estimate).
+    passing = terms([0.06, 0.05, 0.05, 0.06], [0.13, 0.13, 0.13])
+    assert passing.penalty[0] == 0.0 and passing.min_clearance[0] == pytest.approx(0.04, abs=1e-12)
+    # Into an obstacle: the sample at -2 cm, the estimates -8.5 cm (Lipschitz, step 1) and
+    # -3.5 cm (Lipschitz, step 2; the secants are lower there); step 0 is clear (secant 5 cm).
+    into = terms([0.2, 0.05, -0.02, 0.2], [0.2, 0.2, 0.25])
+    w = one_obstacle.collision_weight
+    assert into.penalty[0] == pytest.approx(w * (0.02 + 0.085 + 0.035) + fitness.collision_offset, abs=1e-9)
+    assert into.min_clearance[0] == pytest.approx(-0.085, abs=1e-12)
+
+
 def test_single_candidate_call_and_shapes(one_obstacle):
     p = one_obstacle
     fitness = Fitness(p, 1)

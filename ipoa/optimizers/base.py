@@ -154,7 +154,9 @@ class StallDetector:
     A best value at or above ``offset`` is taken to carry that constant (a feasibility
     offset, such as the fitness's collision offset), which is left out of ``|best|``: an
     offset of 170 would otherwise make a run among colliding candidates stop after
-    improving by less than 0.17 per window, long before it is done.
+    improving by less than 0.17 per window, long before it is done. This assumes that
+    values without the offset stay below it, as the fitness's default offset (a bound on
+    ``J + w_L L``) ensures; a smaller ``Problem.collision_offset`` only tightens the rule.
     """
 
     def __init__(self, generations: int, tolerance: float, offset: float = math.inf) -> None:

@@ -57,8 +57,9 @@ class CMAESOptions:
             method; this makes it far less likely to settle on the wrong side of an
             obstacle (0 starts from ``x0``).
         restarts: Further runs after the first stops, each from the best of new uniform
-            samples and the ``x0`` rows no run has started from; the best point of all
-            runs is returned. Each costs about as much as the first. A local method's
+            samples and the ``x0`` rows no run has started from (with ``initial_samples=0``
+            and no such row left, there is nothing to start from and the restarts are
+            skipped); the best point of all runs is returned. Each costs about as much as the first. A local method's
             result depends on the basin it starts in: on the peer scenes
             (:mod:`ipoa.peers`, seeds 0 and 1) one restart lowers the Panda's mean
             fitness by 5 % (median end-effector path 1.89 -> 1.82 m) and the UR5's by
@@ -77,6 +78,12 @@ class CMAESOptions:
     def __post_init__(self) -> None:
         from ..errors import InvalidInputError
 
+        from ..validation import check_integer
+
+        for name in ("max_generations", "stall_generations", "initial_samples", "restarts"):
+            check_integer(getattr(self, name), f"options.{name}")
+        if self.population_size is not None:
+            check_integer(self.population_size, "options.population_size")
         if self.population_size is not None and self.population_size < 2:
             raise InvalidInputError("options.population_size", self.population_size, "must be >= 2")
         if not 0 < self.sigma0 <= 1:
