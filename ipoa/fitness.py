@@ -32,8 +32,8 @@ The sum and the minimum run over every tracked pair and over two kinds of cleara
     Without these lines a body passing an obstacle at a few centimetres in fast steps is
     taken for colliding: on the UR5 and Panda peer scenes (seeds 0 and 1) 76 of the 120
     CMA-ES runs the planner made never saw a candidate called free; with them, 21 of 99
-    (fewer runs, as more scenes are solved at the first attempt). Rechecked at 16 times
-    the samples, no candidate they call free was found colliding (4,800 candidates).
+    (fewer runs, as more scenes are solved at the first attempt). Of 4,800 candidates
+    near the obstacles, the 204 they call free were all clear at 16 times the samples.
 
   It is not a proof (the certificate is), but it sees what the paper's 25 samples cannot: a
   rod that jumps over an obstacle thinner than its step. ``Fitness(...,
