@@ -700,7 +700,6 @@ class ClearanceModel:
                 exact_below = float(thresholds.max())
             if math.isnan(exact_below):
                 raise InvalidInputError("exact_below", exact_below, "must not be NaN")
-        if cull_obstacles or cull_pairs:
             middle = 0.5 * (a + b)
             reach = 0.5 * np.sqrt(((b - a) ** 2).sum(axis=-1)) + self.radii  # (..., C)
         parts = []

@@ -209,9 +209,12 @@ class Fitness:
         # A clearance needs to be exact only below its threshold (see _exact_below): at or
         # above it, the culled value (a lower bound, itself at or above the threshold)
         # gives the same penalty, to rounding (~1e-12).
-        travel = self._travel(segments) if self.between_samples else None
-        thresholds = self._exact_below(travel) if travel is not None else None
-        clearance = p.clearance_model.compute(segments, exact_below=thresholds if thresholds is not None else self.safety_margin + 1e-9)
+        if not self.between_samples:
+            clearance = p.clearance_model.compute(segments, exact_below=self.safety_margin + 1e-9)
+            return self._terms(q, tip, segments, clearance)
+        travel = self._travel(segments)
+        thresholds = self._exact_below(travel)
+        clearance = p.clearance_model.compute(segments, exact_below=thresholds)
         return self._terms(q, tip, segments, clearance, travel, thresholds)
 
     def _exact_below(self, travel: np.ndarray) -> np.ndarray:

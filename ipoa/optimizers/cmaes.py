@@ -59,9 +59,9 @@ class CMAESOptions:
         restarts: Further runs after the first stops, each from the best of new uniform
             samples and the ``x0`` rows no run has started from (with ``initial_samples=0``
             and no such row left, there is nothing to start from and the restarts are
-            skipped); the best point of all runs is returned. Each costs about as much as the first. A local method's
-            result depends on the basin it starts in: on the peer scenes
-            (:mod:`ipoa.peers`, seeds 0 and 1) one restart lowers the Panda's mean
+            skipped); the best point of all runs is returned. Each costs about as much as
+            the first. A local method's result depends on the basin it starts in: on the
+            peer scenes (:mod:`ipoa.peers`, seeds 0 and 1) one restart lowers the Panda's mean
             fitness by 5 % (median end-effector path 1.89 -> 1.82 m) and the UR5's by
             0.2 %, at 1.7x (UR5) and 2.3x (Panda) the median plan time.
     """
@@ -77,23 +77,14 @@ class CMAESOptions:
 
     def __post_init__(self) -> None:
         from ..errors import InvalidInputError
-
         from ..validation import check_integer
 
-        for name in ("max_generations", "stall_generations", "initial_samples", "restarts"):
-            check_integer(getattr(self, name), f"options.{name}")
+        for name, minimum in (("max_generations", 1), ("stall_generations", 1), ("initial_samples", 0), ("restarts", 0)):
+            check_integer(getattr(self, name), f"options.{name}", minimum)
         if self.population_size is not None:
-            check_integer(self.population_size, "options.population_size")
-        if self.population_size is not None and self.population_size < 2:
-            raise InvalidInputError("options.population_size", self.population_size, "must be >= 2")
+            check_integer(self.population_size, "options.population_size", 2)
         if not 0 < self.sigma0 <= 1:
             raise InvalidInputError("options.sigma0", self.sigma0, "must be in (0, 1] (a fraction of the range)")
-        if self.max_generations < 1 or self.stall_generations < 1:
-            raise InvalidInputError("options.max_generations", self.max_generations, "generations must be >= 1")
-        if self.initial_samples < 0:
-            raise InvalidInputError("options.initial_samples", self.initial_samples, "must be >= 0")
-        if self.restarts < 0:
-            raise InvalidInputError("options.restarts", self.restarts, "must be >= 0")
 
 
 _QUIET = {"seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0, "verb_time": False}

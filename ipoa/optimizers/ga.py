@@ -57,17 +57,20 @@ class GAOptions:
 
     def __post_init__(self) -> None:
         from ..errors import InvalidInputError
+        from ..validation import check_integer
 
-        if self.population_size < 4:
-            raise InvalidInputError("options.population_size", self.population_size, "must be >= 4")
+        for name, minimum in (("population_size", 4), ("max_generations", 1), ("stall_generations", 1)):
+            check_integer(getattr(self, name), f"options.{name}", minimum)
+        if self.elite_count is not None:
+            check_integer(self.elite_count, "options.elite_count")
         if self.elite_count is not None and not 0 <= self.elite_count < self.population_size:
             raise InvalidInputError("options.elite_count", self.elite_count, "must be in [0, population_size)")
         if not 0.0 <= self.crossover_fraction <= 1.0:
             raise InvalidInputError("options.crossover_fraction", self.crossover_fraction, "must be in [0, 1]")
         if self.mutation_scale <= 0 or not 0.0 <= self.mutation_shrink <= 1.0:
             raise InvalidInputError("options.mutation_scale", (self.mutation_scale, self.mutation_shrink), "scale > 0, shrink in [0, 1]")
-        if self.max_generations < 1 or self.stall_generations < 1 or self.function_tolerance < 0:
-            raise InvalidInputError("options.max_generations", self.max_generations, "generations >= 1, tolerance >= 0")
+        if self.function_tolerance < 0:
+            raise InvalidInputError("options.function_tolerance", self.function_tolerance, "must be >= 0")
 
     @property
     def elites(self) -> int:
