@@ -15,7 +15,8 @@ For every case and optimiser: median and p90 plan time, fitness evaluations per 
 success rate. Then the same fitness evaluated batched and with the reference loop on one
 population (ratio of times per candidate, agreement of the values), and one plan run end to
 end on the reference loop at equal settings (same result expected: the values agree to
-1e-9, so the optimiser takes the same decisions).
+1e-9, so the optimiser takes the same decisions). Last, where the time of a median CMA-ES
+plan goes (:func:`time_budget`): each part timed on its own, side by side.
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ from .obstacles import Floor, Sphere
 from .planner import plan
 from .problem import Problem
 
-__all__ = ["benchmark_cases", "run_benchmark", "Case"]
+__all__ = ["Case", "benchmark_cases", "run_benchmark", "time_budget"]
 
 
 @dataclass(frozen=True)
@@ -161,12 +162,15 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
         "",
         f"{'case':<16} {'optimiser':<9} {'plans':>5} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'evals/plan':>11} {'evals/s':>9}",
     ]
+    first_case_times: list[float] = []  # CMA-ES, seed 0, per scene of the first case
     for case in cases:
         for optimizer in ("cmaes", "ga"):
             times, evaluations, successes = [], [], []
             for problem in case.problems:
                 for seed in seeds:
                     p = plan(problem, intermediate_points=case.intermediate_points, optimizer=optimizer, seed=seed)
+                    if case is cases[0] and optimizer == "cmaes" and seed == 0:
+                        first_case_times.append(p.metrics.plan_time_s)
                     times.append(p.metrics.plan_time_s)
                     evaluations.append(p.metrics.evaluations)
                     successes.append(p.success)
@@ -205,6 +209,18 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
         f"one plan (ipoa6, CMA-ES, 1 IP) on the reference loop: {eq['reference_s']:.1f} s vs {eq['batched_s'] * 1000:.0f} ms batched; "
         f"fitness {eq['reference_fitness']:.6f} vs {eq['batched_fitness']:.6f} ({eq['relative_difference'] * 100:.4f} %), "
         f"success {eq['reference_success']} vs {eq['batched_success']}",
+    ]
+    # Where the time of the first case's median plan goes.
+    median_scene = cases[0].problems[int(np.argsort(first_case_times)[len(first_case_times) // 2])]
+    budget = time_budget(median_scene, int(cases[0].intermediate_points))
+    results["time_budget"] = budget
+    lines += ["", f"where a median plan's time goes ({cases[0].name}, CMA-ES, seed 0; each part timed on its own)",
+              f"{'part':<44} {'ms per call':>12} {'calls':>6} {'ms per plan':>12}"]
+    for part in budget["parts"]:
+        lines.append(f"{part['name']:<44} {part['call_s'] * 1000:>12.3f} {part['calls']:>6} {part['call_s'] * part['calls'] * 1000:>12.1f}")
+    lines += [
+        f"{'rest (set-up, glue)':<44} {'':>12} {'':>6} {(budget['plan_s'] - budget['sum_s']) * 1000:>12.1f}",
+        f"{'the plan, measured whole':<44} {'':>12} {'':>6} {budget['plan_s'] * 1000:>12.1f}",
         "",
         "paper (MATLAB GA, i5-4590 3.3 GHz): ~300 s per plan",
     ]
@@ -226,4 +242,75 @@ def _reference_plan(problem: Problem, batched: Any) -> dict[str, Any]:
         "relative_difference": abs(reference.metrics.fitness - batched.metrics.fitness) / abs(batched.metrics.fitness),
         "batched_success": batched.success, "reference_success": reference.success,
         "same_intermediate_points": bool(np.allclose(reference.intermediate_points, batched.intermediate_points, atol=1e-9)),
+    }
+
+
+def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
+    """Where the time of one CMA-ES plan (seed 0, ``n`` intermediate points) goes.
+
+    The plan runs once, for its counts (generations, evaluations, refinements); then each
+    part is timed on its own, ``repeat`` times: the fitness of the start batch and of one
+    generation's population, ``cma``'s ask/tell for one generation (on a trivial objective
+    of the same dimension: its cost does not depend on ours), creating the ``cma``
+    optimiser, drawing the collision-free start points, the certificate and the metrics of
+    the plan's motion. Their sum, weighted by the counts, against the whole plan's time
+    shows what the rest (set-up, Python glue) costs. A refinement round (rare) is counted
+    as one more optimiser and its generations as ordinary ones, though they check
+    collisions at twice the density.
+
+    Returns:
+        ``{"plan_s", "sum_s", "generations", "parts": [{"name", "call_s", "calls"}, ...]}``
+        (times in seconds).
+    """
+    import copy
+    import warnings
+
+    from .certificate import certify
+    from .metrics import measure_motion
+    from .optimizers.cmaes import CMAESOptions, _evaluated_options, cma
+    from .planner import _FREE_STARTS, _MEASURE_DT, _free_starts, search_box
+
+    result = plan(problem, intermediate_points=n, optimizer="cmaes", seed=0)
+    runs = 1 + result.refinements  # every run's history starts with its start points
+    generations = result.metrics.generations - runs
+    dimension = n * int(problem.arm.active_joints.sum())
+    options = _evaluated_options(dimension, None)
+    population = int(options["popsize"])
+    starts = 1 + _FREE_STARTS + CMAESOptions().initial_samples
+    fitness = Fitness(problem, n)
+    rng = np.random.default_rng(0)
+    line = problem.straight_line_points(n)
+    start_batch = line + rng.normal(0.0, 0.3, (starts, n, problem.dof))
+    active, box = problem.arm.active_joints, search_box(problem)
+    population_batch = start_batch[:population]
+
+    def make_es() -> Any:
+        settings = copy.deepcopy(options)
+        settings["randn"] = lambda *shape: rng.standard_normal(shape)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return cma.CMAEvolutionStrategy(np.full(dimension, 0.5), 0.2, settings)
+
+    es = make_es()
+
+    def generation() -> None:
+        Y = np.array(es.ask())
+        es.tell(list(Y), (Y**2).sum(axis=1).tolist())
+
+    parts = [
+        (f"fitness, start batch ({starts} candidates)", _time(lambda: fitness.evaluate(start_batch), repeat), 1),
+        (f"fitness, one generation ({population} candidates)", _time(lambda: fitness.evaluate(population_batch), repeat), generations),
+        ("cma ask + tell, one generation", _time(generation, repeat), generations),
+        ("cma optimiser created", _time(make_es, repeat), runs),
+        ("collision-free start points", _time(lambda: _free_starts(problem, n, active, rng, box), repeat), 1),
+        ("certificate", _time(lambda: certify(problem, result.trajectory), repeat), 1),
+        ("metrics of the motion", _time(lambda: measure_motion(problem, result.trajectory, dt=_MEASURE_DT), repeat), 1),
+    ]
+    # The plan measured whole (its first run above warmed the caches).
+    plan_s = _time(lambda: plan(problem, intermediate_points=n, optimizer="cmaes", seed=0), min(repeat, 5))
+    return {
+        "plan_s": plan_s,
+        "sum_s": float(sum(t * calls for _, t, calls in parts)),
+        "generations": generations,
+        "parts": [{"name": name, "call_s": t, "calls": calls} for name, t, calls in parts],
     }

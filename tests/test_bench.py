@@ -1,0 +1,51 @@
+"""The benchmark's time budget (ipoa.bench.time_budget): counts taken from a real plan."""
+
+from __future__ import annotations
+
+import math
+
+from ipoa import plan
+from ipoa.bench import time_budget
+from ipoa.optimizers.cmaes import _evaluated_options
+
+
+def test_time_budget_counts_the_plans_generations_and_times_every_part(one_obstacle) -> None:
+    budget = time_budget(one_obstacle, 1, repeat=2)
+    result = plan(one_obstacle, intermediate_points=1, optimizer="cmaes", seed=0)
+    runs = 1 + result.refinements
+    assert budget["generations"] == result.metrics.generations - runs > 0
+    parts = {part["name"].split(" (")[0]: part for part in budget["parts"]}
+    assert set(parts) == {
+        "fitness, start batch", "fitness, one generation", "cma ask + tell, one generation", "cma optimiser created",
+        "collision-free start points", "certificate", "metrics of the motion",
+    }
+    population = int(_evaluated_options(int(one_obstacle.arm.active_joints.sum()), None)["popsize"])
+    assert f"({population} candidates)" in next(p["name"] for p in budget["parts"] if p["name"].startswith("fitness, one generation"))
+    assert parts["fitness, one generation"]["calls"] == parts["cma ask + tell, one generation"]["calls"] == budget["generations"]
+    assert parts["cma optimiser created"]["calls"] == runs
+    for part in budget["parts"]:
+        assert part["call_s"] > 0 and math.isfinite(part["call_s"]) and part["calls"] >= 1
+    assert math.isclose(budget["sum_s"], sum(p["call_s"] * p["calls"] for p in budget["parts"]))
+    assert budget["plan_s"] > 0
+
+
+def test_quick_benchmark_runs_end_to_end_and_batching_changes_no_result(tmp_path, capsys) -> None:
+    import json
+
+    from ipoa.bench import run_benchmark
+
+    out = tmp_path / "bench.json"
+    results = run_benchmark(out, quick=True)
+    assert json.loads(out.read_text()) == json.loads(json.dumps(results))
+    assert set(results["cases"]) == {"paper-1obs-1ip", "paper-2obs-2ip", "paper-off-1ip", "ur5-2obs-auto", "ur5-1box-auto", "ur5-12boxes-auto"}
+    for case in results["cases"].values():
+        for row in case.values():
+            assert row["plans"] == 4 and 0 <= row["success_rate"] <= 1 and row["median_s"] <= row["p90_s"]
+    assert results["cases"]["paper-1obs-1ip"]["cmaes"]["success_rate"] == 1.0
+    for speedup in results["speedup"].values():
+        assert speedup["max_abs_difference"] < 1e-9 and speedup["ratio"] > 1
+    equal = results["equal_settings"]
+    assert equal["relative_difference"] < 1e-9 and equal["same_intermediate_points"] and equal["batched_success"] == equal["reference_success"]
+    assert results["time_budget"]["generations"] > 0
+    printed = capsys.readouterr().out
+    assert "where a median plan's time goes" in printed and "rest (set-up, glue)" in printed
