@@ -133,8 +133,9 @@ class Fitness:
         model = problem.clearance_model
         self.between_samples = bool(between_samples)
         self.reference = bool(reference)
-        self._pair_capsules = model.pair_capsules
-        self._pair_is_floor = np.array([pair.kind == "floor" for pair in model.pairs], dtype=bool)
+        self._pair_capsules = model.pair_capsules  # (P, 2): the pair's capsules, -1 for none
+        self._floor_pairs = np.flatnonzero([pair.kind == "floor" for pair in model.pairs])
+        self._self_pairs = np.flatnonzero(model.pair_capsules[:, 1] >= 0)
         self.collision_offset = problem.collision_offset if problem.collision_offset is not None else self._largest_objective()
 
     def _largest_objective(self) -> float:
@@ -166,10 +167,11 @@ class Fitness:
             raise InvalidInputError(
                 "intermediate_points", ips.shape, f"expected shape ({self.n_intermediate}, {p.dof}) or (B, {self.n_intermediate}, {p.dof})"
             )
-        B = ips.shape[0]
-        start = np.broadcast_to(p.start, (B, 1, p.dof))
-        goal = np.broadcast_to(p.goal, (B, 1, p.dof))
-        return np.concatenate([start, ips, goal], axis=1)
+        waypoints = np.empty((ips.shape[0], self.n_intermediate + 2, p.dof))
+        waypoints[:, 0] = p.start
+        waypoints[:, 1:-1] = ips
+        waypoints[:, -1] = p.goal
+        return waypoints
 
     def sample_configurations(self, intermediate_points: np.ndarray) -> np.ndarray:
         """The collision samples of each candidate's motion, without repeats.
@@ -232,15 +234,17 @@ class Fitness:
         ``k+1``, shape ``(B, K-1, P)`` [m]. A capsule's travel is the larger of its two end
         points' (every axis point is their convex combination); for the floor, the larger
         change of height; for a self-collision pair, the sum of both capsules' travels."""
-        squares = np.diff(segments, axis=1) ** 2  # (B, K-1, C, 2, 3)
+        squares = (segments[:, 1:] - segments[:, :-1]) ** 2  # (B, K-1, C, 2, 3)
         lengths = squares[..., 0] + squares[..., 1] + squares[..., 2]
         step = np.sqrt(np.maximum(lengths[..., 0], lengths[..., 1]))
-        pc = self._pair_capsules
-        travel = step[..., np.maximum(pc[:, 0], 0)]
-        if self._pair_is_floor.any():
+        first = self._pair_capsules[:, 0]
+        travel = step[..., first]  # a new array
+        if self._floor_pairs.size:
             rise = np.sqrt(np.maximum(squares[..., 0, 2], squares[..., 1, 2]))
-            travel = np.where(self._pair_is_floor, rise[..., np.maximum(pc[:, 0], 0)], travel)
-        return travel + np.where(pc[:, 1] >= 0, step[..., np.maximum(pc[:, 1], 0)], 0.0)
+            travel[..., self._floor_pairs] = rise[..., first[self._floor_pairs]]
+        if self._self_pairs.size:
+            travel[..., self._self_pairs] += step[..., self._pair_capsules[self._self_pairs, 1]]
+        return travel
 
     def _terms(
         self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray, travel: np.ndarray | None = None,
@@ -252,8 +256,10 @@ class Fitness:
         p = self.problem
         d = self.collision_density
         B = q.shape[0]
-        joint_variation = np.abs(np.diff(q[:, ::d], axis=1)).sum(axis=1) @ p.joint_weights
-        path_length = np.sqrt((np.diff(tip[:, ::d], axis=1) ** 2).sum(axis=-1)).sum(axis=1)
+        paper_q, paper_tip = q[:, ::d], tip[:, ::d]  # the paper's samples
+        joint_variation = np.abs(paper_q[:, 1:] - paper_q[:, :-1]).sum(axis=1) @ p.joint_weights
+        step = paper_tip[:, 1:] - paper_tip[:, :-1]
+        path_length = np.sqrt(step[..., 0] ** 2 + step[..., 1] ** 2 + step[..., 2] ** 2).sum(axis=1)
         if clearance.shape[-1]:
             m = self.safety_margin
             depth = np.maximum(m - clearance, 0.0).reshape(B, -1).sum(axis=1)
