@@ -39,7 +39,7 @@ from .obstacles import Floor, Sphere
 from .planner import plan
 from .problem import Problem
 
-__all__ = ["Case", "benchmark_cases", "run_benchmark", "time_budget"]
+__all__ = ["SETTINGS", "Case", "benchmark_cases", "run_benchmark", "run_settings_benchmark", "time_budget"]
 
 
 @dataclass(frozen=True)
@@ -314,3 +314,62 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
         "generations": generations,
         "parts": [{"name": name, "call_s": t, "calls": calls} for name, t, calls in parts],
     }
+
+
+SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (
+    ("defaults", {}),
+    ("function_tolerance=3e-3", {"function_tolerance": 3e-3}),
+    ("function_tolerance=1e-2", {"function_tolerance": 1e-2}),
+    ("stall_generations=6, function_tolerance=3e-3", {"stall_generations": 6, "function_tolerance": 3e-3}),
+    ("population_size=14", {"population_size": 14}),
+    ("restarts=1", {"restarts": 1}),
+)
+"""CMA-ES settings :func:`run_settings_benchmark` compares with the defaults."""
+
+
+def run_settings_benchmark(out: str | Path = "benchmark-settings.json", quick: bool = False, echo: bool = True) -> dict[str, Any]:
+    """Plan time against plan quality for the CMA-ES settings in :data:`SETTINGS`, side by side.
+
+    Scene sets: ipoa6 with one sphere and one intermediate point and with two and two (12
+    scenes x seeds 0-1, as in :func:`run_benchmark`), and the UR5 and Panda peer scenes
+    (:func:`ipoa.peers.peer_scenes`, 20 each, seed 0, ``"auto"``). For each setting and set:
+    median plan time, mean fitness and success rate, and their ratios to the defaults.
+    Writes the numbers to ``out`` (JSON) and prints the table.
+    """
+    from .experiments.ip_count import random_on_path_problem
+    from .peers import peer_scenes
+
+    n = 4 if quick else 12
+    sets = [
+        ("ipoa6, 1 sphere, 1 IP", [random_on_path_problem(i, 1) for i in range(n)], 1, (0, 1)),
+        ("ipoa6, 2 spheres, 2 IPs", [random_on_path_problem(i, 2) for i in range(n)], 2, (0, 1)),
+        ("ur5 peer scenes, auto", peer_scenes("ur5", 5 if quick else 20), "auto", (0,)),
+        ("panda peer scenes, auto", peer_scenes("panda", 5 if quick else 20), "auto", (0,)),
+    ]
+    results: dict[str, Any] = {"sets": {}}
+    lines = [f"CMA-ES settings: plan time against quality ({'quick' if quick else 'full'}), one process", ""]
+    for label, problems, ips, seeds in sets:
+        lines += [label, f"  {'setting':<46} {'median ms':>10} {'x time':>7} {'mean fitness':>13} {'x fitness':>10} {'success':>8}"]
+        rows: dict[str, Any] = {}
+        for name, options in SETTINGS:
+            plans = [plan(problem, intermediate_points=ips, seed=seed, options=options) for problem in problems for seed in seeds]
+            row = {
+                "median_s": float(np.median([p.metrics.plan_time_s for p in plans])),
+                "mean_fitness": float(np.mean([p.metrics.fitness for p in plans])),
+                "success_rate": float(np.mean([p.success for p in plans])),
+            }
+            base = rows.get("defaults", row)
+            row["time_ratio"] = row["median_s"] / base["median_s"]
+            row["fitness_ratio"] = row["mean_fitness"] / base["mean_fitness"]
+            rows[name] = row
+            lines.append(
+                f"  {name:<46} {row['median_s'] * 1000:>10.1f} {row['time_ratio']:>7.2f} {row['mean_fitness']:>13.4f} "
+                f"{row['fitness_ratio']:>10.3f} {row['success_rate'] * 100:>7.0f}%"
+            )
+        results["sets"][label] = rows
+        lines.append("")
+    Path(out).write_text(json.dumps(results, indent=2))
+    lines.append(f"wrote {out}")
+    if echo:
+        print("\n".join(lines))
+    return results

@@ -71,6 +71,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--out", type=Path, default=Path("benchmark.json"), help="JSON file for the numbers (default benchmark.json)")
     b.add_argument("--quick", action="store_true", help="fewer repetitions")
     b.add_argument("--peers", action="store_true", help="also run the UR5/Panda comparison with OMPL's RRT-Connect (needs pip install 'ipoa[peers]')")
+    b.add_argument("--settings", action="store_true", help="also compare plan time and quality for other CMA-ES settings")
     return parser
 
 
@@ -129,10 +130,14 @@ def _bench(args: argparse.Namespace) -> int:
     from .bench import run_benchmark
 
     run_benchmark(args.out, quick=args.quick)
+    out = Path(args.out)
+    if args.settings:
+        from .bench import run_settings_benchmark
+
+        run_settings_benchmark(out.with_name(out.stem + "-settings.json"), quick=args.quick)
     if args.peers:
         from .peers import main as peers_main
 
-        out = Path(args.out)
         return peers_main(["--scenes", "4" if args.quick else "20", "--out", str(out.with_name(out.stem + "-peers.json"))])
     return EXIT_OK
 

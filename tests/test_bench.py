@@ -49,3 +49,20 @@ def test_quick_benchmark_runs_end_to_end_and_batching_changes_no_result(tmp_path
     assert results["time_budget"]["generations"] > 0
     printed = capsys.readouterr().out
     assert "where a median plan's time goes" in printed and "rest (set-up, glue)" in printed
+
+
+def test_settings_benchmark_compares_every_setting_with_the_defaults(tmp_path) -> None:
+    import json
+
+    from ipoa.bench import SETTINGS, run_settings_benchmark
+
+    out = tmp_path / "settings.json"
+    results = run_settings_benchmark(out, quick=True, echo=False)
+    assert json.loads(out.read_text()) == json.loads(json.dumps(results))
+    assert len(results["sets"]) == 4
+    for rows in results["sets"].values():
+        assert list(rows) == [name for name, _ in SETTINGS]
+        assert rows["defaults"]["time_ratio"] == rows["defaults"]["fitness_ratio"] == 1.0
+        for row in rows.values():
+            assert row["median_s"] > 0 and row["mean_fitness"] > 0 and 0 <= row["success_rate"] <= 1
+            assert math.isclose(row["fitness_ratio"], row["mean_fitness"] / rows["defaults"]["mean_fitness"])
