@@ -219,7 +219,7 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
     for part in budget["parts"]:
         lines.append(f"{part['name']:<44} {part['call_s'] * 1000:>12.3f} {part['calls']:>6} {part['call_s'] * part['calls'] * 1000:>12.1f}")
     lines += [
-        f"{'rest (set-up, glue)':<44} {'':>12} {'':>6} {(budget['plan_s'] - budget['sum_s']) * 1000:>12.1f}",
+        f"{'rest (set-up, glue, timing noise)':<44} {'':>12} {'':>6} {(budget['plan_s'] - budget['sum_s']) * 1000:>12.1f}",
         f"{'the plan, measured whole':<44} {'':>12} {'':>6} {budget['plan_s'] * 1000:>12.1f}",
         "",
         "paper (MATLAB GA, i5-4590 3.3 GHz): ~300 s per plan",
@@ -248,15 +248,18 @@ def _reference_plan(problem: Problem, batched: Any) -> dict[str, Any]:
 def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
     """Where the time of one CMA-ES plan (seed 0, ``n`` intermediate points) goes.
 
-    The plan runs once, for its counts (generations, evaluations, refinements); then each
-    part is timed on its own, ``repeat`` times: the fitness of the start batch and of one
-    generation's population, ``cma``'s ask/tell for one generation (on a trivial objective
-    of the same dimension: its cost does not depend on ours), creating the ``cma``
-    optimiser, drawing the collision-free start points, the certificate and the metrics of
-    the plan's motion. Their sum, weighted by the counts, against the whole plan's time
-    shows what the rest (set-up, Python glue) costs. A refinement round (rare) is counted
-    as one more optimiser and its generations as ordinary ones, though they check
-    collisions at twice the density.
+    The plan runs once, for its counts (the size of its start batch, generations,
+    refinement rounds); then each part is timed on its own, ``repeat`` times: the fitness of
+    a start batch and of a population of ``cma``'s default size (candidates drawn around
+    the straight line, not the plan's own), ``cma``'s ask/tell for one generation (on a
+    trivial objective of the same dimension: its cost does not depend on ours), creating
+    the ``cma`` optimiser, drawing the collision-free start points, the certificate and
+    the metrics of the plan's motion. Their sum, weighted by the counts, against the whole
+    plan's time shows what the rest costs (set-up, Python glue, and the timing noise of
+    both). A refinement round (rare) counts as one more optimiser and certificate and its
+    generations as ordinary ones; its denser collision checks, its one-candidate start and
+    a second, finer certificate (when the first falls short by less than its tolerance)
+    are left in the rest.
 
     Returns:
         ``{"plan_s", "sum_s", "generations", "parts": [{"name", "call_s", "calls"}, ...]}``
@@ -267,16 +270,19 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
 
     from .certificate import certify
     from .metrics import measure_motion
-    from .optimizers.cmaes import CMAESOptions, _evaluated_options, cma
-    from .planner import _FREE_STARTS, _MEASURE_DT, _free_starts, search_box
+    from .errors import InvalidInputError
+    from .optimizers.cmaes import _evaluated_options, cma
+    from .planner import _MEASURE_DT, _free_starts, search_box
 
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise InvalidInputError("n", n, "must be an integer >= 1 (intermediate points to optimise)")
     result = plan(problem, intermediate_points=n, optimizer="cmaes", seed=0)
     runs = 1 + result.refinements  # every run's history starts with its start points
     generations = result.metrics.generations - runs
     dimension = n * int(problem.arm.active_joints.sum())
     options = _evaluated_options(dimension, None)
     population = int(options["popsize"])
-    starts = 1 + _FREE_STARTS + CMAESOptions().initial_samples
+    starts = int(result.history.evaluations[0])  # the first run's start batch
     fitness = Fitness(problem, n)
     rng = np.random.default_rng(0)
     line = problem.straight_line_points(n)
@@ -303,7 +309,7 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
         ("cma ask + tell, one generation", _time(generation, repeat), generations),
         ("cma optimiser created", _time(make_es, repeat), runs),
         ("collision-free start points", _time(lambda: _free_starts(problem, n, active, rng, box), repeat), 1),
-        ("certificate", _time(lambda: certify(problem, result.trajectory), repeat), 1),
+        ("certificate", _time(lambda: certify(problem, result.trajectory), repeat), runs),
         ("metrics of the motion", _time(lambda: measure_motion(problem, result.trajectory, dt=_MEASURE_DT), repeat), 1),
     ]
     # The plan measured whole (its first run above warmed the caches).
@@ -332,39 +338,50 @@ def run_settings_benchmark(out: str | Path = "benchmark-settings.json", quick: b
 
     Scene sets: ipoa6 with one sphere and one intermediate point and with two and two (12
     scenes x seeds 0-1, as in :func:`run_benchmark`), and the UR5 and Panda peer scenes
-    (:func:`ipoa.peers.peer_scenes`, 20 each, seed 0, ``"auto"``). For each setting and set:
-    median plan time, mean fitness and success rate, and their ratios to the defaults.
-    Writes the numbers to ``out`` (JSON) and prints the table.
+    (:func:`ipoa.peers.peer_scenes`, 20 each, seed 0, ``"auto"``); quick: 4 of each. For
+    each setting and set: median plan time and its ratio to the defaults' (one timed pass:
+    runs differ by 10 % or so), median evaluations per plan (deterministic), success rate,
+    the mean fitness of the certified plans, and the fitness ratio: the mean over the plans
+    certified with both this setting and the defaults, divided by the defaults' mean over
+    the same plans. Writes the numbers to ``out`` (JSON) and prints the table.
     """
     from .experiments.ip_count import random_on_path_problem
     from .peers import peer_scenes
 
+    assert SETTINGS[0] == ("defaults", {}), "the first setting is the reference"
     n = 4 if quick else 12
+    n_peers = 4 if quick else 20
     sets = [
         ("ipoa6, 1 sphere, 1 IP", [random_on_path_problem(i, 1) for i in range(n)], 1, (0, 1)),
         ("ipoa6, 2 spheres, 2 IPs", [random_on_path_problem(i, 2) for i in range(n)], 2, (0, 1)),
-        ("ur5 peer scenes, auto", peer_scenes("ur5", 5 if quick else 20), "auto", (0,)),
-        ("panda peer scenes, auto", peer_scenes("panda", 5 if quick else 20), "auto", (0,)),
+        ("ur5 peer scenes, auto", peer_scenes("ur5", n_peers), "auto", (0,)),
+        ("panda peer scenes, auto", peer_scenes("panda", n_peers), "auto", (0,)),
     ]
     results: dict[str, Any] = {"sets": {}}
     lines = [f"CMA-ES settings: plan time against quality ({'quick' if quick else 'full'}), one process", ""]
+    header = f"  {'setting':<46} {'median ms':>10} {'x time':>7} {'evals/plan':>11} {'success':>8} {'mean fitness':>13} {'x fitness':>10}"
     for label, problems, ips, seeds in sets:
-        lines += [label, f"  {'setting':<46} {'median ms':>10} {'x time':>7} {'mean fitness':>13} {'x fitness':>10} {'success':>8}"]
+        lines += [label, header]
         rows: dict[str, Any] = {}
+        reference: list[Any] = []
         for name, options in SETTINGS:
             plans = [plan(problem, intermediate_points=ips, seed=seed, options=options) for problem in problems for seed in seeds]
+            reference = reference or plans
+            both = [(p.metrics.fitness, r.metrics.fitness) for p, r in zip(plans, reference) if p.success and r.success]
             row = {
                 "median_s": float(np.median([p.metrics.plan_time_s for p in plans])),
-                "mean_fitness": float(np.mean([p.metrics.fitness for p in plans])),
+                "median_evaluations": float(np.median([p.metrics.evaluations for p in plans])),
                 "success_rate": float(np.mean([p.success for p in plans])),
+                "mean_fitness": float(np.mean([p.metrics.fitness for p in plans if p.success])) if any(p.success for p in plans) else None,
+                "fitness_ratio": float(np.mean([a for a, _ in both]) / np.mean([b for _, b in both])) if both else None,
             }
-            base = rows.get("defaults", row)
-            row["time_ratio"] = row["median_s"] / base["median_s"]
-            row["fitness_ratio"] = row["mean_fitness"] / base["mean_fitness"]
+            row["time_ratio"] = row["median_s"] / (rows["defaults"]["median_s"] if rows else row["median_s"])
             rows[name] = row
+            fitness = "-" if row["mean_fitness"] is None else f"{row['mean_fitness']:.4f}"
+            ratio = "-" if row["fitness_ratio"] is None else f"{row['fitness_ratio']:.3f}"
             lines.append(
-                f"  {name:<46} {row['median_s'] * 1000:>10.1f} {row['time_ratio']:>7.2f} {row['mean_fitness']:>13.4f} "
-                f"{row['fitness_ratio']:>10.3f} {row['success_rate'] * 100:>7.0f}%"
+                f"  {name:<46} {row['median_s'] * 1000:>10.1f} {row['time_ratio']:>7.2f} {row['median_evaluations']:>11.0f} "
+                f"{row['success_rate'] * 100:>7.0f}% {fitness:>13} {ratio:>10}"
             )
         results["sets"][label] = rows
         lines.append("")

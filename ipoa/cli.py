@@ -69,9 +69,9 @@ def _parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="benchmark plan times and the speed-up over a per-sample Pinocchio + Coal loop")
     b.add_argument("--out", type=Path, default=Path("benchmark.json"), help="JSON file for the numbers (default benchmark.json)")
-    b.add_argument("--quick", action="store_true", help="fewer repetitions")
-    b.add_argument("--peers", action="store_true", help="also run the UR5/Panda comparison with OMPL's RRT-Connect (needs pip install 'ipoa[peers]')")
-    b.add_argument("--settings", action="store_true", help="also compare plan time and quality for other CMA-ES settings")
+    b.add_argument("--quick", action="store_true", help="4 scenes per case and seed 0 only (the full run: 12 scenes x seeds 0-1)")
+    b.add_argument("--peers", action="store_true", help="also run the UR5/Panda comparison with OMPL's RRT-Connect (needs OMPL: pip install \".[peers]\" in a checkout); writes OUT-peers.json")
+    b.add_argument("--settings", action="store_true", help="also compare plan time and quality for other CMA-ES settings (about 1.5 minutes more); writes OUT-settings.json")
     return parser
 
 

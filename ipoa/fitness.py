@@ -133,7 +133,7 @@ class Fitness:
         model = problem.clearance_model
         self.between_samples = bool(between_samples)
         self.reference = bool(reference)
-        self._pair_capsules = model.pair_capsules  # (P, 2): the pair's capsules, -1 for none
+        self._pair_capsules = model.pair_capsules  # (P, 2): each pair's capsule, and its second capsule or -1
         self._floor_pairs = np.flatnonzero([pair.kind == "floor" for pair in model.pairs])
         self._self_pairs = np.flatnonzero(model.pair_capsules[:, 1] >= 0)
         self.collision_offset = problem.collision_offset if problem.collision_offset is not None else self._largest_objective()

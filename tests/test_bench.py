@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from ipoa import plan
+from ipoa.errors import InvalidInputError
 from ipoa.bench import time_budget
 from ipoa.optimizers.cmaes import _evaluated_options
 
@@ -12,21 +15,29 @@ from ipoa.optimizers.cmaes import _evaluated_options
 def test_time_budget_counts_the_plans_generations_and_times_every_part(one_obstacle) -> None:
     budget = time_budget(one_obstacle, 1, repeat=2)
     result = plan(one_obstacle, intermediate_points=1, optimizer="cmaes", seed=0)
-    runs = 1 + result.refinements
-    assert budget["generations"] == result.metrics.generations - runs > 0
+    assert result.refinements == 0  # this scene: every evaluation is the start batch's or a generation's
+    population = int(_evaluated_options(int(one_obstacle.arm.active_joints.sum()), None)["popsize"])
     parts = {part["name"].split(" (")[0]: part for part in budget["parts"]}
     assert set(parts) == {
         "fitness, start batch", "fitness, one generation", "cma ask + tell, one generation", "cma optimiser created",
         "collision-free start points", "certificate", "metrics of the motion",
     }
-    population = int(_evaluated_options(int(one_obstacle.arm.active_joints.sum()), None)["popsize"])
+    start = next(p["name"] for p in budget["parts"] if p["name"].startswith("fitness, start batch"))
+    starts = int(start.split("(")[1].split()[0])
+    # The counts add up to the plan's own tally of evaluations.
+    assert result.metrics.evaluations == starts + population * budget["generations"]
     assert f"({population} candidates)" in next(p["name"] for p in budget["parts"] if p["name"].startswith("fitness, one generation"))
-    assert parts["fitness, one generation"]["calls"] == parts["cma ask + tell, one generation"]["calls"] == budget["generations"]
-    assert parts["cma optimiser created"]["calls"] == runs
+    assert parts["fitness, one generation"]["calls"] == parts["cma ask + tell, one generation"]["calls"] == budget["generations"] > 0
+    assert parts["cma optimiser created"]["calls"] == parts["certificate"]["calls"] == 1
     for part in budget["parts"]:
         assert part["call_s"] > 0 and math.isfinite(part["call_s"]) and part["calls"] >= 1
     assert math.isclose(budget["sum_s"], sum(p["call_s"] * p["calls"] for p in budget["parts"]))
     assert budget["plan_s"] > 0
+
+
+def test_time_budget_needs_an_intermediate_point(one_obstacle) -> None:
+    with pytest.raises(InvalidInputError, match="n"):
+        time_budget(one_obstacle, 0)
 
 
 def test_quick_benchmark_runs_end_to_end_and_batching_changes_no_result(tmp_path, capsys) -> None:
@@ -64,5 +75,7 @@ def test_settings_benchmark_compares_every_setting_with_the_defaults(tmp_path) -
         assert list(rows) == [name for name, _ in SETTINGS]
         assert rows["defaults"]["time_ratio"] == rows["defaults"]["fitness_ratio"] == 1.0
         for row in rows.values():
-            assert row["median_s"] > 0 and row["mean_fitness"] > 0 and 0 <= row["success_rate"] <= 1
-            assert math.isclose(row["fitness_ratio"], row["mean_fitness"] / rows["defaults"]["mean_fitness"])
+            assert row["median_s"] > 0 and row["median_evaluations"] > 0 and 0 <= row["success_rate"] <= 1
+            assert row["mean_fitness"] is None or row["mean_fitness"] > 0
+        # The settings are applied: a bigger population or a restart evaluates more.
+        assert rows["restarts=1"]["median_evaluations"] > rows["defaults"]["median_evaluations"]

@@ -61,9 +61,11 @@ class CMAESOptions:
             and no such row left, there is nothing to start from and the restarts are
             skipped); the best point of all runs is returned. Each costs about as much as
             the first. A local method's result depends on the basin it starts in: on the
-            peer scenes (:mod:`ipoa.peers`, seeds 0 and 1) one restart lowers the Panda's mean
-            fitness by 5 % (median end-effector path 1.89 -> 1.82 m) and the UR5's by
-            0.2 %, at 1.7x (UR5) and 2.3x (Panda) the median plan time.
+            Panda peer scenes (:mod:`ipoa.peers`) one restart lowers the mean fitness by 5 %
+            (seeds 0-1, median end-effector path 1.89 -> 1.82 m) to 6 % (seed 0) at about
+            twice the median plan time; on the UR5's it lowers it on 8 scenes of 20 and
+            raises it on 4 (seed 0: the later ``"auto"`` attempts draw other random
+            numbers), +3 % in the mean (see ``ipoa bench --settings``).
     """
 
     population_size: int | None = None
