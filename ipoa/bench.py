@@ -269,8 +269,8 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
     import warnings
 
     from .certificate import certify
-    from .metrics import measure_motion
     from .errors import InvalidInputError
+    from .metrics import measure_motion
     from .optimizers.cmaes import _evaluated_options, cma
     from .planner import _MEASURE_DT, _free_starts, search_box
 
@@ -287,8 +287,8 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
     rng = np.random.default_rng(0)
     line = problem.straight_line_points(n)
     start_batch = line + rng.normal(0.0, 0.3, (starts, n, problem.dof))
+    population_batch = line + rng.normal(0.0, 0.3, (population, n, problem.dof))
     active, box = problem.arm.active_joints, search_box(problem)
-    population_batch = start_batch[:population]
 
     def make_es() -> Any:
         settings = copy.deepcopy(options)
