@@ -59,7 +59,7 @@ def test_quick_benchmark_runs_end_to_end_and_batching_changes_no_result(tmp_path
     assert equal["relative_difference"] < 1e-9 and equal["same_intermediate_points"] and equal["batched_success"] == equal["reference_success"]
     assert results["time_budget"]["generations"] > 0
     printed = capsys.readouterr().out
-    assert "where a median plan's time goes" in printed and "rest (set-up, glue)" in printed
+    assert "where a median plan's time goes" in printed and "rest (set-up, glue, timing noise)" in printed
 
 
 def test_settings_benchmark_compares_every_setting_with_the_defaults(tmp_path) -> None:
