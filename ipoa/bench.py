@@ -17,6 +17,9 @@ population (ratio of times per candidate, agreement of the values), and one plan
 end on the reference loop at equal settings (same result expected: the values agree to
 1e-9, so the optimiser takes the same decisions). Last, where the time of a median CMA-ES
 plan goes (:func:`time_budget`): each part timed on its own, side by side.
+
+:func:`run_settings_benchmark` (``ipoa bench --settings``) sets plan time against plan
+quality for other CMA-ES settings (:data:`SETTINGS`).
 """
 
 from __future__ import annotations
