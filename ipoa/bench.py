@@ -268,13 +268,10 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
         ``{"plan_s", "sum_s", "generations", "parts": [{"name", "call_s", "calls"}, ...]}``
         (times in seconds).
     """
-    import copy
-    import warnings
-
     from .certificate import certify
     from .errors import InvalidInputError
     from .metrics import measure_motion
-    from .optimizers.cmaes import _evaluated_options, cma
+    from .optimizers.cmaes import _evaluated_options, make_strategy
     from .planner import _MEASURE_DT, _free_starts, search_box
 
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
@@ -283,8 +280,7 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
     runs = 1 + result.refinements  # every run's history starts with its start points
     generations = result.metrics.generations - runs
     dimension = n * int(problem.arm.active_joints.sum())
-    options = _evaluated_options(dimension, None)
-    population = int(options["popsize"])
+    population = int(_evaluated_options(dimension, None)["popsize"])
     starts = int(result.history.evaluations[0])  # the first run's start batch
     fitness = Fitness(problem, n)
     rng = np.random.default_rng(0)
@@ -294,11 +290,7 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
     active, box = problem.arm.active_joints, search_box(problem)
 
     def make_es() -> Any:
-        settings = copy.deepcopy(options)
-        settings["randn"] = lambda *shape: rng.standard_normal(shape)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return cma.CMAEvolutionStrategy(np.full(dimension, 0.5), 0.2, settings)
+        return make_strategy(np.full(dimension, 0.5), 0.2, None, rng)
 
     es = make_es()
 

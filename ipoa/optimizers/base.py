@@ -173,6 +173,15 @@ class StallDetector:
         scale = new - self.offset if new >= self.offset else new
         return old - new <= self.tolerance * max(1.0, abs(scale))
 
+    def stop_reason(self, best: list[float], deadline: "Deadline | None") -> str | None:
+        """Why a run should stop before its next generation (``"stall"``, then
+        ``"time_limit"``), or None to go on."""
+        if self.stalled(best):
+            return "stall"
+        if deadline is not None and deadline.expired():
+            return "time_limit"
+        return None
+
 
 def check_bounds(lower: np.ndarray, upper: np.ndarray, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Validate and return float copies of the bounds and the start points (clipped).

@@ -29,7 +29,7 @@ with warnings.catch_warnings():
 
 from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, make_rng, parse_options
 
-__all__ = ["CMAESOptions", "minimize_cmaes"]
+__all__ = ["CMAESOptions", "make_strategy", "minimize_cmaes"]
 
 _BOUNDARY_WEIGHT = 100.0  # penalty per squared normalised distance outside the box
 
@@ -111,6 +111,16 @@ def _evaluated_options(dimension: int, population_size: int | None) -> dict[str,
     return evaluated
 
 
+def make_strategy(y0: np.ndarray, sigma0: float, population_size: int | None, rng: np.random.Generator) -> Any:
+    """A quiet ``cma.CMAEvolutionStrategy`` at ``y0`` (normalised coordinates) with step
+    ``sigma0``, drawing its normal samples from ``rng``."""
+    options = copy.deepcopy(_evaluated_options(len(y0), population_size))  # cma may edit its lists
+    options["randn"] = lambda *shape: rng.standard_normal(shape)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return cma.CMAEvolutionStrategy(y0, sigma0, options)
+
+
 def minimize_cmaes(
     objective: BatchObjective,
     lower: np.ndarray,
@@ -177,20 +187,14 @@ def minimize_cmaes(
         best.append(best_f)
         mean.append(float(start_values.mean()))
         evals.append(evaluations)
-        cma_options = copy.deepcopy(_evaluated_options(x0.shape[1], opts.population_size))  # cma may edit its lists
-        cma_options["randn"] = lambda *shape: rng.standard_normal(shape)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            es = cma.CMAEvolutionStrategy((starts[k0] - lower) / span, sigma0, cma_options)
+        es = make_strategy((starts[k0] - lower) / span, sigma0, opts.population_size, rng)
         run_best = [float(start_values[k0])]  # this run's best, for its stall rule
         stall = StallDetector(opts.stall_generations, opts.function_tolerance, offset)
         stop_reason = "max_generations"
         for _ in range(opts.max_generations):
-            if stall.stalled(run_best):
-                stop_reason = "stall"
-                break
-            if deadline is not None and deadline.expired():
-                stop_reason = "time_limit"
+            reason = stall.stop_reason(run_best, deadline)
+            if reason is not None:
+                stop_reason = reason
                 break
             Y = np.array(es.ask())
             values, ranked = evaluate(Y)

@@ -139,11 +139,9 @@ def minimize_ga(
     n_mutants = n_children - n_cross
     stop_reason = "max_generations"
     for generation in range(1, opts.max_generations + 1):
-        if stall.stalled(best):
-            stop_reason = "stall"
-            break
-        if deadline is not None and deadline.expired():
-            stop_reason = "time_limit"
+        reason = stall.stop_reason(best, deadline)
+        if reason is not None:
+            stop_reason = reason
             break
         order = np.argsort(scores, kind="stable")
         elites, elite_scores = population[order[:E]], scores[order[:E]]
