@@ -119,6 +119,8 @@ class Arm:
         frames = {f.name for f in self.model.frames}
         if self.tip not in frames:
             raise UnknownNameError("tip", self.tip, sorted(frames), "frame")
+        if not self.capsules:
+            raise InvalidInputError("capsules", (), "an arm needs at least one collision capsule (none would make every motion look collision-free)")
         names = [c.name for c in self.capsules]
         if len(set(names)) != len(names):
             raise InvalidInputError("capsules", names, "capsule names must be unique")
@@ -204,10 +206,11 @@ class Arm:
             if j in chain and joint_name not in fixed:
                 continue
             joint = full_model.joints[j]
-            value = float(fixed.get(joint_name, q_ref[joint.idx_q] if joint.nq == 1 else 0.0))
             if joint_name in fixed:
-                if not math.isfinite(value):
-                    raise InvalidInputError(f"fixed.{joint_name}", fixed[joint_name], "must be a finite number")
+                value = check_number(fixed[joint_name], f"fixed.{joint_name}", unit="rad or m")
+            else:
+                value = float(q_ref[joint.idx_q] if joint.nq == 1 else 0.0)
+            if joint_name in fixed:
                 if joint.nq == 1:
                     lo, hi = full_model.lowerPositionLimit[joint.idx_q], full_model.upperPositionLimit[joint.idx_q]
                     if not lo <= value <= hi:
@@ -249,7 +252,15 @@ class Arm:
             from .capsule_fit import fit_link_capsules
 
             capsules = fit_link_capsules(model, geometry[1])
+            notes.extend(_links_without_collision_geometry(model, geometry[0], geometry[1]))
         capsules = tuple(capsules) + tuple(extra_capsules)
+        if not capsules:
+            raise RobotLoadError(
+                "no collision geometry on the arm's links (no <collision> elements), so nothing could be checked for collisions; "
+                "add <collision> elements, or give capsules (Arm.from_urdf(capsules=...) or a capsule file, "
+                'the scene robot object\'s "capsules"/"extra_capsules")',
+                str(urdf_path),
+            )
         if fitted or extra_capsules or srdf is not None:
             from .capsule_fit import self_collision_pairs
 
@@ -354,6 +365,8 @@ class Arm:
             array = np.array(q, dtype=float)
         except (TypeError, ValueError):
             raise InvalidInputError(field, q, f"expected {self.dof} numbers (joint values of {self.name})") from None
+        if np.asarray(q).dtype == bool or (isinstance(q, Sequence) and any(isinstance(v, (bool, np.bool_)) for v in q)):
+            raise InvalidInputError(field, q, f"expected {self.dof} numbers (joint values of {self.name}), not booleans")
         if array.shape != (self.dof,):
             raise InvalidInputError(field, q, f"expected {self.dof} joint values for {self.name} ({', '.join(self.joint_names)})")
         bad = np.flatnonzero(~np.isfinite(array))
@@ -437,55 +450,94 @@ def load_arm(robot: str | Mapping[str, Any] | Arm, base_dir: str | Path | None =
     if isinstance(robot, str):
         return _load_builtin(robot, {})
     if isinstance(robot, Mapping):
-        keys = set(robot)
-        base = Path(base_dir) if base_dir is not None else Path.cwd()
+        try:
+            return _load_robot_object(robot, base_dir)
+        except InvalidInputError as err:  # name the field as the scene file does: robot.<key>
+            raise _robot_field(err) from None
+    raise UnknownNameError("robot", robot, builtin_robot_names(), "robot")
 
-        def resolve(value: Any, field: str) -> Path:
-            if not isinstance(value, str) or not value:
-                raise InvalidInputError(f"robot.{field}", value, "must be a file path")
-            path = Path(value)
-            return path if path.is_absolute() else base / path
 
-        def extra() -> tuple[Capsule, ...]:
+def _robot_field(err: InvalidInputError) -> InvalidInputError:
+    """``err`` with its field under ``robot.`` (unless it is there already), type kept."""
+    from .errors import format_value
+
+    if err.field == "robot" or err.field.startswith("robot."):
+        return err
+    renamed = type(err).__new__(type(err))
+    renamed.__dict__.update(err.__dict__)
+    renamed.field = f"robot.{err.field}"
+    renamed.args = (f"{renamed.field}: {err.reason} (got {format_value(err.value)})",)
+    return renamed
+
+
+def _load_robot_object(robot: Mapping[str, Any], base_dir: str | Path | None) -> Arm:
+    """:func:`load_arm` for a robot object (``{"urdf": ...}`` or ``{"name": ...}``)."""
+    keys = set(robot)
+    base = Path(base_dir) if base_dir is not None else Path.cwd()
+
+    def resolve(value: Any, field: str, folder: bool = False) -> Path:
+        if not isinstance(value, str) or not value:
+            raise InvalidInputError(f"robot.{field}", value, f"must be a {'folder' if folder else 'file'} path")
+        path = Path(value)
+        path = path if path.is_absolute() else base / path
+        if not (path.is_dir() if folder else path.is_file()):
+            raise InvalidInputError(f"robot.{field}", value, f"{'folder' if folder else 'file'} not found (looked for {path})")
+        return path
+
+    def extra() -> tuple[Capsule, ...]:
+        from .capsules import load_capsules
+
+        return load_capsules(resolve(robot["extra_capsules"], "extra_capsules")) if "extra_capsules" in robot else ()
+
+    if "name" in robot:
+        allowed = ["name", "fixed", "tip", "extra_capsules"]
+        unknown = keys - set(allowed)
+        if unknown:
+            raise UnknownNameError("robot", sorted(unknown)[0], allowed, "key")
+        arm = _load_builtin(robot["name"], robot)
+        added = extra()
+        return arm.add_capsules(added) if added else arm
+    if "urdf" in robot:
+        allowed = ["urdf", "package_dirs", "srdf", "tip", "fixed", "capsules", "extra_capsules", "name"]
+        unknown = keys - set(allowed)
+        if unknown:
+            raise UnknownNameError("robot", sorted(unknown)[0], allowed, "key")
+
+        dirs = robot.get("package_dirs")
+        if dirs is not None and not isinstance(dirs, list):
+            raise InvalidInputError("robot.package_dirs", dirs, "must be a list of folders")
+        capsules = None
+        if "capsules" in robot:
             from .capsules import load_capsules
 
-            return load_capsules(resolve(robot["extra_capsules"], "extra_capsules")) if "extra_capsules" in robot else ()
+            capsules = load_capsules(resolve(robot["capsules"], "capsules"))
+        fixed = _check_fixed(robot.get("fixed"))
+        return Arm.from_urdf(
+            resolve(robot["urdf"], "urdf"),
+            srdf=resolve(robot["srdf"], "srdf") if robot.get("srdf") is not None else None,
+            package_dirs=None if dirs is None else [resolve(d, f"package_dirs[{i}]", folder=True) for i, d in enumerate(dirs)],
+            tip=robot.get("tip"),
+            fixed=fixed,
+            capsules=capsules,
+            name=robot.get("name"),
+            extra_capsules=extra(),
+        )
+    raise InvalidInputError("robot", dict(robot), 'a robot object needs "urdf" (a path) or "name" (a built-in robot)')
 
-        if "name" in robot:
-            allowed = ["name", "fixed", "tip", "extra_capsules"]
-            unknown = keys - set(allowed)
-            if unknown:
-                raise UnknownNameError("robot", sorted(unknown)[0], allowed, "key")
-            arm = _load_builtin(robot["name"], robot)
-            added = extra()
-            return arm.add_capsules(added) if added else arm
-        if "urdf" in robot:
-            allowed = ["urdf", "package_dirs", "srdf", "tip", "fixed", "capsules", "extra_capsules", "name"]
-            unknown = keys - set(allowed)
-            if unknown:
-                raise UnknownNameError("robot", sorted(unknown)[0], allowed, "key")
 
-            dirs = robot.get("package_dirs")
-            if dirs is not None and not isinstance(dirs, list):
-                raise InvalidInputError("robot.package_dirs", dirs, "must be a list of folders")
-            capsules = None
-            if "capsules" in robot:
-                from .capsules import load_capsules
+def _links_without_collision_geometry(model: pin.Model, visual: pin.GeometryModel, collision: pin.GeometryModel) -> list[str]:
+    """Notes naming the links that have visual but no collision geometry: they get no
+    capsule, so nothing checks them for collisions."""
+    from .capsule_fit import _link_frame_id
 
-                capsules = load_capsules(resolve(robot["capsules"], "capsules"))
-            fixed = _check_fixed(robot.get("fixed"))
-            return Arm.from_urdf(
-                resolve(robot["urdf"], "urdf"),
-                srdf=resolve(robot["srdf"], "srdf") if robot.get("srdf") is not None else None,
-                package_dirs=None if dirs is None else [resolve(d, "package_dirs[]") for d in dirs],
-                tip=robot.get("tip"),
-                fixed=fixed,
-                capsules=capsules,
-                name=robot.get("name"),
-                extra_capsules=extra(),
-            )
-        raise InvalidInputError("robot", dict(robot), 'a robot object needs "urdf" (a path) or "name" (a built-in robot)')
-    raise UnknownNameError("robot", robot, builtin_robot_names(), "robot")
+    def links(geometry: pin.GeometryModel) -> set[int]:
+        return {_link_frame_id(model, g) for g in geometry.geometryObjects}
+
+    bare = sorted(links(visual) - links(collision))
+    if not bare:
+        return []
+    names = [model.frames[k].name for k in bare]
+    return [f"links {names} have visual but no collision geometry: they get no capsule and are not checked for collisions"]
 
 
 def _check_fixed(fixed: Any) -> dict[str, float]:

@@ -587,6 +587,8 @@ class ClearanceModel:
         floor: A floor to keep clear of, or None. Capsules whose height cannot change (on
             the base, or moved only by a first joint about a vertical axis) are not checked
             against it.
+        cull_unreachable: Leave obstacles out of the arm's reach untracked (below); False
+            tracks every obstacle.
 
     The pairs, in order (``self.pairs``): every capsule with every obstacle within the arm's
     reach (capsule-major), then every moving capsule with the floor, then the arm's
@@ -596,7 +598,7 @@ class ClearanceModel:
     of distant obstacles costs little more than one without them.
     """
 
-    def __init__(self, arm: Arm, obstacles: Sequence[Obstacle], margin: float = 0.0, floor: Floor | None = None) -> None:
+    def __init__(self, arm: Arm, obstacles: Sequence[Obstacle], margin: float = 0.0, floor: Floor | None = None, cull_unreachable: bool = True) -> None:
         self.arm = arm
         self.margin = float(margin)
         self.floor = floor
@@ -605,17 +607,20 @@ class ClearanceModel:
         self._inflated_radii = self.radii + self.margin
         all_obstacles = tuple(obstacles)
         reach = compute_reach(arm)
-        tracked, labels, unreachable = [], [], []
+        tracked, labels, unreachable, untracked = [], [], [], []
         for i, obstacle in enumerate(all_obstacles):
             bound = float(np.linalg.norm(obstacle.center)) - obstacle.bounding_radius - reach - self.margin
-            if bound > 0:
+            if bound > 0 and cull_unreachable:
                 unreachable.append((obstacle.label(i), bound))
+                untracked.append(obstacle)
             else:
                 tracked.append(obstacle)
                 labels.append(obstacle.label(i))
         self.obstacles = tuple(tracked)
         self.unreachable: tuple[tuple[str, float], ...] = tuple(unreachable)
         """Obstacles out of reach: (label, proven lower bound on their clearance [m])."""
+        self.unreachable_obstacles: tuple[Obstacle, ...] = tuple(untracked)
+        """The obstacles of ``unreachable``, in its order."""
         pairs = [ClearancePair(c.name, label, "obstacle") for c in capsules for label in labels]
         self._sphere_idx = _indices(self.obstacles, Sphere)
         self._box_idx = _indices(self.obstacles, Box)

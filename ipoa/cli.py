@@ -34,10 +34,22 @@ def _positive_seconds(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"--dt: expected a number of seconds (got {text!r})") from None
+        raise argparse.ArgumentTypeError(f"expected a number of seconds (got {text!r})") from None
     if not math.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"--dt: must be a positive number of seconds (got {text!r})")
+        raise argparse.ArgumentTypeError(f"must be a positive number of seconds (got {text!r})")
     return value
+
+
+def _check_output(path: Path | None, option: str) -> None:
+    """Fail before planning, not after, when ``path`` cannot be a file to write."""
+    from .errors import InvalidInputError
+
+    if path is None:
+        return
+    if path.is_dir():
+        raise InvalidInputError(option, str(path), "is a folder; give the path of a file to write")
+    if not path.parent.is_dir():
+        raise InvalidInputError(option, str(path), f"its folder {str(path.parent)!r} does not exist")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -78,15 +90,25 @@ def _parser() -> argparse.ArgumentParser:
 def _plan(args: argparse.Namespace) -> int:
     from .scene import load_scene, write_result
 
+    from .errors import InvalidInputError
+
+    _check_output(args.output, "--output")
+    _check_output(args.html, "--html")
     scene = load_scene(args.scene)
     plan = scene.plan()
-    text = write_result(plan, args.output, dt=args.dt)
+    try:
+        text = write_result(plan, args.output, dt=args.dt)
+    except InvalidInputError as err:
+        raise InvalidInputError(f"--{err.field}", err.value, err.reason) from None
     if args.output is None:
         print(text)
     if args.html:
         from .viewer import write_html
 
-        write_html(plan, args.html)
+        try:
+            write_html(plan, args.html)
+        except OSError as err:
+            raise InvalidInputError("--html", str(args.html), f"cannot write the preview: {err.strerror or err}") from None
     m = plan.metrics
     print(
         f"{'success' if plan.success else 'no plan'}: {plan.message}; fitness {m.fitness:.4g}, "

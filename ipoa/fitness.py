@@ -167,6 +167,8 @@ class Fitness:
             raise InvalidInputError(
                 "intermediate_points", ips.shape, f"expected shape ({self.n_intermediate}, {p.dof}) or (B, {self.n_intermediate}, {p.dof})"
             )
+        if not np.isfinite(ips).all():
+            raise InvalidInputError("intermediate_points", ips[~np.isfinite(ips)][0], "must be finite numbers [rad]")
         waypoints = np.empty((ips.shape[0], self.n_intermediate + 2, p.dof))
         waypoints[:, 0] = p.start
         waypoints[:, 1:-1] = ips

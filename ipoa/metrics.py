@@ -13,6 +13,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .clearance import ClearanceModel
 from .problem import Problem
 from .trajectory import Trajectory
 
@@ -30,7 +31,8 @@ class MotionMetrics:
         joint_variation: ``sum_j sum_k |dq_j|`` over the grid [rad] (unweighted, as the
             result file defines it).
         ee_path_length: Length of the end-effector path [m].
-        min_clearance: Smallest clearance of any pair over the grid [m] (+inf if no pairs).
+        min_clearance: Smallest clearance of any pair over the grid [m], obstacles out of
+            the arm's reach included (+inf if the scene has nothing to collide with).
         pair_clearances: Smallest clearance of each tracked pair [m], keyed
             ``"<body>-<other>"`` in the order of ``problem.clearance_model.pairs``.
         duration: Duration of the motion [s].
@@ -60,9 +62,15 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     q_all = np.concatenate([q, legs])
     segments, tips = problem.arm.compute_body_points(q_all)
     tip = tips[: len(q)]
-    clearance = problem.clearance_model.compute(segments)
+    model = problem.clearance_model
+    clearance = model.compute(segments)
     pair = clearance.min(axis=0) if clearance.shape[-1] else np.empty(0)
     overall = float(pair.min()) if pair.size else float("inf")
+    # Obstacles out of reach are not tracked; measure those whose bound could still be lowest.
+    near = [o for o, (_, bound) in zip(model.unreachable_obstacles, model.unreachable) if bound < overall]
+    if near:
+        far = ClearanceModel(problem.arm, near, model.margin, cull_unreachable=False)
+        overall = min(overall, float(far.compute(segments)[..., : far.n_obstacle_pairs].min()))
     arm = problem.arm
     within = bool(np.all(q_all >= arm.lower - 1e-9) and np.all(q_all <= arm.upper + 1e-9))
     return MotionMetrics(

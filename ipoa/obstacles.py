@@ -16,7 +16,7 @@ import coal
 import numpy as np
 
 from .errors import InvalidInputError, UnknownNameError
-from .validation import check_positive, check_vector
+from .validation import check_number, check_positive, check_vector
 
 __all__ = [
     "Sphere",
@@ -50,6 +50,11 @@ def quaternion_to_matrix(quaternion: np.ndarray) -> np.ndarray:
     )
 
 
+_QUATERNION_NORM_TOLERANCE = 1e-3
+"""How far from 1 a quaternion's norm may be (it is then normalised): files written with 4
+decimals, as MoveIt's and hand-made ones often are, are off by up to ~1e-4."""
+
+
 def _orientation(value: Any, field: str) -> np.ndarray:
     if value is None:
         q = np.array([0.0, 0.0, 0.0, 1.0])
@@ -57,7 +62,7 @@ def _orientation(value: Any, field: str) -> np.ndarray:
         return q
     q = _vector(value, field, 4)
     norm = float(np.linalg.norm(q))
-    if abs(norm - 1.0) > 1e-6:
+    if abs(norm - 1.0) > _QUATERNION_NORM_TOLERANCE:
         raise InvalidInputError(field, value, f"must be a unit quaternion (x, y, z, w); its norm is {norm:.6g}")
     q = q / norm
     q.setflags(write=False)
@@ -193,9 +198,7 @@ class Floor:
     height: float = 0.0
 
     def __post_init__(self) -> None:
-        if isinstance(self.height, bool) or not isinstance(self.height, (int, float)) or not math.isfinite(self.height):
-            raise InvalidInputError("floor.z", self.height, "must be a finite number [m]")
-        object.__setattr__(self, "height", float(self.height))
+        object.__setattr__(self, "height", check_number(self.height, "floor.z", unit="m"))
 
     id = "floor"
     type = "floor"

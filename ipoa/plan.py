@@ -67,7 +67,7 @@ class Plan:
         metrics: Fitness, joint variation, path length, clearances, times, counts.
         history: Best and mean fitness per generation of the main optimisation run.
         optimizer: Name of the optimiser used.
-        seed: The seed used.
+        seed: The seed used (None when a ``numpy.random.Generator`` was passed).
         refinements: Re-optimisation rounds with a safety margin that certification needed.
     """
 
@@ -79,7 +79,7 @@ class Plan:
     metrics: PlanMetrics
     history: History
     optimizer: str
-    seed: int
+    seed: int | None
     refinements: int = 0
 
     @property

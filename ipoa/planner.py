@@ -36,6 +36,9 @@ __all__ = ["plan", "search_box", "DEFAULT_MAX_INTERMEDIATE_POINTS", "AUTO_IMPROV
 
 DEFAULT_MAX_INTERMEDIATE_POINTS = 3
 """Cap on the number of intermediate points ``"auto"`` tries."""
+MAX_INTERMEDIATE_POINTS = 50
+"""Most intermediate points a plan may have (the paper uses 1-3; every point adds a leg and
+``dof`` search variables, and 50 already make a search of hundreds of dimensions)."""
 AUTO_TRIES = 2
 """Optimiser runs ``"auto"`` makes for each number of intermediate points before adding one:
 a second run from other random starts solves more scenes than a further point, and faster
@@ -67,11 +70,12 @@ class _Attempt:
     refinements: int
 
 
-def _check_n(value: Any) -> int | str:
-    if value == "auto":
+def _check_n(value: Any, field: str = "intermediate_points", minimum: int = 0) -> int | str:
+    if isinstance(value, str) and value == "auto" and field == "intermediate_points":
         return "auto"
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-        raise InvalidInputError("intermediate_points", value, 'must be an integer >= 0 or "auto"')
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not minimum <= value <= MAX_INTERMEDIATE_POINTS:
+        also = ' or "auto"' if field == "intermediate_points" else ""
+        raise InvalidInputError(field, value, f"must be an integer from {minimum} to {MAX_INTERMEDIATE_POINTS}{also}")
     return int(value)
 
 
@@ -213,7 +217,8 @@ def plan(
 
     Args:
         problem: The planning problem.
-        intermediate_points: How many intermediate points, or ``"auto"``:
+        intermediate_points: How many intermediate points (0 to ``MAX_INTERMEDIATE_POINTS``),
+            or ``"auto"``:
 
             - if the direct quintic move is certified collision-free, one intermediate
               point is optimised as well and kept only when it lowers the fitness by more
@@ -248,13 +253,16 @@ def plan(
         attempt) when no certified collision-free motion was found.
     """
     started = time.perf_counter()
+    if not isinstance(problem, Problem):
+        raise InvalidInputError("problem", problem, "must be an ipoa.Problem")
     n_spec = _check_n(intermediate_points)
     get_optimizer(optimizer)  # validate the name before any work
     parsed = parse_options(_OPTION_TYPES[optimizer], options, optimizer)
     if time_limit is not None:
         time_limit = check_positive(time_limit, "time_limit", unit="s")
-    if isinstance(max_intermediate_points, bool) or not isinstance(max_intermediate_points, int) or max_intermediate_points < 1:
-        raise InvalidInputError("max_intermediate_points", max_intermediate_points, "must be an integer >= 1")
+    max_intermediate_points = _check_n(max_intermediate_points, "max_intermediate_points", 1)
+    if isinstance(max_refinements, (bool, np.bool_)) or not isinstance(max_refinements, (int, np.integer)) or max_refinements < 0:
+        raise InvalidInputError("max_refinements", max_refinements, "must be an integer >= 0")
     search_widening = check_search_widening(search_widening)
     if evaluation not in ("batched", "reference"):
         from .errors import UnknownNameError
@@ -275,7 +283,7 @@ def plan(
         direct = run(0)
         attempts.append(direct)
         if direct.certificate.valid:
-            if not deadline.expired():
+            if not deadline.expired() and direct.fitness > 0:  # 0: start = goal, nothing to shorten
                 one = run(1)
                 attempts.append(one)
                 if one.certificate.valid and one.fitness < direct.fitness * (1 - AUTO_IMPROVEMENT):
@@ -325,7 +333,7 @@ def plan(
         metrics=metrics,
         history=chosen.history,
         optimizer=optimizer,
-        seed=seed if isinstance(seed, int) else -1,
+        seed=int(seed) if not isinstance(seed, np.random.Generator) else None,
         refinements=chosen.refinements,
     )
 

@@ -82,6 +82,13 @@ class Problem:
             if not isinstance(obstacle, (Sphere, Box, Cylinder)):
                 raise InvalidInputError(f"obstacles[{i}]", obstacle, "must be a Sphere, Box or Cylinder")
         object.__setattr__(self, "obstacles", tuple(self.obstacles))
+        taken = {c.name: f"the capsule {c.name!r}" for c in arm.capsules} | {"floor": "the floor"}
+        for i, obstacle in enumerate(self.obstacles):
+            label = obstacle.label(i)
+            if label in taken:
+                field, what = (f"obstacles[{i}].id", "it") if obstacle.id else (f"obstacles[{i}]", f"its default name {label!r}")
+                raise InvalidInputError(field, label, f"{what} is already the name of {taken[label]}: messages and clearance pairs would be ambiguous (give each obstacle its own id)")
+            taken[label] = f"obstacles[{i}]"
         object.__setattr__(self, "rod_radius", check_number(self.rod_radius, "rod_radius", 0.0))
         if self.floor is not None and not isinstance(self.floor, Floor):
             raise InvalidInputError("floor", self.floor, "must be a Floor or None")

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from .arm import Arm, load_arm
-from .errors import InvalidInputError, SceneFormatError, UnknownNameError
+from .errors import InvalidInputError, SceneFormatError, UnknownNameError, UnreachablePoseError
 from .obstacles import Floor, Obstacle, obstacle_from_data
 from .optimizers import optimizer_names
 from .plan import Plan
@@ -31,7 +31,7 @@ from .planner import SEARCH_WIDENING, check_search_widening
 from .problem import Problem
 from .validation import check_integer, check_number, check_positive
 
-__all__ = ["Scene", "SCENE_FORMAT", "SCENE_KEYS", "load_scene", "scene_from_data", "write_result", "read_json"]
+__all__ = ["Scene", "SCENE_FORMAT", "SCENE_KEYS", "MAX_RESULT_SAMPLES", "load_scene", "scene_from_data", "write_result", "read_json"]
 
 SCENE_FORMAT = 1
 """The scene format version this module reads and writes."""
@@ -40,6 +40,8 @@ SCENE_KEYS = (
     "options", "seed", "floor", "style", "time_limit", "samples_per_leg", "goal_pose", "search_widening",
 )
 """Every key a scene may have."""
+MAX_RESULT_SAMPLES = 1_000_000
+"""Most trajectory samples a result file may hold (``dt`` against the motion's duration)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,9 +109,19 @@ def read_json(path: str | Path, what: str = "scene") -> Any:
     except (OSError, UnicodeDecodeError) as err:
         raise SceneFormatError(what, str(path), f"cannot read the file: {err}") from None
     try:
-        return json.loads(text)
+        return json.loads(text, object_pairs_hook=_unique_keys)
     except json.JSONDecodeError as err:
         raise SceneFormatError(what, str(path), f"malformed JSON at line {err.lineno}, column {err.colno}: {err.msg}") from None
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object, refusing a key given twice (``json`` would keep the last silently)."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise SceneFormatError(key, value, "this key appears twice in one object (which one is meant?)")
+        out[key] = value
+    return out
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -155,9 +167,9 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
         raise InvalidInputError("obstacles", obstacles_data, "must be a list")
     obstacles = tuple(obstacle_from_data(o, f"obstacles[{i}]") for i, o in enumerate(obstacles_data))
     rod_radius = check_number(data.get("rod_radius", 0.0), "rod_radius", 0.0, unit="m")
-    n = data.get("intermediate_points", "auto")
-    if n != "auto":
-        n = check_integer(n, "intermediate_points", 0)
+    from .planner import _check_n
+
+    n = _check_n(data.get("intermediate_points", "auto"))
     optimizer = data.get("optimizer", "cmaes")
     if optimizer not in optimizer_names():
         raise UnknownNameError("optimizer", optimizer, optimizer_names(), "optimizer")
@@ -168,7 +180,7 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
     from .planner import _OPTION_TYPES
 
     parse_options(_OPTION_TYPES[optimizer], options, optimizer)  # unknown option names fail here
-    seed = check_integer(data.get("seed", 0), "seed", 0)
+    seed = check_integer(data.get("seed", 0), "seed")
     floor = _floor(data.get("floor"))
     style = data.get("style", "stop")
     from .trajectory import STYLES
@@ -183,7 +195,10 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
     if "goal_pose" in data:
         from .ik import goal_from_pose
 
-        goal = goal_from_pose(arm, data["goal_pose"], start, obstacles, rod_radius, floor, seed=seed)
+        try:
+            goal = goal_from_pose(arm, data["goal_pose"], start, obstacles, rod_radius, floor, seed=seed)
+        except UnreachablePoseError as err:
+            raise UnreachablePoseError(f"goal_pose: {err}") from None
     else:
         goal = arm.check_configuration(_joint_list(data["goal"], "goal"), "goal")
     return Scene(
@@ -209,7 +224,13 @@ def _floor(value: Any) -> Floor | None:
 def write_result(plan: Plan, path: str | Path | None, dt: float = 0.01) -> str:
     """Serialise ``plan`` as a result file (``scene-format.md``); returns the JSON text and
     writes it to ``path`` unless that is None."""
+    samples = plan.trajectory.duration / check_positive(dt, "dt", unit="s")
+    if samples > MAX_RESULT_SAMPLES:
+        raise InvalidInputError("dt", dt, f"would write {samples:.3g} samples of the {plan.trajectory.duration:.3g} s motion (at most {MAX_RESULT_SAMPLES:g})")
     text = json.dumps(plan.to_result(dt), allow_nan=False)
     if path is not None:
-        Path(path).write_text(text + "\n", encoding="utf-8")
+        try:
+            Path(path).write_text(text + "\n", encoding="utf-8")
+        except OSError as err:
+            raise InvalidInputError("output", str(path), f"cannot write the result file: {err.strerror or err}") from None
     return text

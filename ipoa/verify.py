@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from .certificate import certify
+from .clearance import ClearanceModel
 from .errors import SceneFormatError
 from .problem import Problem
 from .scene import load_scene, read_json
@@ -76,9 +77,14 @@ class Verdict:
         return f"REJECTED: {'; '.join(self.failures)} ({numbers})"
 
 
-def _reference_clearances(problem: Problem, q_samples: np.ndarray) -> np.ndarray:
+def _reference_model(problem: Problem) -> ClearanceModel:
+    """Every pair of the problem, obstacles out of the arm's reach included: the planner's
+    reach argument is not taken on trust."""
+    return ClearanceModel(problem.arm, problem.obstacles, problem.rod_radius, problem.floor, cull_unreachable=False)
+
+
+def _reference_clearances(model: ClearanceModel, q_samples: np.ndarray) -> np.ndarray:
     """Coal clearances of the capsules at every sample, placed by Pinocchio FK."""
-    model = problem.clearance_model
     return np.array([model.compute_reference(q) for q in q_samples]).reshape(len(q_samples), -1)
 
 
@@ -168,11 +174,12 @@ def verify_result(problem: Problem, result: Any, style: str | None = None) -> Ve
     # 6. Dense check with Pinocchio + Coal: the file's samples and the rebuilt motion at 1 ms.
     _, dense_q = motion.sample(_DENSE_DT)
     all_q = np.concatenate([q, dense_q])
-    clearances = _reference_clearances(problem, all_q)
+    reference = _reference_model(problem)
+    clearances = _reference_clearances(reference, all_q)
     dense = float(clearances.min()) if clearances.size else math.inf
     if dense < 0:
         k = int(np.argmin(clearances.min(axis=1)))
-        pair = problem.clearance_model.pairs[int(np.argmin(clearances[k]))]
+        pair = reference.pairs[int(np.argmin(clearances[k]))]
         where = f"sample {k} of the file" if k < len(q) else f"t = {(k - len(q)) * _DENSE_DT:.3f} s of the motion"
         failures.append(f"collision at {where}: {pair.body} and {pair.other} overlap by {-dense * 1000:.2f} mm")
     mesh = compute_mesh_clearance(problem, all_q)

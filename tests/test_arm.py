@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ipoa
-from ipoa.robots import BUILTIN_ROBOTS, example_robot_data_file
+from ipoa.robots import BUILTIN_ROBOTS, example_robot_data_file, example_robot_data_package_dir, robots_dir
 
 
 @pytest.mark.parametrize("name", sorted(BUILTIN_ROBOTS))
@@ -101,3 +101,29 @@ def test_start_in_self_collision_is_named():
         pytest.skip("this configuration is not self-colliding for the fitted capsules")
     with pytest.raises(ipoa.CollisionError, match="start: the start configuration is in self-collision"):
         ipoa.Problem(arm, q, np.array([0.0, -1.5, 1.0, -1.0, -1.5, 0.0]))
+
+
+def test_an_arm_without_collision_geometry_is_refused(tmp_path):
+    """No capsules would make every motion look collision-free: an error, not a "proof"."""
+    urdf = robots_dir() / "ipoa6.urdf"  # visual geometry only: the paper's rods come from robots/ipoa6.json
+    with pytest.raises(ipoa.RobotLoadError, match=r"ipoa6.urdf: no collision geometry on the arm's links"):
+        ipoa.Arm.from_urdf(urdf)
+    with pytest.raises(ipoa.InvalidInputError, match=r"^capsules: an arm needs at least one collision capsule"):
+        ipoa.load_arm("ipoa6").with_capsules([])
+    tool = ipoa.Capsule("tool", "ee_link", [0.0, 0.0, 0.0], [0.0, 0.0, 0.1], 0.02)
+    assert ipoa.Arm.from_urdf(urdf, extra_capsules=[tool]).capsule_names == ("tool",)
+
+
+def test_a_link_with_visual_but_no_collision_geometry_is_noted(tmp_path):
+    import re
+
+    text = example_robot_data_file("ur_description/urdf/ur5_robot.urdf").read_text()
+    link = re.search(r'<link name="forearm_link">.*?</link>', text, re.S).group(0)
+    stripped = re.sub(r"<collision>.*?</collision>", "", link, flags=re.S)
+    assert stripped != link and "<visual>" in stripped
+    path = tmp_path / "ur5_no_forearm_collision.urdf"
+    path.write_text(text.replace(link, stripped))
+    arm = ipoa.Arm.from_urdf(path, package_dirs=[example_robot_data_package_dir()])
+    assert "forearm_link" not in arm.capsule_names and "upper_arm_link" in arm.capsule_names
+    assert any("forearm_link" in note and "not checked for collisions" in note for note in arm.notes), arm.notes
+    assert not any("visual but no collision" in note for note in ipoa.load_arm("ur5").notes)

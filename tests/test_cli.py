@@ -116,6 +116,14 @@ BAD_SCENES = [
     ({"start": _DELETE}, "start"),
     ({"search_widening": 0}, "search_widening"),
     ({"search_widening": "wide"}, "search_widening"),
+    ({"intermediate_points": 10**30}, "intermediate_points"),
+    ({"intermediate_points": 51}, "intermediate_points"),
+    ({"robot": {"urdf": "nope.urdf"}}, "robot.urdf"),
+    ({"robot": {"name": "ipoa6", "tip": "flange"}}, "robot.tip"),
+    ({"robot": {"name": "ipoa6", "fixed": {"joint6": "a"}}}, "robot.fixed.joint6"),
+    ({"obstacles": [{"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05, "id": "a"}, {"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05, "id": "a"}]}, "obstacles[1].id"),
+    ({"obstacles": [{"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05, "id": "forearm"}]}, "obstacles[0].id"),
+    ({"obstacles": [{"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05, "id": "sphere1"}, {"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05}]}, "obstacles[1]"),
 ]
 
 
@@ -163,3 +171,41 @@ def test_robots_regenerates_identically(tmp_path, capsys):
     import ipoa.robots
 
     assert (tmp_path / "ipoa6.urdf").read_text() == (ipoa.robots.robots_dir() / "ipoa6.urdf").read_text()
+
+
+def test_output_paths_are_checked_before_planning(tmp_path, capsys):
+    scene = str(SCENES / "paper-arm-one-1.json")
+    for args, option in [
+        (["-o", str(tmp_path)], "--output"),
+        (["-o", str(tmp_path / "no" / "r.json")], "--output"),
+        (["-o", str(tmp_path / "r.json"), "--html", str(tmp_path / "no" / "p.html")], "--html"),
+    ]:
+        proc = run_here(capsys, "plan", scene, *args)
+        assert proc.returncode == 2, proc.stderr
+        assert proc.stderr.startswith(f"ipoa: error: {option}: ") and len(proc.stderr.splitlines()) == 1, proc.stderr
+        assert "plan time" not in proc.stderr  # refused before planning
+    assert not (tmp_path / "r.json").exists()
+    # A time step that would write millions of samples is refused by name, not a MemoryError.
+    proc = run_here(capsys, "plan", scene, "-o", str(tmp_path / "r.json"), "--dt", "1e-9")
+    assert proc.returncode == 2 and proc.stderr.startswith("ipoa: error: --dt: would write"), proc.stderr
+
+
+def test_a_key_given_twice_is_an_error(tmp_path, capsys):
+    text = json.dumps(GOOD).replace('"rod_radius": 0.0208', '"rod_radius": -5, "rod_radius": 0.0208')
+    assert text.count("rod_radius") == 2
+    path = tmp_path / "twice.json"
+    path.write_text(text)
+    proc = run_here(capsys, "plan", str(path))
+    assert proc.returncode == 2 and proc.stderr.startswith("ipoa: error: rod_radius: this key appears twice"), proc.stderr
+
+
+def test_any_integer_is_a_seed(tmp_path, capsys):
+    """The contract's seed is "an integer": negative ones plan too, reproducibly, with a
+    stream of their own."""
+    results = []
+    for seed in (-3, -3, 3):
+        out = tmp_path / f"r{len(results)}.json"
+        proc = run_here(capsys, "plan", str(write_scene(tmp_path, seed=seed)), "-o", str(out))
+        assert proc.returncode == 0, proc.stderr
+        results.append(json.loads(out.read_text())["intermediate_points"])
+    assert results[0] == results[1] and results[0] != results[2]

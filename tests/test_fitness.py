@@ -167,3 +167,11 @@ def test_weights(one_obstacle):
     assert t.joint_variation[0] == pytest.approx(per_joint @ weights)
     assert t.path_length[0] == pytest.approx(base.path_length[0])
     assert t.total[0] - t.penalty[0] == pytest.approx(per_joint @ weights + 3.0 * base.path_length[0])
+
+
+def test_non_finite_candidates_are_refused(one_obstacle):
+    fitness = ipoa.Fitness(one_obstacle, 1)
+    candidate = np.full((1, one_obstacle.dof), 0.1)
+    candidate[0, 2] = np.nan
+    with pytest.raises(ipoa.InvalidInputError, match=r"^intermediate_points: must be finite numbers"):
+        fitness(candidate)

@@ -105,11 +105,46 @@ def test_time_limit_returns_a_result(one_obstacle):
         ({"search_widening": 0}, "search_widening"),
         ({"search_widening": 1e-19}, "search_widening"),
         ({"search_widening": "wide"}, "search_widening"),
+        ({"intermediate_points": np.array([1, 2])}, "intermediate_points"),
+        ({"intermediate_points": 10**30}, "intermediate_points"),
+        ({"max_intermediate_points": 0}, "max_intermediate_points"),
+        ({"max_refinements": -1}, "max_refinements"),
+        ({"max_refinements": "3"}, "max_refinements"),
+        ({"seed": True}, "seed"),
     ],
 )
 def test_bad_planner_arguments(one_obstacle, kwargs, field):
-    with pytest.raises(ipoa.InvalidInputError, match=field):
+    with pytest.raises(ipoa.InvalidInputError, match=f"^{field}: "):
         ipoa.plan(one_obstacle, **kwargs)
+    with pytest.raises(ipoa.InvalidInputError, match=r"^problem: must be an ipoa.Problem"):
+        ipoa.plan(None)
+
+
+def test_a_negative_seed_has_a_stream_of_its_own(one_obstacle):
+    a, b, c = (ipoa.plan(one_obstacle, intermediate_points=1, seed=s) for s in (-7, -7, 7))
+    np.testing.assert_array_equal(a.intermediate_points, b.intermediate_points)
+    assert not np.array_equal(a.intermediate_points, c.intermediate_points)
+    assert a.seed == -7 and ipoa.plan(one_obstacle, intermediate_points=1, seed=np.random.default_rng(0)).seed is None
+
+
+def test_min_clearance_counts_obstacles_out_of_reach(arm):
+    """An obstacle beyond the arm's reach is left out of the search (its bound is proven
+    without work), but the reported clearance is still the real distance to it: here the
+    smallest one, checked against Coal on a fine grid."""
+    from ipoa.clearance import ClearanceModel, compute_reach
+
+    start, goal = np.array([0.0, 0.5, -1.0, 0.0, 0.0, 0.0]), np.array([1.5, 0.3, -0.8, 0.0, 0.0, 0.0])
+    reach = compute_reach(arm)
+    problem = ipoa.Problem(arm, start, goal, [ipoa.Sphere([reach + 0.12, 0.0, 0.3], 0.05)], 0.02)
+    assert len(problem.clearance_model.unreachable) == 1 and not problem.clearance_model.pairs
+    plan = ipoa.plan(problem, seed=0)
+    assert plan.success
+    coal = ClearanceModel(arm, problem.obstacles, problem.rod_radius, cull_unreachable=False)
+    _, q = plan.trajectory.sample(1e-3)
+    truth = min(float(coal.compute_reference(x).min()) for x in q)
+    assert 0 < plan.metrics.min_clearance <= truth + 1e-9 and plan.metrics.min_clearance > truth - 1e-3
+    assert plan.to_result()["metrics"]["min_clearance"] == pytest.approx(plan.metrics.min_clearance)
+    assert plan.certificate.min_clearance_lower_bound <= plan.metrics.min_clearance
 
 
 def caged_goal_problem(arm) -> ipoa.Problem:

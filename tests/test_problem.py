@@ -87,3 +87,13 @@ def test_no_third_party_exception_escapes(arm):
         ipoa.Sphere("centre", 0.1)
     with pytest.raises(ipoa.IpoaError):
         ipoa.Box([0, 0, 0], [0.1, 0.1, 0.1], [0, 0, 0, 2.0])
+
+
+def test_booleans_are_not_joint_values_and_numpy_floats_are_numbers(arm):
+    with pytest.raises(ipoa.InvalidInputError, match=r"^start: expected 6 numbers .*not booleans"):
+        ipoa.Problem(arm, [True] * 6, GOAL)
+    with pytest.raises(ipoa.InvalidInputError, match=r"^goal: .*not booleans"):
+        ipoa.Problem(arm, START, np.ones(6, dtype=bool))
+    assert ipoa.Floor(np.float32(-0.25)).height == -0.25
+    with pytest.raises(ipoa.InvalidInputError, match=r"^floor.z: must be a finite number"):
+        ipoa.Floor(float("nan"))

@@ -204,6 +204,8 @@ def make_rng(seed: int | np.random.Generator) -> np.random.Generator:
     """A generator from a seed (or the generator itself); never the global state."""
     if isinstance(seed, np.random.Generator):
         return seed
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
         raise InvalidInputError("seed", seed, "must be an integer")
-    return np.random.default_rng(int(seed))
+    seed = int(seed)
+    # numpy takes non-negative seeds; a negative one gets a stream of its own.
+    return np.random.default_rng(seed if seed >= 0 else np.random.SeedSequence([-seed, 1]))
