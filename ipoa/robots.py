@@ -59,7 +59,7 @@ BUILTIN_ROBOTS: dict[str, BuiltinRobot] = {
         BuiltinRobot("ur10", "ur_description/urdf/ur10_robot.urdf", None, "example-robot-data", "tool0", "Universal Robots UR10"),
         BuiltinRobot("panda", "panda_description/urdf/panda.urdf", "panda_description/srdf/panda.srdf", "example-robot-data", "panda_hand_tcp", "Franka Emika Panda (fingers held fixed)"),
         BuiltinRobot("xarm7", "xarm_description/urdf/xarm7.urdf", "xarm_description/srdf/xarm7.srdf", "example-robot-data", None, "UFactory xArm 7"),
-        BuiltinRobot("z1", "z1_description/urdf/z1.urdf", "z1_description/srdf/z1.srdf", "example-robot-data", None, "Unitree Z1"),
+        BuiltinRobot("z1", "z1_description/urdf/z1.urdf", "z1_description/srdf/z1.srdf", "example-robot-data", "gripperStator", "Unitree Z1 (gripper held fixed)"),
     )
 }
 
