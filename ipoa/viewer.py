@@ -191,6 +191,7 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
         warnings.simplefilter("ignore")
         viz.initViewer(viewer=vis)
         viz.loadViewerModel(rootNodeName="arm")
+    _replace_split_collada(vis, viz, arm.visual_model)
     _draw_obstacles(vis, problem)
 
     vis["paths"]["direct"].set_object(_line(_tip_path(problem, direct, 0.01), _DIRECT_COLOUR))
@@ -203,8 +204,8 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
                 vis["paths"][f"ip{k + 1}"].set_transform(_transform(tip))
 
     # Capsules as a toggle: a group whose "visible" property can be switched in the GUI.
-    if show_capsules is None:
-        show_capsules = arm.visual_model is None or all(not g.meshPath for g in arm.visual_model.geometryObjects)
+    if show_capsules is None:  # primitives (the paper's rods) have no mesh: Pinocchio names their shape instead
+        show_capsules = arm.visual_model is None or not any(Path(g.meshPath).suffix for g in arm.visual_model.geometryObjects)
     model, data = arm.model, arm.model.createData()
     capsule_nodes = []
     for capsule in arm.capsules:
@@ -253,6 +254,41 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
     # camera coordinates: x, z, -y).
     reach = float(np.max(np.linalg.norm(arm.compute_body_points(qs)[0].reshape(-1, 3), axis=1))) if len(qs) else 1.0
     vis["/Cameras/default/rotated/<object>"].set_property("position", [1.3 * reach, 1.0 * reach, 1.3 * reach])
+
+
+def _collada_groups(path: str) -> int:
+    """Most primitive groups (``<triangles>``, ``<polylist>``, ...) of one ``<mesh>`` in a
+    Collada file (0 if it is not one, or cannot be read)."""
+    import xml.etree.ElementTree as ET
+
+    if Path(path).suffix.lower() != ".dae":
+        return 0
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError):
+        return 0
+    primitives = ("triangles", "polylist", "polygons", "trifans", "tristrips")
+    meshes = [m for m in root.iter() if m.tag.rsplit("}", 1)[-1] == "mesh"]
+    return max((sum(c.tag.rsplit("}", 1)[-1] in primitives for c in m) for m in meshes), default=0)
+
+
+def _replace_split_collada(vis: meshcat.Visualizer, viz: Any, visual_model: pin.GeometryModel | None) -> None:
+    """meshcat's Collada loader draws only part of a mesh made of several primitive groups
+    (materials): the UR arms' housings and end caps went missing. Such meshes are drawn
+    instead from the triangles Pinocchio loaded from the same file, complete, in the
+    URDF's colour (their per-material colours are lost)."""
+    from pinocchio.visualize.meshcat_visualizer import loadMesh
+
+    if visual_model is None:
+        return
+    for geometry in visual_model.geometryObjects:
+        if _collada_groups(geometry.meshPath) < 2 or not hasattr(geometry.geometry, "num_tris"):
+            continue
+        mesh = loadMesh(geometry.geometry)
+        mesh.vertices = mesh.vertices / np.asarray(geometry.meshScale, dtype=float).reshape(1, 3)  # the node's transform scales
+        r, g, b, a = (float(c) for c in geometry.meshColor)
+        material = mg.MeshLambertMaterial(color=int(r * 255) << 16 | int(g * 255) << 8 | int(b * 255), opacity=a, transparent=a < 1)
+        vis[viz.getViewerNodeName(geometry, pin.GeometryType.VISUAL)].set_object(mesh, material)
 
 
 def _lowest_point(geometry: pin.GeometryObject, placement: pin.SE3) -> float:

@@ -61,3 +61,37 @@ def test_live_server_holds_the_same_scene(plan):
         if proc is not None:
             proc.kill()
             proc.wait()
+
+
+def capsules_visible(page: str) -> bool:
+    return next(c for c in commands(page) if c["type"] == "set_property" and c["path"] == "/meshcat/capsules")["value"]
+
+
+def test_capsules_are_shown_by_default_only_for_primitive_visuals(plan):
+    """The paper's arm is drawn from primitives (its rods are the collision bodies): capsules
+    on; a mesh arm shows its meshes, capsules off until toggled."""
+    assert capsules_visible(preview_html(plan)) is True
+    ur5 = ipoa.Problem("ur5", [0.783, -1.277, 1.828, -1.674, -1.592, 0.0], [-1.217, -1.577, 1.828, -1.674, -1.592, 0.0])
+    assert capsules_visible(preview_html(ur5)) is False
+
+
+def test_every_visual_mesh_is_drawn_whole():
+    """meshcat's Collada loader drops all but part of a mesh with several materials (the UR5's
+    housings): those are sent as Pinocchio's triangles of the same file, every triangle."""
+    from ipoa.viewer import _collada_groups
+
+    problem = ipoa.Problem("ur5", [0.783, -1.277, 1.828, -1.674, -1.592, 0.0], [-1.217, -1.577, 1.828, -1.674, -1.592, 0.0])
+    sent = {c["path"]: c for c in commands(preview_html(problem)) if c["type"] == "set_object" and c["path"].startswith("/meshcat/arm/visuals/")}
+    visuals = problem.arm.visual_model.geometryObjects
+    assert len(sent) == len(visuals)
+    split = {g.name for g in visuals if _collada_groups(g.meshPath) > 1}
+    assert split and len(split) < len(visuals)  # the UR5 has both kinds
+    for g in visuals:
+        command = next(c for path, c in sent.items() if path.endswith("/" + g.name))
+        geometries = command["object"]["geometries"]
+        if g.name in split:
+            assert geometries[0]["type"] == "BufferGeometry"
+            positions = geometries[0]["data"]["attributes"]["position"]
+            assert len(positions["array"].data) // (4 * positions["itemSize"]) == g.geometry.num_vertices  # float32
+        else:
+            assert command["object"]["object"]["type"] == "_meshfile_object" and command["object"]["object"]["format"] == "dae"
