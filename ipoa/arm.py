@@ -16,6 +16,7 @@ unbounded revolute joints (which Pinocchio stores as cos/sin pairs).
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -121,9 +122,12 @@ class Arm:
             raise UnknownNameError("tip", self.tip, sorted(frames), "frame")
         if not self.capsules:
             raise InvalidInputError("capsules", (), "an arm needs at least one collision capsule (none would make every motion look collision-free)")
+        if isinstance(self.capsules, (str, bytes)) or not all(isinstance(c, Capsule) for c in self.capsules):
+            raise InvalidInputError("capsules", self.capsules, "must be a list of ipoa.Capsule")
         names = [c.name for c in self.capsules]
-        if len(set(names)) != len(names):
-            raise InvalidInputError("capsules", names, "capsule names must be unique")
+        for k, name in enumerate(names):
+            if name in names[:k]:
+                raise InvalidInputError(f"capsules[{k}].name", name, "another capsule has this name already; names must be unique")
         for c in self.capsules:
             if c.frame not in frames:
                 raise UnknownNameError(f"capsules[{c.name}].frame", c.frame, sorted(frames), "frame")
@@ -154,8 +158,9 @@ class Arm:
             urdf: Path of the URDF.
             srdf: Optional SRDF; its ``disable_collisions`` pairs are not checked for
                 self-collision.
-            package_dirs: Folders that resolve ``package://`` mesh paths; default: the
-                URDF's parent folders (which finds meshes of a URDF inside its package).
+            package_dirs: Folders (or one folder) that resolve ``package://`` mesh paths;
+                default: the URDF's parent folders (which finds meshes of a URDF inside its
+                package).
             tip: Frame whose origin is the end-effector point. Default: the last link of
                 the longest serial chain from the root (the chain stops where a link has
                 more than one moving child, as the Panda's hand with its two fingers).
@@ -181,7 +186,13 @@ class Arm:
             # package://NAME/... resolves against a folder holding NAME: for a URDF inside
             # its ROS package (or inside example-robot-data), one of its parent folders.
             package_dirs = list(urdf_path.resolve().parents)[:6]
+        elif isinstance(package_dirs, (str, os.PathLike)):
+            package_dirs = [package_dirs]  # one folder
+        if not all(isinstance(d, (str, os.PathLike)) for d in package_dirs):
+            raise InvalidInputError("package_dirs", package_dirs, "must be a list of folders")
         dirs = [str(Path(d)) for d in package_dirs]
+        if fixed is not None and not isinstance(fixed, Mapping):
+            raise InvalidInputError("fixed", fixed, "must map joint names to values, e.g. {\"elbow_joint\": 0.5}")
         try:
             full_model = pin.buildModelFromUrdf(str(urdf_path))
         except Exception as err:  # Pinocchio raises plain RuntimeError/ValueError
@@ -253,7 +264,9 @@ class Arm:
 
             capsules = fit_link_capsules(model, geometry[1])
             notes.extend(_links_without_collision_geometry(model, geometry[0], geometry[1]))
-        capsules = tuple(capsules) + tuple(extra_capsules)
+        capsules = _capsule_tuple(capsules) + _capsule_tuple(extra_capsules)
+        if not capsules and not fitted:
+            raise InvalidInputError("capsules", [], "an arm needs at least one collision capsule (none would make every motion look collision-free)")
         if not capsules:
             raise RobotLoadError(
                 "no collision geometry on the arm's links (no <collision> elements), so nothing could be checked for collisions; "
@@ -388,7 +401,7 @@ class Arm:
         """A copy of this arm with other capsules (and self-collision pairs among them)."""
         import dataclasses
 
-        return dataclasses.replace(self, capsules=tuple(capsules), self_collision_pairs=tuple(self_collision_pairs))
+        return dataclasses.replace(self, capsules=_capsule_tuple(capsules), self_collision_pairs=tuple(self_collision_pairs))
 
     def add_capsules(self, capsules: Sequence[Capsule]) -> "Arm":
         """A copy of this arm with more capsules (a tool, a gripper, a payload), checked for
@@ -398,9 +411,20 @@ class Arm:
 
         from .capsule_fit import self_collision_pairs
 
-        combined = self.capsules + tuple(capsules)
+        combined = self.capsules + _capsule_tuple(capsules)
         pairs, pair_notes = self_collision_pairs(self.model, combined, self.srdf)
         return dataclasses.replace(self, capsules=combined, self_collision_pairs=pairs, notes=self.notes + tuple(pair_notes))
+
+
+def _capsule_tuple(capsules: Any) -> tuple[Capsule, ...]:
+    """``capsules`` as a tuple of :class:`Capsule`, or a named error."""
+    if isinstance(capsules, (str, bytes, Capsule)) or not isinstance(capsules, (Sequence, set, frozenset)):
+        raise InvalidInputError("capsules", capsules, "must be a list of ipoa.Capsule")
+    capsules = tuple(capsules)
+    for k, c in enumerate(capsules):
+        if not isinstance(c, Capsule):
+            raise InvalidInputError(f"capsules[{k}]", c, "must be an ipoa.Capsule (ipoa.load_capsules reads them from a file)")
+    return capsules
 
 
 def _find_chain(model: pin.Model, tip: str | None) -> tuple[set[int], str]:

@@ -7,17 +7,15 @@ for URDF arms one capsule per link is fitted around the link's collision geometr
 
 from __future__ import annotations
 
-import json
-import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .errors import InvalidInputError, RobotLoadError
-from .validation import frozen_array
+from .errors import InvalidInputError, UnknownNameError
+from .validation import check_number, check_vector
 
 __all__ = ["Capsule", "load_capsules", "capsules_from_data"]
 
@@ -41,12 +39,13 @@ class Capsule:
     radius: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "a", frozen_array(self.a, f"capsules[{self.name}].a", (3,), finite=True))
-        object.__setattr__(self, "b", frozen_array(self.b, f"capsules[{self.name}].b", (3,), finite=True))
-        radius = float(self.radius)
-        if not math.isfinite(radius) or radius < 0:
-            raise InvalidInputError(f"capsules[{self.name}].radius", self.radius, "must be a finite number >= 0")
-        object.__setattr__(self, "radius", radius)
+        for key in ("name", "frame"):
+            value = getattr(self, key)
+            if not isinstance(value, str) or not value:
+                raise InvalidInputError(f"capsules[{self.name!r}].{key}" if key == "frame" else "capsules[].name", value, "must be a non-empty string")
+        object.__setattr__(self, "a", check_vector(self.a, f"capsules[{self.name}].a", 3))
+        object.__setattr__(self, "b", check_vector(self.b, f"capsules[{self.name}].b", 3))
+        object.__setattr__(self, "radius", check_number(self.radius, f"capsules[{self.name}].radius", 0.0, unit="m"))
 
     @property
     def length(self) -> float:
@@ -58,39 +57,49 @@ class Capsule:
         return {"name": self.name, "frame": self.frame, "a": self.a.tolist(), "b": self.b.tolist(), "radius": self.radius}
 
 
-def capsules_from_data(data: Iterable[Mapping[str, Any]], source: str = "capsules") -> tuple[Capsule, ...]:
-    """Capsules from a list of ``{"name", "frame", "a", "b", "radius"}`` dicts."""
-    capsules = []
+def capsules_from_data(data: Any, source: str = "capsules") -> tuple[Capsule, ...]:
+    """Capsules from a list of ``{"name", "frame", "a", "b", "radius"}`` objects (``radius``
+    optional, default 0); ``source`` prefixes the field names in errors."""
+    if not isinstance(data, (list, tuple)):
+        raise InvalidInputError(source, data, 'must be a list of capsules such as {"name": "tool", "frame": "tool0", "a": [0, 0, 0], "b": [0, 0, 0.1], "radius": 0.02}')
+    capsules: list[Capsule] = []
     for i, entry in enumerate(data):
+        field = f"{source}[{i}]"
         if not isinstance(entry, Mapping):
-            raise InvalidInputError(f"{source}[{i}]", entry, "a capsule is an object with name, frame, a, b, radius")
-        unknown = set(entry) - {"name", "frame", "a", "b", "radius"}
+            raise InvalidInputError(field, entry, "a capsule is an object with name, frame, a, b, radius")
+        unknown = sorted(set(entry) - set(_CAPSULE_KEYS))
         if unknown:
-            raise InvalidInputError(f"{source}[{i}]", sorted(unknown), "unknown keys; a capsule has name, frame, a, b, radius")
+            raise UnknownNameError(f"{field}.{unknown[0]}", unknown[0], _CAPSULE_KEYS, "capsule key")
+        missing = [k for k in _CAPSULE_KEYS[:-1] if k not in entry]
+        if missing:
+            raise InvalidInputError(f"{field}.{missing[0]}", None, f"a capsule needs {', '.join(missing)}")
         try:
-            capsules.append(
-                Capsule(str(entry["name"]), str(entry["frame"]), entry["a"], entry["b"], float(entry.get("radius", 0.0)))
-            )
-        except KeyError as err:
-            raise InvalidInputError(f"{source}[{i}]", dict(entry), f"missing key {err}") from None
-        except (TypeError, ValueError) as err:
-            if isinstance(err, InvalidInputError):
-                raise
-            raise InvalidInputError(f"{source}[{i}]", dict(entry), str(err)) from None
-    names = [c.name for c in capsules]
-    if len(set(names)) != len(names):
-        raise InvalidInputError(source, names, "capsule names must be unique")
+            capsule = Capsule(entry["name"], entry["frame"], entry["a"], entry["b"], entry.get("radius", 0.0))
+        except InvalidInputError as err:  # name the entry as the file does: source[i].key
+            raise InvalidInputError(f"{field}.{err.field.rsplit('.', 1)[-1]}", err.value, err.reason) from None
+        if any(c.name == capsule.name for c in capsules):
+            raise InvalidInputError(f"{field}.name", capsule.name, "another capsule has this name already; names must be unique")
+        capsules.append(capsule)
     return tuple(capsules)
 
 
-def load_capsules(path: str | Path) -> tuple[Capsule, ...]:
-    """Read capsules from a JSON file: ``{"capsules": [{"name", "frame", "a", "b", "radius"}, ...]}``."""
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as err:
-        raise RobotLoadError(f"cannot read capsule file: {err}", str(path)) from err
-    if not isinstance(data, Mapping) or "capsules" not in data:
-        raise RobotLoadError('a capsule file is {"capsules": [...]}', str(path))
-    return capsules_from_data(data["capsules"], source=f"{path.name}:capsules")
+_CAPSULE_KEYS = ("name", "frame", "a", "b", "radius")
 
+
+def load_capsules(path: str | Path) -> tuple[Capsule, ...]:
+    """Read capsules from a JSON file: ``{"capsules": [{"name", "frame", "a", "b", "radius"}, ...]}``.
+
+    Raises:
+        InvalidInputError: The file is missing, not JSON, has other keys (or one twice), or
+            a bad capsule; the field is prefixed with the file's name.
+    """
+    from .scene import read_json
+
+    path = Path(path)
+    data = read_json(path, "capsule file")
+    if not isinstance(data, Mapping) or "capsules" not in data:
+        raise InvalidInputError(f"{path.name}", data, 'a capsule file is {"capsules": [...]}')
+    unknown = sorted(set(data) - {"capsules"})
+    if unknown:
+        raise UnknownNameError(f"{path.name}:{unknown[0]}", unknown[0], ["capsules"], "capsule file key")
+    return capsules_from_data(data["capsules"], source=f"{path.name}:capsules")

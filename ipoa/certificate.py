@@ -265,6 +265,17 @@ def certify(
     """
     import dataclasses
 
+    from .errors import InvalidInputError
+    from .validation import check_integer, check_positive
+
+    if not isinstance(problem, Problem):
+        raise InvalidInputError("problem", problem, "must be an ipoa.Problem")
+    if not isinstance(trajectory, Trajectory):
+        raise InvalidInputError("trajectory", trajectory, "must be an ipoa.Trajectory (a plan's .trajectory)")
+    tolerance = check_positive(tolerance, "tolerance", unit="m")
+    max_intervals = check_integer(max_intervals, "max_intervals", 1)
+    if initial_intervals_per_leg is not None:
+        initial_intervals_per_leg = check_integer(initial_intervals_per_leg, "initial_intervals_per_leg", 1)
     certificate = _certify_tracked(problem, trajectory, tolerance, max_intervals, initial_intervals_per_leg)
     unreachable = problem.clearance_model.unreachable
     if unreachable:

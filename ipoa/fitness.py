@@ -62,7 +62,7 @@ import pinocchio as pin
 
 from .errors import InvalidInputError
 from .kinematics import find_frame_id
-from .problem import Problem
+from .problem import Problem, check_samples_per_leg
 from .trajectory import compute_leg_samples
 from .validation import check_number
 
@@ -116,6 +116,8 @@ class Fitness:
         self, problem: Problem, n_intermediate: int, samples_per_leg: int | None = None, safety_margin: float = 0.0, collision_density: int | None = None,
         between_samples: bool = True, reference: bool = False,
     ) -> None:
+        if not isinstance(problem, Problem):
+            raise InvalidInputError("problem", problem, "must be an ipoa.Problem")
         if isinstance(n_intermediate, bool) or not isinstance(n_intermediate, (int, np.integer)) or n_intermediate < 0:
             raise InvalidInputError("intermediate_points", n_intermediate, "must be an integer >= 0")
         if collision_density is None:
@@ -124,9 +126,7 @@ class Fitness:
             raise InvalidInputError("collision_density", collision_density, "must be an integer >= 1")
         self.problem = problem
         self.n_intermediate = int(n_intermediate)
-        self.samples_per_leg = int(samples_per_leg or problem.samples_per_leg)
-        if self.samples_per_leg < 2:
-            raise InvalidInputError("samples_per_leg", samples_per_leg, "must be >= 2")
+        self.samples_per_leg = problem.samples_per_leg if samples_per_leg is None else check_samples_per_leg(samples_per_leg)
         self.safety_margin = check_number(safety_margin, "safety_margin", unit="m")
         self.collision_density = int(collision_density)
         self.taus = np.linspace(0.0, 1.0, (self.samples_per_leg - 1) * self.collision_density + 1)

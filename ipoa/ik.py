@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .arm import Arm
+from .arm import Arm, load_arm
 from .clearance import ClearanceModel
 from .errors import InvalidInputError, UnknownNameError, UnreachablePoseError, format_value
 from .kinematics import find_frame_id
@@ -62,7 +62,6 @@ DEFAULT_DAMPING = 1e-2
 """Initial damping ``lambda`` of the least-squares step [m or rad, as the error]."""
 DEFAULT_MAX_STEP = 0.5
 """Largest change of any joint in one iteration [rad or m]."""
-_QUATERNION_TOLERANCE = 1e-6  # accepted |norm - 1| of a given quaternion
 _MIN_DAMPING = 1e-6  # damping never drops below this
 _STALL_WINDOW = 10  # an attempt stops when, over this many iterations,
 _STALL_DECREASE = 1e-3  # |e|^2 fell by less than this fraction
@@ -86,16 +85,9 @@ class PoseGoal:
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", check_vector(self.position, "position", 3))
         if self.orientation is not None:
-            q = check_vector(self.orientation, "orientation", 4)
-            norm = float(np.linalg.norm(q))
-            if abs(norm - 1.0) > _QUATERNION_TOLERANCE:
-                raise InvalidInputError(
-                    "orientation", self.orientation,
-                    f"must be a unit quaternion (x, y, z, w), norm within {_QUATERNION_TOLERANCE:g} of 1; its norm is {norm:.9g}",
-                )
-            q = q / norm
-            q.setflags(write=False)
-            object.__setattr__(self, "orientation", q)
+            from .obstacles import unit_quaternion
+
+            object.__setattr__(self, "orientation", unit_quaternion(self.orientation, "orientation"))
 
     @classmethod
     def from_data(cls, data: Any, field: str = "goal_pose") -> "PoseGoal":
@@ -329,7 +321,7 @@ def solve_pose(
     result depends only on the arguments (same seed, same answer).
 
     Args:
-        arm: The arm.
+        arm: The arm, or the name of a built-in one.
         position: Goal position of the tip frame's origin in the world frame [m].
         orientation: Goal orientation of the tip frame, a unit quaternion ``(x, y, z, w)``;
             None (default) constrains the position only.
@@ -357,6 +349,8 @@ def solve_pose(
             position error [mm] and orientation error [deg]), or every converged solution
             collides (the message names the pair that collides at the nearest one).
     """
+    if not isinstance(arm, Arm):
+        arm = load_arm(arm)  # a built-in name (or a robot object), as Problem takes it
     goal = PoseGoal(position, orientation)
     tolerance = check_positive(tolerance, "tolerance")
     angular_tolerance = check_positive(angular_tolerance, "angular_tolerance")

@@ -27,6 +27,7 @@ __all__ = [
     "OBSTACLE_TYPES",
     "obstacle_from_data",
     "quaternion_to_matrix",
+    "unit_quaternion",
 ]
 
 
@@ -60,6 +61,12 @@ def _orientation(value: Any, field: str) -> np.ndarray:
         q = np.array([0.0, 0.0, 0.0, 1.0])
         q.setflags(write=False)
         return q
+    return unit_quaternion(value, field)
+
+
+def unit_quaternion(value: Any, field: str) -> np.ndarray:
+    """``value`` as a unit quaternion ``(x, y, z, w)``, read-only: four finite numbers whose
+    norm is within ``_QUATERNION_NORM_TOLERANCE`` of 1, normalised."""
     q = _vector(value, field, 4)
     norm = float(np.linalg.norm(q))
     if abs(norm - 1.0) > _QUATERNION_NORM_TOLERANCE:
@@ -198,7 +205,7 @@ class Floor:
     height: float = 0.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "height", check_number(self.height, "floor.z", unit="m"))
+        object.__setattr__(self, "height", check_number(self.height, "height", unit="m"))
 
     id = "floor"
     type = "floor"

@@ -11,6 +11,7 @@ shortfall (plus 1 mm), up to ``max_refinements`` times.
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -341,6 +342,8 @@ def plan(
 def _message(attempt: _Attempt, success: bool, deadline: Deadline, pairs: Sequence[ClearancePair], clearances: np.ndarray) -> str:
     c = attempt.certificate
     points = f"{attempt.n} intermediate point{'s' if attempt.n != 1 else ''}"
+    if success and math.isinf(c.min_clearance_lower_bound):
+        return f"collision-free with {points}: the scene has nothing to collide with (no obstacle, floor or self-collision pair)"
     if success:
         return (
             f"collision-free with {points}: clearance >= {c.min_clearance_lower_bound * 1000:.1f} mm "

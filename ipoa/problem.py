@@ -19,12 +19,22 @@ from .clearance import ClearanceModel
 from .errors import CollisionError, InvalidInputError, UnknownNameError
 from .obstacles import Box, Cylinder, Floor, Obstacle, Sphere
 from .trajectory import STYLES
-from .validation import check_number
+from .validation import check_integer, check_number, frozen_array
 
 __all__ = ["Problem", "DEFAULT_SAMPLES_PER_LEG"]
 
 DEFAULT_SAMPLES_PER_LEG = 25
 """The paper's number of interpolation points per leg."""
+MAX_SAMPLES_PER_LEG = 1000
+"""Most interpolation points per leg (40x the paper's; a batch of candidates holds them all)."""
+
+
+def check_samples_per_leg(value: object, field: str = "samples_per_leg") -> int:
+    """``value`` as a number of interpolation points per leg (2 to ``MAX_SAMPLES_PER_LEG``), or a named error."""
+    n = check_integer(value, field, 2)
+    if n > MAX_SAMPLES_PER_LEG:
+        raise InvalidInputError(field, value, f"must be an integer from 2 to {MAX_SAMPLES_PER_LEG}")
+    return n
 
 
 @dataclass(frozen=True, eq=False)
@@ -92,15 +102,13 @@ class Problem:
         object.__setattr__(self, "rod_radius", check_number(self.rod_radius, "rod_radius", 0.0))
         if self.floor is not None and not isinstance(self.floor, Floor):
             raise InvalidInputError("floor", self.floor, "must be a Floor or None")
-        weights = np.ones(arm.dof) if self.joint_weights is None else np.array(self.joint_weights, dtype=float)
+        weights = np.ones(arm.dof) if self.joint_weights is None else frozen_array(self.joint_weights, "joint_weights").copy()
         if weights.shape != (arm.dof,) or not np.all(np.isfinite(weights)) or np.any(weights < 0):
             raise InvalidInputError("joint_weights", self.joint_weights, f"expected {arm.dof} finite weights >= 0")
         weights.setflags(write=False)
         object.__setattr__(self, "joint_weights", weights)
         object.__setattr__(self, "path_weight", check_number(self.path_weight, "path_weight", 0.0))
-        if isinstance(self.samples_per_leg, bool) or not isinstance(self.samples_per_leg, (int, np.integer)) or self.samples_per_leg < 2:
-            raise InvalidInputError("samples_per_leg", self.samples_per_leg, "must be an integer >= 2")
-        object.__setattr__(self, "samples_per_leg", int(self.samples_per_leg))
+        object.__setattr__(self, "samples_per_leg", check_samples_per_leg(self.samples_per_leg))
         if isinstance(self.collision_density, bool) or not isinstance(self.collision_density, (int, np.integer)) or self.collision_density < 1:
             raise InvalidInputError("collision_density", self.collision_density, "must be an integer >= 1")
         object.__setattr__(self, "collision_density", int(self.collision_density))

@@ -28,10 +28,10 @@ from .obstacles import Floor, Obstacle, obstacle_from_data
 from .optimizers import optimizer_names
 from .plan import Plan
 from .planner import SEARCH_WIDENING, check_search_widening
-from .problem import Problem
+from .problem import DEFAULT_SAMPLES_PER_LEG, Problem, check_samples_per_leg
 from .validation import check_integer, check_number, check_positive
 
-__all__ = ["Scene", "SCENE_FORMAT", "SCENE_KEYS", "MAX_RESULT_SAMPLES", "load_scene", "scene_from_data", "write_result", "read_json"]
+__all__ = ["Scene", "SCENE_FORMAT", "SCENE_KEYS", "load_scene", "scene_from_data", "write_result", "read_json"]
 
 SCENE_FORMAT = 1
 """The scene format version this module reads and writes."""
@@ -40,8 +40,6 @@ SCENE_KEYS = (
     "options", "seed", "floor", "style", "time_limit", "samples_per_leg", "goal_pose", "search_widening",
 )
 """Every key a scene may have."""
-MAX_RESULT_SAMPLES = 1_000_000
-"""Most trajectory samples a result file may hold (``dt`` against the motion's duration)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -110,6 +108,10 @@ def read_json(path: str | Path, what: str = "scene") -> Any:
         raise SceneFormatError(what, str(path), f"cannot read the file: {err}") from None
     try:
         return json.loads(text, object_pairs_hook=_unique_keys)
+    except SceneFormatError as err:  # a key given twice; a scene's fields are named as they are
+        if what == "scene":
+            raise
+        raise SceneFormatError(f"{path.name}:{err.field}", err.value, err.reason) from None
     except json.JSONDecodeError as err:
         raise SceneFormatError(what, str(path), f"malformed JSON at line {err.lineno}, column {err.colno}: {err.msg}") from None
 
@@ -190,7 +192,7 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
     time_limit = data.get("time_limit")
     if time_limit is not None:
         time_limit = check_positive(time_limit, "time_limit", unit="s")
-    samples = check_integer(data.get("samples_per_leg", 25), "samples_per_leg", 2)
+    samples = check_samples_per_leg(data.get("samples_per_leg", DEFAULT_SAMPLES_PER_LEG))
     widening = check_search_widening(data.get("search_widening", SEARCH_WIDENING))
     if "goal_pose" in data:
         from .ik import goal_from_pose
@@ -217,16 +219,16 @@ def _floor(value: Any) -> Floor | None:
         unknown = set(value) - {"z"}
         if unknown:
             raise UnknownNameError("floor", sorted(unknown)[0], ["z"], "key")
-        return Floor(value.get("z", 0.0))
+        try:
+            return Floor(value.get("z", 0.0))
+        except InvalidInputError as err:
+            raise InvalidInputError("floor.z", err.value, err.reason) from None
     raise InvalidInputError("floor", value, 'must be true, false or {"z": height}')
 
 
 def write_result(plan: Plan, path: str | Path | None, dt: float = 0.01) -> str:
     """Serialise ``plan`` as a result file (``scene-format.md``); returns the JSON text and
     writes it to ``path`` unless that is None."""
-    samples = plan.trajectory.duration / check_positive(dt, "dt", unit="s")
-    if samples > MAX_RESULT_SAMPLES:
-        raise InvalidInputError("dt", dt, f"would write {samples:.3g} samples of the {plan.trajectory.duration:.3g} s motion (at most {MAX_RESULT_SAMPLES:g})")
     text = json.dumps(plan.to_result(dt), allow_nan=False)
     if path is not None:
         try:

@@ -38,6 +38,7 @@ __all__ = [
     "PEAK_VELOCITY",
     "PEAK_ACCELERATION",
     "PEAK_JERK",
+    "MAX_SAMPLES",
     "compute_blend",
     "compute_rest_to_rest_duration",
     "compute_quintic_coefficients",
@@ -55,6 +56,8 @@ PEAK_ACCELERATION = 10.0 * math.sqrt(3.0) / 3.0
 """max |d2s/dtau2| of the rest-to-rest quintic blend."""
 PEAK_JERK = 60.0
 """max |d3s/dtau3| of the rest-to-rest quintic blend."""
+MAX_SAMPLES = 1_000_000
+"""Most samples :meth:`Trajectory.sample` gives (a result file at ``--dt`` holds them)."""
 
 
 def compute_blend(tau: np.ndarray) -> np.ndarray:
@@ -280,7 +283,10 @@ class Trajectory:
         Returns:
             ``(q, qd, qdd)``, each of shape ``t.shape + (dof,)``.
         """
-        t = np.asarray(t, dtype=float)
+        raw = np.asarray(t)
+        if raw.dtype.kind not in "iuf" or not np.isfinite(raw).all():
+            raise InvalidInputError("t", t, "must be finite times in seconds")
+        t = raw.astype(float)
         scalar = t.ndim == 0
         t = np.clip(np.atleast_1d(t), 0.0, self.duration)
         starts = self.leg_start_times
@@ -307,8 +313,10 @@ class Trajectory:
         Returns:
             ``(t, q)`` with shapes ``(N,)`` and ``(N, dof)``.
         """
-        if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        if isinstance(dt, bool) or not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise InvalidInputError("dt", dt, "must be a positive number of seconds")
+        if self.duration / dt > MAX_SAMPLES:
+            raise InvalidInputError("dt", dt, f"would give {self.duration / dt:.3g} samples of the {self.duration:.3g} s motion (at most {MAX_SAMPLES:g})")
         n = max(int(math.floor(self.duration / dt + 1e-9)), 0)
         t = np.arange(n + 1) * dt
         if self.duration - t[-1] > 1e-12:

@@ -180,6 +180,14 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
 
     from .kinematics import find_frame_id, rotation_taking_z_to
 
+    from .errors import InvalidInputError
+    from .validation import check_integer
+
+    if not isinstance(plan, (Plan, Problem)):
+        raise InvalidInputError("plan", plan, "must be an ipoa.Plan or an ipoa.Problem")
+    check_integer(fps, "fps", 1)
+    if show_capsules is not None and not isinstance(show_capsules, bool):
+        raise InvalidInputError("show_capsules", show_capsules, "must be true, false or None (the default for the arm)")
     problem = plan.problem if isinstance(plan, Plan) else plan
     arm = problem.arm
     vis.delete()
@@ -314,9 +322,22 @@ def preview_html(plan: Plan | Problem, fps: int = 30, show_capsules: bool | None
 
 
 def write_html(plan: Plan | Problem, path: str | os.PathLike[str], fps: int = 30, show_capsules: bool | None = None) -> Path:
-    """Write :func:`preview_html` to ``path`` and return the path."""
+    """Write :func:`preview_html` to ``path`` and return the path.
+
+    Raises:
+        InvalidInputError: ``path`` is a folder, its folder does not exist or it cannot be
+            written (and the arguments of :func:`draw_plan`).
+    """
+    from .errors import InvalidInputError
+
     path = Path(path)
-    path.write_text(preview_html(plan, fps=fps, show_capsules=show_capsules), encoding="utf-8")
+    if path.is_dir() or not path.parent.is_dir():
+        raise InvalidInputError("path", str(path), "is a folder" if path.is_dir() else f"its folder {str(path.parent)!r} does not exist")
+    page = preview_html(plan, fps=fps, show_capsules=show_capsules)
+    try:
+        path.write_text(page, encoding="utf-8")
+    except OSError as err:
+        raise InvalidInputError("path", str(path), f"cannot write the preview: {err.strerror or err}") from None
     return path
 
 

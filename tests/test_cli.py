@@ -187,7 +187,7 @@ def test_output_paths_are_checked_before_planning(tmp_path, capsys):
     assert not (tmp_path / "r.json").exists()
     # A time step that would write millions of samples is refused by name, not a MemoryError.
     proc = run_here(capsys, "plan", scene, "-o", str(tmp_path / "r.json"), "--dt", "1e-9")
-    assert proc.returncode == 2 and proc.stderr.startswith("ipoa: error: --dt: would write"), proc.stderr
+    assert proc.returncode == 2 and proc.stderr.startswith("ipoa: error: --dt: would give"), proc.stderr
 
 
 def test_a_key_given_twice_is_an_error(tmp_path, capsys):

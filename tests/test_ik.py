@@ -253,7 +253,7 @@ def test_a_collision_free_solution_is_chosen_over_a_nearer_colliding_one(arm):
         ({"position": [0.3, math.nan, 0.3]}, ipoa.InvalidInputError, "goal_pose.position[1]"),
         ({"position": [0.3, 0.0, math.inf]}, ipoa.InvalidInputError, "goal_pose.position[2]"),
         ({"position": [0.3, 0.0, 0.3], "orientation": [0, 0, 1]}, ipoa.InvalidInputError, "goal_pose.orientation"),
-        ({"position": [0.3, 0.0, 0.3], "orientation": [0, 0, 0, 1.00001]}, ipoa.InvalidInputError, "goal_pose.orientation"),
+        ({"position": [0.3, 0.0, 0.3], "orientation": [0, 0, 0, 1.01]}, ipoa.InvalidInputError, "goal_pose.orientation"),
         ({"position": [0.3, 0.0, 0.3], "orientation": [0, 0, 0, 0]}, ipoa.InvalidInputError, "goal_pose.orientation"),
         ({"position": [0.3, 0.0, 0.3], "orientation": [0, 0, 0, math.nan]}, ipoa.InvalidInputError, "goal_pose.orientation[3]"),
         ({"position": [0.3, 0.0, 0.3], "orientation": {"w": 1}}, ipoa.InvalidInputError, "goal_pose.orientation"),

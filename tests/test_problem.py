@@ -95,5 +95,5 @@ def test_booleans_are_not_joint_values_and_numpy_floats_are_numbers(arm):
     with pytest.raises(ipoa.InvalidInputError, match=r"^goal: .*not booleans"):
         ipoa.Problem(arm, START, np.ones(6, dtype=bool))
     assert ipoa.Floor(np.float32(-0.25)).height == -0.25
-    with pytest.raises(ipoa.InvalidInputError, match=r"^floor.z: must be a finite number"):
+    with pytest.raises(ipoa.InvalidInputError, match=r"^height: must be a finite number"):
         ipoa.Floor(float("nan"))

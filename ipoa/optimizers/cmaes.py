@@ -79,14 +79,18 @@ class CMAESOptions:
 
     def __post_init__(self) -> None:
         from ..errors import InvalidInputError
-        from ..validation import check_integer
+        from ..validation import check_integer, check_number
 
         for name, minimum in (("max_generations", 1), ("stall_generations", 1), ("initial_samples", 0), ("restarts", 0)):
             check_integer(getattr(self, name), f"options.{name}", minimum)
         if self.population_size is not None:
             check_integer(self.population_size, "options.population_size", 2)
-        if not 0 < self.sigma0 <= 1:
+        sigma0 = check_number(self.sigma0, "options.sigma0", 0.0, strict=True, unit="fraction of the range")
+        if sigma0 > 1:
             raise InvalidInputError("options.sigma0", self.sigma0, "must be in (0, 1] (a fraction of the range)")
+        object.__setattr__(self, "sigma0", sigma0)
+        object.__setattr__(self, "function_tolerance", check_number(self.function_tolerance, "options.function_tolerance", 0.0, unit="relative"))
+        object.__setattr__(self, "x_tolerance", check_number(self.x_tolerance, "options.x_tolerance", 0.0, unit="fraction of the range"))
 
 
 _QUIET = {"seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0, "verb_time": False}

@@ -57,7 +57,7 @@ class GAOptions:
 
     def __post_init__(self) -> None:
         from ..errors import InvalidInputError
-        from ..validation import check_integer
+        from ..validation import check_integer, check_number
 
         for name, minimum in (("population_size", 4), ("max_generations", 1), ("stall_generations", 1)):
             check_integer(getattr(self, name), f"options.{name}", minimum)
@@ -65,12 +65,12 @@ class GAOptions:
             check_integer(self.elite_count, "options.elite_count")
         if self.elite_count is not None and not 0 <= self.elite_count < self.population_size:
             raise InvalidInputError("options.elite_count", self.elite_count, "must be in [0, population_size)")
-        if not 0.0 <= self.crossover_fraction <= 1.0:
-            raise InvalidInputError("options.crossover_fraction", self.crossover_fraction, "must be in [0, 1]")
-        if self.mutation_scale <= 0 or not 0.0 <= self.mutation_shrink <= 1.0:
-            raise InvalidInputError("options.mutation_scale", (self.mutation_scale, self.mutation_shrink), "scale > 0, shrink in [0, 1]")
-        if self.function_tolerance < 0:
-            raise InvalidInputError("options.function_tolerance", self.function_tolerance, "must be >= 0")
+        for name, low, high in (("crossover_fraction", 0.0, 1.0), ("mutation_shrink", 0.0, 1.0), ("function_tolerance", 0.0, math.inf)):
+            value = check_number(getattr(self, name), f"options.{name}", low)
+            if value > high:
+                raise InvalidInputError(f"options.{name}", value, f"must be in [{low:g}, {high:g}]")
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "mutation_scale", check_number(self.mutation_scale, "options.mutation_scale", 0.0, strict=True, unit="fraction of the range"))
 
     @property
     def elites(self) -> int:
