@@ -176,7 +176,9 @@ def run(quick: bool = False, seed: int = 0, workers: int | None = None) -> Exper
             total = sum(winners.values())
             if not total:
                 continue
-            top = max(winners, key=winners.get)
+            most = max(winners.values())
+            tops = sorted(n for n, c in winners.items() if c == most)
+            top_text = f"{tops[0]} IP" if len(tops) == 1 else " and ".join(map(str, tops)) + " IP (tied)"
             # Near-ties are the rule: count, per IP count, the scenes where it came within
             # 0.5 % of that scene's best fitness.
             near = defaultdict(int)
@@ -199,12 +201,13 @@ def run(quick: bool = False, seed: int = 0, workers: int | None = None) -> Exper
             else:
                 reason = f"more IPs solve more scenes ({', '.join(f'{n} IP: {solved[n]}' for n in IP_COUNTS if n > 0)}), but the fitness changes by little."
             result.findings.append(
-                f"{k} obstacle{'s' if k > 1 else ''}, {OPTIMIZER_LABELS[optimizer]}: strictly best fitness most often with {top} IP "
+                f"{k} obstacle{'s' if k > 1 else ''}, {OPTIMIZER_LABELS[optimizer]}: strictly best fitness most often with {top_text} "
                 f"({k} IP{'s' if k > 1 else ''}: {winners.get(k, 0)} of {total} scenes); within 0.5 % of the scene's best: "
                 + ", ".join(f"{n} IP {near.get(n, 0)}/{total}" for n in IP_COUNTS if n > 0)
                 + f"; the median fitness of 1-3 IPs differs by {spread:.1f} %. "
-                + ("The paper's rule (n obstacles, n IPs) holds here." if top == k else "The paper's rule (n obstacles, n IPs) does not hold here: ")
-                + ("" if top == k else reason)
+                + ("The paper's rule (n obstacles, n IPs) holds here." if tops == [k]
+                   else "The paper's rule (n obstacles, n IPs) holds only as a tie." if k in tops
+                   else "The paper's rule (n obstacles, n IPs) does not hold here: " + reason)
             )
     times = [r["plan_time_s"] for r in study if r["intermediate_points"] > 0]
     if times:
