@@ -131,6 +131,10 @@ class Arm:
         for c in self.capsules:
             if c.frame not in frames:
                 raise UnknownNameError(f"capsules[{c.name}].frame", c.frame, sorted(frames), "frame")
+        if not any(self.model.frames[find_frame_id(self.model, c.frame)].parentJoint > 0 for c in self.capsules):
+            raise InvalidInputError(
+                "capsules", names, "none of them moves with a joint (all on the base): no moving link would be checked for collisions"
+            )
         for i, j in self.self_collision_pairs:
             if not (0 <= i < len(self.capsules) and 0 <= j < len(self.capsules) and i != j):
                 raise InvalidInputError("self_collision_pairs", (i, j), "indices into capsules, two different ones")
@@ -175,9 +179,12 @@ class Arm:
                 they are checked for self-collision like the links.
 
         Raises:
-            RobotLoadError: The URDF or SRDF cannot be read or parsed (the path is named).
+            RobotLoadError: The URDF or SRDF cannot be read or parsed (the path is named),
+                or no link has collision geometry (and no capsules are given).
             UnknownNameError: ``tip`` is not a frame, or ``fixed`` names an unknown joint.
             JointLimitError: A ``fixed`` value is outside its joint's limits.
+            InvalidInputError: ``capsules`` is empty or none moves, ``package_dirs`` or
+                ``fixed`` is not of the documented type.
         """
         urdf_path = Path(urdf)
         if not urdf_path.is_file():
@@ -265,9 +272,7 @@ class Arm:
             capsules = fit_link_capsules(model, geometry[1])
             notes.extend(_links_without_collision_geometry(model, geometry[0], geometry[1]))
         capsules = _capsule_tuple(capsules) + _capsule_tuple(extra_capsules)
-        if not capsules and not fitted:
-            raise InvalidInputError("capsules", [], "an arm needs at least one collision capsule (none would make every motion look collision-free)")
-        if not capsules:
+        if not capsules and fitted:
             raise RobotLoadError(
                 "no collision geometry on the arm's links (no <collision> elements), so nothing could be checked for collisions; "
                 "add <collision> elements, or give capsules (Arm.from_urdf(capsules=...) or a capsule file, "
@@ -411,14 +416,18 @@ class Arm:
 
         from .capsule_fit import self_collision_pairs
 
-        combined = self.capsules + _capsule_tuple(capsules)
+        added = _capsule_tuple(capsules)
+        for k, c in enumerate(added):
+            if c.name in self.capsule_names or c.name in [d.name for d in added[:k]]:
+                raise InvalidInputError(f"capsules[{k}].name", c.name, "another capsule has this name already; names must be unique")
+        combined = self.capsules + added
         pairs, pair_notes = self_collision_pairs(self.model, combined, self.srdf)
         return dataclasses.replace(self, capsules=combined, self_collision_pairs=pairs, notes=self.notes + tuple(pair_notes))
 
 
 def _capsule_tuple(capsules: Any) -> tuple[Capsule, ...]:
     """``capsules`` as a tuple of :class:`Capsule`, or a named error."""
-    if isinstance(capsules, (str, bytes, Capsule)) or not isinstance(capsules, (Sequence, set, frozenset)):
+    if isinstance(capsules, (str, bytes, Capsule)) or not isinstance(capsules, Sequence):  # ordered: pairs index it
         raise InvalidInputError("capsules", capsules, "must be a list of ipoa.Capsule")
     capsules = tuple(capsules)
     for k, c in enumerate(capsules):
@@ -465,7 +474,9 @@ def load_arm(robot: str | Mapping[str, Any] | Arm, base_dir: str | Path | None =
 
     Raises:
         UnknownNameError: Unknown built-in name or key.
-        RobotLoadError: A file cannot be read.
+        InvalidInputError: A bad value or a missing file, named as the scene names it
+            (``robot.urdf``, ``robot.tip``, ...; a capsule file's entries by file).
+        RobotLoadError: A URDF or SRDF cannot be parsed, or has no collision geometry.
     """
     from .robots import builtin_robot_names
 
@@ -482,15 +493,21 @@ def load_arm(robot: str | Mapping[str, Any] | Arm, base_dir: str | Path | None =
 
 
 def _robot_field(err: InvalidInputError) -> InvalidInputError:
-    """``err`` with its field under ``robot.`` (unless it is there already), type kept."""
+    """``err`` with its field under ``robot.``, type kept; unchanged when it is there
+    already or names a place in another file (``tool.json:capsules[0].radius``)."""
+    if err.field == "robot" or err.field.startswith("robot.") or ":" in err.field:
+        return err
+    return _renamed(err, f"robot.{err.field}")
+
+
+def _renamed(err: InvalidInputError, field: str) -> InvalidInputError:
+    """A copy of ``err`` (same type, value and reason) for the input ``field``."""
     from .errors import format_value
 
-    if err.field == "robot" or err.field.startswith("robot."):
-        return err
     renamed = type(err).__new__(type(err))
     renamed.__dict__.update(err.__dict__)
-    renamed.field = f"robot.{err.field}"
-    renamed.args = (f"{renamed.field}: {err.reason} (got {format_value(err.value)})",)
+    renamed.field = field
+    renamed.args = (f"{field}: {err.reason} (got {format_value(err.value)})",)
     return renamed
 
 
@@ -504,8 +521,8 @@ def _load_robot_object(robot: Mapping[str, Any], base_dir: str | Path | None) ->
             raise InvalidInputError(f"robot.{field}", value, f"must be a {'folder' if folder else 'file'} path")
         path = Path(value)
         path = path if path.is_absolute() else base / path
-        if not (path.is_dir() if folder else path.is_file()):
-            raise InvalidInputError(f"robot.{field}", value, f"{'folder' if folder else 'file'} not found (looked for {path})")
+        if not folder and not path.is_file():  # package folders may list fallbacks that do not exist here
+            raise InvalidInputError(f"robot.{field}", value, f"file not found (looked for {path})")
         return path
 
     def extra() -> tuple[Capsule, ...]:
@@ -518,7 +535,10 @@ def _load_robot_object(robot: Mapping[str, Any], base_dir: str | Path | None) ->
         unknown = keys - set(allowed)
         if unknown:
             raise UnknownNameError("robot", sorted(unknown)[0], allowed, "key")
-        arm = _load_builtin(robot["name"], robot)
+        try:
+            arm = _load_builtin(robot["name"], robot)
+        except UnknownNameError as err:
+            raise (_renamed(err, "robot.name") if err.field == "robot" else err) from None
         added = extra()
         return arm.add_capsules(added) if added else arm
     if "urdf" in robot:

@@ -39,10 +39,10 @@ class Capsule:
     radius: float = 0.0
 
     def __post_init__(self) -> None:
-        for key in ("name", "frame"):
-            value = getattr(self, key)
-            if not isinstance(value, str) or not value:
-                raise InvalidInputError(f"capsules[{self.name!r}].{key}" if key == "frame" else "capsules[].name", value, "must be a non-empty string")
+        if not isinstance(self.name, str) or not self.name:
+            raise InvalidInputError("name", self.name, "a capsule's name must be a non-empty string")
+        if not isinstance(self.frame, str) or not self.frame:
+            raise InvalidInputError(f"capsules[{self.name}].frame", self.frame, "must be a non-empty string (a frame of the arm)")
         object.__setattr__(self, "a", check_vector(self.a, f"capsules[{self.name}].a", 3))
         object.__setattr__(self, "b", check_vector(self.b, f"capsules[{self.name}].b", 3))
         object.__setattr__(self, "radius", check_number(self.radius, f"capsules[{self.name}].radius", 0.0, unit="m"))

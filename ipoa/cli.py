@@ -40,16 +40,14 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
-def _check_output(path: Path | None, option: str) -> None:
-    """Fail before planning, not after, when ``path`` cannot be a file to write."""
+def _as_option(err: IpoaError, option: str) -> IpoaError:
+    """An error about a file argument (field ``path``), or about ``dt``, renamed after the
+    command-line option that gave it."""
     from .errors import InvalidInputError
 
-    if path is None:
-        return
-    if path.is_dir():
-        raise InvalidInputError(option, str(path), "is a folder; give the path of a file to write")
-    if not path.parent.is_dir():
-        raise InvalidInputError(option, str(path), f"its folder {str(path.parent)!r} does not exist")
+    if isinstance(err, InvalidInputError) and err.field in ("path", "dt"):
+        return InvalidInputError(option, err.value, err.reason)
+    return err
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -90,16 +88,20 @@ def _parser() -> argparse.ArgumentParser:
 def _plan(args: argparse.Namespace) -> int:
     from .scene import load_scene, write_result
 
-    from .errors import InvalidInputError
+    from .validation import check_output_path
 
-    _check_output(args.output, "--output")
-    _check_output(args.html, "--html")
+    for path, option in ((args.output, "--output"), (args.html, "--html")):
+        if path is not None:  # refused before planning, not after
+            try:
+                check_output_path(path, "path")
+            except IpoaError as err:
+                raise _as_option(err, option) from None
     scene = load_scene(args.scene)
     plan = scene.plan()
     try:
         text = write_result(plan, args.output, dt=args.dt)
-    except InvalidInputError as err:
-        raise InvalidInputError(f"--{err.field}", err.value, err.reason) from None
+    except IpoaError as err:
+        raise _as_option(err, "--dt" if getattr(err, "field", "") == "dt" else "--output") from None
     if args.output is None:
         print(text)
     if args.html:
@@ -107,8 +109,8 @@ def _plan(args: argparse.Namespace) -> int:
 
         try:
             write_html(plan, args.html)
-        except OSError as err:
-            raise InvalidInputError("--html", str(args.html), f"cannot write the preview: {err.strerror or err}") from None
+        except IpoaError as err:
+            raise _as_option(err, "--html") from None
     m = plan.metrics
     print(
         f"{'success' if plan.success else 'no plan'}: {plan.message}; fitness {m.fitness:.4g}, "

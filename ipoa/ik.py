@@ -350,6 +350,8 @@ def solve_pose(
             collides (the message names the pair that collides at the nearest one).
     """
     if not isinstance(arm, Arm):
+        if not isinstance(arm, (str, Mapping)):
+            raise InvalidInputError("arm", arm, "must be an ipoa.Arm or the name of a built-in robot")
         arm = load_arm(arm)  # a built-in name (or a robot object), as Problem takes it
     goal = PoseGoal(position, orientation)
     tolerance = check_positive(tolerance, "tolerance")

@@ -33,9 +33,11 @@ class PlanMetrics:
         min_clearance: Smallest clearance of any pair over the motion [m] (negative when
             bodies intersect), measured on a 2.5 ms grid and at the certificate's sample
             times (densest where clearance is smallest, so within its 1 mm tolerance of
-            the true minimum).
-        pair_clearances: Smallest clearance of each pair (rod/obstacle, rod/floor,
-            rod/rod) over the 2.5 ms grid [m], keyed ``"<body>-<other>"``.
+            the true minimum); obstacles out of the arm's reach, which the planner does
+            not track, count too (+inf when the scene has nothing to collide with).
+        pair_clearances: Smallest clearance of each tracked pair (rod/obstacle, rod/floor,
+            rod/rod) over the 2.5 ms grid [m], keyed ``"<body>-<other>"``; obstacles out
+            of reach are not among them (so ``min_clearance`` may be below all of these).
         duration_s: Duration of the motion [s].
         plan_time_s: Wall time of the planning call, measuring included [s].
         evaluations: Fitness evaluations used.

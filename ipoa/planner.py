@@ -33,7 +33,10 @@ from .problem import Problem
 from .trajectory import Trajectory
 from .validation import check_positive, is_number
 
-__all__ = ["plan", "search_box", "DEFAULT_MAX_INTERMEDIATE_POINTS", "AUTO_IMPROVEMENT", "SEARCH_WIDENING"]
+__all__ = [
+    "plan", "search_box", "check_intermediate_points", "check_search_widening",
+    "DEFAULT_MAX_INTERMEDIATE_POINTS", "MAX_INTERMEDIATE_POINTS", "AUTO_IMPROVEMENT", "SEARCH_WIDENING",
+]
 
 DEFAULT_MAX_INTERMEDIATE_POINTS = 3
 """Cap on the number of intermediate points ``"auto"`` tries."""
@@ -71,7 +74,9 @@ class _Attempt:
     refinements: int
 
 
-def _check_n(value: Any, field: str = "intermediate_points", minimum: int = 0) -> int | str:
+def check_intermediate_points(value: Any, field: str = "intermediate_points", minimum: int = 0) -> int | str:
+    """``value`` as a number of intermediate points (``minimum`` to
+    ``MAX_INTERMEDIATE_POINTS``, or ``"auto"`` for ``intermediate_points``), or a named error."""
     if isinstance(value, str) and value == "auto" and field == "intermediate_points":
         return "auto"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not minimum <= value <= MAX_INTERMEDIATE_POINTS:
@@ -256,12 +261,12 @@ def plan(
     started = time.perf_counter()
     if not isinstance(problem, Problem):
         raise InvalidInputError("problem", problem, "must be an ipoa.Problem")
-    n_spec = _check_n(intermediate_points)
+    n_spec = check_intermediate_points(intermediate_points)
     get_optimizer(optimizer)  # validate the name before any work
     parsed = parse_options(_OPTION_TYPES[optimizer], options, optimizer)
     if time_limit is not None:
         time_limit = check_positive(time_limit, "time_limit", unit="s")
-    max_intermediate_points = _check_n(max_intermediate_points, "max_intermediate_points", 1)
+    max_intermediate_points = check_intermediate_points(max_intermediate_points, "max_intermediate_points", 1)
     if isinstance(max_refinements, (bool, np.bool_)) or not isinstance(max_refinements, (int, np.integer)) or max_refinements < 0:
         raise InvalidInputError("max_refinements", max_refinements, "must be an integer >= 0")
     search_widening = check_search_widening(search_widening)

@@ -21,7 +21,7 @@ from .obstacles import Box, Cylinder, Floor, Obstacle, Sphere
 from .trajectory import STYLES
 from .validation import check_integer, check_number, frozen_array
 
-__all__ = ["Problem", "DEFAULT_SAMPLES_PER_LEG"]
+__all__ = ["Problem", "DEFAULT_SAMPLES_PER_LEG", "MAX_SAMPLES_PER_LEG", "check_samples_per_leg"]
 
 DEFAULT_SAMPLES_PER_LEG = 25
 """The paper's number of interpolation points per leg."""

@@ -27,9 +27,9 @@ from .errors import InvalidInputError, SceneFormatError, UnknownNameError, Unrea
 from .obstacles import Floor, Obstacle, obstacle_from_data
 from .optimizers import optimizer_names
 from .plan import Plan
-from .planner import SEARCH_WIDENING, check_search_widening
+from .planner import SEARCH_WIDENING, check_intermediate_points, check_search_widening
 from .problem import DEFAULT_SAMPLES_PER_LEG, Problem, check_samples_per_leg
-from .validation import check_integer, check_number, check_positive
+from .validation import check_integer, check_number, check_positive, write_text
 
 __all__ = ["Scene", "SCENE_FORMAT", "SCENE_KEYS", "load_scene", "scene_from_data", "write_result", "read_json"]
 
@@ -108,12 +108,15 @@ def read_json(path: str | Path, what: str = "scene") -> Any:
         raise SceneFormatError(what, str(path), f"cannot read the file: {err}") from None
     try:
         return json.loads(text, object_pairs_hook=_unique_keys)
-    except SceneFormatError as err:  # a key given twice; a scene's fields are named as they are
-        if what == "scene":
-            raise
-        raise SceneFormatError(f"{path.name}:{err.field}", err.value, err.reason) from None
+    except _RepeatedKey as err:
+        raise SceneFormatError(what, str(path), f"the key {err.key!r} is given twice in one object (which one is meant?)") from None
     except json.JSONDecodeError as err:
         raise SceneFormatError(what, str(path), f"malformed JSON at line {err.lineno}, column {err.colno}: {err.msg}") from None
+
+
+class _RepeatedKey(Exception):
+    def __init__(self, key: str) -> None:
+        self.key = key
 
 
 def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
@@ -121,7 +124,7 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
-            raise SceneFormatError(key, value, "this key appears twice in one object (which one is meant?)")
+            raise _RepeatedKey(key)
         out[key] = value
     return out
 
@@ -169,9 +172,7 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
         raise InvalidInputError("obstacles", obstacles_data, "must be a list")
     obstacles = tuple(obstacle_from_data(o, f"obstacles[{i}]") for i, o in enumerate(obstacles_data))
     rod_radius = check_number(data.get("rod_radius", 0.0), "rod_radius", 0.0, unit="m")
-    from .planner import _check_n
-
-    n = _check_n(data.get("intermediate_points", "auto"))
+    n = check_intermediate_points(data.get("intermediate_points", "auto"))
     optimizer = data.get("optimizer", "cmaes")
     if optimizer not in optimizer_names():
         raise UnknownNameError("optimizer", optimizer, optimizer_names(), "optimizer")
@@ -231,8 +232,5 @@ def write_result(plan: Plan, path: str | Path | None, dt: float = 0.01) -> str:
     writes it to ``path`` unless that is None."""
     text = json.dumps(plan.to_result(dt), allow_nan=False)
     if path is not None:
-        try:
-            Path(path).write_text(text + "\n", encoding="utf-8")
-        except OSError as err:
-            raise InvalidInputError("output", str(path), f"cannot write the result file: {err.strerror or err}") from None
+        write_text(path, text + "\n", "path")
     return text

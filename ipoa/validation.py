@@ -7,14 +7,16 @@ value; booleans and strings are never taken for numbers.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .errors import InvalidInputError
 
-__all__ = ["is_number", "check_number", "check_positive", "check_integer", "check_vector", "frozen_array"]
+__all__ = ["is_number", "check_number", "check_positive", "check_integer", "check_vector", "frozen_array", "check_output_path", "write_text"]
 
 
 def is_number(value: Any) -> bool:
@@ -84,3 +86,24 @@ def frozen_array(values: Any, field: str, shape: tuple[int, ...] | None = None, 
         raise InvalidInputError(field, values, "expected finite numbers")
     array.setflags(write=False)
     return array
+
+
+def check_output_path(path: str | os.PathLike[str], field: str) -> Path:
+    """``path`` as a file that can be written: not a folder, in a folder that exists."""
+    path = Path(path)
+    if path.is_dir():
+        raise InvalidInputError(field, str(path), "is a folder; give the path of a file to write")
+    if not path.parent.is_dir():
+        raise InvalidInputError(field, str(path), f"its folder {str(path.parent)!r} does not exist")
+    return path
+
+
+def write_text(path: str | os.PathLike[str], text: str, field: str) -> Path:
+    """Write ``text`` to ``path`` (checked by :func:`check_output_path`); an operating
+    system's refusal (permissions, a full disk) is an error naming ``field``."""
+    path = check_output_path(path, field)
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as err:
+        raise InvalidInputError(field, str(path), f"cannot write the file: {err.strerror or err}") from None
+    return path

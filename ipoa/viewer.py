@@ -328,17 +328,10 @@ def write_html(plan: Plan | Problem, path: str | os.PathLike[str], fps: int = 30
         InvalidInputError: ``path`` is a folder, its folder does not exist or it cannot be
             written (and the arguments of :func:`draw_plan`).
     """
-    from .errors import InvalidInputError
+    from .validation import check_output_path, write_text
 
-    path = Path(path)
-    if path.is_dir() or not path.parent.is_dir():
-        raise InvalidInputError("path", str(path), "is a folder" if path.is_dir() else f"its folder {str(path.parent)!r} does not exist")
-    page = preview_html(plan, fps=fps, show_capsules=show_capsules)
-    try:
-        path.write_text(page, encoding="utf-8")
-    except OSError as err:
-        raise InvalidInputError("path", str(path), f"cannot write the preview: {err.strerror or err}") from None
-    return path
+    check_output_path(path, "path")  # before the page is built
+    return write_text(path, preview_html(plan, fps=fps, show_capsules=show_capsules), "path")
 
 
 def show(plan: Plan | Problem, vis: meshcat.Visualizer | None = None, open_browser: bool = False, show_capsules: bool | None = None) -> meshcat.Visualizer:

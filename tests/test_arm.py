@@ -127,3 +127,29 @@ def test_a_link_with_visual_but_no_collision_geometry_is_noted(tmp_path):
     assert "forearm_link" not in arm.capsule_names and "upper_arm_link" in arm.capsule_names
     assert any("forearm_link" in note and "not checked for collisions" in note for note in arm.notes), arm.notes
     assert not any("visual but no collision" in note for note in ipoa.load_arm("ur5").notes)
+
+
+def test_from_urdf_argument_types():
+    urdf = example_robot_data_file("ur_description/urdf/ur5_robot.urdf")
+    with pytest.raises(ipoa.InvalidInputError, match=r"^fixed: must map joint names to values"):
+        ipoa.Arm.from_urdf(urdf, fixed=["elbow_joint"])
+    with pytest.raises(ipoa.InvalidInputError, match=r"^capsules: an arm needs at least one"):
+        ipoa.Arm.from_urdf(urdf, capsules=[])
+    with pytest.raises(ipoa.InvalidInputError, match=r"^package_dirs: "):
+        ipoa.Arm.from_urdf(urdf, package_dirs=[3])
+    one_folder = ipoa.Arm.from_urdf(urdf, package_dirs=str(example_robot_data_package_dir()))  # a folder, not its letters
+    assert one_folder.capsule_names == ipoa.load_arm("ur5").capsule_names
+
+
+def test_scene_robot_fields_are_named_as_the_scene_names_them(tmp_path):
+    urdf = example_robot_data_file("ur_description/urdf/ur5_robot.urdf")
+    with pytest.raises(ipoa.UnknownNameError, match=r"^robot.name: unknown robot"):
+        ipoa.load_arm({"name": "ur55"})
+    with pytest.raises(ipoa.UnknownNameError, match=r"^robot.tip: unknown frame"):
+        ipoa.load_arm({"urdf": str(urdf), "tip": "flange"})
+    (tmp_path / "tool.json").write_text(json.dumps({"capsules": [{"name": "tool", "frame": "tool0", "a": [0, 0, 0], "b": [0, 0, 1], "radius": -1}]}))
+    with pytest.raises(ipoa.InvalidInputError, match=r"^tool.json:capsules\[0\].radius: "):  # the file's own place, not robot.*
+        ipoa.load_arm({"name": "ur5", "extra_capsules": "tool.json"}, base_dir=tmp_path)
+    # A fallback package folder missing on this machine is no error (meshes are found in the others).
+    arm = ipoa.load_arm({"urdf": str(urdf), "package_dirs": [str(example_robot_data_package_dir()), "/no/such/ros/share"]})
+    assert arm.capsule_names == ipoa.load_arm("ur5").capsule_names

@@ -85,3 +85,16 @@ def test_max_intervals_reports_an_incomplete_but_sound_bound(one_obstacle):
     c = certify(one_obstacle, plan.trajectory, max_intervals=30)
     assert not c.complete
     assert c.min_clearance_lower_bound <= plan.certificate.min_clearance_lower_bound + 1e-12
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [({"tolerance": float("nan")}, "tolerance"), ({"max_intervals": 0}, "max_intervals"),
+     ({"initial_intervals_per_leg": -3}, "initial_intervals_per_leg"), ({"initial_intervals_per_leg": 0}, "initial_intervals_per_leg")],
+)
+def test_certify_checks_its_arguments(one_obstacle, kwargs, field):
+    trajectory = ipoa.plan(one_obstacle, intermediate_points=1, seed=0).trajectory
+    with pytest.raises(ipoa.InvalidInputError, match=f"^{field}: "):
+        certify(one_obstacle, trajectory, **kwargs)
+    with pytest.raises(ipoa.InvalidInputError, match=r"^trajectory: "):
+        certify(one_obstacle, "x")

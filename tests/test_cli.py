@@ -183,7 +183,10 @@ def test_output_paths_are_checked_before_planning(tmp_path, capsys):
         proc = run_here(capsys, "plan", scene, *args)
         assert proc.returncode == 2, proc.stderr
         assert proc.stderr.startswith(f"ipoa: error: {option}: ") and len(proc.stderr.splitlines()) == 1, proc.stderr
-        assert "plan time" not in proc.stderr  # refused before planning
+        # Refused before the scene is even read (so before planning): a missing scene
+        # file is not what the error is about.
+        proc = run_here(capsys, "plan", str(tmp_path / "missing.json"), *args)
+        assert proc.stderr.startswith(f"ipoa: error: {option}: "), proc.stderr
     assert not (tmp_path / "r.json").exists()
     # A time step that would write millions of samples is refused by name, not a MemoryError.
     proc = run_here(capsys, "plan", scene, "-o", str(tmp_path / "r.json"), "--dt", "1e-9")
@@ -196,7 +199,7 @@ def test_a_key_given_twice_is_an_error(tmp_path, capsys):
     path = tmp_path / "twice.json"
     path.write_text(text)
     proc = run_here(capsys, "plan", str(path))
-    assert proc.returncode == 2 and proc.stderr.startswith("ipoa: error: rod_radius: this key appears twice"), proc.stderr
+    assert proc.returncode == 2 and proc.stderr.startswith("ipoa: error: scene: the key 'rod_radius' is given twice"), proc.stderr
 
 
 def test_any_integer_is_a_seed(tmp_path, capsys):

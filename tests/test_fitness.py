@@ -175,3 +175,11 @@ def test_non_finite_candidates_are_refused(one_obstacle):
     candidate[0, 2] = np.nan
     with pytest.raises(ipoa.InvalidInputError, match=r"^intermediate_points: must be finite numbers"):
         fitness(candidate)
+
+
+def test_fitness_arguments_are_checked(one_obstacle):
+    with pytest.raises(ipoa.InvalidInputError, match=r"^problem: "):
+        ipoa.Fitness("ipoa6", 1)
+    for bad in (0, 2.7, "5"):
+        with pytest.raises(ipoa.InvalidInputError, match=r"^samples_per_leg: "):
+            ipoa.Fitness(one_obstacle, 1, samples_per_leg=bad)

@@ -332,3 +332,16 @@ def test_a_scene_with_a_malformed_goal_pose(arm):
     data = {"robot": "ipoa6", "start": START.tolist(), "goal_pose": {"position": [0.3, 0.0, 0.3], "orientation": [1, 1, 0, 0]}}
     with pytest.raises(ipoa.InvalidInputError, match=r"^goal_pose\.orientation: must be a unit quaternion"):
         ipoa.scene_from_data(data)
+
+
+def test_solve_pose_takes_a_robot_name_and_a_four_decimal_quaternion():
+    q = solve_pose("ur5", [0.4, 0.2, 0.3], [0.7071, 0.0, 0.0, 0.7071])
+    arm = ipoa.load_arm("ur5")
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, arm.to_pinocchio(q))
+    placement = data.oMf[arm.model.getFrameId(arm.tip)]
+    np.testing.assert_allclose(placement.translation, [0.4, 0.2, 0.3], atol=1e-6)
+    expected = pin.Quaternion(0.7071, 0.7071, 0.0, 0.0).normalized().toRotationMatrix()  # (w, x, y, z)
+    np.testing.assert_allclose(placement.rotation, expected, atol=1e-4)
+    with pytest.raises(ipoa.InvalidInputError, match=r"^arm: "):
+        solve_pose(None, [0.4, 0.2, 0.3])

@@ -155,3 +155,36 @@ def test_unknown_option_is_named(name, bad, one_obstacle):
 def test_bad_option_value_is_named(name, bad, one_obstacle):
     with pytest.raises(ipoa.InvalidInputError, match=f"options.{next(iter(bad))}"):
         ipoa.plan(one_obstacle, intermediate_points=1, optimizer=name, options=bad)
+
+
+@pytest.mark.parametrize(
+    "make, field",
+    [
+        (lambda: ipoa.CMAESOptions(function_tolerance=-1), "options.function_tolerance"),
+        (lambda: ipoa.CMAESOptions(x_tolerance=None), "options.x_tolerance"),
+        (lambda: ipoa.CMAESOptions(sigma0="3"), "options.sigma0"),
+        (lambda: ipoa.GAOptions(mutation_scale=float("nan")), "options.mutation_scale"),
+        (lambda: ipoa.GAOptions(function_tolerance=float("nan")), "options.function_tolerance"),
+        (lambda: ipoa.GAOptions(crossover_fraction=None), "options.crossover_fraction"),
+        (lambda: ipoa.GAOptions(mutation_shrink=2.5), "options.mutation_shrink"),
+    ],
+)
+def test_options_built_directly_are_checked(make, field):
+    with pytest.raises(ipoa.InvalidInputError, match=f"^{field}: "):
+        make()
+
+
+def test_a_negative_tolerance_is_refused_not_a_disabled_stall_rule(one_obstacle):
+    with pytest.raises(ipoa.InvalidInputError, match=r"^options.function_tolerance: must be >= 0"):
+        ipoa.plan(one_obstacle, options={"function_tolerance": -0.5})
+
+
+def test_every_64_bit_seed_has_a_stream_of_its_own():
+    from ipoa.optimizers.base import make_rng
+
+    draws = {seed: make_rng(seed).random(4).tolist() for seed in (-7, 7, 2**32 + 7, 2**64 - 7 - 2**63, -(2**63), 2**63 - 1)}
+    assert len({tuple(d) for d in draws.values()}) == len(draws)
+    assert make_rng(-7).random(4).tolist() == draws[-7]  # and the same one every time
+    for seed in (2**63, -(2**63) - 1):
+        with pytest.raises(ipoa.InvalidInputError, match=r"^seed: must be a 64-bit integer"):
+            make_rng(seed)

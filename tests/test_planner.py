@@ -141,8 +141,8 @@ def test_min_clearance_counts_obstacles_out_of_reach(arm):
     assert plan.success
     coal = ClearanceModel(arm, problem.obstacles, problem.rod_radius, cull_unreachable=False)
     _, q = plan.trajectory.sample(1e-3)
-    truth = min(float(coal.compute_reference(x).min()) for x in q)
-    assert 0 < plan.metrics.min_clearance <= truth + 1e-9 and plan.metrics.min_clearance > truth - 1e-3
+    truth = min(float(coal.compute_reference(x).min()) for x in q)  # Coal on a finer grid
+    assert plan.metrics.min_clearance > 0 and abs(plan.metrics.min_clearance - truth) < 1e-3
     assert plan.to_result()["metrics"]["min_clearance"] == pytest.approx(plan.metrics.min_clearance)
     assert plan.certificate.min_clearance_lower_bound <= plan.metrics.min_clearance
 
@@ -227,3 +227,9 @@ def test_intermediate_points_stay_in_the_search_box():
     np.testing.assert_array_equal(search_box(problem, math.inf), (arm.lower, arm.upper))
     direct = ipoa.plan(problem, intermediate_points=0, search_widening=np.int64(2))  # numpy numbers are accepted
     assert direct.intermediate_points.shape == (0, arm.dof)
+
+
+def test_a_scene_with_nothing_to_collide_with_says_so(arm, one_obstacle):
+    plan = ipoa.plan(ipoa.Problem(arm, one_obstacle.start, one_obstacle.goal), seed=0)
+    assert plan.success and "nothing to collide with" in plan.message and "inf" not in plan.message
+    assert plan.to_result()["metrics"]["min_clearance"] is None  # JSON has no infinity

@@ -97,3 +97,10 @@ def test_booleans_are_not_joint_values_and_numpy_floats_are_numbers(arm):
     assert ipoa.Floor(np.float32(-0.25)).height == -0.25
     with pytest.raises(ipoa.InvalidInputError, match=r"^height: must be a finite number"):
         ipoa.Floor(float("nan"))
+
+
+def test_bad_weights_and_sample_counts_are_named(arm):
+    with pytest.raises(ipoa.InvalidInputError, match=r"^joint_weights: "):
+        ipoa.Problem(arm, START, GOAL, joint_weights="abc")
+    with pytest.raises(ipoa.InvalidInputError, match=r"^samples_per_leg: must be an integer from 2 to 1000"):
+        ipoa.Problem(arm, START, GOAL, samples_per_leg=10**7)

@@ -138,3 +138,12 @@ def test_start_equals_goal(arm):
     assert traj.duration == 0.0
     t, samples = traj.sample(0.01)
     assert len(t) == 1 and np.array_equal(samples[0], q)
+
+
+def test_times_and_time_steps_are_checked(one_obstacle):
+    plan = ipoa.plan(one_obstacle, intermediate_points=1, seed=0)
+    for bad in (math.nan, "1", True):
+        with pytest.raises(ipoa.InvalidInputError, match=r"^t: must be finite times"):
+            plan.trajectory.evaluate(bad)
+    with pytest.raises(ipoa.InvalidInputError, match=r"^dt: would give .* samples"):
+        plan.to_result(dt=1e-7)  # not 26 million samples

@@ -95,3 +95,42 @@ def test_every_visual_mesh_is_drawn_whole():
             assert len(positions["array"].data) // (4 * positions["itemSize"]) == g.geometry.num_vertices  # float32
         else:
             assert command["object"]["object"]["type"] == "_meshfile_object" and command["object"]["object"]["format"] == "dae"
+
+
+def test_write_html_arguments(plan, tmp_path):
+    from ipoa.viewer import write_html
+
+    for kwargs, field in (({"fps": 0}, "fps"), ({"fps": -1}, "fps"), ({"show_capsules": "no"}, "show_capsules")):
+        with pytest.raises(ipoa.InvalidInputError, match=f"^{field}: "):
+            write_html(plan, tmp_path / "p.html", **kwargs)
+    with pytest.raises(ipoa.InvalidInputError, match=r"^path: its folder .* does not exist"):
+        write_html(plan, tmp_path / "no" / "p.html")
+    with pytest.raises(ipoa.InvalidInputError, match=r"^plan: "):
+        write_html("x", tmp_path / "p.html")
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_scaled_mesh_is_drawn_at_its_scale(tmp_path):
+    """Pinocchio's triangles carry the URDF's mesh scale, and so does the node's transform
+    in the animation: the triangles are sent unscaled, so that they are scaled once."""
+    import numpy as np
+
+    from ipoa.robots import example_robot_data_file, example_robot_data_package_dir
+
+    text = example_robot_data_file("ur_description/urdf/ur5_robot.urdf").read_text()
+    mesh = '<mesh filename="package://example-robot-data/robots/ur_description/meshes/ur5/visual/shoulder.dae"/>'
+    assert mesh in text
+    path = tmp_path / "ur5_big_shoulder.urdf"
+    path.write_text(text.replace(mesh, mesh[:-2] + ' scale="2 2 2"/>'))
+    arm = ipoa.Arm.from_urdf(path, package_dirs=[example_robot_data_package_dir()])
+    problem = ipoa.Problem(arm, [0.783, -1.277, 1.828, -1.674, -1.592, 0.0], [-1.217, -1.577, 1.828, -1.674, -1.592, 0.0])
+    shoulder = next(g for g in arm.visual_model.geometryObjects if "shoulder" in g.meshPath)
+    assert np.allclose(shoulder.meshScale, 2.0)
+    command = next(c for c in commands(preview_html(problem)) if c["type"] == "set_object" and c["path"] == "/meshcat/arm/visuals/" + shoulder.name)
+    positions = command["object"]["geometries"][0]["data"]["attributes"]["position"]
+    sent = np.frombuffer(positions["array"].data, dtype=np.float32).reshape(-1, 3)
+    from pinocchio.visualize.meshcat_visualizer import loadMesh
+
+    loaded = loadMesh(shoulder.geometry).vertices  # as Pinocchio loaded them: scaled
+    np.testing.assert_allclose(sent.max(axis=0) * 2.0, loaded.max(axis=0), rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(sent.min(axis=0) * 2.0, loaded.min(axis=0), rtol=1e-6, atol=1e-6)
