@@ -105,7 +105,7 @@ class Certificate:
         return self.sampled_min_clearance - self.min_clearance_lower_bound
 
     def to_data(self) -> dict:
-        """The result file's ``certificate`` entry (see ``scene-format.md``)."""
+        """The result file's ``certificate`` entry (see ``docs/scene-format.md``)."""
         bound = self.min_clearance_lower_bound
         return {
             "min_clearance_lower_bound": bound if math.isfinite(bound) else None,

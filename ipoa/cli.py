@@ -1,7 +1,7 @@
 """The ``ipoa`` command line.
 
 ``ipoa plan SCENE.json [-o RESULT.json] [--dt S] [--html FILE]`` plans a scene file and
-writes the result file (``scene-format.md``); exit codes: 0 a collision-free plan was
+writes the result file (``docs/scene-format.md``); exit codes: 0 a collision-free plan was
 written, 3 none was found (the best attempt is still written), 2 invalid input (one line on
 stderr names the field and the value), 1 an internal error.
 

@@ -234,7 +234,7 @@ _KEYS = {
 
 
 def obstacle_from_data(data: Any, field: str = "obstacle") -> Obstacle:
-    """An obstacle from its scene-file form (see ``scene-format.md``).
+    """An obstacle from its scene-file form (see ``docs/scene-format.md``).
 
     Raises:
         InvalidInputError: Unknown type or key, missing key, or a bad value; ``field``

@@ -17,7 +17,7 @@ from .trajectory import KinematicPeaks, Trajectory
 __all__ = ["Plan", "PlanMetrics", "RESULT_FORMAT"]
 
 RESULT_FORMAT = 1
-"""Version of the result file format (``scene-format.md``)."""
+"""Version of the result file format (``docs/scene-format.md``)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -101,7 +101,7 @@ class Plan:
         return self.metrics.min_clearance
 
     def to_result(self, dt: float = 0.01) -> dict[str, Any]:
-        """The result file (``scene-format.md``), with the motion sampled every ``dt`` [s]."""
+        """The result file (``docs/scene-format.md``), with the motion sampled every ``dt`` [s]."""
         t, q = self.trajectory.sample(dt)
         m = self.metrics
 

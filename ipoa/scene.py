@@ -1,6 +1,6 @@
 """Scene files (format 1): reading, checking, planning, and writing results.
 
-The format is the public contract in ``scene-format.md``. Reading is strict: an unknown
+The format is the public contract in ``docs/scene-format.md``. Reading is strict: an unknown
 key, a wrong type, a value out of range or malformed JSON raises a
 :class:`~ipoa.errors.SceneFormatError` (or another :class:`~ipoa.errors.InvalidInputError`)
 naming the field and the value.
@@ -228,7 +228,7 @@ def _floor(value: Any) -> Floor | None:
 
 
 def write_result(plan: Plan, path: str | Path | None, dt: float = 0.01) -> str:
-    """Serialise ``plan`` as a result file (``scene-format.md``); returns the JSON text and
+    """Serialise ``plan`` as a result file (``docs/scene-format.md``); returns the JSON text and
     writes it to ``path`` unless that is None."""
     text = json.dumps(plan.to_result(dt), allow_nan=False)
     if path is not None:

@@ -43,3 +43,15 @@ def test_installed_wheel_loads_ipoa6_outside_the_checkout(wheel, tmp_path):
     folder, dof = result.stdout.split()
     assert folder.startswith(str(target)) and folder.endswith("robot_data")
     assert dof == "6"
+
+
+def test_the_scene_format_copy_is_the_shared_contract():
+    """docs/scene-format.md is the copy a reader of this repository finds; where the shared
+    original is present (the project's machines), the two must not drift apart."""
+    from pathlib import Path
+
+    copy = Path(__file__).resolve().parents[1] / "docs" / "scene-format.md"
+    shared = Path(__file__).resolve().parents[2] / "shared" / "scene-format.md"
+    assert copy.is_file() and "# Scene and result files (format 1)" in copy.read_text()
+    if shared.is_file():
+        assert copy.read_text() == shared.read_text()
