@@ -87,7 +87,6 @@ def _parser() -> argparse.ArgumentParser:
 
 def _plan(args: argparse.Namespace) -> int:
     from .scene import load_scene, write_result
-
     from .validation import check_output_path
 
     for path, option in ((args.output, "--output"), (args.html, "--html")):
