@@ -57,7 +57,7 @@ _LEGEND = (
     + _swatch(_IP_COLOUR, "intermediate points")
     + _swatch(_OBSTACLE_COLOUR, "obstacle")
     + _swatch(_EXPANDED_COLOUR, "expanded radius")
-    + _swatch(_CAPSULE_COLOUR, "capsules (Open Controls: capsules)")
+    + _swatch(_CAPSULE_COLOUR, "capsules (toggle: Open Controls &rsaquo; Scene &rsaquo; meshcat &rsaquo; capsules)")
     + "</div>\n"
 )
 """A legend for the static page (meshcat itself has none)."""
