@@ -120,10 +120,9 @@ class Arm:
         frames = {f.name for f in self.model.frames}
         if self.tip not in frames:
             raise UnknownNameError("tip", self.tip, sorted(frames), "frame")
+        object.__setattr__(self, "capsules", _capsule_tuple(self.capsules))
         if not self.capsules:
             raise InvalidInputError("capsules", (), "an arm needs at least one collision capsule (none would make every motion look collision-free)")
-        if isinstance(self.capsules, (str, bytes)) or not all(isinstance(c, Capsule) for c in self.capsules):
-            raise InvalidInputError("capsules", self.capsules, "must be a list of ipoa.Capsule")
         names = [c.name for c in self.capsules]
         for k, name in enumerate(names):
             if name in names[:k]:
@@ -224,11 +223,10 @@ class Arm:
             if j in chain and joint_name not in fixed:
                 continue
             joint = full_model.joints[j]
-            if joint_name in fixed:
-                value = check_number(fixed[joint_name], f"fixed.{joint_name}", unit="rad or m")
-            else:
+            if joint_name not in fixed:
                 value = float(q_ref[joint.idx_q] if joint.nq == 1 else 0.0)
-            if joint_name in fixed:
+            else:
+                value = check_number(fixed[joint_name], f"fixed.{joint_name}", unit="rad or m")
                 if joint.nq == 1:
                     lo, hi = full_model.lowerPositionLimit[joint.idx_q], full_model.upperPositionLimit[joint.idx_q]
                     if not lo <= value <= hi:
@@ -406,7 +404,7 @@ class Arm:
         """A copy of this arm with other capsules (and self-collision pairs among them)."""
         import dataclasses
 
-        return dataclasses.replace(self, capsules=_capsule_tuple(capsules), self_collision_pairs=tuple(self_collision_pairs))
+        return dataclasses.replace(self, capsules=capsules, self_collision_pairs=tuple(self_collision_pairs))
 
     def add_capsules(self, capsules: Sequence[Capsule]) -> "Arm":
         """A copy of this arm with more capsules (a tool, a gripper, a payload), checked for
@@ -497,18 +495,7 @@ def _robot_field(err: InvalidInputError) -> InvalidInputError:
     already or names a place in another file (``tool.json:capsules[0].radius``)."""
     if err.field == "robot" or err.field.startswith("robot.") or ":" in err.field:
         return err
-    return _renamed(err, f"robot.{err.field}")
-
-
-def _renamed(err: InvalidInputError, field: str) -> InvalidInputError:
-    """A copy of ``err`` (same type, value and reason) for the input ``field``."""
-    from .errors import format_value
-
-    renamed = type(err).__new__(type(err))
-    renamed.__dict__.update(err.__dict__)
-    renamed.field = field
-    renamed.args = (f"{field}: {err.reason} (got {format_value(err.value)})",)
-    return renamed
+    return err.renamed(f"robot.{err.field}")
 
 
 def _load_robot_object(robot: Mapping[str, Any], base_dir: str | Path | None) -> Arm:
@@ -538,7 +525,7 @@ def _load_robot_object(robot: Mapping[str, Any], base_dir: str | Path | None) ->
         try:
             arm = _load_builtin(robot["name"], robot)
         except UnknownNameError as err:
-            raise (_renamed(err, "robot.name") if err.field == "robot" else err) from None
+            raise (err.renamed("robot.name") if err.field == "robot" else err) from None
         added = extra()
         return arm.add_capsules(added) if added else arm
     if "urdf" in robot:

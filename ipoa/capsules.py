@@ -76,7 +76,7 @@ def capsules_from_data(data: Any, source: str = "capsules") -> tuple[Capsule, ..
         try:
             capsule = Capsule(entry["name"], entry["frame"], entry["a"], entry["b"], entry.get("radius", 0.0))
         except InvalidInputError as err:  # name the entry as the file does: source[i].key
-            raise InvalidInputError(f"{field}.{err.field.rsplit('.', 1)[-1]}", err.value, err.reason) from None
+            raise err.renamed(f"{field}.{err.field.rsplit('.', 1)[-1]}") from None
         if any(c.name == capsule.name for c in capsules):
             raise InvalidInputError(f"{field}.name", capsule.name, "another capsule has this name already; names must be unique")
         capsules.append(capsule)

@@ -46,7 +46,7 @@ def _as_option(err: IpoaError, option: str) -> IpoaError:
     from .errors import InvalidInputError
 
     if isinstance(err, InvalidInputError) and err.field in ("path", "dt"):
-        return InvalidInputError(option, err.value, err.reason)
+        return err.renamed(option)
     return err
 
 

@@ -58,6 +58,16 @@ class InvalidInputError(IpoaError, ValueError):
         self.reason = reason
         super().__init__(f"{field}: {reason} (got {format_value(value)})")
 
+    def renamed(self, field: str) -> "InvalidInputError":
+        """The same error (type, value and reason) about the input ``field``: for a check
+        made by a component that does not know how its caller names the value, such as
+        ``radius`` inside a scene's ``obstacles[2]``."""
+        renamed = type(self).__new__(type(self))
+        renamed.__dict__.update(self.__dict__)
+        renamed.field = field
+        renamed.args = (f"{field}: {self.reason} (got {format_value(self.value)})",)
+        return renamed
+
 
 class UnknownNameError(InvalidInputError):
     """A name (robot, optimiser, frame, option, key) is not one ipoa knows.

@@ -109,7 +109,7 @@ class PoseGoal:
         try:
             return cls(data["position"], data.get("orientation"))
         except InvalidInputError as err:
-            raise InvalidInputError(f"{field}.{err.field}", err.value, err.reason) from None
+            raise err.renamed(f"{field}.{err.field}") from None
 
     @property
     def rotation(self) -> np.ndarray | None:

@@ -259,4 +259,4 @@ def obstacle_from_data(data: Any, field: str = "obstacle") -> Obstacle:
     try:
         return OBSTACLE_TYPES[kind](**kwargs)
     except InvalidInputError as err:
-        raise InvalidInputError(f"{field}.{err.field}", err.value, err.reason) from None
+        raise err.renamed(f"{field}.{err.field}") from None

@@ -31,7 +31,7 @@ from .optimizers.ga import GAOptions
 from .plan import Plan, PlanMetrics
 from .problem import Problem
 from .trajectory import Trajectory
-from .validation import check_positive, is_number
+from .validation import check_integer, check_positive, is_number
 
 __all__ = [
     "plan", "search_box", "check_intermediate_points", "check_search_widening",
@@ -267,8 +267,7 @@ def plan(
     if time_limit is not None:
         time_limit = check_positive(time_limit, "time_limit", unit="s")
     max_intermediate_points = check_intermediate_points(max_intermediate_points, "max_intermediate_points", 1)
-    if isinstance(max_refinements, (bool, np.bool_)) or not isinstance(max_refinements, (int, np.integer)) or max_refinements < 0:
-        raise InvalidInputError("max_refinements", max_refinements, "must be an integer >= 0")
+    max_refinements = check_integer(max_refinements, "max_refinements", 0)
     search_widening = check_search_widening(search_widening)
     if evaluation not in ("batched", "reference"):
         from .errors import UnknownNameError

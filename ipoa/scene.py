@@ -223,7 +223,7 @@ def _floor(value: Any) -> Floor | None:
         try:
             return Floor(value.get("z", 0.0))
         except InvalidInputError as err:
-            raise InvalidInputError("floor.z", err.value, err.reason) from None
+            raise err.renamed("floor.z") from None
     raise InvalidInputError("floor", value, 'must be true, false or {"z": height}')
 
 
