@@ -15,9 +15,6 @@ Example::
     print(plan.success, plan.message, plan.metrics.ee_path_length)
 """
 
-from .arm import Arm, KinematicLimits, load_arm
-from .capsules import Capsule, load_capsules
-from .certificate import Certificate, certify
 from .errors import (
     CollisionError,
     InvalidInputError,
@@ -28,21 +25,27 @@ from .errors import (
     UnknownNameError,
     UnreachablePoseError,
 )
-from .fitness import Fitness, FitnessTerms
-from .ik import PoseGoal, solve_pose
-from .metrics import MotionMetrics, measure_motion
-from .obstacles import Box, Cylinder, Floor, Sphere
+from .io.scene import Scene, load_scene, scene_from_data
+from .model.arm import Arm
+from .model.capsules import Capsule, load_capsules
+from .model.limits import KinematicLimits
+from .model.obstacles import Box, Cylinder, Floor, Sphere
 from .optimizers import CMAESOptions, GAOptions, History, optimizer_names
-from .plan import Plan, PlanMetrics
-from .planner import plan
-from .problem import Problem
-from .robots import builtin_robot_names
-from .scene import Scene, load_scene, scene_from_data
-from .trajectory import Trajectory
+from .planning.certificate import Certificate, certify
+from .planning.fitness import Fitness, FitnessTerms
+from .planning.ik import PoseGoal, solve_pose
+from .planning.metrics import MotionMetrics, measure_motion
+from .planning.planner import plan, plan_with
+from .planning.problem import Problem
+from .planning.result import Plan, PlanMetrics
+from .planning.settings import PlanSettings
+from .planning.trajectory import Trajectory
+from .robots.builtin import builtin_robot_names
+from .robots.loading import load_arm
 
 __version__ = "0.1.0"
 
-_SUBMODULES = ("viewer", "verify", "experiments", "bench", "peers", "ik", "dh", "robots", "kinematics", "clearance", "capsule_fit")
+_SUBMODULES = ("viewer", "verify", "experiments", "bench", "peers", "demo", "cli")
 
 
 def __getattr__(name: str):  # PEP 562: ``ipoa.viewer`` etc. without importing meshcat up front
@@ -85,6 +88,8 @@ __all__ = [
     "Plan",
     "PlanMetrics",
     "plan",
+    "plan_with",
+    "PlanSettings",
     "Problem",
     "builtin_robot_names",
     "Scene",

@@ -35,12 +35,13 @@ from typing import Any
 
 import numpy as np
 
-from .arm import load_arm
 from .errors import IpoaError
-from .fitness import Fitness
-from .obstacles import Floor, Sphere
-from .planner import plan
-from .problem import Problem
+from .model.obstacles import Floor, Sphere
+from .planning.fitness import Fitness
+from .planning.planner import plan
+from .planning.problem import Problem
+from .robots.loading import load_arm
+from .validation import check_integer
 
 __all__ = ["SETTINGS", "Case", "benchmark_cases", "run_benchmark", "run_settings_benchmark", "time_budget"]
 
@@ -100,7 +101,7 @@ def _shelf_problem(seed: int, n_boxes: int = 12) -> Problem:
     """The UR5 on a floor beside a shelf (three boards, two side walls), with scattered
     blocks and one box across the direct move: ``n_boxes`` boxes in all (1: only the one
     across the move). The same start and goal for every ``n_boxes``."""
-    from .obstacles import Box
+    from .model.obstacles import Box
 
     arm = load_arm("ur5")
     rng = np.random.default_rng([seed, 12])
@@ -268,19 +269,17 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
         ``{"plan_s", "sum_s", "generations", "parts": [{"name", "call_s", "calls"}, ...]}``
         (times in seconds).
     """
-    from .certificate import certify
-    from .errors import InvalidInputError
-    from .metrics import measure_motion
-    from .optimizers.cmaes import _evaluated_options, make_strategy
-    from .planner import _MEASURE_DT, _free_starts, search_box
+    from .optimizers.cmaes import evaluated_options, make_strategy
+    from .planning.certificate import certify
+    from .planning.metrics import PLAN_MEASURE_DT, measure_motion
+    from .planning.planner import free_starts, search_box
 
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise InvalidInputError("n", n, "must be an integer >= 1 (intermediate points to optimise)")
+    check_integer(n, "n (intermediate points to optimise)", minimum=1)
     result = plan(problem, intermediate_points=n, optimizer="cmaes", seed=0)
     runs = 1 + result.refinements  # every run's history starts with its start points
     generations = result.metrics.generations - runs
     dimension = n * int(problem.arm.active_joints.sum())
-    population = int(_evaluated_options(dimension, None)["popsize"])
+    population = int(evaluated_options(dimension, None)["popsize"])
     starts = int(result.history.evaluations[0])  # the first run's start batch
     fitness = Fitness(problem, n)
     rng = np.random.default_rng(0)
@@ -303,9 +302,9 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
         (f"fitness, one generation ({population} candidates)", _time(lambda: fitness.evaluate(population_batch), repeat), generations),
         ("cma ask + tell, one generation", _time(generation, repeat), generations),
         ("cma optimiser created", _time(make_es, repeat), runs),
-        ("collision-free start points", _time(lambda: _free_starts(problem, n, active, rng, box), repeat), 1),
+        ("collision-free start points", _time(lambda: free_starts(problem, n, active, rng, box), repeat), 1),
         ("certificate", _time(lambda: certify(problem, result.trajectory), repeat), runs),
-        ("metrics of the motion", _time(lambda: measure_motion(problem, result.trajectory, dt=_MEASURE_DT), repeat), 1),
+        ("metrics of the motion", _time(lambda: measure_motion(problem, result.trajectory, dt=PLAN_MEASURE_DT), repeat), 1),
     ]
     # The plan measured whole (its first run above warmed the caches).
     plan_s = _time(lambda: plan(problem, intermediate_points=n, optimizer="cmaes", seed=0), min(repeat, 5))

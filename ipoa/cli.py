@@ -86,7 +86,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _plan(args: argparse.Namespace) -> int:
-    from .scene import load_scene, write_result
+    from .io.scene import load_scene, write_result
     from .validation import check_output_path
 
     for path, option in ((args.output, "--output"), (args.html, "--html")):
@@ -126,7 +126,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _robots(args: argparse.Namespace) -> int:
-    from .robots import generate_builtin_robots
+    from .robots.builtin import generate_builtin_robots
 
     for path in generate_builtin_robots(args.out):
         print(f"wrote {path}")

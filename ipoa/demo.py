@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .metrics import measure_motion
-from .plan import Plan
-from .planner import plan
-from .scene import load_scene, write_result
-from .trajectory import Trajectory
+from .io.scene import load_scene, write_result
+from .planning.metrics import measure_motion
+from .planning.planner import plan
+from .planning.result import Plan
+from .planning.trajectory import Trajectory
 
 __all__ = ["run_demo", "demo_scene_path"]
 

@@ -3,7 +3,7 @@
 Every error ipoa raises on purpose is an :class:`IpoaError`. Errors about what the caller
 passed in are :class:`InvalidInputError` and name the offending field and value, so the
 CLI can print them as one line and exit with code 2. An unsolvable planning problem is
-*not* an error: it is a :class:`~ipoa.plan.Plan` with ``success=False``.
+*not* an error: it is a :class:`~ipoa.planning.result.Plan` with ``success=False``.
 """
 
 from __future__ import annotations
@@ -25,7 +25,11 @@ __all__ = [
 
 
 def format_value(value: Any, max_chars: int = 80) -> str:
-    """Render ``value`` for an error message, shortened to ``max_chars`` characters."""
+    """Render ``value`` for an error message, shortened to ``max_chars`` characters.
+
+    Strings (file paths among them) may take four times as many: a path cut short names no
+    file.
+    """
     try:
         import numpy as np
 
@@ -34,8 +38,9 @@ def format_value(value: Any, max_chars: int = 80) -> str:
     except ImportError:  # pragma: no cover - numpy is a hard dependency
         pass
     text = repr(value)
-    if len(text) > max_chars:
-        text = text[: max_chars - 3] + "..."
+    limit = 4 * max_chars if isinstance(value, str) else max_chars
+    if len(text) > limit:
+        text = text[: limit - 3] + "..."
     return text
 
 

@@ -68,12 +68,14 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .arm import Arm, load_arm
-from .clearance import ClearanceModel
+from .collision.clearance import ClearanceModel
 from .errors import IpoaError
-from .kinematics import find_frame_id
-from .obstacles import Floor, Obstacle, Sphere
-from .problem import Problem
+from .model.arm import Arm
+from .model.kinematics import find_frame_id
+from .model.obstacles import Floor, Obstacle, Sphere
+from .planning.problem import Problem
+from .robots.loading import load_arm
+from .validation import check_integer
 
 __all__ = [
     "PEER_ROBOTS",
@@ -288,8 +290,7 @@ def peer_scenes(robot: str, n_scenes: int, seed: int = 0) -> list[Problem]:
     """
     if robot not in _ROBOT_KEYS:
         raise ValueError(f"peer scenes exist for {', '.join(PEER_ROBOTS)}, not {robot!r}")
-    if isinstance(n_scenes, bool) or not isinstance(n_scenes, (int, np.integer)) or n_scenes < 0:
-        raise ValueError(f"n_scenes must be an integer >= 0, not {n_scenes!r}")
+    check_integer(n_scenes, "n_scenes", minimum=0)
     arm = load_arm(robot)
     return [_scene(arm, np.random.default_rng([seed, _ROBOT_KEYS[robot], i]), i % MAX_SPHERES + 1) for i in range(n_scenes)]
 
@@ -520,7 +521,7 @@ def plan_rrt_connect(
 
 
 def _ipoa_run(problem: Problem, optimizer: str, dense_step: float, time_limit: float | None = None) -> dict[str, Any]:
-    from .planner import plan
+    from .planning.planner import plan
 
     started = time.perf_counter()
     result = plan(problem, intermediate_points="auto", optimizer=optimizer, seed=0, time_limit=time_limit)
@@ -629,7 +630,7 @@ def run_peer_benchmark(
         if scenes:
             # untimed warm-up: imports, cached kinematics, first allocations
             plan_rrt_connect(scenes[0], time_limit=min(time_limit, 1.0), seed=0, check_resolution=check_resolution, dense_step=None)
-            from .planner import plan
+            from .planning.planner import plan
 
             for optimizer in optimizers:
                 plan(scenes[0], intermediate_points="auto", optimizer=optimizer, seed=0)

@@ -6,6 +6,7 @@ value; booleans and strings are never taken for numbers.
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from collections.abc import Sequence
@@ -14,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import InvalidInputError
+from .errors import InvalidInputError, SceneFormatError
 
 __all__ = ["is_number", "check_number", "check_positive", "check_integer", "check_vector", "frozen_array", "check_output_path", "write_text"]
 
@@ -107,3 +108,50 @@ def write_text(path: str | os.PathLike[str], text: str, field: str) -> Path:
     except OSError as err:
         raise InvalidInputError(field, str(path), f"cannot write the file: {err.strerror or err}") from None
     return path
+
+
+def read_json(path: str | Path, what: str = "scene") -> Any:
+    """Parse a JSON file, turning every failure into a one-line :class:`SceneFormatError`."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise SceneFormatError(what, str(path), "file not found") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise SceneFormatError(what, str(path), f"cannot read the file: {err}") from None
+    try:
+        return json.loads(text, object_pairs_hook=_unique_keys)
+    except _RepeatedKey as err:
+        raise SceneFormatError(what, str(path), f"the key {err.key!r} is given twice in one object (which one is meant?)") from None
+    except json.JSONDecodeError as err:
+        raise SceneFormatError(what, str(path), f"malformed JSON at line {err.lineno}, column {err.colno}: {err.msg}") from None
+
+
+class _RepeatedKey(Exception):
+    def __init__(self, key: str) -> None:
+        self.key = key
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    """A JSON object, refusing a key given twice (``json`` would keep the last silently)."""
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _RepeatedKey(key)
+        out[key] = value
+    return out
+
+
+def make_rng(seed: int | np.random.Generator) -> np.random.Generator:
+    """A generator from a seed, any 64-bit integer (or the generator itself); never the
+    global state."""
+    if isinstance(seed, np.random.Generator):
+        return seed
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
+        raise InvalidInputError("seed", seed, "must be an integer")
+    seed = int(seed)
+    if not -(2**63) <= seed < 2**63:
+        raise InvalidInputError("seed", seed, "must be a 64-bit integer (from -2**63 to 2**63 - 1)")
+    # numpy takes non-negative seeds: a negative one is read as its unsigned 64-bit twin,
+    # which no non-negative 64-bit seed shares, so every seed has a stream of its own.
+    return np.random.default_rng(seed if seed >= 0 else seed + 2**64)

@@ -28,17 +28,18 @@ import coal
 import numpy as np
 import pinocchio as pin
 
-from .certificate import certify
-from .clearance import ClearanceModel
+from .collision.clearance import ClearanceModel
 from .errors import SceneFormatError
-from .problem import Problem
-from .scene import load_scene, read_json
-from .trajectory import Trajectory
+from .io.scene import load_scene
+from .planning.certificate import certify
+from .planning.metrics import DEFAULT_MEASURE_DT
+from .planning.problem import Problem
+from .planning.trajectory import Trajectory
+from .validation import read_json
 
 __all__ = ["Verdict", "verify_result", "verify_files", "compute_mesh_clearance"]
 
 _SAMPLE_TOLERANCE = 1e-6  # [rad] samples must match the rebuilt motion this closely
-_DENSE_DT = 1e-3  # [s]
 
 
 @dataclass(frozen=True)
@@ -172,7 +173,7 @@ def verify_result(problem: Problem, result: Any, style: str | None = None) -> Ve
     if isinstance(claimed, (int, float)) and claimed > certificate.min_clearance_lower_bound + 1e-6:
         failures.append(f"the file claims a clearance bound of {claimed * 1000:.2f} mm; only {certificate.min_clearance_lower_bound * 1000:.2f} mm can be proven")
     # 6. Dense check with Pinocchio + Coal: the file's samples and the rebuilt motion at 1 ms.
-    _, dense_q = motion.sample(_DENSE_DT)
+    _, dense_q = motion.sample(DEFAULT_MEASURE_DT)
     all_q = np.concatenate([q, dense_q])
     reference = _reference_model(problem)
     clearances = _reference_clearances(reference, all_q)
@@ -180,7 +181,7 @@ def verify_result(problem: Problem, result: Any, style: str | None = None) -> Ve
     if dense < 0:
         k = int(np.argmin(clearances.min(axis=1)))
         pair = reference.pairs[int(np.argmin(clearances[k]))]
-        where = f"sample {k} of the file" if k < len(q) else f"t = {(k - len(q)) * _DENSE_DT:.3f} s of the motion"
+        where = f"sample {k} of the file" if k < len(q) else f"t = {(k - len(q)) * DEFAULT_MEASURE_DT:.3f} s of the motion"
         failures.append(f"collision at {where}: {pair.body} and {pair.other} overlap by {-dense * 1000:.2f} mm")
     mesh = compute_mesh_clearance(problem, all_q)
     if not math.isnan(mesh) and mesh < 0:

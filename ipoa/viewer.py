@@ -31,9 +31,9 @@ from meshcat.animation import Animation
 from meshcat.servers.tree import SceneTree, find_node, walk
 from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
 
-from .plan import Plan
-from .problem import Problem
-from .trajectory import Trajectory
+from .planning.problem import Problem
+from .planning.result import Plan
+from .planning.trajectory import Trajectory
 
 __all__ = ["draw_plan", "preview_html", "write_html", "show", "notebook_preview", "RecordingWindow"]
 
@@ -178,9 +178,9 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
     from pinocchio.visualize import MeshcatVisualizer
     from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform, createCapsule
 
-    from .kinematics import find_frame_id, rotation_taking_z_to
-
     from .errors import InvalidInputError
+    from .kernels.rotations import rotation_taking_z_to
+    from .model.kinematics import find_frame_id
     from .validation import check_integer
 
     if not isinstance(plan, (Plan, Problem)):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ipoa
-from ipoa.robots import BUILTIN_ROBOTS, example_robot_data_file, example_robot_data_package_dir, robots_dir
+from ipoa.robots.builtin import BUILTIN_ROBOTS, example_robot_data_file, example_robot_data_package_dir, robots_dir
 
 
 @pytest.mark.parametrize("name", sorted(BUILTIN_ROBOTS))

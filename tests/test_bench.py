@@ -7,16 +7,16 @@ import math
 import pytest
 
 from ipoa import plan
-from ipoa.errors import InvalidInputError
 from ipoa.bench import time_budget
-from ipoa.optimizers.cmaes import _evaluated_options
+from ipoa.errors import InvalidInputError
+from ipoa.optimizers.cmaes import evaluated_options
 
 
 def test_time_budget_counts_the_plans_generations_and_times_every_part(one_obstacle) -> None:
     budget = time_budget(one_obstacle, 1, repeat=2)
     result = plan(one_obstacle, intermediate_points=1, optimizer="cmaes", seed=0)
     assert result.refinements == 0  # this scene: every evaluation is the start batch's or a generation's
-    population = int(_evaluated_options(int(one_obstacle.arm.active_joints.sum()), None)["popsize"])
+    population = int(evaluated_options(int(one_obstacle.arm.active_joints.sum()), None)["popsize"])
     parts = {part["name"].split(" (")[0]: part for part in budget["parts"]}
     assert set(parts) == {
         "fitness, start batch", "fitness, one generation", "cma ask + tell, one generation", "cma optimiser created",

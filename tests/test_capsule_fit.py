@@ -19,18 +19,13 @@ import pinocchio as pin
 import pytest
 
 import ipoa
-from ipoa.arm import Arm
-from ipoa.capsule_fit import (
-    RADIUS_MARGIN,
-    ROUND_SIDES,
-    fit_capsule,
-    fit_link_capsules,
-    read_disabled_collisions,
-    self_collision_pairs,
-)
-from ipoa.clearance import capsule_to_coal
+from ipoa.collision.clearance import capsule_to_coal
 from ipoa.errors import RobotLoadError
-from ipoa.robots import BUILTIN_ROBOTS, example_robot_data_file
+from ipoa.kernels.fitting import RADIUS_MARGIN, fit_capsule
+from ipoa.model.arm import Arm
+from ipoa.model.capsule_fit import ROUND_SIDES, fit_link_capsules
+from ipoa.model.self_collision import read_disabled_collisions, self_collision_pairs
+from ipoa.robots.builtin import BUILTIN_ROBOTS, example_robot_data_file
 
 URDF_ARMS = [name for name, entry in BUILTIN_ROBOTS.items() if entry.source == "example-robot-data"]
 # Containment is exact up to rounding; tightness is within the 64-gon used for round rims.

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import ipoa
-from ipoa.certificate import certify
-from ipoa.metrics import measure_motion
+from ipoa.planning.certificate import certify
+from ipoa.planning.metrics import measure_motion
 
 
 def random_problem(arm, rng, n_obstacles=2):

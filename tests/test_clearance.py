@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 import ipoa
-from ipoa.clearance import ClearanceModel, capsule_to_coal, compute_segment_point_distances, compute_segment_segment_distances
+from ipoa.collision.clearance import ClearanceModel, capsule_to_coal
+from ipoa.kernels.distances import compute_segment_point_distances, compute_segment_segment_distances
 
 
 def coal_distance(shape1, pose1, shape2, pose2) -> float:

@@ -16,16 +16,11 @@ import coal
 import numpy as np
 import pytest
 
-import ipoa.clearance as clearance_module
-from ipoa.arm import load_arm
-from ipoa.clearance import (
-    ClearanceModel,
-    capsule_to_coal,
-    compute_paired_segment_box_distances,
-    compute_segment_box_distances,
-    compute_segment_cylinder_distances,
-)
-from ipoa.obstacles import Box, Cylinder, Floor, Sphere
+import ipoa.kernels.distances as clearance_module
+from ipoa.collision.clearance import ClearanceModel, capsule_to_coal
+from ipoa.kernels.distances import compute_paired_segment_box_distances, compute_segment_box_distances, compute_segment_cylinder_distances
+from ipoa.model.obstacles import Box, Cylinder, Floor, Sphere
+from ipoa.robots.loading import load_arm
 
 TOL = 1e-9  # [m] agreement with Coal where apart
 EXACT = 1e-12  # [m] agreement with values known in closed form

@@ -66,8 +66,8 @@ def test_plan_writes_the_result_file(tmp_path):
 
 
 def test_search_widening_from_the_scene_bounds_the_intermediate_points(tmp_path, capsys):
-    from ipoa.planner import search_box
-    from ipoa.scene import load_scene
+    from ipoa.io.scene import load_scene
+    from ipoa.planning.planner import search_box
 
     path = write_scene(tmp_path, search_widening=0.3)
     scene = load_scene(path)

@@ -7,8 +7,8 @@ import pinocchio as pin
 import pytest
 
 import ipoa
-from ipoa.dh import compute_dh_frames, generate_urdf, load_dh_arm, rod_endpoints_in_link
-from ipoa.robots import generate_builtin_robots, robots_dir
+from ipoa.robots.builtin import generate_builtin_robots, robots_dir
+from ipoa.robots.dh import compute_dh_frames, generate_urdf, load_dh_arm, rod_endpoints_in_link
 
 
 @pytest.fixture(scope="module")

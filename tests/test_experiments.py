@@ -7,11 +7,11 @@ import re
 
 import numpy as np
 import pytest
-
 from independent import check_motion
+
 from ipoa.experiments import EXPERIMENTS
 from ipoa.experiments.report import write_report
-from ipoa.metrics import measure_motion
+from ipoa.planning.metrics import measure_motion
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ipoa
-from ipoa.fitness import Fitness
+from ipoa.planning.fitness import Fitness
 
 
 @pytest.mark.parametrize("n", [1, 2])
@@ -67,7 +67,7 @@ def test_culled_fitness_equals_the_exact_one(robot, settings, rng):
         except ipoa.CollisionError:
             continue
     assert len(p.obstacles) > 6  # obstacles are culled too
-    from ipoa.planner import search_box
+    from ipoa.planning.planner import search_box
 
     lower, upper = search_box(p)
     for n in (0, 1, 2):

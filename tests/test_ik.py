@@ -13,8 +13,8 @@ import pinocchio as pin
 import pytest
 
 import ipoa
-from ipoa.clearance import ClearanceModel
-from ipoa.ik import DEFAULT_ANGULAR_TOLERANCE, DEFAULT_TOLERANCE, PoseGoal, goal_from_pose, solve_pose
+from ipoa.collision.clearance import ClearanceModel
+from ipoa.planning.ik import DEFAULT_ANGULAR_TOLERANCE, DEFAULT_POSITION_TOLERANCE, PoseGoal, goal_from_pose, solve_pose
 
 START = np.array([-1.2, 0.5, -2.3, 0.3, 0.4, 0.0])  # ipoa6, as in the demo scenes
 ROBOTS = ("ipoa6", "ur5", "panda")
@@ -74,7 +74,7 @@ def assert_solves(arm: ipoa.Arm, q: np.ndarray, target: pin.SE3, orientation: bo
     assert q.shape == (arm.dof,)
     assert np.all(q >= arm.lower) and np.all(q <= arm.upper)
     reached = tip_pose(arm, q)
-    assert np.linalg.norm(reached.translation - target.translation) <= DEFAULT_TOLERANCE + SLACK
+    assert np.linalg.norm(reached.translation - target.translation) <= DEFAULT_POSITION_TOLERANCE + SLACK
     if orientation:
         angle = np.linalg.norm(pin.log3(target.rotation.T @ reached.rotation))
         assert angle <= DEFAULT_ANGULAR_TOLERANCE + SLACK

@@ -6,8 +6,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ipoa.kinematics import ChainKinematics, PointSpec, rotation_taking_z_to
-from ipoa.robots import BUILTIN_ROBOTS, example_robot_data_file, robots_dir
+from ipoa.kernels.rotations import rotation_taking_z_to
+from ipoa.model.kinematics import ChainKinematics, PointSpec
+from ipoa.robots.builtin import BUILTIN_ROBOTS, example_robot_data_file, robots_dir
 
 
 def chain_model(name: str) -> pin.Model:

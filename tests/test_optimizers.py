@@ -39,11 +39,11 @@ def test_cmaes_cached_options_give_the_bits_of_cmas_own_defaults():
 
     import cma
 
-    from ipoa.optimizers.cmaes import _QUIET, _evaluated_options
+    from ipoa.optimizers.cmaes import _QUIET, evaluated_options
 
-    cached = copy.deepcopy(_evaluated_options(4, None))
+    cached = copy.deepcopy(evaluated_options(4, None))
     get_optimizer("cmaes")(rastrigin, -np.ones(4) * 3, np.ones(4) * 3, np.full(4, 1.3), 7)
-    assert repr(_evaluated_options(4, None)) == repr(cached)
+    assert repr(evaluated_options(4, None)) == repr(cached)
 
     def run(options):
         rng = np.random.default_rng(1)
@@ -121,7 +121,7 @@ def test_stall_rule_leaves_a_feasibility_offset_out_of_its_tolerance():
 
 @pytest.mark.parametrize("name", sorted(OPTIMIZERS))
 def test_planner_hands_the_collision_offset_to_the_optimizer(name, one_obstacle, monkeypatch):
-    import ipoa.planner
+    import ipoa.planning.planner
 
     seen = []
     real = get_optimizer(name)
@@ -130,7 +130,7 @@ def test_planner_hands_the_collision_offset_to_the_optimizer(name, one_obstacle,
         seen.append(kwargs["offset"])
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(ipoa.planner, "get_optimizer", lambda _: spy)
+    monkeypatch.setattr(ipoa.planning.planner, "get_optimizer", lambda _: spy)
     ipoa.plan(one_obstacle, intermediate_points=1, optimizer=name, seed=0)
     assert seen and all(o == ipoa.Fitness(one_obstacle, 1).collision_offset for o in seen)
 
@@ -180,7 +180,7 @@ def test_a_negative_tolerance_is_refused_not_a_disabled_stall_rule(one_obstacle)
 
 
 def test_every_64_bit_seed_has_a_stream_of_its_own():
-    from ipoa.optimizers.base import make_rng
+    from ipoa.validation import make_rng
 
     draws = {seed: make_rng(seed).random(4).tolist() for seed in (-7, 7, 2**32 + 7, 2**64 - 7 - 2**63, -(2**63), 2**63 - 1)}
     assert len({tuple(d) for d in draws.values()}) == len(draws)

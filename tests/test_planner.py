@@ -8,9 +8,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from independent import check_motion
 
 import ipoa
-from independent import check_motion
 
 SCENES = Path(__file__).parent / "scenes"
 PAPER_SCENES = sorted(p.name for p in SCENES.glob("paper-arm-*.json"))
@@ -131,7 +131,8 @@ def test_min_clearance_counts_obstacles_out_of_reach(arm):
     """An obstacle beyond the arm's reach is left out of the search (its bound is proven
     without work), but the reported clearance is still the real distance to it: here the
     smallest one, checked against Coal on a fine grid."""
-    from ipoa.clearance import ClearanceModel, compute_reach
+    from ipoa.collision.clearance import ClearanceModel
+    from ipoa.collision.reach import compute_reach
 
     start, goal = np.array([0.0, 0.5, -1.0, 0.0, 0.0, 0.0]), np.array([1.5, 0.3, -0.8, 0.0, 0.0, 0.0])
     reach = compute_reach(arm)
@@ -191,7 +192,7 @@ def test_hundreds_of_distant_obstacles_are_culled(one_obstacle):
     assert len(model.obstacles) == 1 and len(model.unreachable) == 400
     assert all(bound > 0 for _, bound in model.unreachable)
     # The reach bound is sound: no capsule point ever gets that far.
-    from ipoa.clearance import compute_reach
+    from ipoa.collision.reach import compute_reach
 
     q = rng.uniform(problem.arm.lower, problem.arm.upper, (2000, problem.dof))
     segments, _ = problem.arm.compute_body_points(q)
@@ -207,7 +208,8 @@ def test_intermediate_points_stay_in_the_search_box():
     span of each joint's move (and within the limits), and the plan's intermediate points
     lie there."""
     from ipoa.peers import peer_scenes
-    from ipoa.planner import SEARCH_WIDENING, search_box
+    from ipoa.planning.planner import search_box
+    from ipoa.planning.settings import SEARCH_WIDENING
 
     problem = peer_scenes("ur5", 1)[0]
     arm, start, goal = problem.arm, problem.start, problem.goal

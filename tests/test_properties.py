@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from independent import check_motion
 
 import ipoa
-from independent import check_motion
 
 ARM = ipoa.load_arm("ipoa6")
 

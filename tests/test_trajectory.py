@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import ipoa
-from ipoa.trajectory import (
+from ipoa.planning.trajectory import (
     PEAK_ACCELERATION,
     PEAK_JERK,
     PEAK_VELOCITY,

@@ -99,7 +99,7 @@ def test_cli_exit_codes(solved, tmp_path, capsys):
 def test_the_dense_check_counts_obstacles_out_of_reach(arm):
     """The planner leaves obstacles beyond the arm's reach untracked; the verifier takes no
     such argument on trust and measures them with Coal like every other."""
-    from ipoa.clearance import compute_reach
+    from ipoa.collision.reach import compute_reach
 
     start, goal = np.array([0.0, 0.5, -1.0, 0.0, 0.0, 0.0]), np.array([1.5, 0.3, -0.8, 0.0, 0.0, 0.0])
     problem = ipoa.Problem(arm, start, goal, [ipoa.Sphere([compute_reach(arm) + 0.12, 0.0, 0.3], 0.05)], 0.02)

@@ -115,7 +115,7 @@ def test_a_scaled_mesh_is_drawn_at_its_scale(tmp_path):
     in the animation: the triangles are sent unscaled, so that they are scaled once."""
     import numpy as np
 
-    from ipoa.robots import example_robot_data_file, example_robot_data_package_dir
+    from ipoa.robots.builtin import example_robot_data_file, example_robot_data_package_dir
 
     text = example_robot_data_file("ur_description/urdf/ur5_robot.urdf").read_text()
     mesh = '<mesh filename="package://example-robot-data/robots/ur_description/meshes/ur5/visual/shoulder.dae"/>'

@@ -16,12 +16,15 @@ from typing import Any
 
 import numpy as np
 
-from ..clearance import compute_segment_point_distances
-from ..plan import Plan
-from ..planner import plan
-from ..problem import Problem
-from ..scene import Scene, load_scene
-from ..trajectory import Trajectory
+from ..io.scene import Scene, load_scene
+from ..kernels.distances import compute_segment_point_distances
+from ..planning.certificate import certify
+from ..planning.fitness import Fitness
+from ..planning.metrics import measure_motion
+from ..planning.planner import plan
+from ..planning.problem import Problem
+from ..planning.result import Plan
+from ..planning.trajectory import Trajectory
 
 __all__ = [
     "PAPER_RUNTIME_S",
@@ -126,10 +129,6 @@ def plan_record(p: Plan, **labels: Any) -> dict[str, Any]:
 
 def direct_record(problem: Problem, **labels: Any) -> dict[str, Any]:
     """The numbers of the direct quintic move (no intermediate point)."""
-    from ..certificate import certify
-    from ..fitness import Fitness
-    from ..metrics import measure_motion
-
     trajectory = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), problem.arm.limits, problem.style)
     m = measure_motion(problem, trajectory)
     c = certify(problem, trajectory)
@@ -152,8 +151,6 @@ def direct_record(problem: Problem, **labels: Any) -> dict[str, Any]:
 
 def dense_clearance(p: Plan, dt: float = 1e-4) -> float:
     """Smallest clearance of a plan's motion sampled every ``dt`` seconds [m]."""
-    from ..metrics import measure_motion
-
     return measure_motion(p.problem, p.trajectory, dt=dt).min_clearance
 
 
@@ -282,8 +279,6 @@ def ee_path_figure(problem: Problem, plans: dict[str, Plan], title: str) -> Any:
 
 
 def _collides(problem: Problem, trajectory: Trajectory) -> bool:
-    from ..metrics import measure_motion
-
     return measure_motion(problem, trajectory, dt=0.005).min_clearance < 0
 
 

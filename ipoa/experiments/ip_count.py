@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from ..arm import load_arm
-from ..obstacles import Sphere
-from ..planner import plan
-from ..problem import Problem
+from ..model.obstacles import Sphere
+from ..planning.planner import plan
+from ..planning.problem import Problem
+from ..robots.loading import load_arm
 from .common import CONVERGED, OPTIMIZER_LABELS, OPTIMIZERS, ExperimentResult, Table, experiment_scene, fmt, plan_both, plan_record, run_table
 
 __all__ = ["run", "random_on_path_problem", "RANDOM_SCENES", "QUICK_RANDOM_SCENES", "IP_COUNTS", "OBSTACLE_COUNTS"]

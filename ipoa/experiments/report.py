@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import IpoaError
 from . import EXPERIMENTS
 from .common import PAPER_RUNTIME_S, ExperimentResult, Table
 
@@ -21,8 +22,6 @@ def _require_matplotlib() -> None:
     try:
         import matplotlib  # noqa: F401
     except ImportError:
-        from ..errors import IpoaError
-
         raise IpoaError("ipoa paper draws its figures with matplotlib: pip install 'ipoa[paper]'") from None
 
 

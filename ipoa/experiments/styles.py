@@ -13,7 +13,7 @@ import dataclasses
 
 import numpy as np
 
-from ..planner import plan
+from ..planning.planner import plan
 from .common import CONVERGED, ExperimentResult, Table, experiment_scene, fmt
 
 __all__ = ["run"]

@@ -1,19 +1,28 @@
 """Optimiser back-ends behind one signature (see :class:`~ipoa.optimizers.base.Optimizer`).
 
-``get_optimizer(name)`` returns the function; an unknown name raises an error that lists
-the known ones.
+One registry, :data:`OPTIMIZERS`: each name maps to its :class:`Backend`, the function and
+its options class. ``get_optimizer(name)`` returns the function and
+``parse_optimizer_options(name, options)`` its checked options; an unknown name raises an
+error that lists the known ones.
 """
 
 from __future__ import annotations
 
-from .base import BatchObjective, Deadline, History, OptimizeResult, Optimizer
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from ..errors import UnknownNameError
+from .base import BatchObjective, Deadline, History, Optimizer, OptimizeResult, parse_options
 from .cmaes import CMAESOptions, minimize_cmaes
 from .ga import GAOptions, minimize_ga
-from ..errors import UnknownNameError
 
 __all__ = [
     "OPTIMIZERS",
+    "Backend",
+    "get_backend",
     "get_optimizer",
+    "parse_optimizer_options",
     "optimizer_names",
     "BatchObjective",
     "Deadline",
@@ -26,7 +35,24 @@ __all__ = [
     "minimize_cmaes",
 ]
 
-OPTIMIZERS: dict[str, Optimizer] = {"ga": minimize_ga, "cmaes": minimize_cmaes}
+
+@dataclass(frozen=True)
+class Backend:
+    """An optimiser back-end.
+
+    Attributes:
+        minimize: The optimiser function.
+        options: Its options class (a frozen dataclass with defaults).
+    """
+
+    minimize: Optimizer
+    options: type
+
+
+OPTIMIZERS: dict[str, Backend] = {
+    "ga": Backend(minimize_ga, GAOptions),
+    "cmaes": Backend(minimize_cmaes, CMAESOptions),
+}
 
 
 def optimizer_names() -> tuple[str, ...]:
@@ -34,9 +60,23 @@ def optimizer_names() -> tuple[str, ...]:
     return tuple(OPTIMIZERS)
 
 
-def get_optimizer(name: str) -> Optimizer:
-    """The optimiser called ``name`` (``"ga"`` or ``"cmaes"``)."""
+def get_backend(name: str) -> Backend:
+    """The back-end called ``name``.
+
+    Raises:
+        UnknownNameError: No back-end has that name (the message lists them).
+    """
     try:
         return OPTIMIZERS[name]
     except (KeyError, TypeError):
         raise UnknownNameError("optimizer", name, optimizer_names(), "optimizer") from None
+
+
+def get_optimizer(name: str) -> Optimizer:
+    """The optimiser function called ``name`` (see :func:`get_backend`)."""
+    return get_backend(name).minimize
+
+
+def parse_optimizer_options(name: str, options: Mapping[str, Any] | Any | None) -> Any:
+    """The options of optimiser ``name``, checked (see :func:`~ipoa.optimizers.base.parse_options`)."""
+    return parse_options(get_backend(name).options, options, name)

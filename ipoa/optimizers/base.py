@@ -200,16 +200,3 @@ def check_bounds(lower: np.ndarray, upper: np.ndarray, x0: np.ndarray) -> tuple[
     return lower, upper, np.clip(x0, lower, upper)
 
 
-def make_rng(seed: int | np.random.Generator) -> np.random.Generator:
-    """A generator from a seed, any 64-bit integer (or the generator itself); never the
-    global state."""
-    if isinstance(seed, np.random.Generator):
-        return seed
-    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):
-        raise InvalidInputError("seed", seed, "must be an integer")
-    seed = int(seed)
-    if not -(2**63) <= seed < 2**63:
-        raise InvalidInputError("seed", seed, "must be a 64-bit integer (from -2**63 to 2**63 - 1)")
-    # numpy takes non-negative seeds: a negative one is read as its unsigned 64-bit twin,
-    # which no non-negative 64-bit seed shares, so every seed has a stream of its own.
-    return np.random.default_rng(seed if seed >= 0 else seed + 2**64)

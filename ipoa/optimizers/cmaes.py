@@ -13,8 +13,8 @@ option, so the global numpy state is never touched and a seed reproduces a run b
 from __future__ import annotations
 
 import copy
-import math
 import functools
+import math
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -27,7 +27,9 @@ with warnings.catch_warnings():
     warnings.simplefilter("ignore")
     import cma
 
-from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, make_rng, parse_options
+from ..errors import InvalidInputError
+from ..validation import check_integer, check_number, make_rng
+from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, parse_options
 
 __all__ = ["CMAESOptions", "make_strategy", "minimize_cmaes"]
 
@@ -78,9 +80,6 @@ class CMAESOptions:
     restarts: int = 0
 
     def __post_init__(self) -> None:
-        from ..errors import InvalidInputError
-        from ..validation import check_integer, check_number
-
         for name, minimum in (("max_generations", 1), ("stall_generations", 1), ("initial_samples", 0), ("restarts", 0)):
             check_integer(getattr(self, name), f"options.{name}", minimum)
         if self.population_size is not None:
@@ -97,7 +96,7 @@ _QUIET = {"seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0, "verb_ti
 
 
 @functools.lru_cache(maxsize=64)
-def _evaluated_options(dimension: int, population_size: int | None) -> dict[str, Any]:
+def evaluated_options(dimension: int, population_size: int | None) -> dict[str, Any]:
     """``cma``'s options for a dimension and population size, every default evaluated.
 
     ``cma`` keeps its defaults as expressions (``"4 + 3 * log(N)"``) and evaluates them all
@@ -118,7 +117,7 @@ def _evaluated_options(dimension: int, population_size: int | None) -> dict[str,
 def make_strategy(y0: np.ndarray, sigma0: float, population_size: int | None, rng: np.random.Generator) -> Any:
     """A quiet ``cma.CMAEvolutionStrategy`` at ``y0`` (normalised coordinates) with step
     ``sigma0``, drawing its normal samples from ``rng``."""
-    options = copy.deepcopy(_evaluated_options(len(y0), population_size))  # cma may edit its lists
+    options = copy.deepcopy(evaluated_options(len(y0), population_size))  # cma may edit its lists
     options["randn"] = lambda *shape: rng.standard_normal(shape)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")

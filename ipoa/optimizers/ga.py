@@ -37,7 +37,9 @@ from typing import Any
 
 import numpy as np
 
-from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, make_rng, parse_options
+from ..errors import InvalidInputError
+from ..validation import check_integer, check_number, make_rng
+from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, parse_options
 
 __all__ = ["GAOptions", "minimize_ga"]
 
@@ -56,9 +58,6 @@ class GAOptions:
     function_tolerance: float = 3e-4
 
     def __post_init__(self) -> None:
-        from ..errors import InvalidInputError
-        from ..validation import check_integer, check_number
-
         for name, minimum in (("population_size", 4), ("max_generations", 1), ("stall_generations", 1)):
             check_integer(getattr(self, name), f"options.{name}", minimum)
         if self.elite_count is not None:

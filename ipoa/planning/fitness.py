@@ -60,11 +60,11 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .errors import InvalidInputError
-from .kinematics import find_frame_id
+from ..errors import InvalidInputError
+from ..model.kinematics import find_frame_id
+from ..validation import check_integer, check_number
 from .problem import Problem, check_samples_per_leg
 from .trajectory import compute_leg_samples
-from .validation import check_number
 
 __all__ = ["Fitness", "FitnessTerms"]
 
@@ -106,7 +106,7 @@ class Fitness:
         reference: Evaluate with :meth:`evaluate_reference` (one sample at a time with
             Pinocchio and Coal) instead of the batched path: the same numbers, slowly, for
             benchmarks and checks (except where a capsule overlaps a box or cylinder:
-            there the two measure penetration differently, see :mod:`ipoa.clearance`).
+            there the two measure penetration differently, see :mod:`ipoa.collision.clearance`).
 
     Call it on an array of intermediate points, ``(n, dof)`` for one candidate (returns a
     float) or ``(B, n, dof)`` for a batch (returns ``(B,)``).
@@ -118,12 +118,10 @@ class Fitness:
     ) -> None:
         if not isinstance(problem, Problem):
             raise InvalidInputError("problem", problem, "must be an ipoa.Problem")
-        if isinstance(n_intermediate, bool) or not isinstance(n_intermediate, (int, np.integer)) or n_intermediate < 0:
-            raise InvalidInputError("intermediate_points", n_intermediate, "must be an integer >= 0")
+        n_intermediate = check_integer(n_intermediate, "intermediate_points", minimum=0)
         if collision_density is None:
             collision_density = problem.collision_density
-        if isinstance(collision_density, bool) or not isinstance(collision_density, (int, np.integer)) or collision_density < 1:
-            raise InvalidInputError("collision_density", collision_density, "must be an integer >= 1")
+        collision_density = check_integer(collision_density, "collision_density", minimum=1)
         self.problem = problem
         self.n_intermediate = int(n_intermediate)
         self.samples_per_leg = problem.samples_per_leg if samples_per_leg is None else check_samples_per_leg(samples_per_leg)

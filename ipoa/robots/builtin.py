@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-from .errors import RobotLoadError, UnknownNameError
+from ..errors import RobotLoadError, UnknownNameError
+from .dh import generate_urdf, load_dh_arm
 
 __all__ = [
     "BuiltinRobot",
@@ -75,7 +76,7 @@ def robots_dir() -> Path:
     In a source checkout (or an editable install) that is the top-level ``robots/``; an
     installed wheel carries the same files as ``ipoa/robot_data``.
     """
-    package = Path(__file__).resolve().parent
+    package = Path(__file__).resolve().parents[1]  # the ipoa package folder
     for candidate in (package / "robot_data", package.parent / "robots"):
         if (candidate / "ipoa6.json").is_file():
             return candidate
@@ -133,8 +134,6 @@ def generate_builtin_robots(out_dir: str | Path | None = None) -> list[Path]:
     Returns:
         The files written.
     """
-    from .dh import generate_urdf, load_dh_arm
-
     source = robots_dir()
     if out_dir is not None:
         target = Path(out_dir)

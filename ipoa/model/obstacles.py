@@ -15,8 +15,8 @@ from typing import Any, Union
 import coal
 import numpy as np
 
-from .errors import InvalidInputError, UnknownNameError
-from .validation import check_number, check_positive, check_vector
+from ..errors import InvalidInputError, UnknownNameError
+from ..validation import check_number, check_positive, check_vector
 
 __all__ = [
     "Sphere",

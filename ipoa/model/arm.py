@@ -15,6 +15,7 @@ unbounded revolute joints (which Pinocchio stores as cos/sin pairs).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -26,49 +27,17 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .capsules import Capsule
-from .errors import InvalidInputError, JointLimitError, RobotLoadError, UnknownNameError
+from ..errors import InvalidInputError, JointLimitError, RobotLoadError, UnknownNameError
+from ..validation import check_number, frozen_array
+from .capsule_fit import fit_link_capsules, link_frame_id
+from .capsules import Capsule, check_unique_names
 from .kinematics import ChainKinematics, PointSpec, find_frame_id
-from .validation import check_number, frozen_array
+from .limits import DEFAULT_ACCELERATION_RATIO, DEFAULT_JERK_RATIO, KinematicLimits
+from .self_collision import self_collision_pairs
 
-__all__ = ["Arm", "KinematicLimits", "load_arm", "DEFAULT_ACCELERATION_RATIO", "DEFAULT_JERK_RATIO"]
+__all__ = ["Arm"]
 
-DEFAULT_ACCELERATION_RATIO = 2.0
-"""Default acceleration limit per unit of velocity limit [1/s] when the robot gives none."""
-DEFAULT_JERK_RATIO = 10.0
-"""Default jerk limit per unit of acceleration limit [1/s] when the robot gives none."""
 _UNBOUNDED_LIMIT = 2 * math.pi  # [rad] range used for continuous joints
-
-
-@dataclass(frozen=True, eq=False)
-class KinematicLimits:
-    """Per-joint limits on the magnitude of velocity, acceleration and jerk.
-
-    Attributes:
-        velocity: [rad/s] (or [m/s] for prismatic joints).
-        acceleration: [rad/s^2].
-        jerk: [rad/s^3].
-    """
-
-    velocity: np.ndarray
-    acceleration: np.ndarray
-    jerk: np.ndarray
-
-    def __post_init__(self) -> None:
-        for name in ("velocity", "acceleration", "jerk"):
-            array = frozen_array(getattr(self, name), f"limits.{name}")
-            if array.ndim != 1 or not np.all(np.isfinite(array)) or not np.all(array > 0):
-                raise InvalidInputError(f"limits.{name}", array, "must be finite and > 0 for every joint")
-            object.__setattr__(self, name, array)
-        if not (self.velocity.shape == self.acceleration.shape == self.jerk.shape):
-            raise InvalidInputError("limits", (self.velocity.shape, self.acceleration.shape, self.jerk.shape), "one value per joint each")
-
-    @classmethod
-    def from_velocity(cls, velocity: np.ndarray, acceleration_ratio: float = DEFAULT_ACCELERATION_RATIO, jerk_ratio: float = DEFAULT_JERK_RATIO) -> "KinematicLimits":
-        """Limits derived from velocity limits alone: ``a = ratio * v``, ``j = ratio * a``."""
-        velocity = np.asarray(velocity, dtype=float)
-        acceleration = acceleration_ratio * velocity
-        return cls(velocity, acceleration, jerk_ratio * acceleration)
 
 
 @dataclass(frozen=True, eq=False)
@@ -123,10 +92,8 @@ class Arm:
         object.__setattr__(self, "capsules", _capsule_tuple(self.capsules))
         if not self.capsules:
             raise InvalidInputError("capsules", (), "an arm needs at least one collision capsule (none would make every motion look collision-free)")
+        check_unique_names(self.capsules)
         names = [c.name for c in self.capsules]
-        for k, name in enumerate(names):
-            if name in names[:k]:
-                raise InvalidInputError(f"capsules[{k}].name", name, "another capsule has this name already; names must be unique")
         for c in self.capsules:
             if c.frame not in frames:
                 raise UnknownNameError(f"capsules[{c.name}].frame", c.frame, sorted(frames), "frame")
@@ -170,7 +137,7 @@ class Arm:
             fixed: Joint values [rad or m] for joints to lock; joints off the chain are
                 locked at Pinocchio's neutral position unless given here.
             capsules: Collision capsules; default: one fitted to each link's collision
-                geometry (see :mod:`ipoa.capsule_fit`).
+                geometry (see :mod:`ipoa.model.capsule_fit`).
             limits: Kinematic limits; default: URDF velocity limits, with acceleration and
                 jerk derived by :meth:`KinematicLimits.from_velocity`.
             name: Robot name; default: the URDF's.
@@ -265,8 +232,6 @@ class Arm:
         pairs: tuple[tuple[int, int], ...] = ()
         fitted = capsules is None
         if fitted:
-            from .capsule_fit import fit_link_capsules
-
             capsules = fit_link_capsules(model, geometry[1])
             notes.extend(_links_without_collision_geometry(model, geometry[0], geometry[1]))
         capsules = _capsule_tuple(capsules) + _capsule_tuple(extra_capsules)
@@ -278,8 +243,6 @@ class Arm:
                 str(urdf_path),
             )
         if fitted or extra_capsules or srdf is not None:
-            from .capsule_fit import self_collision_pairs
-
             pairs, pair_notes = self_collision_pairs(model, capsules, srdf)
             notes.extend(pair_notes)
         return cls(
@@ -402,22 +365,14 @@ class Arm:
 
     def with_capsules(self, capsules: Sequence[Capsule], self_collision_pairs: Sequence[tuple[int, int]] = ()) -> "Arm":
         """A copy of this arm with other capsules (and self-collision pairs among them)."""
-        import dataclasses
-
         return dataclasses.replace(self, capsules=capsules, self_collision_pairs=tuple(self_collision_pairs))
 
     def add_capsules(self, capsules: Sequence[Capsule]) -> "Arm":
         """A copy of this arm with more capsules (a tool, a gripper, a payload), checked for
         self-collision against the non-adjacent links like the others (SRDF pairs stay
         disabled)."""
-        import dataclasses
-
-        from .capsule_fit import self_collision_pairs
-
         added = _capsule_tuple(capsules)
-        for k, c in enumerate(added):
-            if c.name in self.capsule_names or c.name in [d.name for d in added[:k]]:
-                raise InvalidInputError(f"capsules[{k}].name", c.name, "another capsule has this name already; names must be unique")
+        check_unique_names(added, taken=self.capsule_names)
         combined = self.capsules + added
         pairs, pair_notes = self_collision_pairs(self.model, combined, self.srdf)
         return dataclasses.replace(self, capsules=combined, self_collision_pairs=pairs, notes=self.notes + tuple(pair_notes))
@@ -460,109 +415,11 @@ def _find_chain(model: pin.Model, tip: str | None) -> tuple[set[int], str]:
     return chain, tip
 
 
-def load_arm(robot: str | Mapping[str, Any] | Arm, base_dir: str | Path | None = None) -> Arm:
-    """An arm from a built-in name, a robot description object, or an Arm (returned as is).
-
-    Args:
-        robot: ``"ipoa6"``, ``"ur5"``, ``"panda"``, ... (see
-            :func:`ipoa.robots.builtin_robot_names`); or ``{"urdf": PATH, "package_dirs":
-            [...], "srdf": PATH, "tip": FRAME, "fixed": {JOINT: value}, "capsules": PATH}``;
-            or ``{"name": BUILTIN, "fixed": {...}}``.
-        base_dir: Folder that relative paths in ``robot`` are relative to.
-
-    Raises:
-        UnknownNameError: Unknown built-in name or key.
-        InvalidInputError: A bad value or a missing file, named as the scene names it
-            (``robot.urdf``, ``robot.tip``, ...; a capsule file's entries by file).
-        RobotLoadError: A URDF or SRDF cannot be parsed, or has no collision geometry.
-    """
-    from .robots import builtin_robot_names
-
-    if isinstance(robot, Arm):
-        return robot
-    if isinstance(robot, str):
-        return _load_builtin(robot, {})
-    if isinstance(robot, Mapping):
-        try:
-            return _load_robot_object(robot, base_dir)
-        except InvalidInputError as err:  # name the field as the scene file does: robot.<key>
-            raise _robot_field(err) from None
-    raise UnknownNameError("robot", robot, builtin_robot_names(), "robot")
-
-
-def _robot_field(err: InvalidInputError) -> InvalidInputError:
-    """``err`` with its field under ``robot.``, type kept; unchanged when it is there
-    already or names a place in another file (``tool.json:capsules[0].radius``)."""
-    if err.field == "robot" or err.field.startswith("robot.") or ":" in err.field:
-        return err
-    return err.renamed(f"robot.{err.field}")
-
-
-def _load_robot_object(robot: Mapping[str, Any], base_dir: str | Path | None) -> Arm:
-    """:func:`load_arm` for a robot object (``{"urdf": ...}`` or ``{"name": ...}``)."""
-    keys = set(robot)
-    base = Path(base_dir) if base_dir is not None else Path.cwd()
-
-    def resolve(value: Any, field: str, folder: bool = False) -> Path:
-        if not isinstance(value, str) or not value:
-            raise InvalidInputError(f"robot.{field}", value, f"must be a {'folder' if folder else 'file'} path")
-        path = Path(value)
-        path = path if path.is_absolute() else base / path
-        if not folder and not path.is_file():  # package folders may list fallbacks that do not exist here
-            raise InvalidInputError(f"robot.{field}", value, f"file not found (looked for {path})")
-        return path
-
-    def extra() -> tuple[Capsule, ...]:
-        from .capsules import load_capsules
-
-        return load_capsules(resolve(robot["extra_capsules"], "extra_capsules")) if "extra_capsules" in robot else ()
-
-    if "name" in robot:
-        allowed = ["name", "fixed", "tip", "extra_capsules"]
-        unknown = keys - set(allowed)
-        if unknown:
-            raise UnknownNameError("robot", sorted(unknown)[0], allowed, "key")
-        try:
-            arm = _load_builtin(robot["name"], robot)
-        except UnknownNameError as err:
-            raise (err.renamed("robot.name") if err.field == "robot" else err) from None
-        added = extra()
-        return arm.add_capsules(added) if added else arm
-    if "urdf" in robot:
-        allowed = ["urdf", "package_dirs", "srdf", "tip", "fixed", "capsules", "extra_capsules", "name"]
-        unknown = keys - set(allowed)
-        if unknown:
-            raise UnknownNameError("robot", sorted(unknown)[0], allowed, "key")
-
-        dirs = robot.get("package_dirs")
-        if dirs is not None and not isinstance(dirs, list):
-            raise InvalidInputError("robot.package_dirs", dirs, "must be a list of folders")
-        capsules = None
-        if "capsules" in robot:
-            from .capsules import load_capsules
-
-            capsules = load_capsules(resolve(robot["capsules"], "capsules"))
-        fixed = _check_fixed(robot.get("fixed"))
-        return Arm.from_urdf(
-            resolve(robot["urdf"], "urdf"),
-            srdf=resolve(robot["srdf"], "srdf") if robot.get("srdf") is not None else None,
-            package_dirs=None if dirs is None else [resolve(d, f"package_dirs[{i}]", folder=True) for i, d in enumerate(dirs)],
-            tip=robot.get("tip"),
-            fixed=fixed,
-            capsules=capsules,
-            name=robot.get("name"),
-            extra_capsules=extra(),
-        )
-    raise InvalidInputError("robot", dict(robot), 'a robot object needs "urdf" (a path) or "name" (a built-in robot)')
-
-
 def _links_without_collision_geometry(model: pin.Model, visual: pin.GeometryModel, collision: pin.GeometryModel) -> list[str]:
     """Notes naming the links that have visual but no collision geometry: they get no
     capsule, so nothing checks them for collisions."""
-    from .capsule_fit import _link_frame_id
-
     def links(geometry: pin.GeometryModel) -> set[int]:
-        return {_link_frame_id(model, g) for g in geometry.geometryObjects}
+        return {link_frame_id(model, g) for g in geometry.geometryObjects}
 
     bare = sorted(links(visual) - links(collision))
     if not bare:
@@ -571,47 +428,3 @@ def _links_without_collision_geometry(model: pin.Model, visual: pin.GeometryMode
     return [f"links {names} have visual but no collision geometry: they get no capsule and are not checked for collisions"]
 
 
-def _check_fixed(fixed: Any) -> dict[str, float]:
-    if fixed is None:
-        return {}
-    if not isinstance(fixed, Mapping):
-        raise InvalidInputError("robot.fixed", fixed, "must map joint names to values")
-    return {str(key): check_number(value, f"robot.fixed.{key}") for key, value in fixed.items()}
-
-
-_BUILTIN_CACHE: dict[tuple[str, tuple[tuple[str, float], ...], str | None], Arm] = {}
-
-
-def _load_builtin(name: Any, options: Mapping[str, Any]) -> Arm:
-    from .robots import builtin_robot, example_robot_data_file, example_robot_data_package_dir, robots_dir
-
-    entry = builtin_robot(name)
-    fixed = _check_fixed(options.get("fixed"))
-    tip = options.get("tip", entry.tip)
-    key = (entry.name, tuple(sorted(fixed.items())), tip)
-    if key in _BUILTIN_CACHE:
-        return _BUILTIN_CACHE[key]
-    if entry.source == "ipoa":
-        from .dh import load_dh_arm, rod_endpoints_in_link
-
-        folder = robots_dir()
-        table = load_dh_arm(folder / f"{entry.name}.json")
-        capsules = []
-        for rod in table.rods:
-            link, a, b = rod_endpoints_in_link(table, rod)
-            capsules.append(Capsule(rod.name, link, a, b, 0.0))
-        limits = KinematicLimits(
-            velocity=[j.velocity for j in table.joints],
-            acceleration=[j.acceleration for j in table.joints],
-            jerk=[j.jerk for j in table.joints],
-        )
-        arm = Arm.from_urdf(folder / entry.urdf, tip=tip, fixed=fixed, capsules=capsules, limits=limits, name=entry.name)
-    else:
-        urdf = example_robot_data_file(entry.urdf)
-        srdf = example_robot_data_file(entry.srdf) if entry.srdf else None
-        arm = Arm.from_urdf(urdf, srdf=srdf, package_dirs=[example_robot_data_package_dir()], tip=tip, fixed=fixed, name=entry.name)
-    import dataclasses
-
-    arm = dataclasses.replace(arm, source=entry.name)
-    _BUILTIN_CACHE[key] = arm
-    return arm

@@ -7,17 +7,17 @@ for URDF arms one capsule per link is fitted around the link's collision geometr
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .errors import InvalidInputError, UnknownNameError
-from .validation import check_number, check_vector
+from ..errors import InvalidInputError, UnknownNameError
+from ..validation import check_number, check_vector, read_json
 
-__all__ = ["Capsule", "load_capsules", "capsules_from_data"]
+__all__ = ["Capsule", "load_capsules", "capsules_from_data", "check_unique_names"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -77,13 +77,25 @@ def capsules_from_data(data: Any, source: str = "capsules") -> tuple[Capsule, ..
             capsule = Capsule(entry["name"], entry["frame"], entry["a"], entry["b"], entry.get("radius", 0.0))
         except InvalidInputError as err:  # name the entry as the file does: source[i].key
             raise err.renamed(f"{field}.{err.field.rsplit('.', 1)[-1]}") from None
-        if any(c.name == capsule.name for c in capsules):
-            raise InvalidInputError(f"{field}.name", capsule.name, "another capsule has this name already; names must be unique")
+        check_unique_names([capsule], (c.name for c in capsules), lambda _: field)
         capsules.append(capsule)
     return tuple(capsules)
 
 
 _CAPSULE_KEYS = ("name", "frame", "a", "b", "radius")
+
+
+def check_unique_names(capsules: Sequence[Capsule], taken: Iterable[str] = (), field: Callable[[int], str] = lambda k: f"capsules[{k}]") -> None:
+    """Refuse a capsule whose name another one (earlier in ``capsules``, or in ``taken``) has.
+
+    Raises:
+        InvalidInputError: Named ``field(k) + ".name"`` for the ``k``-th capsule.
+    """
+    seen = set(taken)
+    for k, capsule in enumerate(capsules):
+        if capsule.name in seen:
+            raise InvalidInputError(f"{field(k)}.name", capsule.name, "another capsule has this name already; names must be unique")
+        seen.add(capsule.name)
 
 
 def load_capsules(path: str | Path) -> tuple[Capsule, ...]:
@@ -93,8 +105,6 @@ def load_capsules(path: str | Path) -> tuple[Capsule, ...]:
         InvalidInputError: The file is missing, not JSON, has other keys (or one twice), or
             a bad capsule; the field is prefixed with the file's name.
     """
-    from .scene import read_json
-
     path = Path(path)
     data = read_json(path, "capsule file")
     if not isinstance(data, Mapping) or "capsules" not in data:

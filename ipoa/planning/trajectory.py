@@ -29,12 +29,13 @@ from typing import Literal
 
 import numpy as np
 
-from .arm import KinematicLimits
-from .errors import InvalidInputError
+from ..errors import InvalidInputError, UnknownNameError
+from ..model.limits import KinematicLimits
 
 __all__ = [
     "Style",
     "STYLES",
+    "check_style",
     "PEAK_VELOCITY",
     "PEAK_ACCELERATION",
     "PEAK_JERK",
@@ -49,6 +50,13 @@ __all__ = [
 
 Style = Literal["stop", "through"]
 STYLES: tuple[str, ...] = ("stop", "through")
+
+
+def check_style(style: object, field: str = "style") -> str:
+    """``style`` if it is one of :data:`STYLES`, else a named error listing them."""
+    if style not in STYLES:
+        raise UnknownNameError(field, style, STYLES, "trajectory style")
+    return style
 
 PEAK_VELOCITY = 15.0 / 8.0
 """max ds/dtau of the rest-to-rest quintic blend."""
@@ -228,10 +236,7 @@ class Trajectory:
             limits: Velocity, acceleration and jerk limits.
             style: ``"stop"`` (rest at every waypoint, the paper's) or ``"through"``.
         """
-        if style not in STYLES:
-            from .errors import UnknownNameError
-
-            raise UnknownNameError("style", style, STYLES, "trajectory style")
+        check_style(style)
         waypoints = np.array(waypoints, dtype=float)
         if waypoints.ndim != 2 or waypoints.shape[0] < 2 or waypoints.shape[1] != limits.velocity.shape[0]:
             raise InvalidInputError("waypoints", waypoints.shape, f"expected (n >= 2, {limits.velocity.shape[0]})")

@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from ..optimizers import History
 from .certificate import Certificate
-from .optimizers import History
 from .problem import Problem
 from .trajectory import KinematicPeaks, Trajectory
 

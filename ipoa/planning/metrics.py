@@ -13,13 +13,19 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .clearance import ClearanceModel
+from ..collision.clearance import ClearanceModel
 from .problem import Problem
 from .trajectory import Trajectory
 
-__all__ = ["MotionMetrics", "measure_motion", "DEFAULT_MEASURE_DT"]
+__all__ = ["MotionMetrics", "measure_motion", "DEFAULT_MEASURE_DT", "PLAN_MEASURE_DT"]
 
 DEFAULT_MEASURE_DT = 1e-3
+"""[s] Default grid of :func:`measure_motion`, and the grid ``ipoa verify`` checks a result
+on (independently of the certificate)."""
+PLAN_MEASURE_DT = 2.5e-3
+"""[s] Grid a plan's metrics are measured on (plus the certificate's samples): coarser than
+:data:`DEFAULT_MEASURE_DT`, as it is paid on every plan; the certificate, not this grid, is
+what proves clearance."""
 """Time step [s] of the grid motions are measured on."""
 
 

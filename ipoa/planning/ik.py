@@ -1,6 +1,6 @@
 """Pose goals: joint values for an end-effector pose, by inverse kinematics.
 
-A pose goal gives where the tip frame (:attr:`ipoa.arm.Arm.tip`) should be: a position
+A pose goal gives where the tip frame (:attr:`ipoa.Arm.tip`) should be: a position
 [m] in the robot's base (world) frame and, optionally, an orientation as a unit quaternion
 in ROS/MoveIt order ``(x, y, z, w)``. Without an orientation only the tip point's position
 is constrained (the only meaningful goal for ``ipoa6``, whose tip is the wrist centre).
@@ -27,13 +27,13 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .arm import Arm, load_arm
-from .clearance import ClearanceModel
-from .errors import InvalidInputError, UnknownNameError, UnreachablePoseError, format_value
-from .kinematics import find_frame_id
-from .obstacles import Box, Cylinder, Floor, Obstacle, Sphere, quaternion_to_matrix
-from .optimizers.base import make_rng
-from .validation import check_positive, check_vector, is_number
+from ..collision.clearance import ClearanceModel
+from ..errors import InvalidInputError, UnknownNameError, UnreachablePoseError, format_value
+from ..model.arm import Arm
+from ..model.kinematics import find_frame_id
+from ..model.obstacles import Box, Cylinder, Floor, Obstacle, Sphere, quaternion_to_matrix, unit_quaternion
+from ..robots.loading import load_arm
+from ..validation import check_integer, check_positive, check_vector, is_number, make_rng
 
 __all__ = [
     "PoseGoal",
@@ -41,7 +41,7 @@ __all__ = [
     "goal_from_pose",
     "GOAL_POSE_KEYS",
     "DEFAULT_ATTEMPTS",
-    "DEFAULT_TOLERANCE",
+    "DEFAULT_POSITION_TOLERANCE",
     "DEFAULT_ANGULAR_TOLERANCE",
     "DEFAULT_MAX_ITERATIONS",
     "DEFAULT_DAMPING",
@@ -52,7 +52,7 @@ GOAL_POSE_KEYS = ("position", "orientation")
 """The keys a scene's ``goal_pose`` object may have."""
 DEFAULT_ATTEMPTS = 16
 """Starts tried by :func:`solve_pose`: the start configuration, then random ones."""
-DEFAULT_TOLERANCE = 1e-6
+DEFAULT_POSITION_TOLERANCE = 1e-6
 """Position error at which a solution counts as converged [m]."""
 DEFAULT_ANGULAR_TOLERANCE = 1e-5
 """Orientation error at which a solution counts as converged [rad]."""
@@ -85,8 +85,6 @@ class PoseGoal:
     def __post_init__(self) -> None:
         object.__setattr__(self, "position", check_vector(self.position, "position", 3))
         if self.orientation is not None:
-            from .obstacles import unit_quaternion
-
             object.__setattr__(self, "orientation", unit_quaternion(self.orientation, "orientation"))
 
     @classmethod
@@ -268,9 +266,7 @@ def _nearest_equivalent(q: np.ndarray, reference: np.ndarray, arm: Arm, revolute
 
 
 def _count(value: Any, field: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise InvalidInputError(field, value, "must be an integer >= 1")
-    return int(value)
+    return check_integer(value, field, minimum=1)
 
 
 def solve_pose(
@@ -283,7 +279,7 @@ def solve_pose(
     floor: Floor | None = None,
     seed: int | np.random.Generator = 0,
     attempts: int = DEFAULT_ATTEMPTS,
-    tolerance: float = DEFAULT_TOLERANCE,
+    tolerance: float = DEFAULT_POSITION_TOLERANCE,
     angular_tolerance: float = DEFAULT_ANGULAR_TOLERANCE,
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
     damping: float = DEFAULT_DAMPING,

@@ -2,7 +2,7 @@
 
 ``plan(problem)`` runs ``Problem -> Fitness -> optimiser -> Trajectory -> certificate ->
 Plan``. The optimiser works on the paper's sampled fitness; a plan is reported successful
-only when :func:`ipoa.certificate.certify` proves the continuous motion collision-free and
+only when :func:`ipoa.planning.certificate.certify` proves the continuous motion collision-free and
 within limits. When the sampled optimum fails that proof (it touches an obstacle between
 two of the paper's samples, as tangent optima do), the optimiser searches again around its
 best point, with collisions checked at twice the density and a safety margin raised by the
@@ -19,30 +19,20 @@ from typing import Any
 
 import numpy as np
 
+from ..collision.clearance import ClearancePair
+from ..errors import InvalidInputError
+from ..optimizers import Deadline, History, get_optimizer
+from ..validation import make_rng
 from .certificate import Certificate, certify
-from .clearance import ClearancePair
-from .errors import InvalidInputError
 from .fitness import Fitness
-from .metrics import measure_motion
-from .optimizers import Deadline, History, get_optimizer
-from .optimizers.base import parse_options
-from .optimizers.cmaes import CMAESOptions
-from .optimizers.ga import GAOptions
-from .plan import Plan, PlanMetrics
+from .metrics import PLAN_MEASURE_DT, measure_motion
 from .problem import Problem
+from .result import Plan, PlanMetrics
+from .settings import DEFAULT_MAX_INTERMEDIATE_POINTS, SEARCH_WIDENING, PlanSettings
 from .trajectory import Trajectory
-from .validation import check_integer, check_positive, is_number
 
-__all__ = [
-    "plan", "search_box", "check_intermediate_points", "check_search_widening",
-    "DEFAULT_MAX_INTERMEDIATE_POINTS", "MAX_INTERMEDIATE_POINTS", "AUTO_IMPROVEMENT", "SEARCH_WIDENING",
-]
+__all__ = ["plan", "plan_with", "search_box", "free_starts", "AUTO_TRIES", "AUTO_IMPROVEMENT"]
 
-DEFAULT_MAX_INTERMEDIATE_POINTS = 3
-"""Cap on the number of intermediate points ``"auto"`` tries."""
-MAX_INTERMEDIATE_POINTS = 50
-"""Most intermediate points a plan may have (the paper uses 1-3; every point adds a leg and
-``dof`` search variables, and 50 already make a search of hundreds of dimensions)."""
 AUTO_TRIES = 2
 """Optimiser runs ``"auto"`` makes for each number of intermediate points before adding one:
 a second run from other random starts solves more scenes than a further point, and faster
@@ -50,11 +40,6 @@ a second run from other random starts solves more scenes than a further point, a
 with 1,2,3,4)."""
 AUTO_IMPROVEMENT = 1e-3
 """Relative fitness gain an intermediate point must bring over a collision-free direct move."""
-SEARCH_WIDENING = 1.0
-"""How far beyond the span of its move a joint of an intermediate point may go [rad]."""
-_MIN_WIDENING = 1e-3  # [rad] smallest search_widening: a joint that does not move keeps a box to search
-_OPTION_TYPES = {"ga": GAOptions, "cmaes": CMAESOptions}
-_MEASURE_DT = 2.5e-3  # [s] grid the plan's metrics are measured on (plus the certificate's samples)
 _REFINEMENT_MARGIN = 1e-3  # [m] added to the shortfall when the margin is raised
 _REFINEMENT_SPREAD = 0.03  # local search width of a refinement round (fraction of the range)
 
@@ -72,17 +57,6 @@ class _Attempt:
     evaluations: int
     generations: int
     refinements: int
-
-
-def check_intermediate_points(value: Any, field: str = "intermediate_points", minimum: int = 0) -> int | str:
-    """``value`` as a number of intermediate points (``minimum`` to
-    ``MAX_INTERMEDIATE_POINTS``, or ``"auto"`` for ``intermediate_points``), or a named error."""
-    if isinstance(value, str) and value == "auto" and field == "intermediate_points":
-        return "auto"
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not minimum <= value <= MAX_INTERMEDIATE_POINTS:
-        also = ' or "auto"' if field == "intermediate_points" else ""
-        raise InvalidInputError(field, value, f"must be an integer from {minimum} to {MAX_INTERMEDIATE_POINTS}{also}")
-    return int(value)
 
 
 def _attempt(
@@ -108,7 +82,7 @@ def _attempt(
         return ips
 
     minimize = get_optimizer(optimizer)
-    x = np.concatenate([base_ips[:, active].ravel()[None], _free_starts(problem, n, active, rng, box)])
+    x = np.concatenate([base_ips[:, active].ravel()[None], free_starts(problem, n, active, rng, box)])
     fitness = Fitness(problem, n, reference=reference)
     histories = []
     evaluations = generations = 0
@@ -143,14 +117,6 @@ def _attempt(
     return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements)
 
 
-def check_search_widening(value: Any) -> float:
-    """``value`` as a search widening [rad], or a named error: a real number of at least
-    1 mrad (``math.inf``: the whole joint limits)."""
-    if not is_number(value) or not value >= _MIN_WIDENING:
-        raise InvalidInputError("search_widening", value, f"must be at least {_MIN_WIDENING} rad (math.inf, or any large number, for the whole joint limits)")
-    return float(value)
-
-
 def search_box(problem: Problem, widening: float = SEARCH_WIDENING) -> tuple[np.ndarray, np.ndarray]:
     """Where the optimiser looks for intermediate points: per joint, the span of the start
     and the goal widened by ``widening`` [rad] on each side, within the joint limits [rad].
@@ -169,7 +135,7 @@ def search_box(problem: Problem, widening: float = SEARCH_WIDENING) -> tuple[np.
 _FREE_STARTS = 16  # start points made of collision-free configurations (see _free_starts)
 
 
-def _free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Generator, box: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+def free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Generator, box: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
     """Start points for the optimiser whose intermediate points are collision-free
     configurations, drawn uniformly in the search ``box`` and ordered along the move.
 
@@ -255,33 +221,41 @@ def plan(
             Coal measures differently; for benchmarks and checks).
 
     Returns:
-        A :class:`~ipoa.plan.Plan`; ``success`` is False (with the reason and the best
+        A :class:`~ipoa.planning.result.Plan`; ``success`` is False (with the reason and the best
         attempt) when no certified collision-free motion was found.
     """
     started = time.perf_counter()
     if not isinstance(problem, Problem):
         raise InvalidInputError("problem", problem, "must be an ipoa.Problem")
-    n_spec = check_intermediate_points(intermediate_points)
-    get_optimizer(optimizer)  # validate the name before any work
-    parsed = parse_options(_OPTION_TYPES[optimizer], options, optimizer)
-    if time_limit is not None:
-        time_limit = check_positive(time_limit, "time_limit", unit="s")
-    max_intermediate_points = check_intermediate_points(max_intermediate_points, "max_intermediate_points", 1)
-    max_refinements = check_integer(max_refinements, "max_refinements", 0)
-    search_widening = check_search_widening(search_widening)
-    if evaluation not in ("batched", "reference"):
-        from .errors import UnknownNameError
+    settings = PlanSettings(
+        intermediate_points=intermediate_points, optimizer=optimizer, seed=seed, options=options, time_limit=time_limit,
+        max_intermediate_points=max_intermediate_points, max_refinements=max_refinements, evaluation=evaluation,
+        search_widening=search_widening,
+    )
+    return _plan(problem, settings, started)
 
-        raise UnknownNameError("evaluation", evaluation, ("batched", "reference"), "evaluation")
-    from .optimizers.base import make_rng
 
+def plan_with(problem: Problem, settings: PlanSettings) -> Plan:
+    """:func:`plan` with its settings in one checked object (as a scene holds them)."""
+    started = time.perf_counter()
+    if not isinstance(problem, Problem):
+        raise InvalidInputError("problem", problem, "must be an ipoa.Problem")
+    if not isinstance(settings, PlanSettings):
+        raise InvalidInputError("settings", settings, "must be an ipoa.PlanSettings")
+    return _plan(problem, settings, started)
+
+
+def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
+    """The planning loop of :func:`plan` (``started``: its ``perf_counter`` at the call)."""
+    s = settings
+    n_spec, optimizer, seed, max_intermediate_points = s.intermediate_points, s.optimizer, s.seed, s.max_intermediate_points
     rng = make_rng(seed)
-    deadline = Deadline(time_limit)
+    deadline = Deadline(s.time_limit)
 
-    box = search_box(problem, search_widening)
+    box = search_box(problem, s.search_widening)
 
     def run(n: int) -> _Attempt:
-        return _attempt(problem, n, optimizer, parsed, rng, deadline, max_refinements, evaluation == "reference", box)
+        return _attempt(problem, n, optimizer, s.options, rng, deadline, s.max_refinements, s.evaluation == "reference", box)
 
     attempts: list[_Attempt] = []
     if n_spec == "auto":
@@ -312,7 +286,7 @@ def plan(
         chosen = run(n_spec)
         attempts.append(chosen)
 
-    measured = measure_motion(problem, chosen.trajectory, dt=_MEASURE_DT)
+    measured = measure_motion(problem, chosen.trajectory, dt=PLAN_MEASURE_DT)
     pairs = problem.clearance_model.pairs
     elapsed = time.perf_counter() - started
     metrics = PlanMetrics(

@@ -14,12 +14,13 @@ from functools import cached_property
 
 import numpy as np
 
-from .arm import Arm, load_arm
-from .clearance import ClearanceModel
-from .errors import CollisionError, InvalidInputError, UnknownNameError
-from .obstacles import Box, Cylinder, Floor, Obstacle, Sphere
-from .trajectory import STYLES
-from .validation import check_integer, check_number, frozen_array
+from ..collision.clearance import ClearanceModel
+from ..errors import CollisionError, InvalidInputError
+from ..model.arm import Arm
+from ..model.obstacles import Box, Cylinder, Floor, Obstacle, Sphere
+from ..robots.loading import load_arm
+from ..validation import check_integer, check_number, frozen_array
+from .trajectory import check_style
 
 __all__ = ["Problem", "DEFAULT_SAMPLES_PER_LEG", "MAX_SAMPLES_PER_LEG", "check_samples_per_leg"]
 
@@ -109,14 +110,11 @@ class Problem:
         object.__setattr__(self, "joint_weights", weights)
         object.__setattr__(self, "path_weight", check_number(self.path_weight, "path_weight", 0.0))
         object.__setattr__(self, "samples_per_leg", check_samples_per_leg(self.samples_per_leg))
-        if isinstance(self.collision_density, bool) or not isinstance(self.collision_density, (int, np.integer)) or self.collision_density < 1:
-            raise InvalidInputError("collision_density", self.collision_density, "must be an integer >= 1")
-        object.__setattr__(self, "collision_density", int(self.collision_density))
+        object.__setattr__(self, "collision_density", check_integer(self.collision_density, "collision_density", minimum=1))
         object.__setattr__(self, "collision_weight", check_number(self.collision_weight, "collision_weight", 0.0))
         if self.collision_offset is not None:
             object.__setattr__(self, "collision_offset", check_number(self.collision_offset, "collision_offset", 0.0))
-        if self.style not in STYLES:
-            raise UnknownNameError("style", self.style, STYLES, "trajectory style")
+        check_style(self.style)
         for name in ("start", "goal"):
             self._check_free(name, getattr(self, name))
 

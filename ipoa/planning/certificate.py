@@ -29,7 +29,7 @@ The argument, for one time interval ``I = [t0, t1]`` with midpoint ``tm``:
 3. ``V_j`` is exact: each leg is a polynomial, so ``V_j`` is the sum of ``|q_j|`` differences
    between the interval's ends and the roots of ``qdot_j`` inside it.
 
-The clearance at ``tm`` comes from the closed forms of :mod:`ipoa.clearance` (capsule-sphere,
+The clearance at ``tm`` comes from the closed forms of :mod:`ipoa.collision.clearance` (capsule-sphere,
 -box, -capsule and -floor exact; capsule-cylinder certified to 1e-13 m); 1e-9 m is subtracted
 for rounding.
 
@@ -48,12 +48,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import InvalidInputError
+from ..validation import check_integer, check_positive
 from .problem import Problem
 from .trajectory import Trajectory
 
-__all__ = ["Certificate", "certify", "DEFAULT_TOLERANCE", "DEFAULT_MAX_INTERVALS"]
+__all__ = ["Certificate", "certify", "DEFAULT_GAP_TOLERANCE", "DEFAULT_MAX_INTERVALS"]
 
-DEFAULT_TOLERANCE = 1e-3
+DEFAULT_GAP_TOLERANCE = 1e-3
 """Largest accepted gap [m] between the certified and the sampled minimum clearance."""
 DEFAULT_MAX_INTERVALS = 200_000
 """Most intervals the proof may use before it reports the bound it has."""
@@ -245,7 +247,7 @@ def _limits_hold(problem: Problem, trajectory: Trajectory, turning: np.ndarray) 
 def certify(
     problem: Problem,
     trajectory: Trajectory,
-    tolerance: float = DEFAULT_TOLERANCE,
+    tolerance: float = DEFAULT_GAP_TOLERANCE,
     max_intervals: int = DEFAULT_MAX_INTERVALS,
     initial_intervals_per_leg: int | None = None,
 ) -> Certificate:
@@ -264,9 +266,6 @@ def certify(
     and the certificate reports it when it is the smallest.
     """
     import dataclasses
-
-    from .errors import InvalidInputError
-    from .validation import check_integer, check_positive
 
     if not isinstance(problem, Problem):
         raise InvalidInputError("problem", problem, "must be an ipoa.Problem")

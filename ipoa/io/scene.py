@@ -8,7 +8,7 @@ naming the field and the value.
 ipoa reads these optional keys beyond the contract's examples (format 1 allows new optional
 keys): ``"floor"`` (``true`` for a floor at z = 0, or ``{"z": height}``), ``"style"``
 (``"stop"`` or ``"through"``), ``"time_limit"`` (seconds), ``"samples_per_leg"``,
-``"search_widening"`` (radians, see :func:`ipoa.planner.search_box`) and ``"goal_pose"``
+``"search_widening"`` (radians, see :func:`ipoa.planning.planner.search_box`) and ``"goal_pose"``
 (``{"position": [x, y, z], "orientation": [qx, qy, qz, qw]}``, instead of ``goal``).
 """
 
@@ -22,14 +22,18 @@ from typing import Any
 
 import numpy as np
 
-from .arm import Arm, load_arm
-from .errors import InvalidInputError, SceneFormatError, UnknownNameError, UnreachablePoseError
-from .obstacles import Floor, Obstacle, obstacle_from_data
-from .optimizers import optimizer_names
-from .plan import Plan
-from .planner import SEARCH_WIDENING, check_intermediate_points, check_search_widening
-from .problem import DEFAULT_SAMPLES_PER_LEG, Problem, check_samples_per_leg
-from .validation import check_integer, check_number, check_positive, write_text
+from ..errors import InvalidInputError, SceneFormatError, UnknownNameError, UnreachablePoseError
+from ..model.arm import Arm
+from ..model.obstacles import Floor, Obstacle, obstacle_from_data
+from ..optimizers import get_backend
+from ..planning.ik import goal_from_pose
+from ..planning.planner import plan_with
+from ..planning.problem import DEFAULT_SAMPLES_PER_LEG, Problem, check_samples_per_leg
+from ..planning.result import Plan
+from ..planning.settings import SEARCH_WIDENING, PlanSettings
+from ..planning.trajectory import check_style
+from ..robots.loading import load_arm
+from ..validation import check_number, read_json, write_text
 
 __all__ = ["Scene", "SCENE_FORMAT", "SCENE_KEYS", "load_scene", "scene_from_data", "write_result", "read_json"]
 
@@ -52,15 +56,11 @@ class Scene:
         goal: Goal joint values [rad] (solved from ``goal_pose`` when the scene gives one).
         obstacles: The obstacles.
         rod_radius: Expansion / safety margin [m].
-        intermediate_points: Integer >= 0 or ``"auto"``.
-        optimizer: ``"cmaes"`` or ``"ga"``.
-        options: Optimiser settings.
-        seed: Seed of the optimiser.
+        settings: How to plan it: intermediate points, optimiser, options, seed, time limit
+            and search widening, checked.
         floor: The floor, if switched on.
         style: ``"stop"`` or ``"through"``.
-        time_limit: Planning budget [s], or None.
         samples_per_leg: Interpolation points per leg.
-        search_widening: How far beyond its move's span a joint may go in the search [rad].
         source: Path of the file it was read from, if any.
     """
 
@@ -69,16 +69,36 @@ class Scene:
     goal: np.ndarray
     obstacles: tuple[Obstacle, ...]
     rod_radius: float = 0.0
-    intermediate_points: int | str = "auto"
-    optimizer: str = "cmaes"
-    options: Mapping[str, Any] = field(default_factory=dict)
-    seed: int = 0
+    settings: PlanSettings = field(default_factory=PlanSettings)
     floor: Floor | None = None
     style: str = "stop"
-    time_limit: float | None = None
-    samples_per_leg: int = 25
-    search_widening: float = SEARCH_WIDENING
+    samples_per_leg: int = DEFAULT_SAMPLES_PER_LEG
     source: str | None = None
+
+    @property
+    def intermediate_points(self) -> int | str:
+        """Integer >= 0 or ``"auto"``."""
+        return self.settings.intermediate_points
+
+    @property
+    def optimizer(self) -> str:
+        """``"cmaes"`` or ``"ga"``."""
+        return self.settings.optimizer
+
+    @property
+    def seed(self) -> int:
+        """Seed of the optimiser (and of the pose-goal solver)."""
+        return self.settings.seed
+
+    @property
+    def time_limit(self) -> float | None:
+        """Planning budget [s], or None."""
+        return self.settings.time_limit
+
+    @property
+    def search_widening(self) -> float:
+        """How far beyond its move's span a joint may go in the search [rad]."""
+        return self.settings.search_widening
 
     def to_problem(self) -> Problem:
         """The planning problem of this scene (checks start and goal against the scene)."""
@@ -89,44 +109,7 @@ class Scene:
 
     def plan(self) -> Plan:
         """Plan this scene with its own settings."""
-        from .planner import plan
-
-        return plan(
-            self.to_problem(), intermediate_points=self.intermediate_points, optimizer=self.optimizer,
-            seed=self.seed, options=self.options, time_limit=self.time_limit, search_widening=self.search_widening,
-        )
-
-
-def read_json(path: str | Path, what: str = "scene") -> Any:
-    """Parse a JSON file, turning every failure into a one-line :class:`SceneFormatError`."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SceneFormatError(what, str(path), "file not found") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise SceneFormatError(what, str(path), f"cannot read the file: {err}") from None
-    try:
-        return json.loads(text, object_pairs_hook=_unique_keys)
-    except _RepeatedKey as err:
-        raise SceneFormatError(what, str(path), f"the key {err.key!r} is given twice in one object (which one is meant?)") from None
-    except json.JSONDecodeError as err:
-        raise SceneFormatError(what, str(path), f"malformed JSON at line {err.lineno}, column {err.colno}: {err.msg}") from None
-
-
-class _RepeatedKey(Exception):
-    def __init__(self, key: str) -> None:
-        self.key = key
-
-
-def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    """A JSON object, refusing a key given twice (``json`` would keep the last silently)."""
-    out: dict[str, Any] = {}
-    for key, value in pairs:
-        if key in out:
-            raise _RepeatedKey(key)
-        out[key] = value
-    return out
+        return plan_with(self.to_problem(), self.settings)
 
 
 def load_scene(path: str | Path) -> Scene:
@@ -172,42 +155,27 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
         raise InvalidInputError("obstacles", obstacles_data, "must be a list")
     obstacles = tuple(obstacle_from_data(o, f"obstacles[{i}]") for i, o in enumerate(obstacles_data))
     rod_radius = check_number(data.get("rod_radius", 0.0), "rod_radius", 0.0, unit="m")
-    n = check_intermediate_points(data.get("intermediate_points", "auto"))
-    optimizer = data.get("optimizer", "cmaes")
-    if optimizer not in optimizer_names():
-        raise UnknownNameError("optimizer", optimizer, optimizer_names(), "optimizer")
     options = data.get("options", {})
-    if not isinstance(options, Mapping):
+    if "options" in data and not isinstance(options, Mapping):
+        get_backend(data.get("optimizer", "cmaes"))  # an unknown name is named first
         raise InvalidInputError("options", options, "must be an object of optimiser settings")
-    from .optimizers.base import parse_options
-    from .planner import _OPTION_TYPES
-
-    parse_options(_OPTION_TYPES[optimizer], options, optimizer)  # unknown option names fail here
-    seed = check_integer(data.get("seed", 0), "seed")
+    settings = PlanSettings(
+        intermediate_points=data.get("intermediate_points", "auto"), optimizer=data.get("optimizer", "cmaes"), seed=data.get("seed", 0),
+        options=options, time_limit=data.get("time_limit"), search_widening=data.get("search_widening", SEARCH_WIDENING),
+    )
     floor = _floor(data.get("floor"))
-    style = data.get("style", "stop")
-    from .trajectory import STYLES
-
-    if style not in STYLES:
-        raise UnknownNameError("style", style, STYLES, "trajectory style")
-    time_limit = data.get("time_limit")
-    if time_limit is not None:
-        time_limit = check_positive(time_limit, "time_limit", unit="s")
+    style = check_style(data.get("style", "stop"))
     samples = check_samples_per_leg(data.get("samples_per_leg", DEFAULT_SAMPLES_PER_LEG))
-    widening = check_search_widening(data.get("search_widening", SEARCH_WIDENING))
     if "goal_pose" in data:
-        from .ik import goal_from_pose
-
         try:
-            goal = goal_from_pose(arm, data["goal_pose"], start, obstacles, rod_radius, floor, seed=seed)
+            goal = goal_from_pose(arm, data["goal_pose"], start, obstacles, rod_radius, floor, seed=settings.seed)
         except UnreachablePoseError as err:
             raise UnreachablePoseError(f"goal_pose: {err}") from None
     else:
         goal = arm.check_configuration(_joint_list(data["goal"], "goal"), "goal")
     return Scene(
-        arm=arm, start=start, goal=goal, obstacles=obstacles, rod_radius=rod_radius,
-        intermediate_points=n, optimizer=optimizer, options=dict(options), seed=seed, floor=floor,
-        style=style, time_limit=time_limit, samples_per_leg=samples, search_widening=widening, source=source,
+        arm=arm, start=start, goal=goal, obstacles=obstacles, rod_radius=rod_radius, settings=settings, floor=floor,
+        style=style, samples_per_leg=samples, source=source,
     )
 
 

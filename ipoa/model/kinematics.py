@@ -15,14 +15,14 @@ z axis, which costs four products and two sums of ``(N, 3)`` arrays.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from .errors import InvalidInputError, UnknownNameError
+from ..errors import InvalidInputError, UnknownNameError
+from ..kernels.rotations import rotation_taking_z_to
 
 __all__ = ["ChainKinematics", "PointSpec", "rotation_taking_z_to", "find_frame_id"]
 
@@ -30,35 +30,21 @@ _ON_AXIS = 1e-12  # [m]: a point this close to a revolute axis is taken to lie o
 _ZERO = 1e-15  # coefficients of folded placements below this are exact zeros (cos(pi/2))
 
 
-def rotation_taking_z_to(axis: np.ndarray) -> np.ndarray:
-    """A rotation matrix whose third column is the unit vector along ``axis`` (scalar code:
-    it is called per capsule and sample by the Coal reference path)."""
-    ax, ay, az = (float(v) for v in axis)
-    norm = math.sqrt(ax * ax + ay * ay + az * az)
-    zx, zy, zz = ax / norm, ay / norm, az / norm
-    if abs(zz) > 1.0 - 1e-12:
-        # z or -z: keep it exact (a half turn about x for -z).
-        return np.eye(3) if zz > 0 else np.diag([1.0, -1.0, -1.0])
-    if abs(zz) < 0.9:  # x = e_z cross z, normalised
-        xx, xy, xz = -zy, zx, 0.0
-    else:  # x = e_x cross z, normalised
-        xx, xy, xz = 0.0, -zz, zy
-    n = math.sqrt(xx * xx + xy * xy + xz * xz)
-    xx, xy, xz = xx / n, xy / n, xz / n
-    yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
-    return np.array([[xx, yx, zx], [xy, yy, zy], [xz, yz, zz]])
-
-
-def find_frame_id(model: pin.Model, name: str) -> int:
+def find_frame_id(model: pin.Model, name: str, field: str = "frame") -> int:
     """Index of the frame called ``name``, preferring the link (BODY) frame when a joint
     and a link share the name (as in some URDFs).
+
+    Args:
+        model: The Pinocchio model.
+        name: The frame's name.
+        field: How the caller's input names it, for the error.
 
     Raises:
         UnknownNameError: No frame has that name (the message lists them).
     """
     matches = [i for i, f in enumerate(model.frames) if f.name == name]
     if not matches:
-        raise UnknownNameError("frame", name, [f.name for f in model.frames], "frame")
+        raise UnknownNameError(field, name, [f.name for f in model.frames], "frame")
     bodies = [i for i in matches if model.frames[i].type == pin.FrameType.BODY]
     return (bodies or matches)[0]
 

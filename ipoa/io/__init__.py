@@ -1,0 +1,1 @@
+"""Files: scenes in, results out, in the format of ``docs/scene-format.md``."""

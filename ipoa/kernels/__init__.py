@@ -1,0 +1,6 @@
+"""Array kernels: arrays in, arrays out, float64, no ipoa types, no Pinocchio or Coal.
+
+The bottom layer of the package: closed-form distances between segments and points,
+segments, boxes and cylinders (:mod:`.distances`), rotations from axes (:mod:`.rotations`),
+and capsule fits to points (:mod:`.fitting`).
+"""
