@@ -53,7 +53,7 @@ AUTO_IMPROVEMENT = 1e-3
 SEARCH_WIDENING = 1.0
 """How far beyond the span of its move a joint of an intermediate point may go [rad]."""
 _MIN_WIDENING = 1e-3  # [rad] smallest search_widening: a joint that does not move keeps a box to search
-_OPTION_TYPES = {"ga": GAOptions, "cmaes": CMAESOptions}
+_OPTION_TYPES = {"ga": GAOptions, "cmaes": CMAESOptions, "lean-cmaes": CMAESOptions}
 _MEASURE_DT = 2.5e-3  # [s] grid the plan's metrics are measured on (plus the certificate's samples)
 _REFINEMENT_MARGIN = 1e-3  # [m] added to the shortfall when the margin is raised
 _REFINEMENT_SPREAD = 0.03  # local search width of a refinement round (fraction of the range)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from .base import BatchObjective, Deadline, History, OptimizeResult, Optimizer
 from .cmaes import CMAESOptions, minimize_cmaes
 from .ga import GAOptions, minimize_ga
+from .lean_cmaes import minimize_lean_cmaes
 from ..errors import UnknownNameError
 
 __all__ = [
@@ -24,9 +25,10 @@ __all__ = [
     "CMAESOptions",
     "minimize_ga",
     "minimize_cmaes",
+    "minimize_lean_cmaes",
 ]
 
-OPTIMIZERS: dict[str, Optimizer] = {"ga": minimize_ga, "cmaes": minimize_cmaes}
+OPTIMIZERS: dict[str, Optimizer] = {"ga": minimize_ga, "cmaes": minimize_cmaes, "lean-cmaes": minimize_lean_cmaes}
 
 
 def optimizer_names() -> tuple[str, ...]:
@@ -35,7 +37,7 @@ def optimizer_names() -> tuple[str, ...]:
 
 
 def get_optimizer(name: str) -> Optimizer:
-    """The optimiser called ``name`` (``"ga"`` or ``"cmaes"``)."""
+    """The optimiser called ``name`` (``"ga"``, ``"cmaes"`` or ``"lean-cmaes"``)."""
     try:
         return OPTIMIZERS[name]
     except (KeyError, TypeError):

@@ -22,11 +22,6 @@ from typing import Any
 
 import numpy as np
 
-with warnings.catch_warnings():
-    # cma warns on import when matplotlib is missing (for its own plots, which ipoa never uses).
-    warnings.simplefilter("ignore")
-    import cma
-
 from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, make_rng, parse_options
 
 __all__ = ["CMAESOptions", "make_strategy", "minimize_cmaes"]
@@ -96,6 +91,17 @@ class CMAESOptions:
 _QUIET = {"seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0, "verb_time": False}
 
 
+def _cma() -> Any:
+    """The ``cma`` module, imported on first use: it imports ``scipy.stats``, which
+    ``import ipoa`` should not pay for when this back-end is not used."""
+    with warnings.catch_warnings():
+        # cma warns on import when matplotlib is missing (for its own plots, which ipoa never uses).
+        warnings.simplefilter("ignore")
+        import cma
+
+    return cma
+
+
 @functools.lru_cache(maxsize=64)
 def _evaluated_options(dimension: int, population_size: int | None) -> dict[str, Any]:
     """``cma``'s options for a dimension and population size, every default evaluated.
@@ -110,7 +116,7 @@ def _evaluated_options(dimension: int, population_size: int | None) -> dict[str,
         options["popsize"] = population_size
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        evaluated = dict(cma.CMAEvolutionStrategy(np.full(dimension, 0.5), 0.1, options).opts)
+        evaluated = dict(_cma().CMAEvolutionStrategy(np.full(dimension, 0.5), 0.1, options).opts)
     evaluated.pop("randn", None)
     return evaluated
 
@@ -122,7 +128,7 @@ def make_strategy(y0: np.ndarray, sigma0: float, population_size: int | None, rn
     options["randn"] = lambda *shape: rng.standard_normal(shape)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return cma.CMAEvolutionStrategy(y0, sigma0, options)
+        return _cma().CMAEvolutionStrategy(y0, sigma0, options)
 
 
 def minimize_cmaes(

@@ -1,0 +1,323 @@
+"""ipoa's own CMA-ES: the standard (mu/mu_w, lambda) algorithm on whole-population arrays.
+
+The algorithm is the one of N. Hansen, *The CMA Evolution Strategy: A Tutorial*
+(arXiv:1604.00772, 2016), with that tutorial's default parameters (its Table 1):
+
+- sampling ``y_k = B D z_k``, ``x_k = m + sigma y_k`` with ``z_k ~ N(0, I)``, the whole
+  population in one ``(lambda, n)`` array and evaluated in one call of the batch objective;
+- weighted recombination of the best ``mu = lambda // 2`` (weights ``ln((lambda + 1) / 2)
+  - ln i``), learning rate ``c_m = 1`` for the mean;
+- cumulative step-size adaptation (CSA) of ``sigma`` with the tutorial's ``c_sigma`` and
+  damping ``d_sigma`` (the change of ``ln sigma`` per generation capped at 1, as ``cma``
+  does);
+- the rank-one update (evolution path ``p_c`` with the ``h_sigma`` stall of its update) and
+  the rank-mu update of ``C``, *active*: the worst ``lambda - mu`` candidates get negative
+  weights, scaled by ``n / ||C^{-1/2} y||^2`` and capped so that ``C`` stays positive
+  definite (the tutorial's ``alpha_mu^-``, ``alpha_mu_eff^-`` and ``alpha_posdef^-``); this
+  is also ``cma``'s default (``CMA_active``);
+- the eigendecomposition ``C = B D^2 B^T`` refreshed every
+  ``max(1, floor(1 / (10 n (c_1 + c_mu))))`` generations (the tutorial's lazy update:
+  sampling and ``C^{-1/2}`` use the last one in between).
+
+Like :func:`~ipoa.optimizers.cmaes.minimize_cmaes` it searches in coordinates normalised
+to the bounds (``y = (x - lower) / (upper - lower)``), so one step size fits joints of
+different ranges.
+
+**Bounds.** ``cma`` offers two boundary handlers: ``BoundTransform`` (its default) keeps the
+search unbounded and evaluates every candidate at the image of a smooth, piecewise linear
+and quadratic map into the box (periodic beyond it), and ``BoundPenalty`` evaluates the
+candidate's projection onto the box plus a weighted quadratic penalty on its distance to
+it (Hansen et al., IEEE TEC 2009). Here: the projection plus a fixed quadratic penalty
+(the same as ``minimize_cmaes`` does around ``cma``). The objective is only ever evaluated
+inside the box; the penalty orders candidates outside behind their projections, so the
+mean is pulled back into the box instead of drifting beyond it (which a flat map would
+allow), and an optimum on a bound is reached exactly (the transform's quadratic part
+flattens the objective near the bounds). The penalty's weight is fixed rather than
+adapted because the box is the unit cube in normalised coordinates, where one weight fits
+every variable.
+
+Randomness comes from the ``numpy.random.Generator`` it is given (one
+``standard_normal((lambda, n))`` draw per generation), never the global state: a seed
+reproduces a run bit for bit. ``cma`` is not needed.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, make_rng, parse_options
+from .cmaes import CMAESOptions
+
+__all__ = ["StrategyParameters", "LeanStrategy", "minimize_lean_cmaes", "strategy_parameters"]
+
+_BOUNDARY_WEIGHT = 100.0  # penalty per squared normalised distance outside the box (as minimize_cmaes)
+_MAX_CONDITION = 1e14  # largest condition number of C before its diagonal is lifted
+_MAX_LOG_SIGMA_CHANGE = 1.0  # cap on |ln sigma_{g+1} - ln sigma_g| per generation (cma's value)
+
+
+@dataclass(frozen=True, eq=False)
+class StrategyParameters:
+    """The tutorial's default strategy parameters for a dimension and population size.
+
+    Attributes:
+        dimension: Number of search variables ``n``.
+        population_size: Candidates per generation ``lambda``.
+        mu: Number of candidates recombined into the mean (``lambda // 2``).
+        weights: Recombination weights, shape ``(lambda,)``: the first ``mu`` positive and
+            summing to 1, the rest negative (active covariance update).
+        mu_eff: Variance-effective selection mass of the positive weights.
+        c_sigma: Learning rate of the step-size path.
+        d_sigma: Damping of the step-size update.
+        c_c: Learning rate of the rank-one path.
+        c_1: Learning rate of the rank-one update.
+        c_mu: Learning rate of the rank-mu update.
+        chi_n: ``E||N(0, I)||``, approximated as in the tutorial.
+        eigen_interval: Generations between two eigendecompositions of ``C``.
+    """
+
+    dimension: int
+    population_size: int
+    mu: int
+    weights: np.ndarray
+    mu_eff: float
+    c_sigma: float
+    d_sigma: float
+    c_c: float
+    c_1: float
+    c_mu: float
+    chi_n: float
+    eigen_interval: int
+
+
+def default_population_size(dimension: int) -> int:
+    """``4 + floor(3 ln n)``, the tutorial's (and ``cma``'s) default population size."""
+    return 4 + int(3 * math.log(dimension))
+
+
+@functools.lru_cache(maxsize=64)
+def strategy_parameters(dimension: int, population_size: int | None = None) -> StrategyParameters:
+    """The default strategy parameters (Hansen's tutorial, Table 1) for ``dimension``
+    variables and ``population_size`` candidates per generation (default
+    :func:`default_population_size`)."""
+    n = dimension
+    lam = default_population_size(n) if population_size is None else population_size
+    mu = lam // 2
+    raw = math.log((lam + 1) / 2) - np.log(np.arange(1, lam + 1))
+    positive, negative = raw[:mu], raw[mu:]
+    mu_eff = float(positive.sum() ** 2 / (positive**2).sum())
+    c_sigma = (mu_eff + 2) / (n + mu_eff + 5)
+    d_sigma = 1 + 2 * max(0.0, math.sqrt((mu_eff - 1) / (n + 1)) - 1) + c_sigma
+    c_c = (4 + mu_eff / n) / (n + 4 + 2 * mu_eff / n)
+    alpha_cov = 2.0
+    c_1 = alpha_cov / ((n + 1.3) ** 2 + mu_eff)
+    c_mu = min(1 - c_1, alpha_cov * (mu_eff - 2 + 1 / mu_eff) / ((n + 2) ** 2 + alpha_cov * mu_eff / 2))
+    weights = np.empty(lam)
+    weights[:mu] = positive / positive.sum()
+    if len(negative) and negative.sum() < 0:
+        mu_eff_minus = float(negative.sum() ** 2 / (negative**2).sum())
+        alpha_mu = 1 + c_1 / c_mu if c_mu > 0 else math.inf
+        alpha_mu_eff = 1 + 2 * mu_eff_minus / (mu_eff + 2)
+        alpha_posdef = (1 - c_1 - c_mu) / (n * c_mu) if c_mu > 0 else math.inf
+        weights[mu:] = negative * min(alpha_mu, alpha_mu_eff, alpha_posdef) / -negative.sum()
+    else:
+        weights[mu:] = negative  # lambda odd and tiny: the one unselected weight is 0
+    weights.setflags(write=False)
+    chi_n = math.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n**2))
+    eigen_interval = max(1, int(1 / (10 * n * (c_1 + c_mu))))
+    return StrategyParameters(n, lam, mu, weights, mu_eff, c_sigma, d_sigma, c_c, c_1, c_mu, chi_n, eigen_interval)
+
+
+class LeanStrategy:
+    """The state of one CMA-ES run (mean, step size, covariance, paths), updated in place.
+
+    ``ask`` draws a population, ``tell`` updates the state from its values. The state is
+    mutable on purpose: it changes every generation and never leaves
+    :func:`minimize_lean_cmaes` (or a benchmark).
+
+    Args:
+        mean: Start of the search, shape ``(n,)`` (normalised coordinates).
+        sigma: Initial step size (normalised coordinates: a fraction of each range).
+        population_size: Candidates per generation (default ``4 + floor(3 ln n)``).
+        rng: Source of the normal samples.
+    """
+
+    def __init__(self, mean: np.ndarray, sigma: float, population_size: int | None, rng: np.random.Generator) -> None:
+        self.mean = np.array(mean, dtype=float)
+        n = self.mean.shape[0]
+        self.parameters = strategy_parameters(n, population_size)
+        self.sigma = float(sigma)
+        self.rng = rng
+        self.C = np.eye(n)
+        self.B = np.eye(n)
+        self.D = np.ones(n)
+        self.p_sigma = np.zeros(n)
+        self.p_c = np.zeros(n)
+        self.generation = 0
+        self._Z = np.empty((0, n))
+
+    @property
+    def max_std(self) -> float:
+        """Largest standard deviation of the search distribution along a coordinate
+        (normalised coordinates)."""
+        return self.sigma * float(np.sqrt(np.max(np.diag(self.C))))
+
+    def ask(self) -> np.ndarray:
+        """A new population, shape ``(lambda, n)``: ``m + sigma B D z`` for standard normal ``z``."""
+        p = self.parameters
+        self._Z = self.rng.standard_normal((p.population_size, p.dimension))
+        return self.mean + self.sigma * (self._Z * self.D) @ self.B.T
+
+    def tell(self, values: np.ndarray) -> None:
+        """Update the state from the values (lower is better) of the last population asked."""
+        p = self.parameters
+        n = p.dimension
+        Z = self._Z[np.argsort(values, kind="stable")]
+        Y = (Z * self.D) @ self.B.T  # steps y = B D z, best first
+        w = p.weights
+        y_w = w[: p.mu] @ Y[: p.mu]
+        z_w = w[: p.mu] @ Z[: p.mu]
+        self.mean = self.mean + self.sigma * y_w  # c_m = 1
+        self.generation += 1
+        # Step-size path and CSA; C^{-1/2} y_w = B z_w.
+        self.p_sigma = (1 - p.c_sigma) * self.p_sigma + math.sqrt(p.c_sigma * (2 - p.c_sigma) * p.mu_eff) * (self.B @ z_w)
+        norm_p_sigma = float(np.linalg.norm(self.p_sigma))
+        correction = math.sqrt(1 - (1 - p.c_sigma) ** (2 * self.generation))
+        h_sigma = norm_p_sigma / correction < (1.4 + 2 / (n + 1)) * p.chi_n
+        # Rank-one path, then C with the rank-one and the active rank-mu updates.
+        self.p_c = (1 - p.c_c) * self.p_c + (math.sqrt(p.c_c * (2 - p.c_c) * p.mu_eff) if h_sigma else 0.0) * y_w
+        delta_h = 0.0 if h_sigma else p.c_c * (2 - p.c_c)
+        w_circ = w.copy()
+        negative = w < 0  # ||C^{-1/2} y||^2 = ||B z||^2 = ||z||^2
+        w_circ[negative] *= n / np.maximum((Z[negative] ** 2).sum(axis=1), 1e-300)
+        self.C = (
+            (1 + p.c_1 * delta_h - p.c_1 - p.c_mu * float(w.sum())) * self.C
+            + p.c_1 * np.outer(self.p_c, self.p_c)
+            + p.c_mu * (Y.T * w_circ) @ Y
+        )
+        change = p.c_sigma / p.d_sigma * (norm_p_sigma / p.chi_n - 1)
+        self.sigma *= math.exp(min(_MAX_LOG_SIGMA_CHANGE, max(-_MAX_LOG_SIGMA_CHANGE, change)))
+        if self.generation % p.eigen_interval == 0:
+            self._decompose()
+
+    def _decompose(self) -> None:
+        """Refresh ``B`` and ``D`` from ``C`` (symmetrised), keeping ``C`` well conditioned."""
+        C = np.triu(self.C) + np.triu(self.C, 1).T
+        eigenvalues, B = np.linalg.eigh(C)
+        largest = float(eigenvalues[-1])
+        if not largest > 0 or not math.isfinite(largest):  # numerically broken: start C afresh
+            C, eigenvalues, B = np.eye(len(C)), np.ones(len(C)), np.eye(len(C))
+        elif eigenvalues[0] < largest / _MAX_CONDITION:
+            lift = largest / _MAX_CONDITION - min(float(eigenvalues[0]), 0.0)
+            C = C + lift * np.eye(len(C))
+            eigenvalues = eigenvalues + lift
+        self.C, self.B, self.D = C, B, np.sqrt(eigenvalues)
+
+
+def minimize_lean_cmaes(
+    objective: BatchObjective,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    x0: np.ndarray,
+    seed: int | np.random.Generator,
+    options: Mapping[str, Any] | CMAESOptions | None = None,
+    deadline: Deadline | None = None,
+    spread: float | None = None,
+    offset: float = math.inf,
+) -> OptimizeResult:
+    """Minimise ``objective`` in the box ``[lower, upper]`` with ipoa's own CMA-ES, from ``x0``.
+
+    The same arguments, options, start points, restarts, stall rule and stop reasons as
+    :func:`~ipoa.optimizers.cmaes.minimize_cmaes`; only the search (:class:`LeanStrategy`
+    instead of ``cma``'s) differs.
+
+    Args:
+        objective: Batch objective, ``(B, n) -> (B,)``; called once per generation with the
+            whole population.
+        lower: Lower bounds, shape ``(n,)``.
+        upper: Upper bounds.
+        x0: Start point ``(n,)`` or several ``(k, n)``: the search starts from the best of
+            them and the initial samples.
+        seed: Seed or generator; the same seed gives the same result bit for bit.
+        options: :class:`~ipoa.optimizers.cmaes.CMAESOptions` or a mapping of its fields.
+        deadline: Optional wall-clock limit.
+        spread: If given, search locally: start from ``x0`` alone with this step size
+            (fraction of the range) instead of ``sigma0`` and the initial samples (and
+            without restarts).
+        offset: Values at or above it carry that constant; the stall rule leaves it out
+            (see :class:`~ipoa.optimizers.base.StallDetector`).
+
+    Returns:
+        The best point evaluated (inside the box), its value, the evaluations used, the
+        history (one entry for each run's start points, then one per generation) and why
+        the last run stopped (``"stall"``, ``"max_generations"``, ``"time_limit"`` or
+        ``"converged"``: the largest standard deviation below ``x_tolerance``).
+    """
+    opts = parse_options(CMAESOptions, options, "lean-cmaes")
+    lower, upper, x0 = check_bounds(lower, upper, x0)
+    rng = make_rng(seed)
+    span = upper - lower
+    local = spread is not None
+    n_samples = 0 if local else opts.initial_samples
+    sigma0 = float(spread) if local else opts.sigma0
+
+    def evaluate(Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        inside = np.clip(Y, 0.0, 1.0)
+        values = np.asarray(objective(lower + inside * span), dtype=float)
+        return values, values + _BOUNDARY_WEIGHT * ((Y - inside) ** 2).sum(axis=1)
+
+    best_x, best_f = x0[0].copy(), np.inf
+    best: list[float] = []
+    mean: list[float] = []
+    evals: list[int] = []
+    evaluations = 0
+    unused = x0[:1] if local else x0  # x0 rows no run has started from
+    stop_reason = "max_generations"
+    for _ in range(1 if local else 1 + opts.restarts):
+        if best and deadline is not None and deadline.expired():
+            stop_reason = "time_limit"
+            break
+        starts = np.concatenate([unused, lower + rng.random((n_samples, x0.shape[1])) * span])
+        if not len(starts):
+            break
+        start_values = np.asarray(objective(starts), dtype=float)
+        k0 = int(np.argmin(start_values))
+        evaluations += len(starts)
+        if start_values[k0] < best_f:
+            best_x, best_f = starts[k0].copy(), float(start_values[k0])
+        unused = np.delete(unused, k0, axis=0) if k0 < len(unused) else unused
+        best.append(best_f)
+        mean.append(float(start_values.mean()))
+        evals.append(evaluations)
+        es = LeanStrategy((starts[k0] - lower) / span, sigma0, opts.population_size, rng)
+        run_best = [float(start_values[k0])]  # this run's best, for its stall rule
+        stall = StallDetector(opts.stall_generations, opts.function_tolerance, offset)
+        stop_reason = "max_generations"
+        for _ in range(opts.max_generations):
+            reason = stall.stop_reason(run_best, deadline)
+            if reason is not None:
+                stop_reason = reason
+                break
+            Y = es.ask()
+            values, ranked = evaluate(Y)
+            evaluations += len(Y)
+            es.tell(ranked)
+            k = int(np.argmin(values))
+            run_best.append(min(run_best[-1], float(values[k])))
+            if values[k] < best_f:
+                best_f = float(values[k])
+                best_x = lower + np.clip(Y[k], 0.0, 1.0) * span
+            best.append(best_f)
+            mean.append(float(values.mean()))
+            evals.append(evaluations)
+            if es.max_std < opts.x_tolerance:
+                stop_reason = "converged"
+                break
+    best_x = np.array(best_x)
+    best_x.setflags(write=False)
+    return OptimizeResult(best_x, best_f, evaluations, History.from_lists(best, mean, evals), stop_reason)
