@@ -32,9 +32,12 @@ it (Hansen et al., IEEE TEC 2009). Here: the projection plus a fixed quadratic p
 inside the box; the penalty orders candidates outside behind their projections, so the
 mean is pulled back into the box instead of drifting beyond it (which a flat map would
 allow), and an optimum on a bound is reached exactly (the transform's quadratic part
-flattens the objective near the bounds). The penalty's weight is fixed rather than
-adapted because the box is the unit cube in normalised coordinates, where one weight fits
-every variable.
+flattens the objective near the bounds). The penalty's weight is fixed (100 per squared
+fraction of the range) rather than adapted as ``BoundPenalty`` does: in normalised
+coordinates one weight fits every variable, and it dominates objectives that change by
+tens over the box, as ipoa's fitness does. An objective that changes by far more could
+pull the mean outside the box (it is still only evaluated inside); scale it, or use
+``cma``'s back-end.
 
 Randomness comes from the ``numpy.random.Generator`` it is given (one
 ``standard_normal((lambda, n))`` draw per generation), never the global state: a seed

@@ -1,0 +1,238 @@
+"""ipoa's own CMA-ES (``"lean-cmaes"``): determinism, bounds, convergence, stopping rules,
+errors, and plans on real scenes held to those of the ``cma`` back-end.
+
+The shared battery of ``tests/test_optimizers.py`` runs against it too (it is registered).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+import ipoa
+from ipoa.optimizers import Deadline, get_optimizer
+from ipoa.optimizers.lean_cmaes import LeanStrategy, minimize_lean_cmaes, strategy_parameters
+
+
+def sphere(X: np.ndarray) -> np.ndarray:
+    return ((X - 0.3) ** 2).sum(axis=1)
+
+
+def rosenbrock(X: np.ndarray) -> np.ndarray:
+    return (100 * (X[:, 1:] - X[:, :-1] ** 2) ** 2 + (1 - X[:, :-1]) ** 2).sum(axis=1)
+
+
+def ellipsoid(X: np.ndarray) -> np.ndarray:
+    """Condition number 1e6, largest curvature 2 (the scale of the fixed bound penalty):
+    solved quickly only when the covariance is learnt."""
+    n = X.shape[1]
+    return ((10 ** (-6 * np.arange(n) / (n - 1))) * (X - 0.1) ** 2).sum(axis=1)
+
+
+def rastrigin(X: np.ndarray) -> np.ndarray:
+    return 10 * X.shape[1] + (X**2 - 10 * np.cos(2 * np.pi * X)).sum(axis=1)
+
+
+TIGHT = {"stall_generations": 30, "function_tolerance": 0.0, "x_tolerance": 1e-9, "max_generations": 3000, "initial_samples": 0}
+
+
+def test_registered_under_its_name_with_the_cma_options():
+    assert get_optimizer("lean-cmaes") is minimize_lean_cmaes
+    assert "lean-cmaes" in ipoa.optimizer_names()
+
+
+@pytest.mark.parametrize("options", [{}, {"restarts": 2}, {"population_size": 15, "sigma0": 0.5}])
+def test_same_seed_same_bits_other_seed_other_bits_global_state_untouched(options):
+    state = np.random.get_state()
+    bounds = (-3 * np.ones(5), 3 * np.ones(5))
+    a = minimize_lean_cmaes(rastrigin, *bounds, np.full(5, 1.3), 11, options)
+    b = minimize_lean_cmaes(rastrigin, *bounds, np.full(5, 1.3), np.random.default_rng(11), options)
+    c = minimize_lean_cmaes(rastrigin, *bounds, np.full(5, 1.3), 12, options)
+    assert np.array_equal(a.x, b.x) and a.fun == b.fun and a.evaluations == b.evaluations and a.stop_reason == b.stop_reason
+    for field in ("best", "mean", "evaluations"):
+        assert np.array_equal(getattr(a.history, field), getattr(b.history, field))
+    assert not np.array_equal(a.x, c.x)
+    after = np.random.get_state()
+    assert after[0] == state[0] and np.array_equal(after[1], state[1])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_every_evaluated_point_and_the_result_lie_in_the_box(seed):
+    """Optima beyond a corner, beyond a face and inside; ranges of very different sizes; a
+    step size as wide as the box: nothing outside is ever evaluated, and an optimum on the
+    boundary is found on it."""
+    lower = np.array([-1.0, 0.0, 10.0, -1e-3])
+    upper = np.array([1.0, 5.0, 10.5, 1e-3])
+    target = np.array([3.0, -2.0, 10.2, 0.0])  # beyond the upper face of x0, the lower of x1
+    seen = []
+
+    def objective(X):
+        seen.append(X.copy())
+        return (((X - target) / (upper - lower)) ** 2).sum(axis=1)
+
+    result = minimize_lean_cmaes(objective, lower, upper, np.array([0.0, 4.0, 10.1, 0.0]), seed, dict(TIGHT, sigma0=1.0, initial_samples=16))
+    X = np.concatenate(seen)
+    assert np.all(X >= lower) and np.all(X <= upper)
+    assert np.all(result.x >= lower) and np.all(result.x <= upper)
+    np.testing.assert_allclose(result.x[:2], [1.0, 0.0], atol=1e-9)  # exactly on the bounds
+    assert abs(result.x[2] - 10.2) < 1e-5 and abs(result.x[3]) < 1e-8
+    assert result.fun == float(objective(result.x[None])[0])
+
+
+def test_converges_on_the_sphere_and_learns_an_ill_conditioned_ellipsoid():
+    n = 10
+    lower, upper = -np.ones(n), np.ones(n)
+    s = minimize_lean_cmaes(sphere, lower, upper, np.full(n, -0.8), 0, TIGHT)
+    assert s.fun < 1e-12 and np.max(np.abs(s.x - 0.3)) < 1e-5 and s.stop_reason == "converged"
+    e = minimize_lean_cmaes(ellipsoid, lower, upper, np.full(n, -0.8), 0, TIGHT)
+    assert e.fun < 1e-12 and np.all(np.abs(e.x - 0.1) < np.sqrt(1e-12 / 10 ** (-6 * np.arange(n) / (n - 1))))
+    # Learning C is what makes the ellipsoid cheap: without it (isotropic sampling) it
+    # would take orders of magnitude more evaluations than the sphere.
+    assert e.evaluations < 4 * s.evaluations
+
+
+@pytest.mark.parametrize("n", [2, 5])
+def test_converges_on_rosenbrock(n):
+    lower, upper = -2 * np.ones(n), 2 * np.ones(n)
+    found = [minimize_lean_cmaes(rosenbrock, lower, upper, np.full(n, -1.0), seed, TIGHT) for seed in range(3)]
+    # Rosenbrock in 4-7 dimensions has a second local minimum near x0 = -1; most runs find the global one.
+    good = [r for r in found if r.fun < 1e-10]
+    assert len(good) >= 2
+    for r in good:
+        np.testing.assert_allclose(r.x, 1.0, atol=1e-4)
+
+
+def test_covariance_stays_symmetric_positive_definite_and_b_d_diagonalise_it():
+    rng = np.random.default_rng(3)
+    es = LeanStrategy(np.full(6, 0.5), 0.3, None, rng)
+    for _ in range(200):
+        Y = es.ask()
+        assert Y.shape == (es.parameters.population_size, 6)
+        es.tell(rosenbrock(4 * Y - 2))
+        eigenvalues = np.linalg.eigvalsh((es.C + es.C.T) / 2)
+        assert eigenvalues[0] > 0
+    es._decompose()
+    np.testing.assert_allclose(es.C, es.C.T, atol=0)
+    np.testing.assert_allclose((es.B * es.D**2) @ es.B.T, es.C, atol=1e-12 * np.max(np.abs(es.C)))
+
+
+@pytest.mark.parametrize("n", [2, 6, 12, 21])
+def test_population_and_recombination_weights_are_cmas_defaults(n):
+    """Population size, parents, positive weights and mu_eff as ``cma`` sets them."""
+    import warnings
+
+    import cma
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        es = cma.CMAEvolutionStrategy(np.zeros(n), 0.1, {"verbose": -9, "seed": 1})
+    p = strategy_parameters(n)
+    assert p.population_size == es.popsize and p.mu == es.sp.weights.mu
+    np.testing.assert_allclose(p.weights[: p.mu], np.asarray(es.sp.weights)[: p.mu], rtol=1e-12)
+    assert math.isclose(p.mu_eff, es.sp.weights.mueff, rel_tol=1e-12)
+    assert math.isclose(p.weights[: p.mu].sum(), 1.0) and np.all(p.weights[p.mu :] <= 0)
+    # The negative weights keep C positive definite (the tutorial's alpha_posdef bound).
+    assert -p.weights[p.mu :].sum() * p.c_mu <= 1 - p.c_1 - p.c_mu + 1e-12
+
+
+def test_stall_rule_stops_after_its_window():
+    flat = minimize_lean_cmaes(lambda X: np.ones(len(X)), np.zeros(3), np.ones(3), np.full(3, 0.5), 0, {"stall_generations": 5, "initial_samples": 4})
+    assert flat.stop_reason == "stall" and flat.history.generations == 1 + 5
+    assert flat.evaluations == 5 + 5 * strategy_parameters(3).population_size  # x0 and 4 samples, then 5 generations
+
+
+def test_max_generations_and_evaluation_counts():
+    options = {"max_generations": 7, "stall_generations": 100, "initial_samples": 10, "population_size": 9}
+    r = minimize_lean_cmaes(rastrigin, -3 * np.ones(4), 3 * np.ones(4), np.full(4, 2.0), 0, options)
+    assert r.stop_reason == "max_generations" and r.history.generations == 1 + 7
+    assert r.evaluations == 11 + 7 * 9 and r.history.evaluations.tolist() == [11 + 9 * g for g in range(8)]
+    with_restarts = minimize_lean_cmaes(rastrigin, -3 * np.ones(4), 3 * np.ones(4), np.full(4, 2.0), 0, dict(options, restarts=2))
+    assert with_restarts.history.generations == 3 * (1 + 7) and with_restarts.evaluations == 3 * 10 + 1 + 3 * 7 * 9
+    assert with_restarts.fun <= r.fun and np.array_equal(with_restarts.history.best[:8], r.history.best)
+
+
+def test_the_deadline_stops_a_run_and_its_restarts():
+    expired = minimize_lean_cmaes(rastrigin, -3 * np.ones(4), 3 * np.ones(4), np.full(4, 2.0), 0, {"restarts": 5}, Deadline(0.0))
+    assert expired.stop_reason == "time_limit" and expired.history.generations == 1  # the start points only
+
+    def slow(X):
+        time.sleep(0.01)
+        return rastrigin(X)
+
+    started = time.perf_counter()
+    r = minimize_lean_cmaes(slow, -3 * np.ones(4), 3 * np.ones(4), np.full(4, 2.0), 0, {"stall_generations": 1000, "max_generations": 1000, "restarts": 3}, Deadline(0.2))
+    assert r.stop_reason == "time_limit" and r.history.generations < 40
+    assert time.perf_counter() - started < 0.2 + 0.5  # at most one generation beyond the limit, plus slack for a loaded machine
+
+
+def test_local_search_uses_the_spread_and_the_first_start_alone():
+    x0 = np.array([[0.2, 0.2, 0.2], [0.3, 0.3, 0.3]])  # the second start is the optimum: a local search ignores it
+    r = minimize_lean_cmaes(sphere, np.zeros(3), np.ones(3), x0, 0, {"max_generations": 1}, spread=1e-3)
+    assert r.evaluations == 1 + strategy_parameters(3).population_size
+    assert np.max(np.abs(r.x - 0.2)) < 0.01  # steps of 1e-3 of the range
+
+
+@pytest.mark.parametrize(
+    "options, error, field",
+    [
+        ({"sigma": 0.1}, ipoa.UnknownNameError, "options.sigma"),
+        ({"sigma0": 2.0}, ipoa.InvalidInputError, "options.sigma0"),
+        ({"population_size": 1}, ipoa.InvalidInputError, "options.population_size"),
+        ({"max_generations": 0}, ipoa.InvalidInputError, "options.max_generations"),
+        ({"stall_generations": 2.5}, ipoa.InvalidInputError, "options.stall_generations"),
+        ({"function_tolerance": -1.0}, ipoa.InvalidInputError, "options.function_tolerance"),
+        ({"restarts": -1}, ipoa.InvalidInputError, "options.restarts"),
+    ],
+)
+def test_bad_options_are_named_errors(options, error, field, one_obstacle):
+    with pytest.raises(error, match=f"^{field}"):
+        minimize_lean_cmaes(sphere, np.zeros(3), np.ones(3), np.full(3, 0.5), 0, options)
+    with pytest.raises(error, match=f"^{field}"):
+        ipoa.plan(one_obstacle, intermediate_points=1, optimizer="lean-cmaes", options=options)
+
+
+def test_bad_bounds_and_seeds_are_named_errors():
+    with pytest.raises(ipoa.InvalidInputError, match="^bounds"):
+        minimize_lean_cmaes(sphere, np.ones(3), np.zeros(3), np.full(3, 0.5), 0)
+    with pytest.raises(ipoa.InvalidInputError, match="^x0"):
+        minimize_lean_cmaes(sphere, np.zeros(3), np.ones(3), np.full(4, 0.5), 0)
+    with pytest.raises(ipoa.InvalidInputError, match="^seed"):
+        minimize_lean_cmaes(sphere, np.zeros(3), np.ones(3), np.full(3, 0.5), 1.5)
+
+
+@pytest.fixture(scope="module")
+def plans_of_both_backends():
+    """Paper-arm (one sphere and one IP; two spheres and two IPs) and UR5 (two spheres,
+    "auto") benchmark scenes, seed 0, planned with each CMA-ES back-end."""
+    from ipoa.bench import benchmark_cases
+
+    cases = {case.name: case for case in benchmark_cases(3)}
+    chosen = [(cases["paper-1obs-1ip"], 3), (cases["paper-2obs-2ip"], 2), (cases["ur5-2obs-auto"], 3)]
+    return {
+        optimizer: [ipoa.plan(problem, intermediate_points=case.intermediate_points, optimizer=optimizer, seed=0)
+                    for case, count in chosen for problem in case.problems[:count]]
+        for optimizer in ("cmaes", "lean-cmaes")
+    }
+
+
+def test_plans_on_real_scenes_as_good_as_with_cma(plans_of_both_backends):
+    """As many certified plans as with ``cma``, and over the scenes both certify, a mean
+    fitness at most 1 % above ``cma``'s; every success is certified and within the limits."""
+    pycma, lean = plans_of_both_backends["cmaes"], plans_of_both_backends["lean-cmaes"]
+    assert sum(p.success for p in lean) >= sum(p.success for p in pycma)
+    both = [(a.metrics.fitness, b.metrics.fitness) for a, b in zip(pycma, lean) if a.success and b.success]
+    assert len(both) >= len(lean) - 2
+    assert np.mean([f for _, f in both]) <= 1.01 * np.mean([f for f, _ in both])
+    for p in lean:
+        assert p.optimizer == "lean-cmaes"
+        if p.success:
+            assert p.certificate.collision_free and p.certificate.min_clearance_lower_bound >= 0
+
+
+def test_a_plan_is_reproduced_bit_for_bit(one_obstacle):
+    a = ipoa.plan(one_obstacle, intermediate_points=1, optimizer="lean-cmaes", seed=4)
+    b = ipoa.plan(one_obstacle, intermediate_points=1, optimizer="lean-cmaes", seed=4)
+    assert np.array_equal(a.intermediate_points, b.intermediate_points) and a.metrics.fitness == b.metrics.fitness
