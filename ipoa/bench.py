@@ -19,7 +19,8 @@ end on the reference loop at equal settings (same result expected: the values ag
 plan goes (:func:`time_budget`): each part timed on its own, side by side.
 
 :func:`run_settings_benchmark` (``ipoa bench --settings``) sets plan time against plan
-quality for other CMA-ES settings (:data:`SETTINGS`).
+quality for other CMA-ES settings (:data:`SETTINGS`); :func:`run_cmaes_backends_benchmark`
+(``ipoa bench --cmaes-backends``) the ``cma`` back-end against ipoa's own CMA-ES.
 """
 
 from __future__ import annotations
@@ -42,7 +43,10 @@ from .obstacles import Floor, Sphere
 from .planner import plan
 from .problem import Problem
 
-__all__ = ["SETTINGS", "Case", "benchmark_cases", "run_benchmark", "run_settings_benchmark", "time_budget"]
+__all__ = [
+    "SETTINGS", "CMAES_BACKENDS", "Case", "benchmark_cases", "generation_overhead", "run_benchmark", "run_cmaes_backends_benchmark",
+    "run_settings_benchmark", "time_budget",
+]
 
 
 @dataclass(frozen=True)
@@ -380,6 +384,113 @@ def run_settings_benchmark(out: str | Path = "benchmark-settings.json", quick: b
             )
         results["sets"][label] = rows
         lines.append("")
+    Path(out).write_text(json.dumps(results, indent=2))
+    lines.append(f"wrote {out}")
+    if echo:
+        print("\n".join(lines))
+    return results
+
+
+CMAES_BACKENDS = ("cmaes", "lean-cmaes")
+"""The CMA-ES back-ends :func:`run_cmaes_backends_benchmark` compares: ``cma``'s, then ipoa's own."""
+
+
+def generation_overhead(dimension: int, population_size: int | None = None, repeat: int = 200) -> dict[str, float]:
+    """The optimiser's own time for one generation, without the fitness, side by side:
+    ``cma``'s ask + tell against :class:`~ipoa.optimizers.lean_cmaes.LeanStrategy`'s, on a
+    trivial objective (the sum of squares) of ``dimension`` variables, and the time to
+    create each optimiser.
+
+    Returns:
+        ``{"population", "cma_generation_s", "lean_generation_s", "cma_create_s",
+        "lean_create_s"}`` (times in seconds per call).
+    """
+    from .optimizers.cmaes import make_strategy
+    from .optimizers.lean_cmaes import LeanStrategy, strategy_parameters
+
+    rng = np.random.default_rng(0)
+    y0 = np.full(dimension, 0.5)
+    cma_es = make_strategy(y0, 0.2, population_size, rng)
+    lean_es = LeanStrategy(y0, 0.2, population_size, rng)
+
+    def cma_generation() -> None:
+        Y = np.array(cma_es.ask())
+        cma_es.tell(list(Y), (Y**2).sum(axis=1).tolist())
+
+    def lean_generation() -> None:
+        Y = lean_es.ask()
+        lean_es.tell((Y**2).sum(axis=1))
+
+    cma_s, lean_s, cma_create, lean_create = [], [], [], []
+    for _ in range(5):  # interleaved rounds, so that both see the same machine load
+        cma_s.append(_time(cma_generation, max(1, repeat // 5)))
+        lean_s.append(_time(lean_generation, max(1, repeat // 5)))
+        cma_create.append(_time(lambda: make_strategy(y0, 0.2, population_size, rng), max(1, repeat // 50)))
+        lean_create.append(_time(lambda: LeanStrategy(y0, 0.2, population_size, rng), max(1, repeat // 50)))
+    return {
+        "population": strategy_parameters(dimension, population_size).population_size,
+        "cma_generation_s": float(np.median(cma_s)), "lean_generation_s": float(np.median(lean_s)),
+        "cma_create_s": float(np.median(cma_create)), "lean_create_s": float(np.median(lean_create)),
+    }
+
+
+def run_cmaes_backends_benchmark(out: str | Path = "benchmark-cmaes-backends.json", quick: bool = False, echo: bool = True) -> dict[str, Any]:
+    """The two CMA-ES back-ends (:data:`CMAES_BACKENDS`) side by side on the benchmark cases.
+
+    Every scene and seed is planned with one back-end right after the other, so both see
+    the same machine load (12 scenes x seeds 0-1 per case; quick: 4 scenes, seed 0). Per
+    case and back-end: success rate, median and p90 plan time, median fitness (over every
+    plan); then ipoa's own over ``cma``'s: the ratio of the median times, and the fitness
+    ratio, the mean over the plans both certify divided by ``cma``'s mean over the same
+    plans. Last, one generation's optimiser overhead (:func:`generation_overhead`) in the
+    dimensions of one, two and three intermediate points of a six-joint arm. Writes the
+    numbers to ``out`` (JSON) and prints the table.
+    """
+    cases = benchmark_cases(4 if quick else 12)
+    seeds = (0,) if quick else (0, 1)
+    reference, lean = CMAES_BACKENDS
+    results: dict[str, Any] = {"backends": list(CMAES_BACKENDS), "cases": {}, "overhead": {}}
+    lines = [
+        f"CMA-ES back-ends side by side ({'quick' if quick else 'full'}): {reference!r} (the cma package) and {lean!r} (ipoa's own), one process",
+        "",
+        f"{'case':<16} {'back-end':<10} {'plans':>5} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'median fitness':>15} {'x time':>7} {'x fitness':>10}",
+    ]
+    for case in cases:
+        plans: dict[str, list[Any]] = {name: [] for name in CMAES_BACKENDS}
+        for problem in case.problems:
+            for seed in seeds:
+                for name in CMAES_BACKENDS:
+                    plans[name].append(plan(problem, intermediate_points=case.intermediate_points, optimizer=name, seed=seed))
+        rows: dict[str, Any] = {}
+        for name in CMAES_BACKENDS:
+            times = [p.metrics.plan_time_s for p in plans[name]]
+            rows[name] = {
+                "plans": len(times), "success_rate": float(np.mean([p.success for p in plans[name]])),
+                "median_s": float(np.median(times)), "p90_s": float(np.percentile(times, 90)),
+                "median_fitness": float(np.median([p.metrics.fitness for p in plans[name]])),
+            }
+        both = [(a.metrics.fitness, b.metrics.fitness) for a, b in zip(plans[reference], plans[lean]) if a.success and b.success]
+        rows[lean]["time_ratio"] = rows[lean]["median_s"] / rows[reference]["median_s"]
+        rows[lean]["fitness_ratio"] = float(np.mean([b for _, b in both]) / np.mean([a for a, _ in both])) if both else None
+        rows[lean]["plans_both_certified"] = len(both)
+        results["cases"][case.name] = rows
+        for name in CMAES_BACKENDS:
+            row = rows[name]
+            time_ratio = f"{row['time_ratio']:.2f}" if "time_ratio" in row else ""
+            fitness_ratio = "" if name == reference else "-" if row["fitness_ratio"] is None else f"{row['fitness_ratio']:.4f}"
+            lines.append(
+                f"{case.name:<16} {name:<10} {row['plans']:>5} {row['success_rate'] * 100:>7.0f}% {row['median_s'] * 1000:>10.1f} "
+                f"{row['p90_s'] * 1000:>8.1f} {row['median_fitness']:>15.4f} {time_ratio:>7} {fitness_ratio:>10}"
+            )
+    lines += ["", "one generation's optimiser overhead (objective: sum of squares), interleaved rounds, median",
+              f"{'variables':>9} {'population':>10} {'cma ask+tell us':>16} {'lean us':>8} {'x':>6} {'cma create us':>14} {'lean create us':>15}"]
+    for dimension in (6, 12, 18):
+        o = generation_overhead(dimension)
+        results["overhead"][str(dimension)] = o
+        lines.append(
+            f"{dimension:>9} {o['population']:>10} {o['cma_generation_s'] * 1e6:>16.0f} {o['lean_generation_s'] * 1e6:>8.0f} "
+            f"{o['lean_generation_s'] / o['cma_generation_s']:>6.3f} {o['cma_create_s'] * 1e6:>14.0f} {o['lean_create_s'] * 1e6:>15.0f}"
+        )
     Path(out).write_text(json.dumps(results, indent=2))
     lines.append(f"wrote {out}")
     if echo:

@@ -82,6 +82,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--quick", action="store_true", help="4 scenes per case and seed 0 only (the full run: 12 scenes x seeds 0-1)")
     b.add_argument("--peers", action="store_true", help="also run the UR5/Panda comparison with OMPL's RRT-Connect (needs OMPL: pip install \".[peers]\" in a checkout); writes OUT-peers.json")
     b.add_argument("--settings", action="store_true", help="also compare plan time and quality for other CMA-ES settings (about 1.5 minutes more); writes OUT-settings.json")
+    b.add_argument("--cmaes-backends", action="store_true", help="also plan the cases with both CMA-ES back-ends (cma's and ipoa's own) side by side, and time one generation of each; writes OUT-cmaes-backends.json")
     return parser
 
 
@@ -158,6 +159,10 @@ def _bench(args: argparse.Namespace) -> int:
         from .bench import run_settings_benchmark
 
         run_settings_benchmark(out.with_name(out.stem + "-settings.json"), quick=args.quick)
+    if args.cmaes_backends:
+        from .bench import run_cmaes_backends_benchmark
+
+        run_cmaes_backends_benchmark(out.with_name(out.stem + "-cmaes-backends.json"), quick=args.quick)
     if args.peers:
         from .peers import main as peers_main
 

@@ -236,3 +236,59 @@ def test_a_plan_is_reproduced_bit_for_bit(one_obstacle):
     a = ipoa.plan(one_obstacle, intermediate_points=1, optimizer="lean-cmaes", seed=4)
     b = ipoa.plan(one_obstacle, intermediate_points=1, optimizer="lean-cmaes", seed=4)
     assert np.array_equal(a.intermediate_points, b.intermediate_points) and a.metrics.fitness == b.metrics.fitness
+
+
+def test_generation_overhead_times_both_backends_at_the_same_population():
+    from ipoa.bench import generation_overhead
+    from ipoa.optimizers.cmaes import _evaluated_options
+
+    o = generation_overhead(12, repeat=10)
+    assert o["population"] == int(_evaluated_options(12, None)["popsize"]) == strategy_parameters(12).population_size
+    for key in ("cma_generation_s", "lean_generation_s", "cma_create_s", "lean_create_s"):
+        assert 0 < o[key] < 1 and math.isfinite(o[key])
+
+
+def test_backends_benchmark_plans_every_scene_with_both_and_computes_its_ratios(tmp_path, monkeypatch, capsys):
+    """On a one-case, two-scene benchmark (to keep it cheap): the JSON is the table's, and
+    the ratios are those of the rows, recomputed here from plans made again (same seeds,
+    same bits)."""
+    import json
+
+    import ipoa.bench
+    from ipoa.bench import CMAES_BACKENDS, Case, run_cmaes_backends_benchmark
+
+    full = ipoa.bench.benchmark_cases(2)[0]
+    case = Case(full.name, full.problems[:2], full.intermediate_points)
+    monkeypatch.setattr(ipoa.bench, "benchmark_cases", lambda n: [case])
+    out = tmp_path / "backends.json"
+    results = run_cmaes_backends_benchmark(out, quick=True)
+    assert json.loads(out.read_text()) == json.loads(json.dumps(results))
+    rows = results["cases"][case.name]
+    assert list(rows) == list(CMAES_BACKENDS) == ["cmaes", "lean-cmaes"]
+    plans = {name: [ipoa.plan(p, intermediate_points=case.intermediate_points, optimizer=name, seed=0) for p in case.problems] for name in CMAES_BACKENDS}
+    for name, row in rows.items():
+        assert row["plans"] == 2 and row["success_rate"] == np.mean([p.success for p in plans[name]])
+        assert row["median_fitness"] == float(np.median([p.metrics.fitness for p in plans[name]]))
+        assert 0 < row["median_s"] <= row["p90_s"]
+    lean = rows["lean-cmaes"]
+    assert math.isclose(lean["time_ratio"], lean["median_s"] / rows["cmaes"]["median_s"])
+    both = [(a.metrics.fitness, b.metrics.fitness) for a, b in zip(plans["cmaes"], plans["lean-cmaes"]) if a.success and b.success]
+    assert lean["plans_both_certified"] == len(both) == 2
+    assert math.isclose(lean["fitness_ratio"], np.mean([b for _, b in both]) / np.mean([a for a, _ in both]))
+    assert set(results["overhead"]) == {"6", "12", "18"}
+    printed = capsys.readouterr().out
+    assert case.name in printed and "one generation's optimiser overhead" in printed
+
+
+def test_cli_bench_flag_runs_the_backends_benchmark_beside_the_main_one(tmp_path, monkeypatch):
+    import ipoa.bench
+    from ipoa.cli import main
+
+    calls = []
+    monkeypatch.setattr(ipoa.bench, "run_benchmark", lambda out, quick: calls.append(("main", out, quick)))
+    monkeypatch.setattr(ipoa.bench, "run_cmaes_backends_benchmark", lambda out, quick: calls.append(("backends", out, quick)))
+    assert main(["bench", "--quick", "--cmaes-backends", "--out", str(tmp_path / "b.json")]) == 0
+    assert calls == [("main", tmp_path / "b.json", True), ("backends", tmp_path / "b-cmaes-backends.json", True)]
+    calls.clear()
+    assert main(["bench", "--out", str(tmp_path / "b.json")]) == 0
+    assert calls == [("main", tmp_path / "b.json", False)]

@@ -74,6 +74,7 @@ class StrategyParameters:
         mu: Number of candidates recombined into the mean (``lambda // 2``).
         weights: Recombination weights, shape ``(lambda,)``: the first ``mu`` positive and
             summing to 1, the rest negative (active covariance update).
+        weights_sum: Sum of all the weights (1 minus the negative ones' mass).
         mu_eff: Variance-effective selection mass of the positive weights.
         c_sigma: Learning rate of the step-size path.
         d_sigma: Damping of the step-size update.
@@ -88,6 +89,7 @@ class StrategyParameters:
     population_size: int
     mu: int
     weights: np.ndarray
+    weights_sum: float
     mu_eff: float
     c_sigma: float
     d_sigma: float
@@ -133,7 +135,7 @@ def strategy_parameters(dimension: int, population_size: int | None = None) -> S
     weights.setflags(write=False)
     chi_n = math.sqrt(n) * (1 - 1 / (4 * n) + 1 / (21 * n**2))
     eigen_interval = max(1, int(1 / (10 * n * (c_1 + c_mu))))
-    return StrategyParameters(n, lam, mu, weights, mu_eff, c_sigma, d_sigma, c_c, c_1, c_mu, chi_n, eigen_interval)
+    return StrategyParameters(n, lam, mu, weights, float(weights.sum()), mu_eff, c_sigma, d_sigma, c_c, c_1, c_mu, chi_n, eigen_interval)
 
 
 class LeanStrategy:
@@ -189,17 +191,16 @@ class LeanStrategy:
         self.generation += 1
         # Step-size path and CSA; C^{-1/2} y_w = B z_w.
         self.p_sigma = (1 - p.c_sigma) * self.p_sigma + math.sqrt(p.c_sigma * (2 - p.c_sigma) * p.mu_eff) * (self.B @ z_w)
-        norm_p_sigma = float(np.linalg.norm(self.p_sigma))
+        norm_p_sigma = math.sqrt(float(self.p_sigma @ self.p_sigma))
         correction = math.sqrt(1 - (1 - p.c_sigma) ** (2 * self.generation))
         h_sigma = norm_p_sigma / correction < (1.4 + 2 / (n + 1)) * p.chi_n
         # Rank-one path, then C with the rank-one and the active rank-mu updates.
         self.p_c = (1 - p.c_c) * self.p_c + (math.sqrt(p.c_c * (2 - p.c_c) * p.mu_eff) if h_sigma else 0.0) * y_w
         delta_h = 0.0 if h_sigma else p.c_c * (2 - p.c_c)
-        w_circ = w.copy()
-        negative = w < 0  # ||C^{-1/2} y||^2 = ||B z||^2 = ||z||^2
-        w_circ[negative] *= n / np.maximum((Z[negative] ** 2).sum(axis=1), 1e-300)
+        w_circ = w.copy()  # the unselected weights scaled by n / ||C^{-1/2} y||^2 = n / ||z||^2
+        w_circ[p.mu :] *= n / np.maximum(np.einsum("ij,ij->i", Z[p.mu :], Z[p.mu :]), 1e-300)
         self.C = (
-            (1 + p.c_1 * delta_h - p.c_1 - p.c_mu * float(w.sum())) * self.C
+            (1 + p.c_1 * delta_h - p.c_1 - p.c_mu * p.weights_sum) * self.C
             + p.c_1 * np.outer(self.p_c, self.p_c)
             + p.c_mu * (Y.T * w_circ) @ Y
         )
@@ -210,7 +211,7 @@ class LeanStrategy:
 
     def _decompose(self) -> None:
         """Refresh ``B`` and ``D`` from ``C`` (symmetrised), keeping ``C`` well conditioned."""
-        C = np.triu(self.C) + np.triu(self.C, 1).T
+        C = 0.5 * (self.C + self.C.T)
         eigenvalues, B = np.linalg.eigh(C)
         largest = float(eigenvalues[-1])
         if not largest > 0 or not math.isfinite(largest):  # numerically broken: start C afresh
