@@ -57,7 +57,7 @@ import numpy as np
 from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, make_rng, parse_options
 from .cmaes import CMAESOptions
 
-__all__ = ["StrategyParameters", "LeanStrategy", "minimize_lean_cmaes", "strategy_parameters"]
+__all__ = ["LeanStrategy", "StrategyParameters", "default_population_size", "minimize_lean_cmaes", "strategy_parameters"]
 
 _BOUNDARY_WEIGHT = 100.0  # penalty per squared normalised distance outside the box (as minimize_cmaes)
 _MAX_CONDITION = 1e14  # largest condition number of C before its diagonal is lifted
