@@ -30,14 +30,14 @@ candidate's projection onto the box plus a weighted quadratic penalty on its dis
 it (Hansen et al., IEEE TEC 2009). Here: the projection plus a fixed quadratic penalty
 (the same as ``minimize_cmaes`` does around ``cma``). The objective is only ever evaluated
 inside the box; the penalty orders candidates outside behind their projections, so the
-mean is pulled back into the box instead of drifting beyond it (which a flat map would
-allow), and an optimum on a bound is reached exactly (the transform's quadratic part
-flattens the objective near the bounds). The penalty's weight is fixed (100 per squared
+mean is pulled back into the box instead of drifting beyond it (under the transform, a
+mean far outside is as good as its image inside), and an optimum on a bound is reached
+exactly (the transform's quadratic part flattens the objective near the bounds). The penalty's weight is fixed (100 per squared
 fraction of the range) rather than adapted as ``BoundPenalty`` does: in normalised
 coordinates one weight fits every variable, and it dominates objectives that change by
 tens over the box, as ipoa's fitness does. An objective that changes by far more could
-pull the mean outside the box (it is still only evaluated inside); scale it, or use
-``cma``'s back-end.
+pull the mean outside the box (it is still only evaluated inside, and the search slows
+down there): scale such an objective to that order first.
 
 Randomness comes from the ``numpy.random.Generator`` it is given (one
 ``standard_normal((lambda, n))`` draw per generation), never the global state: a seed
