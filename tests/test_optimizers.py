@@ -42,7 +42,7 @@ def test_cmaes_cached_options_give_the_bits_of_cmas_own_defaults():
     from ipoa.optimizers.cmaes import _QUIET, evaluated_options
 
     cached = copy.deepcopy(evaluated_options(4, None))
-    get_optimizer("cmaes")(rastrigin, -np.ones(4) * 3, np.ones(4) * 3, np.full(4, 1.3), 7)
+    get_optimizer("pycma")(rastrigin, -np.ones(4) * 3, np.ones(4) * 3, np.full(4, 1.3), 7)
     assert repr(evaluated_options(4, None)) == repr(cached)
 
     def run(options):
@@ -93,18 +93,23 @@ def test_history_is_recorded_and_best_never_increases(name):
     assert result.stop_reason in {"stall", "max_generations", "converged", "time_limit"}
 
 
-def test_cmaes_restarts_continue_the_first_run_and_keep_the_best():
+@pytest.mark.parametrize("name", ["cmaes", "pycma"])
+def test_cmaes_restarts_continue_the_first_run_and_keep_the_best(name):
     """A restart begins where a run with no restarts ends (the same bits up to there) and
     never returns a worse point; on Rastrigin, whose basins trap a local method, the
-    restarts find a better one."""
+    restarts find a better one for most seeds (6 and 7 of these 10 when written)."""
     bounds = (-np.ones(4) * 3, np.ones(4) * 3)
-    minimize = get_optimizer("cmaes")
-    one = minimize(rastrigin, *bounds, np.full(4, 1.3), 5)
-    more = minimize(rastrigin, *bounds, np.full(4, 1.3), 5, {"restarts": 3})
-    g = one.history.generations
-    assert np.array_equal(more.history.best[:g], one.history.best) and np.array_equal(more.history.mean[:g], one.history.mean)
-    assert more.evaluations > one.evaluations and more.fun < one.fun
-    assert more.fun == more.history.best[-1] == float(rastrigin(more.x[None])[0])
+    minimize = get_optimizer(name)
+    improved = 0
+    for seed in range(10):
+        one = minimize(rastrigin, *bounds, np.full(4, 1.3), seed)
+        more = minimize(rastrigin, *bounds, np.full(4, 1.3), seed, {"restarts": 3})
+        g = one.history.generations
+        assert np.array_equal(more.history.best[:g], one.history.best) and np.array_equal(more.history.mean[:g], one.history.mean)
+        assert more.evaluations > one.evaluations and more.fun <= one.fun
+        assert more.fun == more.history.best[-1] == float(rastrigin(more.x[None])[0])
+        improved += more.fun < one.fun
+    assert improved >= 5
     with pytest.raises(ipoa.InvalidInputError, match="options.restarts"):
         minimize(rastrigin, *bounds, np.full(4, 1.3), 5, {"restarts": -1})
 

@@ -16,6 +16,7 @@ from ..errors import UnknownNameError
 from .base import BatchObjective, Deadline, History, Optimizer, OptimizeResult, parse_options
 from .cmaes import CMAESOptions, minimize_cmaes
 from .ga import GAOptions, minimize_ga
+from .lean_cmaes import minimize_lean_cmaes
 
 __all__ = [
     "OPTIMIZERS",
@@ -33,6 +34,7 @@ __all__ = [
     "CMAESOptions",
     "minimize_ga",
     "minimize_cmaes",
+    "minimize_lean_cmaes",
 ]
 
 
@@ -51,8 +53,12 @@ class Backend:
 
 OPTIMIZERS: dict[str, Backend] = {
     "ga": Backend(minimize_ga, GAOptions),
-    "cmaes": Backend(minimize_cmaes, CMAESOptions),
+    "cmaes": Backend(minimize_lean_cmaes, CMAESOptions),
+    "pycma": Backend(minimize_cmaes, CMAESOptions),
 }
+"""The back-ends: the paper's GA; ``"cmaes"``, ipoa's own vectorised CMA-ES (the default);
+``"pycma"``, the same algorithm through the ``cma`` package's ask/tell (the reference the
+benchmark compares against; ``cma`` is imported on first use)."""
 
 
 def optimizer_names() -> tuple[str, ...]:

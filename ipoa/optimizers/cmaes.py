@@ -16,22 +16,17 @@ import copy
 import functools
 import math
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
-
-with warnings.catch_warnings():
-    # cma warns on import when matplotlib is missing (for its own plots, which ipoa never uses).
-    warnings.simplefilter("ignore")
-    import cma
 
 from ..errors import InvalidInputError
 from ..validation import check_integer, check_number, make_rng
 from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, parse_options
 
-__all__ = ["CMAESOptions", "make_strategy", "minimize_cmaes"]
+__all__ = ["CMAESOptions", "PycmaStrategy", "Strategy", "make_strategy", "minimize_cmaes", "run_cmaes"]
 
 _BOUNDARY_WEIGHT = 100.0  # penalty per squared normalised distance outside the box
 
@@ -95,6 +90,17 @@ class CMAESOptions:
 _QUIET = {"seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0, "verb_time": False}
 
 
+def _cma() -> Any:
+    """The ``cma`` module, imported on first use: it imports ``scipy.stats``, which
+    ``import ipoa`` should not pay for when this back-end is not used."""
+    with warnings.catch_warnings():
+        # cma warns on import when matplotlib is missing (for its own plots, which ipoa never uses).
+        warnings.simplefilter("ignore")
+        import cma
+
+    return cma
+
+
 @functools.lru_cache(maxsize=64)
 def evaluated_options(dimension: int, population_size: int | None) -> dict[str, Any]:
     """``cma``'s options for a dimension and population size, every default evaluated.
@@ -109,7 +115,7 @@ def evaluated_options(dimension: int, population_size: int | None) -> dict[str, 
         options["popsize"] = population_size
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        evaluated = dict(cma.CMAEvolutionStrategy(np.full(dimension, 0.5), 0.1, options).opts)
+        evaluated = dict(_cma().CMAEvolutionStrategy(np.full(dimension, 0.5), 0.1, options).opts)
     evaluated.pop("randn", None)
     return evaluated
 
@@ -121,7 +127,44 @@ def make_strategy(y0: np.ndarray, sigma0: float, population_size: int | None, rn
     options["randn"] = lambda *shape: rng.standard_normal(shape)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return cma.CMAEvolutionStrategy(y0, sigma0, options)
+        return _cma().CMAEvolutionStrategy(y0, sigma0, options)
+
+
+class Strategy(Protocol):
+    """A CMA-ES search in normalised coordinates (the box is ``[0, 1]^n``): what
+    :func:`run_cmaes` drives."""
+
+    def ask(self) -> np.ndarray:
+        """The next population, shape ``(lambda, n)``."""
+
+    def tell(self, values: np.ndarray) -> None:
+        """The (penalised) values of the population :meth:`ask` returned last."""
+
+    @property
+    def max_std(self) -> float:
+        """The largest standard deviation of the search distribution (normalised)."""
+
+
+class PycmaStrategy:
+    """``cma``'s ask/tell behind :class:`Strategy` (see :func:`make_strategy`)."""
+
+    def __init__(self, y0: np.ndarray, sigma0: float, population_size: int | None, rng: np.random.Generator) -> None:
+        self._es = make_strategy(y0, sigma0, population_size, rng)
+        self._population: np.ndarray = np.empty((0, len(y0)))
+
+    def ask(self) -> np.ndarray:
+        """The next population from ``cma``."""
+        self._population = np.array(self._es.ask())
+        return self._population
+
+    def tell(self, values: np.ndarray) -> None:
+        """Pass the values of the last population to ``cma``."""
+        self._es.tell(list(self._population), values.tolist())
+
+    @property
+    def max_std(self) -> float:
+        """``sigma`` times the largest standard deviation of ``cma``'s covariance."""
+        return self._es.sigma * float(np.max(np.sqrt(self._es.sm.variances)))
 
 
 def minimize_cmaes(
@@ -135,10 +178,38 @@ def minimize_cmaes(
     spread: float | None = None,
     offset: float = math.inf,
 ) -> OptimizeResult:
-    """Minimise ``objective`` in the box ``[lower, upper]`` with CMA-ES, from ``x0``.
+    """Minimise ``objective`` in the box ``[lower, upper]`` with ``cma``'s CMA-ES, from ``x0``
+    (the ``"pycma"`` back-end; the arguments are :func:`run_cmaes`'s)."""
+    return run_cmaes("pycma", PycmaStrategy, objective, lower, upper, x0, seed, options, deadline, spread, offset)
+
+
+def run_cmaes(
+    name: str,
+    strategy: Callable[[np.ndarray, float, int | None, np.random.Generator], Strategy],
+    objective: BatchObjective,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    x0: np.ndarray,
+    seed: int | np.random.Generator,
+    options: Mapping[str, Any] | CMAESOptions | None = None,
+    deadline: Deadline | None = None,
+    spread: float | None = None,
+    offset: float = math.inf,
+) -> OptimizeResult:
+    """Minimise ``objective`` in the box ``[lower, upper]`` with a CMA-ES ``strategy``, from ``x0``.
+
+    Both CMA-ES back-ends run here, so they share the start points, restarts, stall rule,
+    bound handling and stop reasons; only the search differs. The search runs in
+    normalised coordinates; a candidate outside the box is evaluated at its projection onto
+    the box plus a quadratic penalty (``_BOUNDARY_WEIGHT`` per squared fraction of the
+    range), so no point outside the box is ever evaluated.
 
     Args:
-        objective: Batch objective, ``(B, n) -> (B,)``.
+        name: The back-end's name (for errors).
+        strategy: Builds the search from a start (normalised), a step size, a population
+            size (None: the default) and the generator.
+        objective: Batch objective, ``(B, n) -> (B,)``; called once per generation with the
+            whole population.
         lower: Lower bounds, shape ``(n,)``.
         upper: Upper bounds.
         x0: Start point ``(n,)`` or several ``(k, n)``: the search starts from the best of
@@ -152,9 +223,13 @@ def minimize_cmaes(
         offset: Values at or above it carry that constant; the stall rule leaves it out
             (see :class:`~ipoa.optimizers.base.StallDetector`).
 
-    The history has one entry for each run's start points, then one per generation.
+    Returns:
+        The best point evaluated (inside the box), its value, the evaluations used, the
+        history (one entry for each run's start points, then one per generation) and why
+        the last run stopped (``"stall"``, ``"max_generations"``, ``"time_limit"`` or
+        ``"converged"``: the largest standard deviation below ``x_tolerance``).
     """
-    opts = parse_options(CMAESOptions, options, "cmaes")
+    opts = parse_options(CMAESOptions, options, name)
     lower, upper, x0 = check_bounds(lower, upper, x0)
     rng = make_rng(seed)
     span = upper - lower
@@ -190,7 +265,7 @@ def minimize_cmaes(
         best.append(best_f)
         mean.append(float(start_values.mean()))
         evals.append(evaluations)
-        es = make_strategy((starts[k0] - lower) / span, sigma0, opts.population_size, rng)
+        es = strategy((starts[k0] - lower) / span, sigma0, opts.population_size, rng)
         run_best = [float(start_values[k0])]  # this run's best, for its stall rule
         stall = StallDetector(opts.stall_generations, opts.function_tolerance, offset)
         stop_reason = "max_generations"
@@ -199,10 +274,10 @@ def minimize_cmaes(
             if reason is not None:
                 stop_reason = reason
                 break
-            Y = np.array(es.ask())
+            Y = es.ask()
             values, ranked = evaluate(Y)
             evaluations += len(Y)
-            es.tell(list(Y), ranked.tolist())
+            es.tell(ranked)
             k = int(np.argmin(values))
             run_best.append(min(run_best[-1], float(values[k])))
             if values[k] < best_f:
@@ -211,7 +286,7 @@ def minimize_cmaes(
             best.append(best_f)
             mean.append(float(values.mean()))
             evals.append(evaluations)
-            if es.sigma * float(np.max(np.sqrt(es.sm.variances))) < opts.x_tolerance:
+            if es.max_std < opts.x_tolerance:
                 stop_reason = "converged"
                 break
     best_x = np.array(best_x)
