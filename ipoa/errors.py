@@ -63,10 +63,11 @@ class InvalidInputError(IpoaError, ValueError):
         self.reason = reason
         super().__init__(f"{field}: {reason} (got {format_value(value)})")
 
-    def renamed(self, field: str) -> "InvalidInputError":
+    def renamed(self, field: str) -> InvalidInputError:
         """The same error (type, value and reason) about the input ``field``: for a check
         made by a component that does not know how its caller names the value, such as
-        ``radius`` inside a scene's ``obstacles[2]``."""
+        ``radius`` inside a scene's ``obstacles[2]``.
+        """
         renamed = type(self).__new__(type(self))
         renamed.__dict__.update(self.__dict__)
         renamed.field = field

@@ -101,7 +101,8 @@ def check_output_path(path: str | os.PathLike[str], field: str) -> Path:
 
 def write_text(path: str | os.PathLike[str], text: str, field: str) -> Path:
     """Write ``text`` to ``path`` (checked by :func:`check_output_path`); an operating
-    system's refusal (permissions, a full disk) is an error naming ``field``."""
+    system's refusal (permissions, a full disk) is an error naming ``field``.
+    """
     path = check_output_path(path, field)
     try:
         path.write_text(text, encoding="utf-8")
@@ -144,7 +145,8 @@ def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
 
 def make_rng(seed: int | np.random.Generator) -> np.random.Generator:
     """A generator from a seed, any 64-bit integer (or the generator itself); never the
-    global state."""
+    global state.
+    """
     if isinstance(seed, np.random.Generator):
         return seed
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)):

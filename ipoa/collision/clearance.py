@@ -295,7 +295,8 @@ class ClearanceModel:
     def _near_box_clearances(self, segments: np.ndarray, bounds: np.ndarray, keep: np.ndarray, exact_below: float | np.ndarray) -> np.ndarray:
         """Clearances to the boxes ``keep`` selects, exact for every (configuration,
         capsule, box) whose lower bound in ``bounds`` (shape ``(..., C, k)``) is below
-        ``exact_below`` (a number, or one per element); the others keep their bound."""
+        ``exact_below`` (a number, or one per element); the others keep their bound.
+        """
         C, k = bounds.shape[-2:]
         out = bounds.copy()
         flat = out.reshape(-1, C, k)
@@ -310,7 +311,8 @@ class ClearanceModel:
     @cached_property
     def _reference_shapes(self) -> tuple:
         """What compute_reference reuses: Pinocchio data, capsule frame ids, obstacle shapes
-        and poses, and Coal capsules (with and without the margin)."""
+        and poses, and Coal capsules (with and without the margin).
+        """
         arm, model = self.arm, self.arm.model
         return (
             model.createData(),

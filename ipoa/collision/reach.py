@@ -15,7 +15,8 @@ def compute_reach(arm: Arm) -> float:
     """An upper bound on the distance from the world origin of any point of any capsule, in
     any configuration [m]: the fixed distances between consecutive joint origins down to the
     capsule's joint, plus prismatic travel, plus the point's offset there, plus the radius
-    (triangle inequality)."""
+    (triangle inequality).
+    """
     kin = arm.kinematics
     depth = kin.depth
     links = kin.joint_offsets[:depth] + np.where(kin.prismatic[:depth], np.maximum(np.abs(arm.lower[:depth]), np.abs(arm.upper[:depth])), 0.0)
@@ -31,7 +32,8 @@ def capsules_changing_height(arm: Arm) -> np.ndarray:
     """Mask of capsules whose height above the floor can change: not those fixed to the base,
     nor those moved only by a first joint turning about a vertical axis (a UR's shoulder),
     whose clearance to the floor is the same in every configuration (and, for a robot
-    mounted on the floor, may be ~0 by construction)."""
+    mounted on the floor, may be ~0 by construction).
+    """
     kin = arm.kinematics
     C = len(arm.capsules)
     joints = np.maximum(kin.point_joints[:C], kin.point_joints[C : 2 * C])

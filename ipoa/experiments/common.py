@@ -98,7 +98,8 @@ class ExperimentResult:
 
 def experiment_scene(name: str) -> Scene:
     """One of the experiment scenes shipped in ``ipoa/scenes`` (``paper-one``, ``paper-two``,
-    ``paper-off``)."""
+    ``paper-off``).
+    """
     return load_scene(Path(str(resources.files("ipoa") / "scenes" / f"{name}.json")))
 
 
@@ -174,7 +175,8 @@ def fmt(x: float, digits: int = 3) -> str:
 
 def run_table(title: str, records: Iterable[dict[str, Any]], label_keys: Sequence[str] = ()) -> Table:
     """The standard per-run table: labels, optimiser, success, fitness, J, L, clearances,
-    evaluations, plan time."""
+    evaluations, plan time.
+    """
     header = tuple(label_keys) + (
         "optimiser", "IPs", "collision-free", "fitness", "joint var. [rad]", "EE path [m]",
         "min clearance [mm]", "certified [mm]", "evaluations", "plan time [ms]",
@@ -244,7 +246,8 @@ def _sphere_wire(ax: Any, centre: np.ndarray, radius: float, colour: str, alpha:
 
 def ee_path_figure(problem: Problem, plans: dict[str, Plan], title: str) -> Any:
     """End-effector paths in 3D (paper Figs. 5, 6, 9): the straight line between the end
-    points, the direct quintic move, the planned moves, and the inflated obstacles."""
+    points, the direct quintic move, the planned moves, and the inflated obstacles.
+    """
     from matplotlib.figure import Figure
 
     figure = Figure(figsize=(6.4, 5.4), layout="constrained")
@@ -284,7 +287,8 @@ def _collides(problem: Problem, trajectory: Trajectory) -> bool:
 
 def rod_distances(p: Plan) -> tuple[np.ndarray, list[str]]:
     """Distance from each obstacle point (centre) to each rod at the 25 interpolation points
-    of each leg (paper Figs. 7 and 10): shape ``(legs, samples, rods, obstacles)`` [m]."""
+    of each leg (paper Figs. 7 and 10): shape ``(legs, samples, rods, obstacles)`` [m].
+    """
     problem = p.problem
     samples = p.trajectory.leg_samples(problem.samples_per_leg)
     segments, _ = problem.arm.compute_body_points(samples)
@@ -295,7 +299,8 @@ def rod_distances(p: Plan) -> tuple[np.ndarray, list[str]]:
 
 def rod_distance_figure(p: Plan, title: str) -> Any:
     """Rod-to-obstacle distances over the interpolation points of each leg, with each
-    obstacle's expansion radius (paper Figs. 7 and 10: curves S1, S2, ...)."""
+    obstacle's expansion radius (paper Figs. 7 and 10: curves S1, S2, ...).
+    """
     distances, rods = rod_distances(p)
     legs, samples, n_rods, n_obstacles = distances.shape
     figure, axes = new_figure(4.2 * legs, 3.6, nrows=1, ncols=legs, squeeze=False)

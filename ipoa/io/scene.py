@@ -197,7 +197,8 @@ def _floor(value: Any) -> Floor | None:
 
 def write_result(plan: Plan, path: str | Path | None, dt: float = 0.01) -> str:
     """Serialise ``plan`` as a result file (``docs/scene-format.md``); returns the JSON text and
-    writes it to ``path`` unless that is None."""
+    writes it to ``path`` unless that is None.
+    """
     text = json.dumps(plan.to_result(dt), allow_nan=False)
     if path is not None:
         write_text(path, text + "\n", "path")

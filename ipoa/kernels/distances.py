@@ -169,7 +169,8 @@ _PAIRS_6 = np.array([(i, j) for i in range(6) for j in range(i + 1, 6)]).T
 def _box_signed_distance_local(A: np.ndarray, D: np.ndarray, h: np.ndarray) -> np.ndarray:
     """:func:`compute_segment_box_distances` in the box frames, coordinates first:
     ``A, D (3, ..., O)``, ``h (3, O)`` (candidates go along a leading axis too: fast
-    reductions)."""
+    reductions).
+    """
     shape = A.shape[1:]
     Ac, Dc = list(A), list(D)
     hc = [np.broadcast_to(x, shape) for x in h]
@@ -227,7 +228,8 @@ def _box_inner_minimiser(A: list[np.ndarray], D: list[np.ndarray], h: list[np.nd
 def _box_slope(A: list[np.ndarray], D: list[np.ndarray], h: list[np.ndarray], t: np.ndarray) -> np.ndarray:
     """Half the derivative of the squared distance ``f`` at parameters ``t`` (a number, or
     shape ``(...)`` or ``(K, ...)``): ``sum_i e_i(t) sign(p_i) D_i`` with ``e_i = max(|p_i| - h_i, 0)``;
-    ``A, D, h`` are the three coordinates, each of shape ``(...)``."""
+    ``A, D, h`` are the three coordinates, each of shape ``(...)``.
+    """
     g = np.zeros(np.broadcast_shapes(np.shape(t), A[0].shape))
     for i in range(3):
         p = A[i] + t * D[i]
@@ -310,7 +312,8 @@ def compute_segment_cylinder_distances(
 
 def _cylinder_signed_distance_local(A: np.ndarray, D: np.ndarray, R: np.ndarray, H: np.ndarray) -> np.ndarray:
     """:func:`compute_segment_cylinder_distances` in the cylinder frames, coordinates first:
-    ``A, D (3, ..., O)``, ``R, H (O,)``."""
+    ``A, D (3, ..., O)``, ``R, H (O,)``.
+    """
     shape = A.shape[1:]
     R = np.broadcast_to(R, shape)
     H = np.broadcast_to(H, shape)
@@ -456,7 +459,8 @@ def _cylinder_newton(ax, ay, az, dx, dy, dz, R, H, slope0, slope1) -> np.ndarray
 
 def _cylinder_outside_slope(ax, ay, az, dx, dy, dz, t, R, H) -> np.ndarray:
     """``phi'(t)`` up to the positive factor ``1 / phi``, for a point outside the cylinder:
-    ``max(dr, 0) rho' + max(dz, 0) |z|'``."""
+    ``max(dr, 0) rho' + max(dz, 0) |z|'``.
+    """
     x, y, z, rho, er, ez = _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H)
     outside = er > 0.0
     radial = np.where(outside, er * (x * dx + y * dy) / np.where(outside, rho, 1.0), 0.0)
@@ -486,7 +490,8 @@ def _cylinder_bisection(ax, ay, az, dx, dy, dz, R, H) -> np.ndarray:
 
 def _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H) -> tuple[np.ndarray, ...]:
     """The point ``A + t D`` in the cylinder's frame: ``(x, y, z)``, its distance ``rho``
-    from the axis, and its excess over the side (``rho - R``) and over the caps (``|z| - H``)."""
+    from the axis, and its excess over the side (``rho - R``) and over the caps (``|z| - H``).
+    """
     x = ax + t * dx
     y = ay + t * dy
     z = az + t * dz

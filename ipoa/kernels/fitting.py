@@ -72,7 +72,8 @@ def _drop_interior(points: np.ndarray) -> np.ndarray:
 
 def _circle_three(ax: float, ay: float, bx: float, by: float, px: float, py: float) -> tuple[float, float, float]:
     """``(centre x, centre y, squared radius)`` of the circle through three points; for
-    (nearly) collinear ones, that of the widest pair."""
+    (nearly) collinear ones, that of the widest pair.
+    """
     ux, uy, vx, vy = bx - ax, by - ay, px - ax, py - ay
     uu, vv = ux * ux + uy * uy, vx * vx + vy * vy
     d = 2.0 * (ux * vy - uy * vx)

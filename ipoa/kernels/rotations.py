@@ -12,7 +12,8 @@ __all__ = ["rotation_taking_z_to"]
 
 def rotation_taking_z_to(axis: np.ndarray) -> np.ndarray:
     """A rotation matrix whose third column is the unit vector along ``axis`` (scalar code:
-    it is called per capsule and sample by the Coal reference path)."""
+    it is called per capsule and sample by the Coal reference path).
+    """
     ax, ay, az = (float(v) for v in axis)
     norm = math.sqrt(ax * ax + ay * ay + az * az)
     zx, zy, zz = ax / norm, ay / norm, az / norm

@@ -121,7 +121,7 @@ class Arm:
         limits: KinematicLimits | None = None,
         name: str | None = None,
         extra_capsules: Sequence[Capsule] = (),
-    ) -> "Arm":
+    ) -> Arm:
         """Load an arm from a URDF file.
 
         Args:
@@ -363,14 +363,15 @@ class Arm:
         array.setflags(write=False)
         return array
 
-    def with_capsules(self, capsules: Sequence[Capsule], self_collision_pairs: Sequence[tuple[int, int]] = ()) -> "Arm":
+    def with_capsules(self, capsules: Sequence[Capsule], self_collision_pairs: Sequence[tuple[int, int]] = ()) -> Arm:
         """A copy of this arm with other capsules (and self-collision pairs among them)."""
         return dataclasses.replace(self, capsules=capsules, self_collision_pairs=tuple(self_collision_pairs))
 
-    def add_capsules(self, capsules: Sequence[Capsule]) -> "Arm":
+    def add_capsules(self, capsules: Sequence[Capsule]) -> Arm:
         """A copy of this arm with more capsules (a tool, a gripper, a payload), checked for
         self-collision against the non-adjacent links like the others (SRDF pairs stay
-        disabled)."""
+        disabled).
+        """
         added = _capsule_tuple(capsules)
         check_unique_names(added, taken=self.capsule_names)
         combined = self.capsules + added
@@ -417,7 +418,8 @@ def _find_chain(model: pin.Model, tip: str | None) -> tuple[set[int], str]:
 
 def _links_without_collision_geometry(model: pin.Model, visual: pin.GeometryModel, collision: pin.GeometryModel) -> list[str]:
     """Notes naming the links that have visual but no collision geometry: they get no
-    capsule, so nothing checks them for collisions."""
+    capsule, so nothing checks them for collisions.
+    """
     def links(geometry: pin.GeometryModel) -> set[int]:
         return {link_frame_id(model, g) for g in geometry.geometryObjects}
 

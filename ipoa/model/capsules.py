@@ -59,7 +59,8 @@ class Capsule:
 
 def capsules_from_data(data: Any, source: str = "capsules") -> tuple[Capsule, ...]:
     """Capsules from a list of ``{"name", "frame", "a", "b", "radius"}`` objects (``radius``
-    optional, default 0); ``source`` prefixes the field names in errors."""
+    optional, default 0); ``source`` prefixes the field names in errors.
+    """
     if not isinstance(data, (list, tuple)):
         raise InvalidInputError(source, data, 'must be a list of capsules such as {"name": "tool", "frame": "tool0", "a": [0, 0, 0], "b": [0, 0, 0.1], "radius": 0.02}')
     capsules: list[Capsule] = []
@@ -77,8 +78,8 @@ def capsules_from_data(data: Any, source: str = "capsules") -> tuple[Capsule, ..
             capsule = Capsule(entry["name"], entry["frame"], entry["a"], entry["b"], entry.get("radius", 0.0))
         except InvalidInputError as err:  # name the entry as the file does: source[i].key
             raise err.renamed(f"{field}.{err.field.rsplit('.', 1)[-1]}") from None
-        check_unique_names([capsule], (c.name for c in capsules), lambda _: field)
         capsules.append(capsule)
+    check_unique_names(capsules, field=lambda k: f"{source}[{k}]")
     return tuple(capsules)
 
 

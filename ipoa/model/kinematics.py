@@ -146,7 +146,8 @@ class ChainKinematics:
     @property
     def point_joints(self) -> np.ndarray:
         """For each point, the joint (1-based; 0 is the base) whose frame it is rigid in,
-        after hoisting: the point moves with joints ``1..point_joints[i]`` only."""
+        after hoisting: the point moves with joints ``1..point_joints[i]`` only.
+        """
         return self._point_joint
 
     @property
@@ -157,7 +158,8 @@ class ChainKinematics:
     @property
     def joint_offsets(self) -> np.ndarray:
         """For each joint, the (constant) distance of its origin from the previous joint's
-        origin, prismatic travel excluded [m]."""
+        origin, prismatic travel excluded [m].
+        """
         return np.array([np.linalg.norm(t) for t in self._t_M])
 
     @property
@@ -191,7 +193,8 @@ class ChainKinematics:
         ``(N, 3)`` array. The folded placements are mostly signed permutations (URDF joints
         sit at right angles), so each column of ``R_parent @ R_M`` is usually one parent
         column times +-1: the terms with zero coefficients are skipped (precomputed in
-        ``_plan``), which is exact and saves most of the arithmetic."""
+        ``_plan``), which is exact and saves most of the arithmetic.
+        """
         q = np.asarray(q, dtype=float)
         batch_shape = q.shape[:-1]
         q = q.reshape(-1, q.shape[-1])
@@ -239,7 +242,8 @@ for _constant in (*_BASE_COLUMNS, _BASE_ORIGIN):
 
 def _terms(matrix: np.ndarray) -> list[tuple[tuple[float, int], ...]]:
     """For each column j of a constant 3x3 matrix, the non-zero (coefficient, row) pairs:
-    column j of ``R @ matrix`` is ``sum coefficient * R[:, row]``."""
+    column j of ``R @ matrix`` is ``sum coefficient * R[:, row]``.
+    """
     return [tuple((float(matrix[i, j]), i) for i in range(3) if abs(matrix[i, j]) > _ZERO) for j in range(3)]
 
 

@@ -66,7 +66,8 @@ def _orientation(value: Any, field: str) -> np.ndarray:
 
 def unit_quaternion(value: Any, field: str) -> np.ndarray:
     """``value`` as a unit quaternion ``(x, y, z, w)``, read-only: four finite numbers whose
-    norm is within ``_QUATERNION_NORM_TOLERANCE`` of 1, normalised."""
+    norm is within ``_QUATERNION_NORM_TOLERANCE`` of 1, normalised.
+    """
     q = _vector(value, field, 4)
     norm = float(np.linalg.norm(q))
     if abs(norm - 1.0) > _QUATERNION_NORM_TOLERANCE:
@@ -163,7 +164,8 @@ class Box(_Base):
 @dataclass(frozen=True, eq=False)
 class Cylinder(_Base):
     """A solid cylinder with its axis along local z. ``center`` [m], ``radius`` [m],
-    full ``length`` [m], ``orientation`` (x, y, z, w)."""
+    full ``length`` [m], ``orientation`` (x, y, z, w).
+    """
 
     center: np.ndarray
     radius: float

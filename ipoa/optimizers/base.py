@@ -40,7 +40,7 @@ class History:
     evaluations: np.ndarray
 
     @classmethod
-    def from_lists(cls, best: list[float], mean: list[float], evaluations: list[int]) -> "History":
+    def from_lists(cls, best: list[float], mean: list[float], evaluations: list[int]) -> History:
         """Freeze lists collected during a run."""
         arrays = [np.array(best, dtype=float), np.array(mean, dtype=float), np.array(evaluations, dtype=int)]
         for a in arrays:
@@ -84,7 +84,7 @@ class Optimizer(Protocol):
         x0: np.ndarray,
         seed: int | np.random.Generator,
         options: Mapping[str, Any] | None = None,
-        deadline: "Deadline | None" = None,
+        deadline: Deadline | None = None,
         spread: float | None = None,
         offset: float = math.inf,
     ) -> OptimizeResult:
@@ -173,9 +173,10 @@ class StallDetector:
         scale = new - self.offset if new >= self.offset else new
         return old - new <= self.tolerance * max(1.0, abs(scale))
 
-    def stop_reason(self, best: list[float], deadline: "Deadline | None") -> str | None:
+    def stop_reason(self, best: list[float], deadline: Deadline | None) -> str | None:
         """Why a run should stop before its next generation (``"stall"``, then
-        ``"time_limit"``), or None to go on."""
+        ``"time_limit"``), or None to go on.
+        """
         if self.stalled(best):
             return "stall"
         if deadline is not None and deadline.expired():

@@ -92,7 +92,8 @@ _QUIET = {"seed": np.nan, "verbose": -9, "verb_log": 0, "verb_disp": 0, "verb_ti
 
 def _cma() -> Any:
     """The ``cma`` module, imported on first use: it imports ``scipy.stats``, which
-    ``import ipoa`` should not pay for when this back-end is not used."""
+    ``import ipoa`` should not pay for when this back-end is not used.
+    """
     with warnings.catch_warnings():
         # cma warns on import when matplotlib is missing (for its own plots, which ipoa never uses).
         warnings.simplefilter("ignore")
@@ -122,7 +123,8 @@ def evaluated_options(dimension: int, population_size: int | None) -> dict[str, 
 
 def make_strategy(y0: np.ndarray, sigma0: float, population_size: int | None, rng: np.random.Generator) -> Any:
     """A quiet ``cma.CMAEvolutionStrategy`` at ``y0`` (normalised coordinates) with step
-    ``sigma0``, drawing its normal samples from ``rng``."""
+    ``sigma0``, drawing its normal samples from ``rng``.
+    """
     options = copy.deepcopy(evaluated_options(len(y0), population_size))  # cma may edit its lists
     options["randn"] = lambda *shape: rng.standard_normal(shape)
     with warnings.catch_warnings():
@@ -132,7 +134,8 @@ def make_strategy(y0: np.ndarray, sigma0: float, population_size: int | None, rn
 
 class Strategy(Protocol):
     """A CMA-ES search in normalised coordinates (the box is ``[0, 1]^n``): what
-    :func:`run_cmaes` drives."""
+    :func:`run_cmaes` drives.
+    """
 
     def ask(self) -> np.ndarray:
         """The next population, shape ``(lambda, n)``."""
@@ -179,7 +182,8 @@ def minimize_cmaes(
     offset: float = math.inf,
 ) -> OptimizeResult:
     """Minimise ``objective`` in the box ``[lower, upper]`` with ``cma``'s CMA-ES, from ``x0``
-    (the ``"pycma"`` back-end; the arguments are :func:`run_cmaes`'s)."""
+    (the ``"pycma"`` back-end; the arguments are :func:`run_cmaes`'s).
+    """
     return run_cmaes("pycma", PycmaStrategy, objective, lower, upper, x0, seed, options, deadline, spread, offset)
 
 

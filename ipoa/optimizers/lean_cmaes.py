@@ -108,7 +108,8 @@ def default_population_size(dimension: int) -> int:
 def strategy_parameters(dimension: int, population_size: int | None = None) -> StrategyParameters:
     """The default strategy parameters (Hansen's tutorial, Table 1) for ``dimension``
     variables and ``population_size`` candidates per generation (default
-    :func:`default_population_size`)."""
+    :func:`default_population_size`).
+    """
     n = dimension
     lam = default_population_size(n) if population_size is None else population_size
     mu = lam // 2
@@ -168,7 +169,8 @@ class LeanStrategy:
     @property
     def max_std(self) -> float:
         """Largest standard deviation of the search distribution along a coordinate
-        (normalised coordinates)."""
+        (normalised coordinates).
+        """
         return self.sigma * float(np.sqrt(np.max(np.diag(self.C))))
 
     def ask(self) -> np.ndarray:

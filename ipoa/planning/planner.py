@@ -90,7 +90,8 @@ def _attempt(
     spread = None
     margin = 0.0
     while True:
-        result = minimize(lambda X: fitness.evaluate(to_ips(X)).total, lower, upper, x, rng, options, deadline, spread, offset=fitness.collision_offset)
+        objective = fitness.evaluate  # this round's fitness (a refinement makes a new one)
+        result = minimize(lambda X: objective(to_ips(X)).total, lower, upper, x, rng, options, deadline, spread, offset=fitness.collision_offset)
         histories.append(result.history)
         evaluations += result.evaluations
         generations += result.history.generations
@@ -162,7 +163,8 @@ def free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Gen
 
 def _better(a: _Attempt, b: _Attempt) -> bool:
     """Whether attempt ``a`` is preferable to ``b``: valid first, then lower fitness; among
-    failures, the one that collides least deeply (then the one closest to a proof)."""
+    failures, the one that collides least deeply (then the one closest to a proof).
+    """
     ca, cb = a.certificate, b.certificate
     if ca.valid != cb.valid:
         return ca.valid

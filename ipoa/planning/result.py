@@ -90,9 +90,10 @@ class Plan:
         return self.trajectory.intermediate_points
 
     @property
-    def peaks(self) -> "KinematicPeaks":
+    def peaks(self) -> KinematicPeaks:
         """Peak |velocity|, |acceleration|, |jerk| per joint over the motion (closed form),
-        with whether they stay within ``problem.arm.limits``."""
+        with whether they stay within ``problem.arm.limits``.
+        """
         return self.trajectory.peaks()
 
     @property

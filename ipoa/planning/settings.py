@@ -1,5 +1,6 @@
 """Planning settings: every choice :func:`~ipoa.planning.planner.plan` makes besides the
-problem, in one frozen value, checked once."""
+problem, in one frozen value, checked once.
+"""
 
 from __future__ import annotations
 
@@ -40,7 +41,8 @@ _MIN_WIDENING = 1e-3  # [rad] smallest search_widening: a joint that does not mo
 
 def check_intermediate_points(value: Any, field: str = "intermediate_points", minimum: int = 0) -> int | str:
     """``value`` as a number of intermediate points (``minimum`` to
-    ``MAX_INTERMEDIATE_POINTS``, or ``"auto"`` for ``intermediate_points``), or a named error."""
+    ``MAX_INTERMEDIATE_POINTS``, or ``"auto"`` for ``intermediate_points``), or a named error.
+    """
     if isinstance(value, str) and value == "auto" and field == "intermediate_points":
         return "auto"
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, np.integer)) or not minimum <= value <= MAX_INTERMEDIATE_POINTS:
@@ -51,7 +53,8 @@ def check_intermediate_points(value: Any, field: str = "intermediate_points", mi
 
 def check_search_widening(value: Any) -> float:
     """``value`` as a search widening [rad], or a named error: a real number of at least
-    1 mrad (``math.inf``: the whole joint limits)."""
+    1 mrad (``math.inf``: the whole joint limits).
+    """
     if not is_number(value) or not value >= _MIN_WIDENING:
         raise InvalidInputError("search_widening", value, f"must be at least {_MIN_WIDENING} rad (math.inf, or any large number, for the whole joint limits)")
     return float(value)

@@ -196,7 +196,7 @@ class KinematicPeaks:
 
 
 def _polynomial_peak(coefficients: np.ndarray, T: float) -> float:
-    """max |p(t)| over [0, T] for one polynomial (coefficients lowest order first)."""
+    """Max |p(t)| over [0, T] for one polynomial (coefficients lowest order first)."""
     poly = np.polynomial.Polynomial(coefficients)
     candidates = [0.0, T]
     if len(coefficients) > 2:
@@ -228,7 +228,7 @@ class Trajectory:
     limits: KinematicLimits
 
     @classmethod
-    def from_waypoints(cls, waypoints: np.ndarray, limits: KinematicLimits, style: str = "stop") -> "Trajectory":
+    def from_waypoints(cls, waypoints: np.ndarray, limits: KinematicLimits, style: str = "stop") -> Trajectory:
         """The shortest trajectory of the given style through ``waypoints`` within ``limits``.
 
         Args:
@@ -335,7 +335,8 @@ class Trajectory:
 
     def leg_samples(self, samples_per_leg: int) -> np.ndarray:
         """The paper's interpolation points: ``samples_per_leg`` evenly timed points per leg
-        (both ends included), shape ``(n_legs, samples_per_leg, dof)``."""
+        (both ends included), shape ``(n_legs, samples_per_leg, dof)``.
+        """
         taus = np.linspace(0.0, 1.0, samples_per_leg)
         out = np.empty((self.n_legs, samples_per_leg, self.dof))
         for k in range(self.n_legs):
@@ -350,7 +351,8 @@ class Trajectory:
     def peaks(self) -> KinematicPeaks:
         """Peak |velocity|, |acceleration| and |jerk| per joint, in closed form: for
         rest-to-rest legs the constants of the module docstring, otherwise the extrema of the
-        polynomials at the ends of each leg and at the real roots of their derivatives."""
+        polynomials at the ends of each leg and at the real roots of their derivatives.
+        """
         if self.style == "stop":
             delta = np.abs(np.diff(self.waypoints, axis=0))
             T = np.where(self.durations > 0, self.durations, np.inf)[:, None]

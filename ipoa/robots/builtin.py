@@ -10,7 +10,6 @@ The example-robot-data arms are located through the installed distribution's fil
 
 from __future__ import annotations
 
-import importlib.metadata
 import json
 from dataclasses import dataclass
 from functools import lru_cache
@@ -85,6 +84,9 @@ def robots_dir() -> Path:
 
 @lru_cache(maxsize=1)
 def _example_robot_data_root() -> Path:
+    # importlib.metadata costs tens of ms to import; only the example-robot-data arms need it.
+    import importlib.metadata
+
     try:
         files = importlib.metadata.files("example-robot-data")
     except importlib.metadata.PackageNotFoundError as err:

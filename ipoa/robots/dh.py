@@ -87,7 +87,8 @@ class DHJoint:
 @dataclass(frozen=True)
 class DHRod:
     """A connecting rod of the paper: the segment from D-H frame ``from_frame``'s origin to
-    D-H frame ``to_frame``'s origin, with ``to_frame == from_frame + 1``."""
+    D-H frame ``to_frame``'s origin, with ``to_frame == from_frame + 1``.
+    """
 
     name: str
     from_frame: int
@@ -267,16 +268,16 @@ def generate_urdf(arm: DHArm) -> str:
     """
     import yourdfpy  # imported here: only the generator needs it
 
-    def material(kind: str) -> "yourdfpy.Material":
+    def material(kind: str) -> yourdfpy.Material:
         return yourdfpy.Material(name=kind, color=yourdfpy.Color(rgba=np.array(_COLOURS[kind])))
 
-    def cylinder(pose: np.ndarray, radius: float, length: float, kind: str) -> "yourdfpy.Visual":
+    def cylinder(pose: np.ndarray, radius: float, length: float, kind: str) -> yourdfpy.Visual:
         return yourdfpy.Visual(
             origin=pose, geometry=yourdfpy.Geometry(cylinder=yourdfpy.Cylinder(radius=radius, length=length)),
             material=material(kind),
         )
 
-    def sphere(pose: np.ndarray, radius: float, kind: str) -> "yourdfpy.Visual":
+    def sphere(pose: np.ndarray, radius: float, kind: str) -> yourdfpy.Visual:
         return yourdfpy.Visual(origin=pose, geometry=yourdfpy.Geometry(sphere=yourdfpy.Sphere(radius=radius)), material=material(kind))
 
     links = [

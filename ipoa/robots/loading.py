@@ -50,7 +50,8 @@ def load_arm(robot: str | Mapping[str, Any] | Arm, base_dir: str | Path | None =
 
 def _robot_field(err: InvalidInputError) -> InvalidInputError:
     """``err`` with its field under ``robot.``, type kept; unchanged when it is there
-    already or names a place in another file (``tool.json:capsules[0].radius``)."""
+    already or names a place in another file (``tool.json:capsules[0].radius``).
+    """
     if err.field == "robot" or err.field.startswith("robot.") or ":" in err.field:
         return err
     return err.renamed(f"robot.{err.field}")
