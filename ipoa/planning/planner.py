@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,7 +24,7 @@ from ..errors import InvalidInputError
 from ..optimizers import Deadline, History, get_optimizer
 from ..validation import make_rng
 from .certificate import Certificate, certify
-from .fitness import Fitness
+from .fitness import Fitness, FitnessTerms
 from .metrics import PLAN_MEASURE_DT, measure_motion
 from .problem import Problem
 from .result import Plan, PlanMetrics
@@ -90,8 +90,10 @@ def _attempt(
     spread = None
     margin = 0.0
     while True:
-        objective = fitness.evaluate  # this round's fitness (a refinement makes a new one)
-        result = minimize(lambda X: objective(to_ips(X)).total, lower, upper, x, rng, options, deadline, spread, offset=fitness.collision_offset)
+        def objective(X: np.ndarray, evaluate: Callable[[np.ndarray], FitnessTerms] = fitness.evaluate) -> np.ndarray:
+            return evaluate(to_ips(X)).total  # this round's fitness (a refinement makes a new one)
+
+        result = minimize(objective, lower, upper, x, rng, options, deadline, spread, offset=fitness.collision_offset)
         histories.append(result.history)
         evaluations += result.evaluations
         generations += result.history.generations
