@@ -5,6 +5,10 @@ writes the result file (``docs/scene-format.md``); exit codes: 0 a collision-fre
 written, 3 none was found (the best attempt is still written), 2 invalid input (one line on
 stderr names the field and the value), 1 an internal error.
 
+``ipoa batch SCENES... -o OUT_DIR [--workers N] [--scheduler ADDRESS] [--quiet]`` plans many
+scenes (files, folders, JSON-lines files) on every core or a Dask cluster (:mod:`ipoa.batch`);
+exit codes: 0 all solved, 3 some unsolved, 2 some invalid, 1 an internal error.
+
 ``ipoa demo [--out DIR]`` runs the paper's single-obstacle experiment with both optimisers
 and prints the direct move against the plans; ``ipoa robots`` regenerates the URDFs in
 ``robots/``; ``ipoa verify``, ``ipoa paper`` and ``ipoa bench`` check results, reproduce
@@ -63,6 +67,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=_positive_seconds, default=0.01, help="time step of the written trajectory [s] (default 0.01)")
     p.add_argument("--html", type=Path, help="also write a self-contained meshcat preview (HTML)")
 
+    ba = sub.add_parser("batch", help="plan many scenes on every core (or a Dask cluster): one result file a scene, and a summary")
+    ba.add_argument("scenes", type=Path, nargs="+", metavar="SCENES", help="scene files, folders of them, or JSON-lines files (one scene a line)")
+    ba.add_argument("-o", "--output", type=Path, required=True, metavar="OUT_DIR", help="folder for <scene>.json, summary.json and plan_times.png (created)")
+    ba.add_argument("--workers", type=int, help="local worker processes (default: every core)")
+    ba.add_argument("--scheduler", metavar="ADDRESS", help='plan on this Dask scheduler instead (tcp://host:8786; pip install "ipoa[distributed]")')
+    ba.add_argument("--time-limit", type=_positive_seconds, metavar="S", help="planning budget [s] for every scene that sets no time_limit")
+    ba.add_argument("--dt", type=_positive_seconds, default=0.01, help="time step of the written trajectories [s] (default 0.01)")
+    ba.add_argument("--quiet", action="store_true", help="no progress bar and no summary lines")
+
     d = sub.add_parser("demo", help="the paper's single-obstacle experiment: direct move vs planned")
     d.add_argument("--out", type=Path, default=Path("ipoa-demo"), help="folder for the scene, results and previews (default ipoa-demo)")
 
@@ -119,6 +132,22 @@ def _plan(args: argparse.Namespace) -> int:
     return EXIT_OK if plan.success else EXIT_NO_PLAN
 
 
+def _batch(args: argparse.Namespace) -> int:
+    from .batch import format_report, plan_many
+
+    try:
+        report = plan_many(
+            args.scenes, args.output, workers=args.workers, scheduler=args.scheduler, dt=args.dt,
+            time_limit=args.time_limit, progress=not args.quiet,
+        )
+    except IpoaError as err:
+        names = {"out_dir": "--output", "workers": "--workers", "scheduler": "--scheduler", "time_limit": "--time-limit", "dt": "--dt"}
+        raise (err.renamed(names[err.field]) if getattr(err, "field", None) in names else err) from None
+    if not args.quiet:
+        print(format_report(report), file=sys.stderr)
+    return report.exit_code
+
+
 def _demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -165,7 +194,7 @@ def _bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-_COMMANDS = {"plan": _plan, "demo": _demo, "robots": _robots, "verify": _verify, "paper": _paper, "bench": _bench}
+_COMMANDS = {"plan": _plan, "batch": _batch, "demo": _demo, "robots": _robots, "verify": _verify, "paper": _paper, "bench": _bench}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
