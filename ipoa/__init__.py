@@ -16,6 +16,7 @@ Example::
 """
 
 from .arm import Arm, KinematicLimits, load_arm
+from .batch import plan_many
 from .capsules import Capsule, load_capsules
 from .certificate import Certificate, certify
 from .errors import (
@@ -42,7 +43,7 @@ from .trajectory import Trajectory
 
 __version__ = "0.1.0"
 
-_SUBMODULES = ("viewer", "verify", "experiments", "bench", "peers", "ik", "dh", "robots", "kinematics", "clearance", "capsule_fit")
+_SUBMODULES = ("viewer", "verify", "experiments", "bench", "peers", "ik", "dh", "robots", "kinematics", "clearance", "capsule_fit", "batch")
 
 
 def __getattr__(name: str):  # PEP 562: ``ipoa.viewer`` etc. without importing meshcat up front
@@ -90,6 +91,7 @@ __all__ = [
     "Scene",
     "load_scene",
     "scene_from_data",
+    "plan_many",
     "Trajectory",
     "__version__",
 ]

@@ -428,7 +428,6 @@ def run_tasks(
 
 
 def _local_tasks(fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], workers: int, max_attempts: int) -> Iterator[tuple[int, Any, int]]:
-    import queue
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
     from concurrent.futures.process import BrokenProcessPool
 
@@ -439,7 +438,7 @@ def _local_tasks(fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], worke
     while pending:
         if idle_rounds >= max_attempts:
             raise IpoaError(f"the worker processes died {idle_rounds} times in a row before finishing or starting any task")
-        started = context.Queue()
+        started = context.SimpleQueue()  # put() writes at once: a worker that dies right after has said it
         running: dict[int, int] = {}  # worker pid -> task index it last started
         broken = False
         with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context, initializer=_worker_init, initargs=(started,)) as pool:
@@ -448,11 +447,8 @@ def _local_tasks(fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], worke
             finished: set[int] = set()
 
             def drain() -> None:
-                while True:
-                    try:
-                        pid, index = started.get_nowait()
-                    except queue.Empty:
-                        return
+                while not started.empty():
+                    pid, index = started.get()
                     running[pid] = index
                     attempts[index] += 1
 
@@ -634,7 +630,7 @@ def plan_many(
         except ImportError:
             raise InvalidInputError("scheduler", scheduler, 'needs Dask distributed: pip install "ipoa[distributed]"') from None
         try:
-            own_client = client = Client(scheduler, timeout="10s")
+            own_client = client = Client(scheduler, timeout="5s")
         except (OSError, TimeoutError, ValueError) as err:
             raise InvalidInputError("scheduler", scheduler, f"cannot connect to the Dask scheduler: {err}") from None
     executor = "local" if client is None else "dask"
