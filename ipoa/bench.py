@@ -42,7 +42,7 @@ from .obstacles import Floor, Sphere
 from .planner import plan
 from .problem import Problem
 
-__all__ = ["SETTINGS", "Case", "benchmark_cases", "run_benchmark", "run_settings_benchmark", "time_budget"]
+__all__ = ["SETTINGS", "Case", "benchmark_cases", "run_benchmark", "run_settings_benchmark", "time_budget", "scene_data", "write_scenes"]
 
 
 @dataclass(frozen=True)
@@ -141,6 +141,46 @@ def benchmark_cases(scenes_per_case: int = 8) -> list[Case]:
         Case("ur5-1box-auto", tuple(_shelf_problem(i, 1) for i in range(n)), "auto"),
         Case("ur5-12boxes-auto", tuple(_shelf_problem(i, 12) for i in range(n)), "auto"),
     ]
+
+
+def scene_data(problem: Problem, intermediate_points: int | str, optimizer: str = "cmaes", seed: int = 0) -> dict[str, Any]:
+    """``problem`` as a scene object (format 1), for a built-in arm and the default fitness
+    weights (as every benchmark scene has).
+
+    Raises:
+        InvalidInputError: The arm is not a built-in one.
+    """
+    from .errors import InvalidInputError
+    from .robots import builtin_robot_names
+
+    if problem.arm.source not in builtin_robot_names():
+        raise InvalidInputError("problem.arm", problem.arm.name, "a scene file can name only a built-in arm here")
+    data: dict[str, Any] = {
+        "format": 1, "robot": problem.arm.source, "start": problem.start.tolist(), "goal": problem.goal.tolist(),
+        "obstacles": [o.to_data() for o in problem.obstacles], "rod_radius": float(problem.rod_radius),
+        "intermediate_points": intermediate_points, "optimizer": optimizer, "seed": int(seed),
+    }
+    if problem.floor is not None:
+        data["floor"] = {"z": float(problem.floor.height)}
+    return data
+
+
+def write_scenes(out_dir: str | Path, quick: bool = False) -> list[Path]:
+    """Write the scenes :func:`run_benchmark` plans (its cases, both optimisers, its seeds) as
+    scene files ``<case>-<index>-<optimizer>-s<seed>.json`` in ``out_dir`` (created), for
+    ``ipoa batch``; returns the paths."""
+    out = Path(out_dir)
+    out.mkdir(exist_ok=True)
+    seeds = (0,) if quick else (0, 1)
+    paths = []
+    for case in benchmark_cases(4 if quick else 12):
+        for i, problem in enumerate(case.problems):
+            for optimizer in ("cmaes", "ga"):
+                for seed in seeds:
+                    path = out / f"{case.name}-{i:02d}-{optimizer}-s{seed}.json"
+                    path.write_text(json.dumps(scene_data(problem, case.intermediate_points, optimizer, seed), indent=1) + "\n")
+                    paths.append(path)
+    return paths
 
 
 def _time(f: Callable[[], Any], repeat: int) -> float:

@@ -94,6 +94,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--out", type=Path, default=Path("benchmark.json"), help="JSON file for the numbers (default benchmark.json)")
     b.add_argument("--quick", action="store_true", help="4 scenes per case and seed 0 only (the full run: 12 scenes x seeds 0-1)")
     b.add_argument("--peers", action="store_true", help="also run the UR5/Panda comparison with OMPL's RRT-Connect (needs OMPL: pip install \".[peers]\" in a checkout); writes OUT-peers.json")
+    b.add_argument("--write-scenes", type=Path, metavar="DIR", help="only write the benchmark's scenes as scene files into DIR (for ipoa batch), then stop")
     b.add_argument("--settings", action="store_true", help="also compare plan time and quality for other CMA-ES settings (about 1.5 minutes more); writes OUT-settings.json")
     return parser
 
@@ -180,6 +181,12 @@ def _paper(args: argparse.Namespace) -> int:
 
 def _bench(args: argparse.Namespace) -> int:
     from .bench import run_benchmark
+
+    if args.write_scenes is not None:
+        from .bench import write_scenes
+
+        print(f"wrote {len(write_scenes(args.write_scenes, quick=args.quick))} scene files to {args.write_scenes}")
+        return EXIT_OK
 
     run_benchmark(args.out, quick=args.quick)
     out = Path(args.out)

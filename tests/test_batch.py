@@ -280,3 +280,42 @@ def test_bad_arguments_are_named_errors(scene_dir, tmp_path, capsys):
     assert main(["batch", str(scene_dir), "-o", str(tmp_path / "o"), "--workers", "0", "--quiet"]) == 2
     assert "--workers" in capsys.readouterr().err
     assert plan_many([SceneJob("x", "x", error="scene: bad (got 'x')")], None).results["x"]["message"] == "scene: bad (got 'x')"
+
+
+def test_the_ip_count_study_gives_the_same_records_in_the_house_pool():
+    from ipoa.experiments.ip_count import IP_COUNTS, OPTIMIZERS, _run_one
+
+    tasks = [(1, 0, n, opt) for n in IP_COUNTS[:2] for opt in OPTIMIZERS]
+
+    def untimed(records):
+        return [{k: v for k, v in r.items() if k != "plan_time_s"} for r in records]
+
+    assert untimed(pool_map(_run_one, tasks, workers=2)) == untimed([_run_one(t) for t in tasks])
+
+
+def test_bench_scenes_as_files_are_the_bench_problems(tmp_path):
+    import numpy as np
+
+    from ipoa.bench import benchmark_cases, write_scenes
+    from ipoa.scene import load_scene
+
+    paths = write_scenes(tmp_path, quick=True)
+    cases = benchmark_cases(4)
+    assert len(paths) == len(cases) * 4 * 2 and len(set(paths)) == len(paths)
+    for case in (cases[0], cases[-1]):  # ipoa6 spheres; the UR5 with a floor and boxes
+        for i, problem in enumerate(case.problems):
+            scene = load_scene(tmp_path / f"{case.name}-{i:02d}-ga-s0.json")
+            assert scene.optimizer == "ga" and scene.intermediate_points == case.intermediate_points
+            loaded = scene.to_problem()
+            assert loaded.arm.name == problem.arm.name and loaded.rod_radius == problem.rod_radius
+            np.testing.assert_array_equal(loaded.start, problem.start)
+            np.testing.assert_array_equal(loaded.goal, problem.goal)
+            assert (loaded.floor is None) == (problem.floor is None)
+            if problem.floor is not None:
+                assert loaded.floor.height == problem.floor.height
+            for a, b in zip(loaded.obstacles, problem.obstacles, strict=True):
+                assert type(a) is type(b)
+                np.testing.assert_array_equal(a.center, b.center)
+                for name in ("radius", "size", "orientation"):
+                    if hasattr(b, name):
+                        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=0, atol=1e-15)

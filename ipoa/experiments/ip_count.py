@@ -11,7 +11,6 @@ from __future__ import annotations
 import math
 import os
 from collections import defaultdict
-from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import numpy as np
@@ -110,8 +109,9 @@ def _random_study(n_scenes: int, workers: int) -> list[dict[str, Any]]:
     tasks = [(k, i, n, opt) for k in OBSTACLE_COUNTS for i in range(n_scenes) for n in IP_COUNTS for opt in OPTIMIZERS]
     if workers <= 1:
         return [_run_one(t) for t in tasks]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(_run_one, tasks, chunksize=4))
+    from ..batch import pool_map  # the house pool: a worker that dies is replaced, its tasks run again
+
+    return pool_map(_run_one, tasks, workers)
 
 
 def run(quick: bool = False, seed: int = 0, workers: int | None = None) -> ExperimentResult:
