@@ -441,20 +441,15 @@ def _local_tasks(fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], worke
         started = context.SimpleQueue()  # put() writes at once: a worker that dies right after has said it
         running: dict[int, int] = {}  # worker pid -> task index it last started
         broken = False
-        with ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context, initializer=_worker_init, initargs=(started,)) as pool:
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(pending)), mp_context=context, initializer=_worker_init, initargs=(started,))
+        try:
             futures = {pool.submit(_run_task, fn, i, tasks[i]): i for i in pending}
             waiting = set(futures)
             finished: set[int] = set()
 
-            def drain() -> None:
-                while not started.empty():
-                    pid, index = started.get()
-                    running[pid] = index
-                    attempts[index] += 1
-
             while waiting:
                 done, waiting = wait(waiting, timeout=0.2, return_when=FIRST_COMPLETED)
-                drain()
+                _drain(started, running, attempts)
                 for future in done:
                     index = futures[future]
                     try:
@@ -466,7 +461,9 @@ def _local_tasks(fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], worke
                     yield index, value, max(attempts[index], 1)
             if broken:
                 time.sleep(0.05)
-                drain()
+                _drain(started, running, attempts)
+        finally:  # also when the caller stops early (Ctrl-C): queued tasks are dropped, not run
+            pool.shutdown(wait=True, cancel_futures=True)
         before = len(pending)
         pending = [i for i in pending if i not in finished]
         idle_rounds = idle_rounds + 1 if broken and len(pending) == before and not running else 0
@@ -477,6 +474,14 @@ def _local_tasks(fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], worke
                     pending.remove(index)
                     yield index, TaskDied(f"its worker process died {attempts[index]} times while running it"), attempts[index]
         started.close()
+
+
+def _drain(started: Any, running: dict[int, int], attempts: list[int]) -> None:
+    """Read the workers' "I start task i" messages: who runs what, and how often each started."""
+    while not started.empty():
+        pid, index = started.get()
+        running[pid] = index
+        attempts[index] += 1
 
 
 def _dask_tasks(fn: Callable[..., Any], tasks: Sequence[tuple[Any, ...]], client: Any) -> Iterator[tuple[int, Any, int]]:

@@ -90,11 +90,14 @@ def test_results_are_identical_on_dask_one_worker_and_single_runs(scene_dir, loc
     distributed = pytest.importorskip("dask.distributed")
     _, out2 = local_two
     reference = _results(out2)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        with distributed.Client(cluster) as client:
-            dask_report = plan_many([scene_dir], tmp_path / "dask", client=client)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        dask_report = plan_many([scene_dir], tmp_path / "dask", client=client)
+        # the same through the scheduler's address (ipoa batch --scheduler)
+        two = sorted(scene_dir.glob("*.json"))[:2]
+        plan_many(two, tmp_path / "address", scheduler=cluster.scheduler_address)
     assert dask_report.executor == "dask"
     assert _results(tmp_path / "dask") == reference
+    assert _results(tmp_path / "address") == {p.stem: reference[p.stem] for p in two}
     plan_many([scene_dir], tmp_path / "one", workers=1)
     assert _results(tmp_path / "one") == reference
 
@@ -105,7 +108,7 @@ def test_results_are_identical_on_dask_one_worker_and_single_runs(scene_dir, loc
         assert _strip_times(json.loads(text)) == reference[path.stem], path.name
     for path in sorted(scene_dir.glob("*.json"))[:3]:  # the command itself, a process a scene
         single = tmp_path / f"{path.stem}-single.json"
-        proc = subprocess.run([sys.executable, "-m", "ipoa", "plan", str(path), "-o", str(single)], capture_output=True, text=True, timeout=300)
+        proc = subprocess.run([sys.executable, "-m", "ipoa", "plan", str(path), "-o", str(single)], capture_output=True, text=True, timeout=300, check=False)
         assert proc.returncode in (0, 3), proc.stderr
         assert _strip_times(json.loads(single.read_text())) == reference[path.stem]
         # and byte for byte, once the wall time is set equal
@@ -180,7 +183,7 @@ def test_resume_skips_finished_scenes_and_plans_the_rest(scene_dir, local_two, t
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "ipoa", "batch", *args], capture_output=True, text=True, timeout=600)
+    return subprocess.run([sys.executable, "-m", "ipoa", "batch", *args], capture_output=True, text=True, timeout=600, check=False)
 
 
 def test_cli_end_to_end_with_json_lines_invalid_scenes_and_exit_code_2(tmp_path):
