@@ -150,6 +150,23 @@ def test_a_worker_killed_mid_batch_loses_no_result(scene_dir, local_two, tmp_pat
     assert summary["scenes"] == 12 and summary["internal"] == 0
 
 
+def test_a_dask_worker_killed_mid_batch_loses_no_result(scene_dir, local_two, tmp_path):
+    """Dask's nanny restarts the worker and the scheduler runs its tasks again."""
+    distributed = pytest.importorskip("dask.distributed")
+    _, reference_dir = local_two
+    out = tmp_path / "out"
+    out.mkdir()
+    killed: list[int] = []
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        killer = threading.Thread(target=_kill_a_worker_when, args=(out, 3, killed))  # a "Dask Worker process (from Nanny)"
+        killer.start()
+        report = plan_many([scene_dir], out, client=client)
+        killer.join()
+    assert killed and killed[0] < len(report.rows), "no worker was killed mid-batch"
+    assert all(is_finished_result(out / f"{row.name}.json") for row in report.rows)
+    assert _results(out) == _results(reference_dir)
+
+
 def _exit_hard(code: int) -> int:
     if code:
         os._exit(code)  # the worker process dies under this task, every time
