@@ -590,6 +590,9 @@ def plan_many(
         max_attempts: Local pool: starts of a scene before a worker process dying under it
             is recorded as an internal error.
 
+    A script that calls it needs the usual ``if __name__ == "__main__":`` guard: the local
+    workers are started by a fork server or by spawning, which import the main module.
+
     Returns:
         The :class:`BatchReport` (also written as ``summary.json``).
 
@@ -703,9 +706,18 @@ def _write_histogram(report: BatchReport, path: Path) -> bool:
     if not every:
         return False
     figure, ax = plt.subplots(figsize=(6.4, 3.6), layout="constrained")
-    bins = max(5, min(40, int(math.sqrt(len(every))) * 2))
+    n_bins = max(5, min(40, int(math.sqrt(len(every))) * 2))
+    low, high = min(every), max(every)
+    logarithmic = low > 0 and high / low > 20  # plan times spread over decades: equal ratios per bin
+    if logarithmic:
+        import numpy as np
+
+        bins: Any = np.geomspace(low, high * 1.0001, n_bins + 1)
+        ax.set_xscale("log")
+    else:
+        bins = n_bins
     ax.hist([groups["solved"], groups["unsolved"]], bins=bins, stacked=True, label=["solved", "unsolved"], color=["tab:green", "tab:red"])
-    ax.set_xlabel("plan time [s]")
+    ax.set_xlabel("plan time [s]" + (" (log scale)" if logarithmic else ""))
     ax.set_ylabel("scenes")
     ax.set_title(f"{len(every)} scenes: {len(groups['solved'])} solved")
     ax.legend()
