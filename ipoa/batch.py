@@ -538,6 +538,12 @@ def _row_from_result(job: SceneJob, data: Mapping[str, Any]) -> BatchRow:
     )
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def write_atomic(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder and
     :func:`os.replace`: a reader sees the old file or the whole new one, never a part."""
@@ -546,6 +552,7 @@ def write_atomic(path: str | os.PathLike[str], text: str) -> None:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)
+        os.chmod(tmp, 0o666 & ~_umask())  # as an ordinary write would (mkstemp makes it 0600)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -604,7 +611,9 @@ def plan_many(
 
     started_at = time.perf_counter()
     items = list(scenes)
-    jobs = items if items and all(isinstance(j, SceneJob) for j in items) else collect_scenes(items)  # type: ignore[arg-type]
+    if not items:
+        raise InvalidInputError("scenes", items, "no scene given")
+    jobs = items if all(isinstance(j, SceneJob) for j in items) else collect_scenes(items)  # type: ignore[arg-type]
     dt = check_positive(dt, "dt", unit="s")
     if time_limit is not None:
         time_limit = check_positive(time_limit, "time_limit", unit="s")
@@ -620,7 +629,10 @@ def plan_many(
             raise InvalidInputError("out_dir", str(out), "is a file, not a folder")
         if not out.parent.is_dir():
             raise InvalidInputError("out_dir", str(out), "its parent folder does not exist")
-        out.mkdir(exist_ok=True)
+        try:
+            out.mkdir(exist_ok=True)
+        except OSError as err:
+            raise InvalidInputError("out_dir", str(out), f"cannot create the folder: {err.strerror or err}") from None
 
     rows: dict[int, BatchRow] = {}
     todo: list[int] = []

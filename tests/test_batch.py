@@ -19,6 +19,7 @@ from ipoa.batch import (
     BatchReport,
     SceneJob,
     TaskDied,
+    _umask,
     collect_scenes,
     is_finished_result,
     plan_many,
@@ -82,6 +83,7 @@ def test_local_pool_writes_a_result_a_scene_and_a_summary(scene_dir, local_two):
     assert summary["solved"] >= 6  # cheap settings, but the example scenes are easy
     assert (out / "plan_times.png").stat().st_size > 1000
     assert not list(out.glob(".*"))  # no temporary file left behind
+    assert (out / f"{report.rows[0].name}.json").stat().st_mode & 0o777 == 0o666 & ~_umask()
 
 
 def test_results_are_identical_on_dask_one_worker_and_single_runs(scene_dir, local_two, tmp_path):
@@ -299,7 +301,9 @@ def test_bad_arguments_are_named_errors(scene_dir, tmp_path, capsys):
     assert capsys.readouterr().err.startswith("ipoa: error: --output:")
     assert main(["batch", str(scene_dir), "-o", str(tmp_path / "o"), "--workers", "0", "--quiet"]) == 2
     assert "--workers" in capsys.readouterr().err
-    assert plan_many([SceneJob("x", "x", error="scene: bad (got 'x')")], None).results["x"]["message"] == "scene: bad (got 'x')"
+    with pytest.raises(InvalidInputError, match="^scenes: no scene given"):
+        plan_many([], tmp_path / "o")
+    assert plan_many([SceneJob("x", "x", error="scene: bad (got 'x')")], None, workers=1).results["x"]["message"] == "scene: bad (got 'x')"
 
 
 def test_the_ip_count_study_gives_the_same_records_in_the_house_pool():
