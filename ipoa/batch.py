@@ -126,6 +126,8 @@ class BatchRow:
         status: One of :data:`STATUSES`.
         message: The result's message (the error for an invalid scene).
         plan_time_s: Wall time of the planning call [s] (None for an error).
+        cpu_time_s: CPU time of the planning call in its worker [s] (None for an error or
+            a resumed scene): well below ``plan_time_s`` when the machine is oversubscribed.
         ee_path_length: End-effector path length [m] (None for an error).
         joint_variation: Sum of |dq| over the motion [rad] (None for an error).
         intermediate_points: Number of intermediate points of the plan (None for an error).
@@ -138,6 +140,7 @@ class BatchRow:
     status: str
     message: str
     plan_time_s: float | None = None
+    cpu_time_s: float | None = None
     ee_path_length: float | None = None
     joint_variation: float | None = None
     intermediate_points: int | None = None
@@ -148,7 +151,7 @@ class BatchRow:
         """JSON-ready form (a row of ``summary.json``)."""
         return {
             "name": self.name, "source": self.source, "status": self.status, "solved": self.status == "solved",
-            "message": self.message, "plan_time_s": self.plan_time_s, "ee_path_length": self.ee_path_length,
+            "message": self.message, "plan_time_s": self.plan_time_s, "cpu_time_s": self.cpu_time_s, "ee_path_length": self.ee_path_length,
             "joint_variation": self.joint_variation, "intermediate_points": self.intermediate_points,
             "resumed": self.resumed, "attempts": self.attempts,
         }
@@ -202,6 +205,7 @@ class BatchReport:
             "scenes_per_s": len(planned) / self.wall_time_s if planned and self.wall_time_s > 0 else None,
             "median_plan_time_s": _median(times),
             "total_plan_time_s": sum(times) if times else None,
+            "total_cpu_time_s": sum(r.cpu_time_s for r in planned if r.cpu_time_s is not None) if planned else None,
             "table": [r.to_data() for r in self.rows],
         }
 
@@ -341,7 +345,9 @@ def plan_job(job: SceneJob, dt: float = 0.01, time_limit: float | None = None) -
             import dataclasses
 
             scene = dataclasses.replace(scene, time_limit=float(time_limit))
+        cpu_started = time.process_time()
         plan = scene.plan()
+        cpu_time = time.process_time() - cpu_started
         text = write_result(plan, None, dt=dt) + "\n"
     except IpoaError as err:
         return "invalid", _dump(_error_result("invalid", err)), {}
@@ -350,7 +356,7 @@ def plan_job(job: SceneJob, dt: float = 0.01, time_limit: float | None = None) -
     m = plan.metrics
     summary = {
         "plan_time_s": m.plan_time_s, "ee_path_length": m.ee_path_length, "joint_variation": m.joint_variation,
-        "intermediate_points": len(plan.intermediate_points), "message": plan.message,
+        "intermediate_points": len(plan.intermediate_points), "cpu_time_s": cpu_time, "message": plan.message,
     }
     return ("solved" if plan.success else "unsolved"), text, summary
 
@@ -534,7 +540,7 @@ def _row_from_result(job: SceneJob, data: Mapping[str, Any]) -> BatchRow:
     m = data.get("metrics", {})
     return BatchRow(
         job.name, job.source, "solved" if data["success"] else "unsolved", str(data.get("message", "")),
-        m.get("plan_time_s"), m.get("ee_path_length"), m.get("joint_variation"), len(data.get("intermediate_points", [])), resumed=True,
+        m.get("plan_time_s"), None, m.get("ee_path_length"), m.get("joint_variation"), len(data.get("intermediate_points", [])), resumed=True,
     )
 
 
