@@ -317,15 +317,17 @@ def test_the_ip_count_study_gives_the_same_records_in_the_house_pool():
     assert untimed(pool_map(_run_one, tasks, workers=2)) == untimed([_run_one(t) for t in tasks])
 
 
-def test_bench_scenes_as_files_are_the_bench_problems(tmp_path):
+def test_bench_scenes_as_files_are_the_bench_problems(tmp_path, capsys):
     import numpy as np
 
-    from ipoa.bench import benchmark_cases, write_scenes
+    from ipoa.bench import benchmark_cases
+    from ipoa.cli import main
     from ipoa.scene import load_scene
 
-    paths = write_scenes(tmp_path, quick=True)
+    assert main(["bench", "--write-scenes", str(tmp_path), "--quick"]) == 0
+    assert "wrote 48 scene files" in capsys.readouterr().out
     cases = benchmark_cases(4)
-    assert len(paths) == len(cases) * 4 * 2 and len(set(paths)) == len(paths)
+    assert len(list(tmp_path.glob("*.json"))) == len(cases) * 4 * 2
     for case in (cases[0], cases[-1]):  # ipoa6 spheres; the UR5 with a floor and boxes
         for i, problem in enumerate(case.problems):
             scene = load_scene(tmp_path / f"{case.name}-{i:02d}-ga-s0.json")
