@@ -169,8 +169,13 @@ def write_scenes(out_dir: str | Path, quick: bool = False) -> list[Path]:
     """Write the scenes :func:`run_benchmark` plans (its cases, both optimisers, its seeds) as
     scene files ``<case>-<index>-<optimizer>-s<seed>.json`` in ``out_dir`` (created), for
     ``ipoa batch``; returns the paths."""
+    from .errors import InvalidInputError
+
     out = Path(out_dir)
-    out.mkdir(exist_ok=True)
+    try:
+        out.mkdir(exist_ok=True)
+    except OSError as err:
+        raise InvalidInputError("out_dir", str(out), f"cannot create the folder: {err.strerror or err}") from None
     seeds = (0,) if quick else (0, 1)
     paths = []
     for case in benchmark_cases(4 if quick else 12):

@@ -185,7 +185,11 @@ def _bench(args: argparse.Namespace) -> int:
     if args.write_scenes is not None:
         from .bench import write_scenes
 
-        print(f"wrote {len(write_scenes(args.write_scenes, quick=args.quick))} scene files to {args.write_scenes}")
+        try:
+            paths = write_scenes(args.write_scenes, quick=args.quick)
+        except IpoaError as err:
+            raise _as_option(err.renamed("path") if getattr(err, "field", "") == "out_dir" else err, "--write-scenes") from None
+        print(f"wrote {len(paths)} scene files to {args.write_scenes}")
         return EXIT_OK
 
     run_benchmark(args.out, quick=args.quick)
