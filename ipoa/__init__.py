@@ -45,14 +45,19 @@ from .robots.loading import load_arm
 
 __version__ = "0.1.0"
 
-_SUBMODULES = ("viewer", "verify", "experiments", "bench", "peers", "demo", "cli")
+_SUBMODULES = ("viewer", "verify", "experiments", "bench", "peers", "demo", "cli", "batch")
 
 
-def __getattr__(name: str):  # PEP 562: ``ipoa.viewer`` etc. without importing meshcat up front
+_LAZY = {"plan_many": "batch"}  # names whose module start-up need not pay for (process pools, tqdm)
+
+
+def __getattr__(name: str):  # PEP 562: ``ipoa.viewer``, ``ipoa.plan_many`` etc. imported on first use
+    import importlib
+
     if name in _SUBMODULES:
-        import importlib
-
         return importlib.import_module(f".{name}", __name__)
+    if name in _LAZY:
+        return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
     raise AttributeError(f"module 'ipoa' has no attribute {name!r}")
 
 __all__ = [
@@ -95,6 +100,7 @@ __all__ = [
     "Scene",
     "load_scene",
     "scene_from_data",
+    "plan_many",
     "Trajectory",
     "__version__",
 ]

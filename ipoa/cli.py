@@ -5,6 +5,10 @@ writes the result file (``docs/scene-format.md``); exit codes: 0 a collision-fre
 written, 3 none was found (the best attempt is still written), 2 invalid input (one line on
 stderr names the field and the value), 1 an internal error.
 
+``ipoa batch SCENES... -o OUT_DIR [--workers N] [--scheduler ADDRESS] [--quiet]`` plans many
+scenes (files, folders, JSON-lines files) on every core or a Dask cluster (:mod:`ipoa.batch`);
+exit codes: 0 all solved, 3 some unsolved, 2 some invalid, 1 an internal error.
+
 ``ipoa demo [--out DIR]`` runs the paper's single-obstacle experiment with both optimisers
 and prints the direct move against the plans; ``ipoa robots`` regenerates the URDFs in
 ``robots/``; ``ipoa verify``, ``ipoa paper`` and ``ipoa bench`` check results, reproduce
@@ -63,6 +67,15 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--dt", type=_positive_seconds, default=0.01, help="time step of the written trajectory [s] (default 0.01)")
     p.add_argument("--html", type=Path, help="also write a self-contained meshcat preview (HTML)")
 
+    ba = sub.add_parser("batch", help="plan many scenes on every core (or a Dask cluster): one result file a scene, and a summary")
+    ba.add_argument("scenes", type=Path, nargs="+", metavar="SCENES", help="scene files, folders of them, or JSON-lines files (one scene a line)")
+    ba.add_argument("-o", "--output", type=Path, required=True, metavar="OUT_DIR", help="folder for <scene>.json, summary.json and plan_times.png (created)")
+    ba.add_argument("--workers", type=int, help="local worker processes (default: every core)")
+    ba.add_argument("--scheduler", metavar="ADDRESS", help='plan on this Dask scheduler instead (tcp://host:8786; pip install "ipoa[distributed]")')
+    ba.add_argument("--time-limit", type=_positive_seconds, metavar="S", help="planning budget [s] for every scene that sets no time_limit")
+    ba.add_argument("--dt", type=_positive_seconds, default=0.01, help="time step of the written trajectories [s] (default 0.01)")
+    ba.add_argument("--quiet", action="store_true", help="no progress bar and no summary lines")
+
     d = sub.add_parser("demo", help="the paper's single-obstacle experiment: direct move vs planned")
     d.add_argument("--out", type=Path, default=Path("ipoa-demo"), help="folder for the scene, results and previews (default ipoa-demo)")
 
@@ -81,6 +94,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--out", type=Path, default=Path("benchmark.json"), help="JSON file for the numbers (default benchmark.json)")
     b.add_argument("--quick", action="store_true", help="4 scenes per case and seed 0 only (the full run: 12 scenes x seeds 0-1)")
     b.add_argument("--peers", action="store_true", help="also run the UR5/Panda comparison with OMPL's RRT-Connect (needs OMPL: pip install \".[peers]\" in a checkout); writes OUT-peers.json")
+    b.add_argument("--write-scenes", type=Path, metavar="DIR", help="only write the benchmark's scenes as scene files into DIR (for ipoa batch), then stop")
     b.add_argument("--settings", action="store_true", help="also compare plan time and quality for other CMA-ES settings (about 1.5 minutes more); writes OUT-settings.json")
     b.add_argument("--cmaes-backends", action="store_true", help="also plan the cases with both CMA-ES back-ends (cma's and ipoa's own) side by side, and time one generation of each; writes OUT-cmaes-backends.json")
     return parser
@@ -120,6 +134,22 @@ def _plan(args: argparse.Namespace) -> int:
     return EXIT_OK if plan.success else EXIT_NO_PLAN
 
 
+def _batch(args: argparse.Namespace) -> int:
+    from .batch import format_report, plan_many
+
+    try:
+        report = plan_many(
+            args.scenes, args.output, workers=args.workers, scheduler=args.scheduler, dt=args.dt,
+            time_limit=args.time_limit, progress=not args.quiet,
+        )
+    except IpoaError as err:
+        names = {"out_dir": "--output", "workers": "--workers", "scheduler": "--scheduler", "time_limit": "--time-limit", "dt": "--dt"}
+        raise (err.renamed(names[err.field]) if getattr(err, "field", None) in names else err) from None
+    if not args.quiet:
+        print(format_report(report), file=sys.stderr)
+    return report.exit_code
+
+
 def _demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -153,6 +183,16 @@ def _paper(args: argparse.Namespace) -> int:
 def _bench(args: argparse.Namespace) -> int:
     from .bench import run_benchmark
 
+    if args.write_scenes is not None:
+        from .bench import write_scenes
+
+        try:
+            paths = write_scenes(args.write_scenes, quick=args.quick)
+        except IpoaError as err:
+            raise _as_option(err.renamed("path") if getattr(err, "field", "") == "out_dir" else err, "--write-scenes") from None
+        print(f"wrote {len(paths)} scene files to {args.write_scenes}")
+        return EXIT_OK
+
     run_benchmark(args.out, quick=args.quick)
     out = Path(args.out)
     if args.settings:
@@ -170,7 +210,7 @@ def _bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-_COMMANDS = {"plan": _plan, "demo": _demo, "robots": _robots, "verify": _verify, "paper": _paper, "bench": _bench}
+_COMMANDS = {"plan": _plan, "batch": _batch, "demo": _demo, "robots": _robots, "verify": _verify, "paper": _paper, "bench": _bench}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -120,12 +120,28 @@ def read_json(path: str | Path, what: str = "scene") -> Any:
         raise SceneFormatError(what, str(path), "file not found") from None
     except (OSError, UnicodeDecodeError) as err:
         raise SceneFormatError(what, str(path), f"cannot read the file: {err}") from None
+    return parse_json(text, what, str(path))
+
+
+def parse_json(text: str, what: str, where: str, line: int | None = None) -> Any:
+    """``text`` as JSON, refusing a key given twice (``json`` would keep the last silently).
+
+    Args:
+        text: The JSON text.
+        what: What it is, for errors (``"scene"``).
+        where: Where it comes from, for errors (a path, ``path:line``).
+        line: The file's line ``text`` is (one line of a JSON-lines file), or None: the
+            line of the error within ``text``.
+
+    Raises:
+        SceneFormatError: Malformed JSON, or a key given twice in one object.
+    """
     try:
         return json.loads(text, object_pairs_hook=_unique_keys)
     except _RepeatedKey as err:
-        raise SceneFormatError(what, str(path), f"the key {err.key!r} is given twice in one object (which one is meant?)") from None
+        raise SceneFormatError(what, where, f"the key {err.key!r} is given twice in one object (which one is meant?)") from None
     except json.JSONDecodeError as err:
-        raise SceneFormatError(what, str(path), f"malformed JSON at line {err.lineno}, column {err.colno}: {err.msg}") from None
+        raise SceneFormatError(what, where, f"malformed JSON at line {line or err.lineno}, column {err.colno}: {err.msg}") from None
 
 
 class _RepeatedKey(Exception):
