@@ -55,18 +55,34 @@ Coal, as a check and as the baseline the benchmark compares against.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from .errors import InvalidInputError
+from .errors import InvalidInputError, UnknownNameError
 from .kinematics import find_frame_id
 from .problem import Problem, check_samples_per_leg
 from .trajectory import compute_leg_samples
 from .validation import check_number
 
 __all__ = ["Fitness", "FitnessTerms"]
+
+
+_BACKENDS = ("auto", "compiled", "numpy")
+
+
+def _check_backend(backend: object) -> str:
+    """A fitness back-end name, checked (``IPOA_FITNESS_BACKEND`` goes through here too)."""
+    if backend not in _BACKENDS:
+        raise UnknownNameError("backend", backend, _BACKENDS, "fitness backend")
+    if backend == "compiled":
+        import importlib.util
+
+        if importlib.util.find_spec("numba") is None:
+            raise InvalidInputError("backend", backend, "needs numba, which is not installed (pip install numba, or use backend='numpy')")
+    return str(backend)
 
 
 @dataclass(frozen=True, eq=False)
@@ -107,6 +123,11 @@ class Fitness:
             Pinocchio and Coal) instead of the batched path: the same numbers, slowly, for
             benchmarks and checks (except where a capsule overlaps a box or cylinder:
             there the two measure penetration differently, see :mod:`ipoa.clearance`).
+        backend: How :meth:`evaluate` runs: ``"compiled"`` (numba kernels, one call per
+            batch, :mod:`ipoa.kernels.compiled`), ``"numpy"`` (batched numpy), or
+            ``"auto"``: compiled when numba imports, else numpy with one warning. Default:
+            the environment variable ``IPOA_FITNESS_BACKEND``, else ``"auto"``. Both give
+            the same terms to rounding (tests hold them to 1e-12).
 
     Call it on an array of intermediate points, ``(n, dof)`` for one candidate (returns a
     float) or ``(B, n, dof)`` for a batch (returns ``(B,)``).
@@ -114,7 +135,7 @@ class Fitness:
 
     def __init__(
         self, problem: Problem, n_intermediate: int, samples_per_leg: int | None = None, safety_margin: float = 0.0, collision_density: int | None = None,
-        between_samples: bool = True, reference: bool = False,
+        between_samples: bool = True, reference: bool = False, backend: str | None = None,
     ) -> None:
         if not isinstance(problem, Problem):
             raise InvalidInputError("problem", problem, "must be an ipoa.Problem")
@@ -137,6 +158,7 @@ class Fitness:
         self._floor_pairs = np.flatnonzero([pair.kind == "floor" for pair in model.pairs])
         self._self_pairs = np.flatnonzero(model.pair_capsules[:, 1] >= 0)
         self.collision_offset = problem.collision_offset if problem.collision_offset is not None else self._largest_objective()
+        self.backend = _check_backend(os.environ.get("IPOA_FITNESS_BACKEND", "auto") if backend is None else backend)
 
     def _largest_objective(self) -> float:
         """An upper bound on ``J + w_L L`` for any motion through ``n`` intermediate points.
@@ -203,6 +225,12 @@ class Fitness:
         """
         if self.reference:
             return self.evaluate_reference(intermediate_points)
+        if self.backend != "numpy":
+            from .kernels.compiled import evaluate_fitness
+
+            terms = evaluate_fitness(self, intermediate_points)  # None: numba is missing
+            if terms is not None:
+                return FitnessTerms(*terms)
         p = self.problem
         if np.ndim(intermediate_points) == 3 and len(intermediate_points) == 0:
             self._waypoints(intermediate_points)  # checks the shape

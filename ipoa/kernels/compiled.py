@@ -1,0 +1,907 @@
+"""Compiled kernels: a whole generation of :meth:`ipoa.Fitness.evaluate` in one numba call.
+
+:func:`compute_generation` takes the waypoints of a population and returns its fitness terms,
+doing in scalar loops what the numpy path does with array operations:
+
+1. the collision samples of every leg (the closed form of the rest-to-rest quintic, or the
+   pass-through quintic evaluated at ``tau T``), as ``Fitness.sample_configurations``;
+2. the chain forward kinematics of every sample, read from the folded placements that
+   :class:`ipoa.kinematics.ChainKinematics` prepares (a rotation kept as three columns,
+   zero coefficients skipped), giving the capsule axes and the tip;
+3. every clearance, in the order of ``ClearanceModel.pairs``: capsule-sphere, -box and
+   -cylinder (the same closed forms and the same safeguarded Newton iteration as
+   :mod:`ipoa.clearance`), the floor and the self-collision pairs, with the culling of
+   ``ClearanceModel.compute(segments, exact_below=...)``: the same lower bounds, the same
+   decisions (per batch, per obstacle, per element), so culled values are the same bounds;
+4. the travel ``s_k`` of every pair, the thresholds ``Fitness._exact_below``, the
+   between-sample estimates and the fitness terms of ``Fitness._terms``.
+
+Every step follows the numpy code's order of operations, so the two agree to rounding
+(tests hold them to 1e-12). One call covers the whole population; nothing is allocated
+inside the loops (a rotation is nine scalars, a segment six).
+
+The kernels are compiled with ``cache=True``: the first call after installation compiles
+them (tens of seconds), later processes load numba's cache. Where the package folder is not
+writable numba caches in the user's cache folder (or ``NUMBA_CACHE_DIR``, the user's
+setting); where no folder is writable the kernels are compiled in memory, once per process.
+
+numba is imported when this module is, which :class:`ipoa.Fitness` does on its first
+evaluation (``import ipoa`` does not pay for it). Without numba, :func:`evaluate_fitness`
+warns once and returns None, and the fitness takes its numpy path.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # the numpy path remains
+    numba = None
+
+__all__ = ["HAVE_NUMBA", "KernelData", "evaluate_fitness", "compute_generation", "warm_up"]
+
+HAVE_NUMBA = numba is not None
+"""Whether numba could be imported (else :func:`evaluate_fitness` returns None)."""
+
+
+MISSING_NUMBA = "numba is not installed: the fitness runs on its numpy path and the planner runs slower (pip install numba)"
+"""The warning :func:`evaluate_fitness` gives, once per process, when numba is missing."""
+
+# Mirrors of ipoa.clearance's culling constants (a test keeps them equal): the kernels must
+# take the same decisions as ClearanceModel.compute.
+_CULL_ABOVE = 6
+_DENSE_FRACTION = 0.5
+_SQUARE_SLACK = 1e-13
+_TOUCH = 1e-18
+_NEWTON_TOLERANCE = 1e-13
+_NEWTON_ITERATIONS = 40
+_CYLINDER_ITERATIONS = 46
+_ZERO = 1e-15  # ipoa.kinematics: folded coefficients at or below this are exact zeros
+
+_SPHERE, _BOX, _CYLINDER = 0, 1, 2
+
+_warned = False
+
+
+def _jit(function: Any) -> Any:
+    """``numba.njit(cache=True)``, or in memory where numba finds no writable cache folder
+    (it raises RuntimeError at decoration then); the function itself without numba."""
+    if numba is None:
+        return function
+    try:
+        return numba.njit(cache=True)(function)
+    except RuntimeError:
+        return numba.njit(cache=False)(function)
+
+
+# --- distances (scalar; each is its numpy twin in ipoa.clearance, element by element) ---
+
+
+@_jit
+def _clip01(x: float) -> float:
+    return min(max(x, 0.0), 1.0)
+
+
+@_jit
+def _segment_point(ax: float, ay: float, az: float, bx: float, by: float, bz: float, px: float, py: float, pz: float) -> float:
+    """compute_segment_point_distances for one segment and point [m]."""
+    abx, aby, abz = bx - ax, by - ay, bz - az
+    apx, apy, apz = px - ax, py - ay, pz - az
+    ab2 = abx * abx + aby * aby + abz * abz
+    dot = apx * abx + apy * aby + apz * abz
+    t = _clip01(dot / (ab2 if ab2 > 0 else 1.0))
+    apx -= t * abx
+    apy -= t * aby
+    apz -= t * abz
+    return math.sqrt(apx * apx + apy * apy + apz * apz)
+
+
+@_jit
+def _segment_segment(
+    p1x: float, p1y: float, p1z: float, q1x: float, q1y: float, q1z: float, p2x: float, p2y: float, p2z: float, q2x: float, q2y: float, q2z: float
+) -> float:
+    """compute_segment_segment_distances for one pair of segments (Ericson 5.1.9) [m]."""
+    d1x, d1y, d1z = q1x - p1x, q1y - p1y, q1z - p1z
+    d2x, d2y, d2z = q2x - p2x, q2y - p2y, q2z - p2z
+    rx, ry, rz = p1x - p2x, p1y - p2y, p1z - p2z
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
+    c = d1x * rx + d1y * ry + d1z * rz
+    b = d1x * d2x + d1y * d2y + d1z * d2z
+    eps = 1e-18
+    denom = a * e - b * b
+    s = _clip01((b * f - c * e) / denom) if denom > eps * max(a * e, eps) else 0.0
+    safe_e = e if e > eps else 1.0
+    safe_a = a if a > eps else 1.0
+    t = (b * s + f) / safe_e
+    if t < 0.0:
+        s = _clip01(-c / safe_a)
+    elif t > 1.0:
+        s = _clip01((b - c) / safe_a)
+    t = _clip01(t)
+    point1 = a <= eps
+    point2 = e <= eps
+    if point1:
+        s = 0.0
+        if not point2:
+            t = _clip01(f / safe_e)
+    if point2:
+        if not point1:
+            s = _clip01(-c / safe_a)
+        t = 0.0
+    x = rx + s * d1x - t * d2x
+    y = ry + s * d1y - t * d2y
+    z = rz + s * d1z - t * d2z
+    return math.sqrt(x * x + y * y + z * z)
+
+
+@_jit
+def _box_slope(a0: float, a1: float, a2: float, d0: float, d1: float, d2: float, h0: float, h1: float, h2: float, t: float) -> float:
+    """Half the derivative of the squared segment-box distance at ``t`` (box frame)."""
+    g = 0.0
+    p = a0 + t * d0
+    g += math.copysign(max(abs(p) - h0, 0.0), p) * d0
+    p = a1 + t * d1
+    g += math.copysign(max(abs(p) - h1, 0.0), p) * d1
+    p = a2 + t * d2
+    g += math.copysign(max(abs(p) - h2, 0.0), p) * d2
+    return g
+
+
+@_jit
+def _box_line(k: int, a0: float, a1: float, a2: float, d0: float, d1: float, d2: float, h0: float, h1: float, h2: float) -> tuple[float, float]:
+    """Line ``k`` of the six whose maximum is the depth: ``(alpha_k, beta_k)``."""
+    i = k % 3
+    a = a0 if i == 0 else (a1 if i == 1 else a2)
+    d = d0 if i == 0 else (d1 if i == 1 else d2)
+    h = h0 if i == 0 else (h1 if i == 1 else h2)
+    if k < 3:
+        return a - h, d
+    return -a - h, -d
+
+
+@_jit
+def _box_depth(a0: float, a1: float, a2: float, d0: float, d1: float, d2: float, h0: float, h1: float, h2: float) -> float:
+    """``min_t max_i (|A_i + t D_i| - h_i)``: the six lines at 0, 1 and their 15 crossings."""
+    best = np.inf
+    for n in range(17):
+        if n == 0:
+            t = 0.0
+        elif n == 1:
+            t = 1.0
+        else:
+            m = n - 2  # the pairs (i, j), i < j, in numpy's order
+            i = 0
+            while m >= 5 - i:
+                m -= 5 - i
+                i += 1
+            j = i + 1 + m
+            alpha_i, beta_i = _box_line(i, a0, a1, a2, d0, d1, d2, h0, h1, h2)
+            alpha_j, beta_j = _box_line(j, a0, a1, a2, d0, d1, d2, h0, h1, h2)
+            slope = beta_i - beta_j
+            t = _clip01((alpha_j - alpha_i) / slope) if slope != 0.0 else 0.0
+        g = -np.inf
+        for k in range(6):
+            alpha, beta = _box_line(k, a0, a1, a2, d0, d1, d2, h0, h1, h2)
+            g = max(g, alpha + t * beta)
+        best = min(best, g)
+    return best
+
+
+@_jit
+def _box_distance(a0: float, a1: float, a2: float, d0: float, d1: float, d2: float, h0: float, h1: float, h2: float) -> float:
+    """Signed segment-box distance in the box frame, as ``_box_signed_distance_local`` [m]."""
+    g0 = _box_slope(a0, a1, a2, d0, d1, d2, h0, h1, h2, 0.0)
+    g1 = _box_slope(a0, a1, a2, d0, d1, d2, h0, h1, h2, 1.0)
+    t_min = 0.0 if g0 >= 0.0 else 1.0
+    if g0 < 0.0 and g1 > 0.0:
+        # The piece between the last breakpoint with f' < 0 and the first with f' >= 0.
+        t_lo, g_lo_at, t_hi, g_hi_at = 0.0, 0.0, 1.0, 0.0
+        for k in range(6):
+            i = k % 3
+            a = a0 if i == 0 else (a1 if i == 1 else a2)
+            d = d0 if i == 0 else (d1 if i == 1 else d2)
+            h = h0 if i == 0 else (h1 if i == 1 else h2)
+            bound = -h if k < 3 else h
+            t = _clip01((bound - a) * (1.0 / d)) if d != 0.0 else 0.0
+            g = _box_slope(a0, a1, a2, d0, d1, d2, h0, h1, h2, t)
+            lo = t if g < 0.0 else 0.0
+            hi = 1.0 if g < 0.0 else t
+            if k == 0 or lo > t_lo:
+                t_lo, g_lo_at = lo, g
+            if k == 0 or hi < t_hi:
+                t_hi, g_hi_at = hi, g
+        g_lo = g_lo_at if t_lo > 0.0 else g0
+        g_hi = g_hi_at if t_hi < 1.0 else g1
+        rise = g_hi - g_lo
+        step = (t_hi - t_lo) * (-g_lo / rise) if (g_lo < 0.0 and rise > 0.0) else 0.0
+        t_min = min(t_lo + step, t_hi)
+    f = 0.0
+    e = max(abs(a0 + t_min * d0) - h0, 0.0)
+    f += e * e
+    e = max(abs(a1 + t_min * d1) - h1, 0.0)
+    f += e * e
+    e = max(abs(a2 + t_min * d2) - h2, 0.0)
+    f += e * e
+    out = math.sqrt(f)
+    if f <= _TOUCH:
+        depth = _box_depth(a0, a1, a2, d0, d1, d2, h0, h1, h2)
+        if depth < 0.0:
+            out = depth
+    return out
+
+
+@_jit
+def _cylinder_local(ax: float, ay: float, az: float, dx: float, dy: float, dz: float, t: float, R: float, H: float) -> tuple[float, float, float, float, float, float]:
+    x = ax + t * dx
+    y = ay + t * dy
+    z = az + t * dz
+    rho = math.sqrt(x * x + y * y)
+    return x, y, z, rho, rho - R, abs(z) - H
+
+
+@_jit
+def _cylinder_point_sd(ax: float, ay: float, az: float, dx: float, dy: float, dz: float, t: float, R: float, H: float) -> float:
+    _, _, _, _, er, ez = _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H)
+    if er > 0.0 or ez > 0.0:
+        return math.hypot(max(er, 0.0), max(ez, 0.0))
+    return max(er, ez)
+
+
+@_jit
+def _cylinder_outside_slope(ax: float, ay: float, az: float, dx: float, dy: float, dz: float, t: float, R: float, H: float) -> float:
+    x, y, z, rho, er, ez = _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H)
+    radial = er * (x * dx + y * dy) / rho if er > 0.0 else 0.0
+    return radial + max(ez, 0.0) * (dz if z >= 0.0 else -dz)
+
+
+@_jit
+def _cylinder_depth(ax: float, ay: float, az: float, dx: float, dy: float, dz: float, R: float, H: float) -> float:
+    """``min_t max(rho - R, |z| - H)`` over the eight candidates of ``_cylinder_depth``."""
+    c0 = ax * ax + ay * ay
+    c1 = ax * dx + ay * dy
+    c2 = dx * dx + dy * dy
+    best = np.inf
+    for n in range(8):
+        if n == 0:
+            t = 0.0
+        elif n == 1:
+            t = 1.0
+        elif n == 2:
+            t = -c1 / c2 if c2 > 0.0 else 0.0
+        elif n == 3:
+            t = -az / dz if dz != 0.0 else 0.0
+        else:
+            sign = 1.0 if n < 6 else -1.0
+            u = sign * az + R - H
+            v = sign * dz
+            qa = c2 - v * v
+            qb = c1 - u * v
+            qc = c0 - u * u
+            disc = max(qb * qb - qa * qc, 0.0)
+            q = -(qb + math.copysign(math.sqrt(disc), qb))
+            if n % 2 == 0:
+                t = q / qa if qa != 0.0 else (-0.5 * qc / qb if qb != 0.0 else 0.0)
+            else:
+                t = qc / q if q != 0.0 else 0.0
+        _, _, _, _, er, ez = _cylinder_local(ax, ay, az, dx, dy, dz, _clip01(t), R, H)
+        best = min(best, max(er, ez))
+    return best
+
+
+@_jit
+def _cylinder_bisection(ax: float, ay: float, az: float, dx: float, dy: float, dz: float, R: float, H: float) -> float:
+    lo, hi = 0.0, 1.0
+    for _ in range(_CYLINDER_ITERATIONS):
+        t = 0.5 * (lo + hi)
+        x, y, z, rho, er, ez = _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H)
+        w = x * dx + y * dy
+        zp = dz if z >= 0.0 else -dz
+        if er > 0.0:
+            slope = er * w + max(ez, 0.0) * zp * rho
+        elif ez > 0.0 or ez > er:
+            slope = zp
+        else:
+            slope = w
+        if slope < 0.0:
+            lo = t
+        else:
+            hi = t
+    return min(_cylinder_point_sd(ax, ay, az, dx, dy, dz, lo, R, H), _cylinder_point_sd(ax, ay, az, dx, dy, dz, hi, R, H))
+
+
+@_jit
+def _cylinder_newton(ax: float, ay: float, az: float, dx: float, dy: float, dz: float, R: float, H: float, slope0: float, slope1: float) -> float:
+    """Safeguarded Newton on ``phi'`` (``_cylinder_newton``), bisection if it runs out."""
+    lo, hi = 0.0, 1.0
+    g0 = slope0 / _cylinder_point_sd(ax, ay, az, dx, dy, dz, 0.0, R, H)
+    g1 = slope1 / _cylinder_point_sd(ax, ay, az, dx, dy, dz, 1.0, R, H)
+    t = min(max(g0 / (g0 - g1), 1e-3), 1.0 - 1e-3)
+    step_size = 0.5
+    c2 = dx * dx + dy * dy
+    for _ in range(_NEWTON_ITERATIONS):
+        x, y, z, rho, er, ez = _cylinder_local(ax, ay, az, dx, dy, dz, t, R, H)
+        rim = er > 0.0
+        rho_t = (x * dx + y * dy) / rho if rim else 0.0
+        zp = (dz if z >= 0.0 else -dz) if ez > 0.0 else 0.0
+        erp = max(er, 0.0)
+        ezp = max(ez, 0.0)
+        phi = math.sqrt(erp * erp + ezp * ezp)
+        apart = phi > 0.0
+        safe_phi = phi if apart else 1.0
+        g = (erp * rho_t + ezp * zp) / safe_phi if apart else 0.0
+        if g < 0.0:
+            lo = t
+        else:
+            hi = t
+        if abs(g) * (hi - lo) <= _NEWTON_TOLERANCE:
+            return phi if apart else 0.0
+        rho_tt = (c2 - rho_t * rho_t) / rho if rim else 0.0
+        curvature = (rho_t * rho_t + erp * rho_tt + zp * zp - g * g) / safe_phi
+        newton = curvature > 0.0
+        step = g / (curvature if newton else 1.0)
+        if newton and t - step > lo and t - step < hi and 2.0 * abs(step) <= step_size:
+            t = t - step
+            step_size = abs(step)
+        else:
+            t = 0.5 * (lo + hi)
+            step_size = 0.5 * (hi - lo)
+    return _cylinder_bisection(ax, ay, az, dx, dy, dz, R, H)
+
+
+@_jit
+def _cylinder_distance(ax: float, ay: float, az: float, dx: float, dy: float, dz: float, R: float, H: float) -> float:
+    """Signed segment-cylinder distance in the cylinder frame (``_cylinder_signed_distance_local``) [m]."""
+    c1 = ax * dx + ay * dy
+    c2 = dx * dx + dy * dy
+    radial = c2 > 0.0
+    t_rho = -c1 / c2 if radial else 0.0
+    if dz != 0.0:
+        inverse = 1.0 / dz
+        t1 = (-H - az) * inverse
+        t2 = (H - az) * inverse
+        lo = max(min(t1, t2), 0.0)
+        hi = min(max(t1, t2), 1.0)
+    else:
+        lo = 0.0 if abs(az) <= H else np.inf
+        hi = 1.0
+    t = min(max(t_rho, lo), hi)
+    x = ax + t * dx
+    y = ay + t * dy
+    if lo <= hi and x * x + y * y <= R * R:
+        return _cylinder_depth(ax, ay, az, dx, dy, dz, R, H)
+    slope0 = _cylinder_outside_slope(ax, ay, az, dx, dy, dz, 0.0, R, H)
+    slope1 = _cylinder_outside_slope(ax, ay, az, dx, dy, dz, 1.0, R, H)
+    if slope0 >= 0.0:
+        return _cylinder_point_sd(ax, ay, az, dx, dy, dz, 0.0, R, H)
+    if slope1 <= 0.0:
+        return _cylinder_point_sd(ax, ay, az, dx, dy, dz, 1.0, R, H)
+    x = ax + t_rho * dx
+    y = ay + t_rho * dy
+    if radial and t_rho > 0.0 and t_rho < 1.0 and x * x + y * y > R * R and abs(az + t_rho * dz) <= H:
+        return _cylinder_point_sd(ax, ay, az, dx, dy, dz, t_rho, R, H)
+    return _cylinder_newton(ax, ay, az, dx, dy, dz, R, H, slope0, slope1)
+
+
+@_jit
+def _obstacle_distance(kind: int, rotation: np.ndarray, size: np.ndarray, center: np.ndarray, seg: np.ndarray) -> float:
+    """Distance from segment ``seg`` (a xyz, b xyz) to one obstacle, before the radii [m]."""
+    cx, cy, cz = center[0], center[1], center[2]
+    if kind == _SPHERE:
+        return _segment_point(seg[0], seg[1], seg[2], seg[3], seg[4], seg[5], cx, cy, cz) - size[0]
+    # R^T (a - c) and R^T (b - a).
+    ux, uy, uz = seg[0] - cx, seg[1] - cy, seg[2] - cz
+    vx, vy, vz = seg[3] - seg[0], seg[4] - seg[1], seg[5] - seg[2]
+    a0 = rotation[0, 0] * ux + rotation[1, 0] * uy + rotation[2, 0] * uz
+    a1 = rotation[0, 1] * ux + rotation[1, 1] * uy + rotation[2, 1] * uz
+    a2 = rotation[0, 2] * ux + rotation[1, 2] * uy + rotation[2, 2] * uz
+    d0 = rotation[0, 0] * vx + rotation[1, 0] * vy + rotation[2, 0] * vz
+    d1 = rotation[0, 1] * vx + rotation[1, 1] * vy + rotation[2, 1] * vz
+    d2 = rotation[0, 2] * vx + rotation[1, 2] * vy + rotation[2, 2] * vz
+    if kind == _BOX:
+        return _box_distance(a0, a1, a2, d0, d1, d2, size[0], size[1], size[2])
+    return _cylinder_distance(a0, a1, a2, d0, d1, d2, size[0], size[1])
+
+
+# --- the generation ---
+
+
+@_jit
+def _threshold(travel: np.ndarray, b: int, k: int, p: int, K: int, safety_margin: float) -> float:
+    """``Fitness._exact_below`` of sample ``k`` and pair ``p`` [m]."""
+    if k == 0:
+        near = travel[b, 0, p]
+    elif k == K - 1:
+        near = travel[b, K - 2, p]
+    else:
+        near = max(travel[b, k, p], travel[b, k - 1, p])
+    return safety_margin + near + 1e-9
+
+
+@_jit
+def compute_generation(
+    waypoints: np.ndarray, through: bool, taus: np.ndarray, blend: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, jerk: np.ndarray,
+    fk_rotation: np.ndarray, fk_translation: np.ndarray, fk_prismatic: np.ndarray, slot_start: np.ndarray, slot_local: np.ndarray, point_slot: np.ndarray,
+    radii: np.ndarray, scene_margin: float, kinds: np.ndarray, centers: np.ndarray, rotations: np.ndarray, sizes: np.ndarray, bounding: np.ndarray,
+    floor_capsules: np.ndarray, floor_height: float, self_pairs: np.ndarray,
+    weights: np.ndarray, path_weight: float, collision_weight: float, collision_offset: float, safety_margin: float, density: int, between: bool,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The fitness terms of a population, in one call.
+
+    Args:
+        waypoints: Start, intermediate points, goal of each candidate, ``(B, W, dof)`` [rad].
+        through: Pass-through legs (else rest-to-rest).
+        taus: Fractions of a leg at the collision samples, ``(S',)``; ``blend`` is
+            ``compute_blend(taus)``.
+        velocity, acceleration, jerk: Joint limits ``(dof,)`` (pass-through legs only).
+        fk_rotation, fk_translation, fk_prismatic: Folded placement of every joint up to the
+            chain's depth, ``(D, 3, 3)``, ``(D, 3)``, ``(D,)``, zero coefficients exact.
+        slot_start: Distinct points rigid in joint frame ``k`` are slots
+            ``slot_start[k]:slot_start[k + 1]``, ``(D + 2,)``; ``slot_local (U, 3)`` their
+            coordinates there; ``point_slot (2C + 1,)`` the slot of each capsule start, end
+            and the tip.
+        radii: Capsule radii ``(C,)`` [m]; ``scene_margin`` the scene's rod radius [m].
+        kinds: Obstacle types (0 sphere, 1 box, 2 cylinder), ``(O,)``; ``centers (O, 3)``,
+            ``rotations (O, 3, 3)``, ``sizes (O, 3)`` (radius; half sizes; radius and half
+            length) and ``bounding (O,)`` radii [m].
+        floor_capsules: Capsules checked against the floor at ``floor_height`` [m].
+        self_pairs: Self-collision pairs ``(Q, 2)``.
+        weights, path_weight, collision_weight, collision_offset, safety_margin, density,
+            between: The fitness's settings.
+
+    Returns:
+        ``(total, joint_variation, path_length, penalty, min_clearance)``, each ``(B,)``.
+    """
+    B, W, dof = waypoints.shape
+    L = W - 1
+    S = taus.shape[0]
+    K = L * (S - 1) + 1
+    C = radii.shape[0]
+    O = kinds.shape[0]
+    F = floor_capsules.shape[0]
+    Q = self_pairs.shape[0]
+    P = C * O + F + Q
+    depth = fk_rotation.shape[0]
+    U = slot_local.shape[0]
+    seg = np.empty((B, K, C, 6))
+    clear = np.empty((B, K, P))
+    travel = np.empty((B, K - 1, P))
+    q = np.empty((K, dof))
+    slots = np.empty((U, 3))
+    step = np.empty(C)
+    rise = np.empty(C)
+    variation = np.empty(dof)
+    durations = np.empty(L)
+    via = np.zeros((W, dof))
+    total = np.empty(B)
+    joint_variation = np.empty(B)
+    path_length = np.empty(B)
+    penalty = np.empty(B)
+    min_clearance = np.empty(B)
+    tip = 2 * C
+    largest_travel = 0.0
+    for b in range(B):
+        # 1. The collision samples.
+        for j in range(dof):
+            q[0, j] = waypoints[b, 0, j]
+        if not through:
+            for leg in range(L):
+                for i in range(1, S):
+                    for j in range(dof):
+                        q0 = waypoints[b, leg, j]
+                        q[leg * (S - 1) + i, j] = q0 + (waypoints[b, leg + 1, j] - q0) * blend[i]
+        else:
+            for leg in range(L):
+                longest = -np.inf
+                for j in range(dof):
+                    d = abs(waypoints[b, leg + 1, j] - waypoints[b, leg, j])
+                    by_velocity = 15.0 / 8.0 * d / velocity[j]
+                    by_acceleration = math.sqrt(10.0 * math.sqrt(3.0) / 3.0 * d / acceleration[j])
+                    by_jerk = np.cbrt(60.0 * d / jerk[j])
+                    longest = max(longest, max(max(by_velocity, by_acceleration), by_jerk))
+                durations[leg] = longest
+            for w in range(1, W - 1):
+                for j in range(dof):
+                    left = (waypoints[b, w, j] - waypoints[b, w - 1, j]) / durations[w - 1] if durations[w - 1] > 0 else 0.0
+                    right = (waypoints[b, w + 1, j] - waypoints[b, w, j]) / durations[w] if durations[w] > 0 else 0.0
+                    via[w, j] = 0.5 * (left + right) if np.sign(left) * np.sign(right) > 0 else 0.0
+            for leg in range(L):
+                T = durations[leg]
+                safe = T if T > 0 else 1.0
+                for j in range(dof):
+                    q0 = waypoints[b, leg, j]
+                    h = waypoints[b, leg + 1, j] - q0
+                    v0, v1 = via[leg, j], via[leg + 1, j]
+                    if T > 0:
+                        c1 = v0
+                        c3 = (20 * h - (8 * v1 + 12 * v0) * safe) / (2 * safe**3)
+                        c4 = (-30 * h + (14 * v1 + 16 * v0) * safe) / (2 * safe**4)
+                        c5 = (12 * h - 6 * (v1 + v0) * safe) / (2 * safe**5)
+                    else:
+                        c1 = c3 = c4 = c5 = 0.0
+                    for i in range(1, S):
+                        t = taus[i] * T
+                        value = ((((c5 * t + c4) * t + c3) * t + 0.0) * t + c1) * t + q0
+                        q[leg * (S - 1) + i, j] = value
+        # 2. Forward kinematics of every sample, the joint variation and the path length.
+        for j in range(dof):
+            variation[j] = 0.0
+        length = 0.0
+        tx0 = ty0 = tz0 = 0.0
+        for k in range(K):
+            px = py = pz = 0.0
+            xx, xy, xz = 1.0, 0.0, 0.0
+            yx, yy, yz = 0.0, 1.0, 0.0
+            zx, zy, zz = 0.0, 0.0, 1.0
+            for n in range(depth + 1):
+                for u in range(slot_start[n], slot_start[n + 1]):
+                    ox, oy, oz = px, py, pz
+                    cx, cy, cz = slot_local[u, 0], slot_local[u, 1], slot_local[u, 2]
+                    if cx != 0.0:
+                        ox, oy, oz = ox + cx * xx, oy + cx * xy, oz + cx * xz
+                    if cy != 0.0:
+                        ox, oy, oz = ox + cy * yx, oy + cy * yy, oz + cy * yz
+                    if cz != 0.0:
+                        ox, oy, oz = ox + cz * zx, oy + cz * zy, oz + cz * zz
+                    slots[u, 0], slots[u, 1], slots[u, 2] = ox, oy, oz
+                if n == depth:
+                    break
+                tx, ty, tz = fk_translation[n, 0], fk_translation[n, 1], fk_translation[n, 2]
+                if tx != 0.0:
+                    px, py, pz = px + tx * xx, py + tx * xy, pz + tx * xz
+                if ty != 0.0:
+                    px, py, pz = px + ty * yx, py + ty * yy, pz + ty * yz
+                if tz != 0.0:
+                    px, py, pz = px + tz * zx, py + tz * zy, pz + tz * zz
+                # The three columns of R @ R_M (zero coefficients skipped, as in numpy).
+                r = fk_rotation[n]
+                a0x = a0y = a0z = a1x = a1y = a1z = a2x = a2y = a2z = 0.0
+                for row in range(3):
+                    if row == 0:
+                        ex, ey, ez = xx, xy, xz
+                    elif row == 1:
+                        ex, ey, ez = yx, yy, yz
+                    else:
+                        ex, ey, ez = zx, zy, zz
+                    m = r[row, 0]
+                    if m != 0.0:
+                        a0x, a0y, a0z = a0x + m * ex, a0y + m * ey, a0z + m * ez
+                    m = r[row, 1]
+                    if m != 0.0:
+                        a1x, a1y, a1z = a1x + m * ex, a1y + m * ey, a1z + m * ez
+                    m = r[row, 2]
+                    if m != 0.0:
+                        a2x, a2y, a2z = a2x + m * ex, a2y + m * ey, a2z + m * ez
+                if fk_prismatic[n]:
+                    s = q[k, n]
+                    px, py, pz = px + a2x * s, py + a2y * s, pz + a2z * s
+                    xx, xy, xz, yx, yy, yz = a0x, a0y, a0z, a1x, a1y, a1z
+                else:
+                    c = math.cos(q[k, n])
+                    s = math.sin(q[k, n])
+                    xx, xy, xz = a0x * c + a1x * s, a0y * c + a1y * s, a0z * c + a1z * s
+                    yx, yy, yz = a1x * c - a0x * s, a1y * c - a0y * s, a1z * c - a0z * s
+                zx, zy, zz = a2x, a2y, a2z
+            for cap in range(C):
+                sa, sb = point_slot[cap], point_slot[C + cap]
+                for i in range(3):
+                    seg[b, k, cap, i] = slots[sa, i]
+                    seg[b, k, cap, 3 + i] = slots[sb, i]
+            if k % density == 0:
+                st = point_slot[tip]
+                tx, ty, tz = slots[st, 0], slots[st, 1], slots[st, 2]
+                if k > 0:
+                    dx, dy, dz = tx - tx0, ty - ty0, tz - tz0
+                    length += math.sqrt(dx * dx + dy * dy + dz * dz)
+                    for j in range(dof):
+                        variation[j] += abs(q[k, j] - q[k - density, j])
+                tx0, ty0, tz0 = tx, ty, tz
+        jv = 0.0
+        for j in range(dof):
+            jv += variation[j] * weights[j]
+        joint_variation[b] = jv
+        path_length[b] = length
+        # 3. The travel of every pair from sample k to k + 1.
+        if between:
+            for k in range(K - 1):
+                for cap in range(C):
+                    dx, dy, dz = seg[b, k + 1, cap, 0] - seg[b, k, cap, 0], seg[b, k + 1, cap, 1] - seg[b, k, cap, 1], seg[b, k + 1, cap, 2] - seg[b, k, cap, 2]
+                    ex, ey, ez = seg[b, k + 1, cap, 3] - seg[b, k, cap, 3], seg[b, k + 1, cap, 4] - seg[b, k, cap, 4], seg[b, k + 1, cap, 5] - seg[b, k, cap, 5]
+                    step[cap] = math.sqrt(max(dx * dx + dy * dy + dz * dz, ex * ex + ey * ey + ez * ez))
+                    rise[cap] = math.sqrt(max(dz * dz, ez * ez))
+                for cap in range(C):
+                    for o in range(O):
+                        travel[b, k, cap * O + o] = step[cap]
+                for f in range(F):
+                    travel[b, k, C * O + f] = rise[floor_capsules[f]]
+                for n in range(Q):
+                    travel[b, k, C * O + F + n] = step[self_pairs[n, 0]] + step[self_pairs[n, 1]]
+                for p in range(P):
+                    largest_travel = max(largest_travel, travel[b, k, p])
+    # 4. Clearances, culled as ClearanceModel.compute(segments, exact_below=...) does.
+    exact_below = safety_margin + largest_travel + 1e-9 if between else safety_margin + 1e-9
+    if P:
+        _clearances(seg, clear, travel, radii, scene_margin, kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs,
+                    safety_margin, between, exact_below)
+    # 5. The penalty.
+    for b in range(B):
+        if P == 0:
+            min_clearance[b] = np.inf
+            penalty[b] = 0.0
+        else:
+            depth_sum = 0.0
+            lowest = np.inf
+            for k in range(K):
+                for p in range(P):
+                    c = clear[b, k, p]
+                    depth_sum += max(safety_margin - c, 0.0)
+                    lowest = min(lowest, c)
+            if between:
+                extra = 0.0
+                for k in range(K - 1):
+                    for p in range(P):
+                        e = 0.5 * (clear[b, k, p] + clear[b, k + 1, p] - travel[b, k, p])
+                        if K > 2:
+                            if k >= 1:
+                                inner = clear[b, k, p]
+                                capped = min(clear[b, k - 1, p], _threshold(travel, b, k - 1, p, K, safety_margin))
+                                e = max(e, inner + min(inner - capped, 0.0))
+                            if k <= K - 3:
+                                inner = clear[b, k + 1, p]
+                                capped = min(clear[b, k + 2, p], _threshold(travel, b, k + 2, p, K, safety_margin))
+                                e = max(e, inner + min(inner - capped, 0.0))
+                        extra += max(safety_margin - e, 0.0)
+                        lowest = min(lowest, e)
+                depth_sum = depth_sum + extra
+            min_clearance[b] = lowest
+            penalty[b] = collision_weight * depth_sum + collision_offset * (1.0 if lowest < safety_margin else 0.0)
+        total[b] = joint_variation[b] + path_weight * path_length[b] + penalty[b]
+    return total, joint_variation, path_length, penalty, min_clearance
+
+
+@_jit
+def _clearances(
+    seg: np.ndarray, clear: np.ndarray, travel: np.ndarray, radii: np.ndarray, scene_margin: float, kinds: np.ndarray, centers: np.ndarray,
+    rotations: np.ndarray, sizes: np.ndarray, bounding: np.ndarray, floor_capsules: np.ndarray, floor_height: float, self_pairs: np.ndarray,
+    safety_margin: float, between: bool, exact_below: float,
+) -> None:
+    """Fill ``clear (B, K, P)`` from ``seg (B, K, C, 6)`` as ``ClearanceModel.compute``."""
+    B, K, C, _ = seg.shape
+    O = kinds.shape[0]
+    F = floor_capsules.shape[0]
+    Q = self_pairs.shape[0]
+    cull_obstacles = O > _CULL_ABOVE
+    cull_pairs = Q > _CULL_ABOVE
+    # Level 1 of the culling: the box around every capsule axis of the batch.
+    lo0 = lo1 = lo2 = np.inf
+    hi0 = hi1 = hi2 = -np.inf
+    largest_radius = 0.0
+    if cull_obstacles:
+        for b in range(B):
+            for k in range(K):
+                for cap in range(C):
+                    s = seg[b, k, cap]
+                    lo0, hi0 = min(lo0, min(s[0], s[3])), max(hi0, max(s[0], s[3]))
+                    lo1, hi1 = min(lo1, min(s[1], s[4])), max(hi1, max(s[1], s[4]))
+                    lo2, hi2 = min(lo2, min(s[2], s[5])), max(hi2, max(s[2], s[5]))
+        for cap in range(C):
+            largest_radius = max(largest_radius, radii[cap])
+    for o in range(O):
+        near = True
+        coarse = 0.0
+        if cull_obstacles:
+            x = max(lo0 - centers[o, 0], 0.0) + max(centers[o, 0] - hi0, 0.0)
+            y = max(lo1 - centers[o, 1], 0.0) + max(centers[o, 1] - hi1, 0.0)
+            z = max(lo2 - centers[o, 2], 0.0) + max(centers[o, 2] - hi2, 0.0)
+            outside2 = x * x + y * y + z * z
+            coarse = math.sqrt(outside2) - bounding[o] - largest_radius - scene_margin
+            near = coarse < exact_below
+            for b in range(B):
+                for k in range(K):
+                    for cap in range(C):
+                        clear[b, k, cap * O + o] = coarse
+            if near:
+                # Level 2: bounding balls, per configuration and capsule.
+                near = False
+                cx, cy, cz = centers[o, 0], centers[o, 1], centers[o, 2]
+                center2 = cx * cx + cy * cy + cz * cz
+                for b in range(B):
+                    for k in range(K):
+                        for cap in range(C):
+                            s = seg[b, k, cap]
+                            mx, my, mz = 0.5 * (s[0] + s[3]), 0.5 * (s[1] + s[4]), 0.5 * (s[2] + s[5])
+                            ux, uy, uz = s[3] - s[0], s[4] - s[1], s[5] - s[2]
+                            reach = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz) + radii[cap]
+                            lengths = (mx * mx + my * my + mz * mz) + center2
+                            square = lengths - 2.0 * (mx * cx + my * cy + mz * cz)
+                            gap = math.sqrt(max(square - _SQUARE_SLACK * lengths, 0.0)) - reach - bounding[o] - scene_margin
+                            clear[b, k, cap * O + o] = max(gap, coarse)
+                            if gap < exact_below:
+                                near = True
+        if not near:
+            continue
+        kind = kinds[o]
+        for b in range(B):
+            for k in range(K):
+                for cap in range(C):
+                    column = cap * O + o
+                    if kind == _BOX and cull_obstacles:
+                        below = _threshold(travel, b, k, column, K, safety_margin) if between else exact_below
+                        if not clear[b, k, column] < below:
+                            continue
+                    clear[b, k, column] = _obstacle_distance(kind, rotations[o], sizes[o], centers[o], seg[b, k, cap]) - (radii[cap] + scene_margin)
+    for f in range(F):
+        cap = floor_capsules[f]
+        for b in range(B):
+            for k in range(K):
+                z = min(seg[b, k, cap, 2], seg[b, k, cap, 5])
+                clear[b, k, C * O + f] = z - floor_height - radii[cap] - scene_margin
+    first = C * O + F
+    exact_all = True
+    if cull_pairs:
+        count = 0
+        for b in range(B):
+            for k in range(K):
+                for n in range(Q):
+                    i, j = self_pairs[n, 0], self_pairs[n, 1]
+                    si, sj = seg[b, k, i], seg[b, k, j]
+                    dx = 0.5 * (si[0] + si[3]) - 0.5 * (sj[0] + sj[3])
+                    dy = 0.5 * (si[1] + si[4]) - 0.5 * (sj[1] + sj[4])
+                    dz = 0.5 * (si[2] + si[5]) - 0.5 * (sj[2] + sj[5])
+                    ux, uy, uz = si[3] - si[0], si[4] - si[1], si[5] - si[2]
+                    vx, vy, vz = sj[3] - sj[0], sj[4] - sj[1], sj[5] - sj[2]
+                    reach_i = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz) + radii[i]
+                    reach_j = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz) + radii[j]
+                    gap = math.sqrt(dx * dx + dy * dy + dz * dz) - reach_i - reach_j
+                    clear[b, k, first + n] = gap
+                    below = _threshold(travel, b, k, first + n, K, safety_margin) if between else exact_below
+                    if gap < below:
+                        count += 1
+        exact_all = count > _DENSE_FRACTION * (B * K * Q)
+    for b in range(B):
+        for k in range(K):
+            for n in range(Q):
+                if not exact_all:
+                    below = _threshold(travel, b, k, first + n, K, safety_margin) if between else exact_below
+                    if not clear[b, k, first + n] < below:
+                        continue
+                i, j = self_pairs[n, 0], self_pairs[n, 1]
+                si, sj = seg[b, k, i], seg[b, k, j]
+                d = _segment_segment(si[0], si[1], si[2], si[3], si[4], si[5], sj[0], sj[1], sj[2], sj[3], sj[4], sj[5])
+                clear[b, k, first + n] = d - radii[i] - radii[j]
+
+
+# --- packing and dispatch ---
+
+
+@dataclass(frozen=True, eq=False)
+class KernelData:
+    """What :func:`compute_generation` needs of a fitness besides the waypoints, packed once
+    (contiguous float64 / int64 arrays, so numba compiles a single signature).
+
+    Attributes:
+        arguments: The arguments after ``waypoints``, in order.
+    """
+
+    arguments: tuple
+
+    @classmethod
+    def from_fitness(cls, fitness: Any) -> "KernelData":
+        """Pack an :class:`ipoa.Fitness` (its problem's arm, clearance model and settings)."""
+        from ..trajectory import compute_blend
+
+        problem = fitness.problem
+        arm = problem.arm
+        kin = arm.kinematics
+        model = problem.clearance_model
+        depth = kin.depth
+        rotation = np.zeros((depth, 3, 3))
+        translation = np.zeros((depth, 3))
+        for k, (rotation_terms, translation_terms) in enumerate(kin._joint_terms):
+            for j, terms in enumerate(rotation_terms):
+                for coefficient, row in terms:
+                    rotation[k, row, j] = coefficient
+            for coefficient, row in translation_terms:
+                translation[k, row] = coefficient
+        # Slots in joint order (numba walks them joint by joint); the points' slots follow.
+        order = [slot for terms in kin._point_terms for slot, _ in terms]
+        renumber = np.empty(len(order), dtype=np.int64)
+        renumber[order] = np.arange(len(order))
+        local = np.zeros((len(order), 3))
+        start = np.zeros(depth + 2, dtype=np.int64)
+        for k, terms in enumerate(kin._point_terms):
+            start[k + 1] = start[k] + len(terms)
+            for slot, coordinates in terms:
+                for coefficient, row in coordinates:
+                    local[renumber[slot], row] = coefficient
+        point_slot = renumber[np.asarray(kin._unique_index, dtype=np.int64)]
+        kinds, sizes, rotations = [], [], []
+        for obstacle in model.obstacles:
+            name = type(obstacle).__name__
+            rotations.append(np.asarray(obstacle.rotation, dtype=float))
+            if name == "Sphere":
+                kinds.append(_SPHERE)
+                sizes.append([obstacle.radius, 0.0, 0.0])
+            elif name == "Box":
+                kinds.append(_BOX)
+                sizes.append(0.5 * np.asarray(obstacle.size, dtype=float))
+            else:
+                kinds.append(_CYLINDER)
+                sizes.append([obstacle.radius, 0.5 * obstacle.length, 0.0])
+        f64 = lambda x, shape: np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(shape))  # noqa: E731
+        i64 = lambda x, shape: np.ascontiguousarray(np.asarray(x, dtype=np.int64).reshape(shape))  # noqa: E731
+        limits = arm.limits
+        arguments = (
+            problem.style == "through", f64(fitness.taus, -1), f64(compute_blend(fitness.taus), -1),
+            f64(limits.velocity, -1), f64(limits.acceleration, -1), f64(limits.jerk, -1),
+            f64(rotation, (depth, 3, 3)), f64(translation, (depth, 3)), np.ascontiguousarray(kin.prismatic[:depth], dtype=np.bool_),
+            start, f64(local, (-1, 3)), point_slot,
+            f64(model.radii, -1), float(model.margin), i64(kinds, -1), f64(model._centers, (-1, 3)), f64(rotations, (-1, 3, 3)), f64(sizes, (-1, 3)),
+            f64(model._bounding, -1),
+            i64(model._floor_capsules, -1), float(model.floor.height) if model.floor is not None else 0.0, i64(model._self_pairs, (-1, 2)),
+            f64(problem.joint_weights, -1), float(problem.path_weight), float(problem.collision_weight), float(fitness.collision_offset),
+            float(fitness.safety_margin), int(fitness.collision_density), bool(fitness.between_samples),
+        )
+        return cls(arguments)
+
+
+def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.ndarray, ...] | None:
+    """``Fitness.evaluate``'s terms on the compiled path, or None without numba.
+
+    Args:
+        fitness: An :class:`ipoa.Fitness`; its packed :class:`KernelData` is kept on it.
+        intermediate_points: Shape ``(B, n, dof)`` or ``(n, dof)`` [rad].
+
+    Returns:
+        ``(total, joint_variation, path_length, penalty, min_clearance)``, each ``(B,)``;
+        None when numba is missing and the back-end is ``auto`` (warned once per process).
+
+    Raises:
+        InvalidInputError: The back-end is ``compiled`` and numba is missing, or the
+            intermediate points are malformed.
+    """
+    global _warned
+    if not HAVE_NUMBA:
+        if fitness.backend == "compiled":
+            from ..errors import InvalidInputError
+
+            raise InvalidInputError("backend", "compiled", "needs numba, which cannot be imported (pip install numba, or use backend='numpy')")
+        if not _warned:
+            _warned = True
+            warnings.warn(MISSING_NUMBA, RuntimeWarning, stacklevel=3)
+        return None
+    waypoints = fitness._waypoints(intermediate_points)
+    if waypoints.shape[0] == 0:
+        empty = np.empty(0)
+        return empty, empty, empty, empty, empty
+    data = fitness.__dict__.get("_kernel_data")
+    if data is None:
+        data = KernelData.from_fitness(fitness)
+        fitness._kernel_data = data
+    return compute_generation(np.ascontiguousarray(waypoints), *data.arguments)
+
+
+def warm_up() -> float:
+    """Compile (or load from numba's cache) the kernels on a tiny problem of every obstacle
+    type and both styles; returns the time it took [s]. A no-op without numba."""
+    import time
+
+    if not HAVE_NUMBA:
+        return 0.0
+    started = time.perf_counter()
+    waypoints = np.zeros((1, 2, 1))
+    empty3 = np.zeros((0, 3))
+    compute_generation(
+        waypoints, False, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.ones(1),
+        np.zeros((1, 3, 3)), np.zeros((1, 3)), np.zeros(1, dtype=np.bool_), np.array([0, 0, 1], dtype=np.int64), np.zeros((1, 3)),
+        np.zeros(3, dtype=np.int64), np.ones(1), 0.0, np.zeros(0, dtype=np.int64), empty3, np.zeros((0, 3, 3)), empty3, np.zeros(0),
+        np.zeros(0, dtype=np.int64), 0.0, np.zeros((0, 2), dtype=np.int64), np.ones(1), 1.0, 100.0, 1.0, 0.0, 1, True,
+    )
+    return time.perf_counter() - started
