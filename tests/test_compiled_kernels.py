@@ -1,0 +1,223 @@
+"""The compiled fitness kernels (ipoa.kernels.compiled) against the numpy path they mirror.
+
+numba compiles the kernels once per process (and loads them from its cache in later
+processes): the tests group their calls so that happens once.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ipoa
+from ipoa import Fitness, Problem
+from ipoa.arm import load_arm
+from ipoa.errors import InvalidInputError, IpoaError, UnknownNameError
+from ipoa.obstacles import Box, Cylinder, Floor, Sphere
+
+compiled = pytest.importorskip("ipoa.kernels.compiled")
+pytestmark = pytest.mark.skipif(not compiled.HAVE_NUMBA, reason="numba is not installed")
+
+TERMS = ("total", "joint_variation", "path_length", "penalty", "min_clearance")
+
+
+def _random_unit_quaternion(rng: np.random.Generator) -> np.ndarray:
+    q = rng.normal(size=4)
+    return q / np.linalg.norm(q)
+
+
+def _scene(name: str, seed: int, copies: int = 1, rod_radius: float = 0.0, style: str = "stop") -> Problem:
+    """``copies`` spheres, boxes and cylinders (turned at random) along the arm's capsules
+    halfway between a random start and goal (each kept only if start and goal stay free),
+    a floor, and the arm's self-collision pairs."""
+    arm = load_arm(name)
+    rng = np.random.default_rng([seed, 14])
+    lower, upper = np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi)
+    for _ in range(100):
+        start, goal = rng.uniform(lower, upper), rng.uniform(lower, upper)
+        try:
+            problem = Problem(arm, start, goal, [], rod_radius, floor=Floor(-0.02), style=style)
+        except IpoaError:
+            continue
+        segments, _ = arm.compute_body_points(0.5 * (start + goal))
+        obstacles: list = []
+        for _ in range(20 * copies):
+            kind = (Sphere, Box, Cylinder)[len(obstacles) % 3]
+            a, b = segments[rng.integers(len(arm.capsules))]
+            centre = a + rng.uniform(0, 1) * (b - a) + rng.normal(0, 0.05, 3)
+            size = float(rng.uniform(0.03, 0.1))
+            if kind is Sphere:
+                obstacle = Sphere(centre, size)
+            elif kind is Box:
+                obstacle = Box(centre, rng.uniform(0.03, 0.15, 3), _random_unit_quaternion(rng))
+            else:
+                obstacle = Cylinder(centre, size, float(rng.uniform(0.05, 0.3)), _random_unit_quaternion(rng))
+            try:
+                problem = Problem(arm, start, goal, obstacles + [obstacle], rod_radius, floor=Floor(-0.02), style=style)
+            except IpoaError:
+                continue
+            obstacles.append(obstacle)
+            if len(obstacles) == 3 * copies:
+                return problem
+    raise AssertionError(f"no free start and goal for {name}")
+
+
+def _batch(problem: Problem, n: int, B: int, seed: int) -> np.ndarray:
+    """Candidates across the joint range and near the straight line (most collide)."""
+    rng = np.random.default_rng(seed)
+    far = rng.uniform(problem.arm.lower, problem.arm.upper, (B // 2, n, problem.dof))
+    near = problem.straight_line_points(n) + rng.normal(0.0, 0.3, (B - B // 2, n, problem.dof))
+    return np.concatenate([far, np.clip(near, problem.arm.lower, problem.arm.upper)])
+
+
+def _assert_same_terms(problem: Problem, n: int, X: np.ndarray, **settings) -> tuple:
+    numpy_terms = Fitness(problem, n, backend="numpy", **settings).evaluate(X)
+    compiled_terms = Fitness(problem, n, backend="compiled", **settings).evaluate(X)
+    for name in TERMS:
+        # Relative 1e-12 on the totals (they reach ~10^3 with the offset), absolute 1e-12 m
+        # on clearances near zero.
+        np.testing.assert_allclose(getattr(compiled_terms, name), getattr(numpy_terms, name), rtol=1e-12, atol=1e-12, err_msg=f"{name}, {settings}")
+    return numpy_terms, compiled_terms
+
+
+@pytest.mark.parametrize("name", ipoa.builtin_robot_names())
+def test_compiled_terms_equal_numpy_for_every_builtin_arm_obstacle_type_and_setting(name: str) -> None:
+    collided = free = 0
+    for style, n, rod_radius, margin, density, between in (
+        ("stop", 1, 0.0, 0.0, 1, True),
+        ("stop", 2, 0.01, 0.02, 1, True),
+        ("through", 3, 0.0, 0.01, 2, True),
+        ("through", 1, 0.01, 0.0, 1, False),
+        ("stop", 0, 0.0, 0.03, 1, True),
+    ):
+        problem = _scene(name, n, rod_radius=rod_radius, style=style)
+        X = _batch(problem, n, 12, seed=n)
+        terms, _ = _assert_same_terms(problem, n, X, safety_margin=margin, collision_density=density, between_samples=between)
+        collided += int(np.sum(terms.penalty > 0))
+        free += int(np.sum(terms.penalty == 0))
+    assert collided > 0  # the penalty was exercised, with its depths
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_compiled_culling_equals_numpy_with_many_obstacles(name: str) -> None:
+    """Beyond six obstacles ClearanceModel.compute culls (bounds for far pairs, exact boxes
+    only where needed): the kernels take the same decisions and report the same bounds."""
+    problem = _scene(name, 3, copies=4, rod_radius=0.005)
+    assert len(problem.clearance_model.obstacles) > 6
+    for n, between in ((1, True), (2, False)):
+        X = _batch(problem, n, 16, seed=7)
+        terms, _ = _assert_same_terms(problem, n, X, safety_margin=0.01, between_samples=between)
+        assert np.any(terms.penalty > 0)
+
+
+def test_compiled_clearances_cover_penetration_and_touching() -> None:
+    """Candidates through the obstacles (negative clearances: the box and cylinder depths)
+    and exactly at the start (a free motion): the same terms."""
+    problem = _scene("ur5", 5, copies=2)
+    n = 1
+    rng = np.random.default_rng(3)
+    X = problem.straight_line_points(n)[None] + rng.normal(0.0, 0.05, (10, n, problem.dof))
+    X[0] = problem.start
+    terms, _ = _assert_same_terms(problem, n, X)
+    assert np.any(terms.min_clearance < -0.01)
+
+
+def test_compiled_kernels_compile_one_signature_and_handle_one_candidate_and_none(one_obstacle) -> None:
+    fitness = Fitness(one_obstacle, 1, backend="compiled")
+    reference = Fitness(one_obstacle, 1, backend="numpy")
+    x = one_obstacle.straight_line_points(1)
+    assert fitness(x) == pytest.approx(reference(x), rel=1e-12)
+    empty = fitness.evaluate(np.zeros((0, 1, one_obstacle.dof)))
+    assert all(getattr(empty, name).shape == (0,) for name in TERMS)
+    with pytest.raises(InvalidInputError, match="intermediate_points"):
+        fitness.evaluate(np.zeros((2, 2, one_obstacle.dof)))
+    with pytest.raises(InvalidInputError, match="intermediate_points"):
+        fitness.evaluate(np.full((1, one_obstacle.dof), np.nan))
+    # Every fitness of this process went through one compiled signature.
+    assert len(compiled.compute_generation.signatures) == 1
+
+
+def test_backend_is_checked_and_read_from_the_environment(one_obstacle, monkeypatch) -> None:
+    with pytest.raises(UnknownNameError, match="backend"):
+        Fitness(one_obstacle, 1, backend="fast")
+    monkeypatch.setenv("IPOA_FITNESS_BACKEND", "numpy")
+    assert Fitness(one_obstacle, 1).backend == "numpy"
+    assert Fitness(one_obstacle, 1, backend="compiled").backend == "compiled"
+    monkeypatch.setenv("IPOA_FITNESS_BACKEND", "gpu")
+    with pytest.raises(UnknownNameError, match="IPOA_FITNESS_BACKEND|backend"):
+        Fitness(one_obstacle, 1)
+    monkeypatch.delenv("IPOA_FITNESS_BACKEND")
+    assert Fitness(one_obstacle, 1).backend == "auto"
+
+
+def test_without_numba_the_numpy_path_runs_after_one_warning(one_obstacle, monkeypatch) -> None:
+    monkeypatch.setattr(compiled, "HAVE_NUMBA", False)
+    monkeypatch.setattr(compiled, "_warned", False)
+    x = one_obstacle.straight_line_points(1)
+    expected = Fitness(one_obstacle, 1, backend="numpy")(x)
+    fitness = Fitness(one_obstacle, 1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        values = [fitness(x), fitness(x), Fitness(one_obstacle, 2)(np.zeros((2, one_obstacle.dof)))]
+    assert values[0] == values[1] == expected
+    assert [str(w.message) for w in caught] == [compiled.MISSING_NUMBA]
+    assert "slower" in compiled.MISSING_NUMBA
+    with pytest.raises(InvalidInputError, match="numba"):
+        Fitness(one_obstacle, 1, backend="compiled")(x)
+
+
+def test_without_numba_importable_ipoa_plans_on_numpy_with_one_warning(tmp_path: Path) -> None:
+    """A real interpreter where ``import numba`` fails: the planner still plans."""
+    script = (
+        "import sys, warnings; sys.modules['numba'] = None\n"
+        "import ipoa\n"
+        "from pathlib import Path\n"
+        "problem = ipoa.load_scene(Path(ipoa.__file__).parent / 'scenes' / 'paper-one.json').to_problem()\n"
+        "with warnings.catch_warnings(record=True) as caught:\n"
+        "    warnings.simplefilter('always')\n"
+        "    result = ipoa.plan(problem, intermediate_points=1, seed=0)\n"
+        "numba_warnings = [w for w in caught if 'numba' in str(w.message)]\n"
+        "print(result.success, len(numba_warnings))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600, cwd=tmp_path,
+                         env={**__import__("os").environ, "PYTHONPATH": str(Path(ipoa.__file__).parent.parent)})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["True", "1"]
+
+
+def test_plans_with_the_compiled_path_are_those_of_the_numpy_path(monkeypatch) -> None:
+    """Same scenes, same seeds: the same success and fitness (the terms agree to rounding,
+    so the optimiser takes the same decisions)."""
+    from ipoa.bench import benchmark_cases
+
+    cases = {case.name: case for case in benchmark_cases(2)}
+    for name in ("paper-1obs-1ip", "ur5-2obs-auto"):
+        case = cases[name]
+        for problem in case.problems:
+            results = {}
+            for backend in ("numpy", "compiled"):
+                monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
+                results[backend] = ipoa.plan(problem, intermediate_points=case.intermediate_points, seed=0)
+            a, b = results["numpy"], results["compiled"]
+            assert a.success == b.success
+            assert b.metrics.fitness == pytest.approx(a.metrics.fitness, rel=1e-9)
+            if b.success:
+                assert b.min_clearance >= 0
+
+
+def test_kernel_constants_mirror_the_numpy_path() -> None:
+    from ipoa import clearance, kinematics
+
+    assert compiled._CULL_ABOVE == clearance._CULL_ABOVE
+    assert compiled._DENSE_FRACTION == clearance._DENSE_FRACTION
+    assert compiled._SQUARE_SLACK == clearance._SQUARE_SLACK
+    assert compiled._TOUCH == clearance._TOUCH
+    assert compiled._NEWTON_TOLERANCE == clearance._NEWTON_TOLERANCE
+    assert compiled._NEWTON_ITERATIONS == clearance._NEWTON_ITERATIONS
+    assert compiled._CYLINDER_ITERATIONS == clearance._CYLINDER_ITERATIONS
+    assert compiled._ZERO == kinematics._ZERO
