@@ -16,7 +16,11 @@ success rate. Then the same fitness evaluated batched and with the reference loo
 population (ratio of times per candidate, agreement of the values), and one plan run end to
 end on the reference loop at equal settings (same result expected: the values agree to
 1e-9, so the optimiser takes the same decisions). Last, where the time of a median CMA-ES
-plan goes (:func:`time_budget`): each part timed on its own, side by side.
+plan goes (:func:`time_budget`): each part timed on its own, side by side. Then the numpy
+and the compiled fitness (:mod:`ipoa.kernels.compiled`) side by side (:func:`compare_backends`):
+a generation's time and microseconds per configuration, and the plan medians with each; a
+full run also times the kernels' first compile and their load from numba's cache, in fresh
+processes (:func:`measure_compile_time`).
 
 :func:`run_settings_benchmark` (``ipoa bench --settings``) sets plan time against plan
 quality for other CMA-ES settings (:data:`SETTINGS`).
@@ -42,7 +46,7 @@ from .obstacles import Floor, Sphere
 from .planner import plan
 from .problem import Problem
 
-__all__ = ["SETTINGS", "Case", "benchmark_cases", "run_benchmark", "run_settings_benchmark", "time_budget"]
+__all__ = ["SETTINGS", "Case", "benchmark_cases", "compare_backends", "format_backends", "measure_compile_time", "run_benchmark", "run_settings_benchmark", "time_budget"]
 
 
 @dataclass(frozen=True)
@@ -227,6 +231,12 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
         "",
         "paper (MATLAB GA, i5-4590 3.3 GHz): ~300 s per plan",
     ]
+    # The compiled kernels against the numpy path (and, full run only, their compile time).
+    results["backends"] = compare_backends(cases if not quick else [cases[0], cases[3]], seeds)
+    lines += format_backends(results["backends"])
+    if not quick and results["backends"]["numba"]:
+        results["backends"]["compile"] = compile_times = measure_compile_time()
+        lines.append(f"kernels, fresh processes: first compile {compile_times['compile_s']:.1f} s, load from numba's cache {compile_times['cached_load_s']:.2f} s")
     Path(out).write_text(json.dumps(results, indent=2))
     lines.append(f"wrote {out}")
     if echo:
@@ -315,6 +325,116 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
         "generations": generations,
         "parts": [{"name": name, "call_s": t, "calls": calls} for name, t, calls in parts],
     }
+
+
+def compare_backends(cases: list[Case], seeds: tuple[int, ...] = (0,), repeat: int = 30) -> dict[str, Any]:
+    """The numpy and the compiled fitness side by side, in this process.
+
+    First one generation of CMA-ES's default population (candidates drawn around the
+    straight line, as in :func:`time_budget`) on the first scene of the paper-arm case with
+    one sphere and of the UR5 case with two: each path timed ``repeat`` times, alternately
+    (so both see the same load), medians kept; then every case planned with each path
+    (``IPOA_FITNESS_BACKEND``), scene by scene and seed by seed. The compiled path's first
+    call (a compile, or a load from numba's cache) is made before timing and reported.
+
+    Returns:
+        ``{"first_call_s", "generations": {label: {...}}, "plans": {case: {...}}}``
+        (times in seconds; ``configurations``: collision samples of the generation).
+    """
+    from .kernels import compiled
+    from .optimizers.cmaes import _evaluated_options
+
+    results: dict[str, Any] = {"numba": compiled.HAVE_NUMBA, "generations": {}, "plans": {}}
+    if not compiled.HAVE_NUMBA:
+        return results
+    by_name = {case.name: case for case in cases}
+    started = time.perf_counter()
+    compiled.warm_up()
+    results["first_call_s"] = time.perf_counter() - started
+    for label, name in (("ipoa6, 1 sphere, 1 IP", "paper-1obs-1ip"), ("ur5, 2 spheres + floor, 1 IP", "ur5-2obs-auto")):
+        if name not in by_name:
+            continue
+        problem, n = by_name[name].problems[0], 1
+        dimension = n * int(problem.arm.active_joints.sum())
+        population = int(_evaluated_options(dimension, None)["popsize"])
+        X = problem.straight_line_points(n) + np.random.default_rng(0).normal(0.0, 0.3, (population, n, problem.dof))
+        fitness = {backend: Fitness(problem, n, backend=backend) for backend in ("numpy", "compiled")}
+        times: dict[str, list[float]] = {"numpy": [], "compiled": []}
+        for backend in times:
+            fitness[backend].evaluate(X)
+        for _ in range(repeat):
+            for backend in times:
+                t = time.perf_counter()
+                fitness[backend].evaluate(X)
+                times[backend].append(time.perf_counter() - t)
+        configurations = population * len(fitness["numpy"].sample_configurations(X[:1])[0])
+        row = {"population": population, "configurations": configurations}
+        for backend in times:
+            row[f"{backend}_s"] = float(np.median(times[backend]))
+            row[f"{backend}_us_per_configuration"] = row[f"{backend}_s"] / configurations * 1e6
+        row["ratio"] = row["numpy_s"] / row["compiled_s"]
+        results["generations"][label] = row
+    previous = os.environ.get("IPOA_FITNESS_BACKEND")
+    try:
+        for case in cases:
+            plans: dict[str, list[Any]] = {"numpy": [], "compiled": []}
+            for problem in case.problems:
+                for seed in seeds:
+                    for backend in plans:
+                        os.environ["IPOA_FITNESS_BACKEND"] = backend
+                        plans[backend].append(plan(problem, intermediate_points=case.intermediate_points, seed=seed))
+            row = {}
+            for backend, made in plans.items():
+                times_s = [p.metrics.plan_time_s for p in made]
+                row[backend] = {"median_s": float(np.median(times_s)), "p90_s": float(np.percentile(times_s, 90)), "success_rate": float(np.mean([p.success for p in made]))}
+            row["ratio"] = row["numpy"]["median_s"] / row["compiled"]["median_s"]
+            row["largest_fitness_difference"] = float(max(abs(a.metrics.fitness - b.metrics.fitness) / abs(a.metrics.fitness) for a, b in zip(plans["numpy"], plans["compiled"])))
+            results["plans"][case.name] = row
+    finally:
+        if previous is None:
+            os.environ.pop("IPOA_FITNESS_BACKEND", None)
+        else:
+            os.environ["IPOA_FITNESS_BACKEND"] = previous
+    return results
+
+
+def format_backends(results: dict[str, Any]) -> list[str]:
+    """The printout of :func:`compare_backends`."""
+    if not results["numba"]:
+        return ["", "compiled kernels: numba is not installed (numpy path only)"]
+    lines = ["", f"one generation, numpy and compiled fitness side by side (compiled first call {results['first_call_s']:.2f} s: compile or cache load)",
+             f"{'scene':<30} {'pop':>4} {'configs':>8} {'numpy ms':>9} {'compiled ms':>12} {'numpy us/cfg':>13} {'compiled us/cfg':>16} {'speed-up':>9}"]
+    for label, row in results["generations"].items():
+        lines.append(
+            f"{label:<30} {row['population']:>4} {row['configurations']:>8} {row['numpy_s'] * 1000:>9.3f} {row['compiled_s'] * 1000:>12.3f} "
+            f"{row['numpy_us_per_configuration']:>13.2f} {row['compiled_us_per_configuration']:>16.3f} {row['ratio']:>8.1f}x"
+        )
+    lines += ["", "plans (CMA-ES), numpy and compiled fitness, interleaved",
+              f"{'case':<16} {'numpy median ms':>16} {'p90':>8} {'compiled median ms':>19} {'p90':>8} {'speed-up':>9} {'success n/c':>12} {'max fitness diff':>17}"]
+    for name, row in results["plans"].items():
+        a, b = row["numpy"], row["compiled"]
+        lines.append(
+            f"{name:<16} {a['median_s'] * 1000:>16.1f} {a['p90_s'] * 1000:>8.1f} {b['median_s'] * 1000:>19.1f} {b['p90_s'] * 1000:>8.1f} "
+            f"{row['ratio']:>8.2f}x {a['success_rate'] * 100:>5.0f}/{b['success_rate'] * 100:<5.0f}% {row['largest_fitness_difference']:>17.1e}"
+        )
+    return lines
+
+
+def measure_compile_time() -> dict[str, float]:
+    """The kernels' first compile and their load from numba's cache, each in a fresh
+    process with a new, empty cache folder (``NUMBA_CACHE_DIR``) [s]."""
+    import subprocess
+    import sys
+    import tempfile
+
+    code = "import time; t = time.perf_counter(); from ipoa.kernels.compiled import warm_up; warm_up(); print(time.perf_counter() - t)"
+    out: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        for key in ("compile_s", "cached_load_s"):
+            run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+            out[key] = float(run.stdout.split()[-1])
+    return out
 
 
 SETTINGS: tuple[tuple[str, dict[str, Any]], ...] = (

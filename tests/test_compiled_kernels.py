@@ -138,7 +138,8 @@ def test_compiled_kernels_compile_one_signature_and_handle_one_candidate_and_non
         fitness.evaluate(np.zeros((2, 2, one_obstacle.dof)))
     with pytest.raises(InvalidInputError, match="intermediate_points"):
         fitness.evaluate(np.full((1, one_obstacle.dof), np.nan))
-    # Every fitness of this process went through one compiled signature.
+    # Every fitness of this process, and the warm-up, went through one compiled signature.
+    compiled.warm_up()
     assert len(compiled.compute_generation.signatures) == 1
 
 
@@ -221,3 +222,29 @@ def test_kernel_constants_mirror_the_numpy_path() -> None:
     assert compiled._NEWTON_ITERATIONS == clearance._NEWTON_ITERATIONS
     assert compiled._CYLINDER_ITERATIONS == clearance._CYLINDER_ITERATIONS
     assert compiled._ZERO == kinematics._ZERO
+
+
+def test_a_read_only_install_caches_in_the_user_folder_or_compiles_in_memory(tmp_path: Path) -> None:
+    """Where the package folder is not writable numba caches in the user's cache folder;
+    where no folder is, the kernels still load, without a cache (compiled in memory)."""
+    script = (
+        "import sys, numba.core.caching as caching\n"
+        "def refuse(self):\n"
+        "    raise PermissionError('read-only')\n"
+        "original = caching._CacheLocator.ensure_cache_path\n"
+        "caching.InTreeCacheLocator.ensure_cache_path = refuse\n"
+        "if sys.argv[1] == 'nowhere':\n"
+        "    caching._CacheLocator.ensure_cache_path = refuse\n"
+        "from ipoa.kernels import compiled\n"
+        "cache = compiled.compute_generation._cache\n"
+        "print(type(cache).__name__, getattr(cache, '_cache_path', '-'))\n"
+    )
+    env = {**__import__("os").environ, "PYTHONPATH": str(Path(ipoa.__file__).parent.parent), "XDG_CACHE_HOME": str(tmp_path)}
+    env.pop("NUMBA_CACHE_DIR", None)
+    lines = {}
+    for where in ("user", "nowhere"):
+        out = subprocess.run([sys.executable, "-c", script, where], capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+        assert out.returncode == 0, out.stderr
+        lines[where] = out.stdout.split()
+    assert lines["user"][0] == "FunctionCache" and lines["user"][1].startswith(str(tmp_path))
+    assert lines["nowhere"] == ["NullCache", "-"]

@@ -835,13 +835,15 @@ class KernelData:
             else:
                 kinds.append(_CYLINDER)
                 sizes.append([obstacle.radius, 0.5 * obstacle.length, 0.0])
-        f64 = lambda x, shape: np.ascontiguousarray(np.asarray(x, dtype=np.float64).reshape(shape))  # noqa: E731
-        i64 = lambda x, shape: np.ascontiguousarray(np.asarray(x, dtype=np.int64).reshape(shape))  # noqa: E731
+        # Fresh, writable, contiguous copies: a read-only array (the arm's frozen limits) is
+        # another numba type, and would compile a second signature.
+        f64 = lambda x, shape: np.array(x, dtype=np.float64).reshape(shape)  # noqa: E731
+        i64 = lambda x, shape: np.array(x, dtype=np.int64).reshape(shape)  # noqa: E731
         limits = arm.limits
         arguments = (
             problem.style == "through", f64(fitness.taus, -1), f64(compute_blend(fitness.taus), -1),
             f64(limits.velocity, -1), f64(limits.acceleration, -1), f64(limits.jerk, -1),
-            f64(rotation, (depth, 3, 3)), f64(translation, (depth, 3)), np.ascontiguousarray(kin.prismatic[:depth], dtype=np.bool_),
+            f64(rotation, (depth, 3, 3)), f64(translation, (depth, 3)), np.array(kin.prismatic[:depth], dtype=np.bool_),
             start, f64(local, (-1, 3)), point_slot,
             f64(model.radii, -1), float(model.margin), i64(kinds, -1), f64(model._centers, (-1, 3)), f64(rotations, (-1, 3, 3)), f64(sizes, (-1, 3)),
             f64(model._bounding, -1),
