@@ -194,6 +194,10 @@ class _Bounder:
 
     def bound(self, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-interval lower bounds and midpoint clearances, both of shape ``(M, n_pairs)``."""
+        from .kernels.compiled import bound_intervals  # the same numbers from numba; None without it
+
+        if (compiled := bound_intervals(self, leg, t0, t1)) is not None:
+            return compiled
         coefficients = self.trajectory.coefficients[leg]  # (M, 6, dof)
         tm = 0.5 * (t0 + t1)
         q_mid = _evaluate(coefficients, tm[:, None])[:, 0]

@@ -212,7 +212,7 @@ def test_plans_with_the_compiled_path_are_those_of_the_numpy_path(monkeypatch) -
 
 
 def test_kernel_constants_mirror_the_numpy_path() -> None:
-    from ipoa import clearance, kinematics
+    from ipoa import certificate, clearance, kinematics
 
     assert compiled._CULL_ABOVE == clearance._CULL_ABOVE
     assert compiled._DENSE_FRACTION == clearance._DENSE_FRACTION
@@ -222,6 +222,7 @@ def test_kernel_constants_mirror_the_numpy_path() -> None:
     assert compiled._NEWTON_ITERATIONS == clearance._NEWTON_ITERATIONS
     assert compiled._CYLINDER_ITERATIONS == clearance._CYLINDER_ITERATIONS
     assert compiled._ZERO == kinematics._ZERO
+    assert compiled._SLACK == certificate._SLACK
 
 
 def test_a_read_only_install_caches_in_the_user_folder_or_compiles_in_memory(tmp_path: Path) -> None:
@@ -248,3 +249,67 @@ def test_a_read_only_install_caches_in_the_user_folder_or_compiles_in_memory(tmp
         lines[where] = out.stdout.split()
     assert lines["user"][0] == "FunctionCache" and lines["user"][1].startswith(str(tmp_path))
     assert lines["nowhere"] == ["NullCache", "-"]
+
+
+def test_compiled_culled_bounds_equal_numpy_where_every_obstacle_is_far() -> None:
+    """The paper arm (no self pairs, no floor) among eight obstacles kept 10-40 cm from its
+    motion: the smallest clearance is a culled lower bound, the same in both paths."""
+    from ipoa.experiments.ip_count import random_on_path_problem
+
+    base = random_on_path_problem(0, 1)
+    rng = np.random.default_rng(8)
+    n = 1
+    X = base.straight_line_points(n)[None] + rng.normal(0.0, 0.02, (8, n, base.dof))
+    probe = Fitness(Problem(base.arm, base.start, base.goal, []), n)
+    segments, _ = base.arm.compute_body_points(probe.sample_configurations(X))
+    points = (segments[..., 0, :, None] * np.linspace(0, 1, 20) + segments[..., 1, :, None] * (1 - np.linspace(0, 1, 20))).swapaxes(-1, -2).reshape(-1, 3)
+    obstacles: list = []
+    while len(obstacles) < 8:
+        centre = rng.uniform(-0.8, 0.8, 3)
+        gap = np.min(np.linalg.norm(points - centre, axis=1))
+        if not 0.2 < gap < 0.5:
+            continue
+        kind = len(obstacles) % 3
+        size = 0.05
+        obstacles.append(Sphere(centre, size) if kind == 0 else Box(centre, [size] * 3, _random_unit_quaternion(rng)) if kind == 1 else Cylinder(centre, size, 0.1, _random_unit_quaternion(rng)))
+    problem = Problem(base.arm, base.start, base.goal, obstacles, base.rod_radius)
+    assert len(problem.clearance_model.obstacles) > 6
+    for between in (False, True):
+        terms, _ = _assert_same_terms(problem, n, X, between_samples=between)
+        exact = Fitness(problem, n).compute_clearances(X).min(axis=(1, 2))
+        assert np.all(terms.min_clearance < exact - 1e-3)  # bounds, not the exact values
+        assert np.all(terms.penalty == 0)
+
+
+@pytest.mark.parametrize("name", ["ipoa6", "ur5", "panda", "z1"])
+def test_compiled_interval_bounds_equal_the_certificates_numpy_bounds(name: str, monkeypatch) -> None:
+    """certificate._Bounder.bound on random intervals of both styles' trajectories, with
+    every obstacle type, the floor and self pairs: the same bounds and midpoint clearances;
+    and certify() gives the same certificate."""
+    from ipoa.certificate import _Bounder, certify
+    from ipoa.trajectory import Trajectory
+
+    for style, n in (("stop", 1), ("through", 2)):
+        problem = _scene(name, 11, copies=1 if name != "ur5" else 3, rod_radius=0.01, style=style)
+        rng = np.random.default_rng(4)
+        ips = problem.straight_line_points(n) + rng.normal(0.0, 0.2, (n, problem.dof))
+        trajectory = Trajectory.from_waypoints(np.vstack([problem.start, ips, problem.goal]), problem.arm.limits, style)
+        bounder = _Bounder(problem, trajectory)
+        if style == "through":
+            assert np.any(bounder.turning != 0)  # the variation's roots are exercised
+        M = 200
+        leg = rng.integers(0, trajectory.n_legs, M)
+        T = trajectory.durations[leg]
+        t0 = rng.uniform(0, 1, M) * T
+        t1 = np.minimum(t0 + rng.uniform(0, 0.3, M) * T, T)
+        results = {}
+        for backend in ("numpy", "compiled"):
+            monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
+            results[backend] = (bounder.bound(leg, t0, t1), certify(problem, trajectory))
+        (lb, clearance), certificate = results["numpy"]
+        (lb_c, clearance_c), certificate_c = results["compiled"]
+        np.testing.assert_allclose(lb_c, lb, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(clearance_c, clearance, rtol=0, atol=1e-12)
+        assert np.any(clearance < 0)  # penetrations too
+        assert certificate_c.intervals == certificate.intervals and certificate_c.pair == certificate.pair
+        assert certificate_c.min_clearance_lower_bound == pytest.approx(certificate.min_clearance_lower_bound, abs=1e-12)

@@ -44,7 +44,7 @@ try:
 except ImportError:  # the numpy path remains
     numba = None
 
-__all__ = ["HAVE_NUMBA", "KernelData", "evaluate_fitness", "compute_generation", "warm_up"]
+__all__ = ["HAVE_NUMBA", "KernelData", "evaluate_fitness", "compute_generation", "bound_intervals", "compute_interval_bounds", "warm_up"]
 
 HAVE_NUMBA = numba is not None
 """Whether numba could be imported (else :func:`evaluate_fitness` returns None)."""
@@ -62,6 +62,7 @@ _TOUCH = 1e-18
 _NEWTON_TOLERANCE = 1e-13
 _NEWTON_ITERATIONS = 40
 _CYLINDER_ITERATIONS = 46
+_SLACK = 1e-9  # ipoa.certificate: rounding allowance of the closed-form distances [m]
 _ZERO = 1e-15  # ipoa.kinematics: folded coefficients at or below this are exact zeros
 
 _SPHERE, _BOX, _CYLINDER = 0, 1, 2
@@ -414,6 +415,74 @@ def _obstacle_distance(kind: int, rotation: np.ndarray, size: np.ndarray, center
 
 
 @_jit
+def _forward(
+    q: np.ndarray, fk_rotation: np.ndarray, fk_translation: np.ndarray, fk_prismatic: np.ndarray, slot_start: np.ndarray, slot_local: np.ndarray,
+    slots: np.ndarray, record: bool, origins: np.ndarray, axes: np.ndarray,
+) -> None:
+    """The chain walk of ``ChainKinematics._compute`` for one configuration ``q``: every
+    distinct point into ``slots (U, 3)``, and if ``record`` each joint's origin and axis
+    (up to the depth) into ``origins`` and ``axes`` ``(D, 3)`` [m]. The rotation is kept
+    as its three world-frame columns (nine scalars); zero coefficients are skipped."""
+    depth = fk_rotation.shape[0]
+    px = py = pz = 0.0
+    xx, xy, xz = 1.0, 0.0, 0.0
+    yx, yy, yz = 0.0, 1.0, 0.0
+    zx, zy, zz = 0.0, 0.0, 1.0
+    for n in range(depth + 1):
+        for u in range(slot_start[n], slot_start[n + 1]):
+            ox, oy, oz = px, py, pz
+            cx, cy, cz = slot_local[u, 0], slot_local[u, 1], slot_local[u, 2]
+            if cx != 0.0:
+                ox, oy, oz = ox + cx * xx, oy + cx * xy, oz + cx * xz
+            if cy != 0.0:
+                ox, oy, oz = ox + cy * yx, oy + cy * yy, oz + cy * yz
+            if cz != 0.0:
+                ox, oy, oz = ox + cz * zx, oy + cz * zy, oz + cz * zz
+            slots[u, 0], slots[u, 1], slots[u, 2] = ox, oy, oz
+        if n == depth:
+            break
+        tx, ty, tz = fk_translation[n, 0], fk_translation[n, 1], fk_translation[n, 2]
+        if tx != 0.0:
+            px, py, pz = px + tx * xx, py + tx * xy, pz + tx * xz
+        if ty != 0.0:
+            px, py, pz = px + ty * yx, py + ty * yy, pz + ty * yz
+        if tz != 0.0:
+            px, py, pz = px + tz * zx, py + tz * zy, pz + tz * zz
+        # The three columns of R @ R_M (zero coefficients skipped, as in numpy).
+        r = fk_rotation[n]
+        a0x = a0y = a0z = a1x = a1y = a1z = a2x = a2y = a2z = 0.0
+        for row in range(3):
+            if row == 0:
+                ex, ey, ez = xx, xy, xz
+            elif row == 1:
+                ex, ey, ez = yx, yy, yz
+            else:
+                ex, ey, ez = zx, zy, zz
+            m = r[row, 0]
+            if m != 0.0:
+                a0x, a0y, a0z = a0x + m * ex, a0y + m * ey, a0z + m * ez
+            m = r[row, 1]
+            if m != 0.0:
+                a1x, a1y, a1z = a1x + m * ex, a1y + m * ey, a1z + m * ez
+            m = r[row, 2]
+            if m != 0.0:
+                a2x, a2y, a2z = a2x + m * ex, a2y + m * ey, a2z + m * ez
+        if record:
+            origins[n, 0], origins[n, 1], origins[n, 2] = px, py, pz
+            axes[n, 0], axes[n, 1], axes[n, 2] = a2x, a2y, a2z
+        if fk_prismatic[n]:
+            s = q[n]
+            px, py, pz = px + a2x * s, py + a2y * s, pz + a2z * s
+            xx, xy, xz, yx, yy, yz = a0x, a0y, a0z, a1x, a1y, a1z
+        else:
+            c = math.cos(q[n])
+            s = math.sin(q[n])
+            xx, xy, xz = a0x * c + a1x * s, a0y * c + a1y * s, a0z * c + a1z * s
+            yx, yy, yz = a1x * c - a0x * s, a1y * c - a0y * s, a1z * c - a0z * s
+        zx, zy, zz = a2x, a2y, a2z
+
+
+@_jit
 def _threshold(travel: np.ndarray, b: int, k: int, p: int, K: int, safety_margin: float) -> float:
     """``Fitness._exact_below`` of sample ``k`` and pair ``p`` [m]."""
     if k == 0:
@@ -536,59 +605,7 @@ def compute_generation(
         length = 0.0
         tx0 = ty0 = tz0 = 0.0
         for k in range(K):
-            px = py = pz = 0.0
-            xx, xy, xz = 1.0, 0.0, 0.0
-            yx, yy, yz = 0.0, 1.0, 0.0
-            zx, zy, zz = 0.0, 0.0, 1.0
-            for n in range(depth + 1):
-                for u in range(slot_start[n], slot_start[n + 1]):
-                    ox, oy, oz = px, py, pz
-                    cx, cy, cz = slot_local[u, 0], slot_local[u, 1], slot_local[u, 2]
-                    if cx != 0.0:
-                        ox, oy, oz = ox + cx * xx, oy + cx * xy, oz + cx * xz
-                    if cy != 0.0:
-                        ox, oy, oz = ox + cy * yx, oy + cy * yy, oz + cy * yz
-                    if cz != 0.0:
-                        ox, oy, oz = ox + cz * zx, oy + cz * zy, oz + cz * zz
-                    slots[u, 0], slots[u, 1], slots[u, 2] = ox, oy, oz
-                if n == depth:
-                    break
-                tx, ty, tz = fk_translation[n, 0], fk_translation[n, 1], fk_translation[n, 2]
-                if tx != 0.0:
-                    px, py, pz = px + tx * xx, py + tx * xy, pz + tx * xz
-                if ty != 0.0:
-                    px, py, pz = px + ty * yx, py + ty * yy, pz + ty * yz
-                if tz != 0.0:
-                    px, py, pz = px + tz * zx, py + tz * zy, pz + tz * zz
-                # The three columns of R @ R_M (zero coefficients skipped, as in numpy).
-                r = fk_rotation[n]
-                a0x = a0y = a0z = a1x = a1y = a1z = a2x = a2y = a2z = 0.0
-                for row in range(3):
-                    if row == 0:
-                        ex, ey, ez = xx, xy, xz
-                    elif row == 1:
-                        ex, ey, ez = yx, yy, yz
-                    else:
-                        ex, ey, ez = zx, zy, zz
-                    m = r[row, 0]
-                    if m != 0.0:
-                        a0x, a0y, a0z = a0x + m * ex, a0y + m * ey, a0z + m * ez
-                    m = r[row, 1]
-                    if m != 0.0:
-                        a1x, a1y, a1z = a1x + m * ex, a1y + m * ey, a1z + m * ez
-                    m = r[row, 2]
-                    if m != 0.0:
-                        a2x, a2y, a2z = a2x + m * ex, a2y + m * ey, a2z + m * ez
-                if fk_prismatic[n]:
-                    s = q[k, n]
-                    px, py, pz = px + a2x * s, py + a2y * s, pz + a2z * s
-                    xx, xy, xz, yx, yy, yz = a0x, a0y, a0z, a1x, a1y, a1z
-                else:
-                    c = math.cos(q[k, n])
-                    s = math.sin(q[k, n])
-                    xx, xy, xz = a0x * c + a1x * s, a0y * c + a1y * s, a0z * c + a1z * s
-                    yx, yy, yz = a1x * c - a0x * s, a1y * c - a0y * s, a1z * c - a0z * s
-                zx, zy, zz = a2x, a2y, a2z
+            _forward(q[k], fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
             for cap in range(C):
                 sa, sb = point_slot[cap], point_slot[C + cap]
                 for i in range(3):
@@ -629,7 +646,7 @@ def compute_generation(
     exact_below = safety_margin + largest_travel + 1e-9 if between else safety_margin + 1e-9
     if P:
         _clearances(seg, clear, travel, radii, scene_margin, kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs,
-                    safety_margin, between, exact_below)
+                    safety_margin, between, exact_below, True)
     # 5. The penalty.
     for b in range(B):
         if P == 0:
@@ -670,15 +687,16 @@ def compute_generation(
 def _clearances(
     seg: np.ndarray, clear: np.ndarray, travel: np.ndarray, radii: np.ndarray, scene_margin: float, kinds: np.ndarray, centers: np.ndarray,
     rotations: np.ndarray, sizes: np.ndarray, bounding: np.ndarray, floor_capsules: np.ndarray, floor_height: float, self_pairs: np.ndarray,
-    safety_margin: float, between: bool, exact_below: float,
+    safety_margin: float, between: bool, exact_below: float, cull: bool,
 ) -> None:
-    """Fill ``clear (B, K, P)`` from ``seg (B, K, C, 6)`` as ``ClearanceModel.compute``."""
+    """Fill ``clear (B, K, P)`` from ``seg (B, K, C, 6)`` as ``ClearanceModel.compute``
+    (with ``exact_below`` if ``cull``, else every value exact)."""
     B, K, C, _ = seg.shape
     O = kinds.shape[0]
     F = floor_capsules.shape[0]
     Q = self_pairs.shape[0]
-    cull_obstacles = O > _CULL_ABOVE
-    cull_pairs = Q > _CULL_ABOVE
+    cull_obstacles = cull and O > _CULL_ABOVE
+    cull_pairs = cull and Q > _CULL_ABOVE
     # Level 1 of the culling: the box around every capsule axis of the batch.
     lo0 = lo1 = lo2 = np.inf
     hi0 = hi1 = hi2 = -np.inf
@@ -778,6 +796,119 @@ def _clearances(
                 clear[b, k, first + n] = d - radii[i] - radii[j]
 
 
+# --- the certificate's interval bounds ---
+
+
+@_jit
+def _horner(c: np.ndarray, j: int, t: float) -> float:
+    """Joint ``j`` of a leg with coefficients ``c (6, dof)`` at local time ``t``."""
+    q = c[5, j]
+    for k in range(4, -1, -1):
+        q = q * t + c[k, j]
+    return q
+
+
+@_jit
+def compute_interval_bounds(
+    coefficients: np.ndarray, turning: np.ndarray, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray,
+    fk_rotation: np.ndarray, fk_translation: np.ndarray, fk_prismatic: np.ndarray, slot_start: np.ndarray, slot_local: np.ndarray, point_slot: np.ndarray,
+    lever: np.ndarray, depends: np.ndarray, pair_capsules: np.ndarray,
+    radii: np.ndarray, scene_margin: float, kinds: np.ndarray, centers: np.ndarray, rotations: np.ndarray, sizes: np.ndarray, bounding: np.ndarray,
+    floor_capsules: np.ndarray, floor_height: float, self_pairs: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``certificate._Bounder.bound`` for ``M`` intervals ``[t0, t1]`` of legs ``leg``.
+
+    Args:
+        coefficients: The trajectory's ``(legs, 6, dof)``; ``turning (legs, dof, 4)`` the
+            roots of the joint velocities inside each leg (padded with 0).
+        leg, t0, t1: The intervals ``(M,)`` [s, leg-local].
+        lever: ``_Bounder.lever (2C, D)``; ``depends`` its mask as 0/1 ``(2C, D)``.
+        pair_capsules: ``ClearanceModel.pair_capsules (P, 2)``.
+        The others: as :func:`compute_generation`.
+
+    Returns:
+        ``(lower bounds, midpoint clearances)``, each ``(M, P)`` [m].
+    """
+    M = leg.shape[0]
+    depth = fk_rotation.shape[0]
+    C = radii.shape[0]
+    P = pair_capsules.shape[0]
+    dof = coefficients.shape[2]
+    seg = np.empty((M, 1, C, 6))
+    clear = np.empty((M, 1, P))
+    q = np.empty(dof)
+    slots = np.empty((slot_local.shape[0], 3))
+    origins = np.empty((max(depth, 1), 3))
+    axes = np.empty((max(depth, 1), 3))
+    breaks = np.empty(6)
+    V = np.empty(max(depth, 1))
+    after = np.empty(max(depth, 1))
+    delta_end = np.empty(2 * C)
+    delta = np.empty(C)
+    bound = np.empty((M, P))
+    moved = np.empty((M, C))
+    for m in range(M):
+        c = coefficients[leg[m]]
+        a, b = t0[m], t1[m]
+        tm = 0.5 * (a + b)
+        for j in range(dof):
+            q[j] = _horner(c, j, tm)
+        # Total variation of every joint on [t0, t1]: its values at the sorted breaks.
+        for j in range(depth):
+            breaks[0] = a
+            for r in range(4):
+                breaks[1 + r] = min(max(turning[leg[m], j, r], a), b)
+            breaks[5] = b
+            for r in range(1, 6):  # insertion sort of six numbers
+                x = breaks[r]
+                i = r - 1
+                while i >= 0 and breaks[i] > x:
+                    breaks[i + 1] = breaks[i]
+                    i -= 1
+                breaks[i + 1] = x
+            total = 0.0
+            previous = _horner(c, j, breaks[0])
+            for r in range(1, 6):
+                value = _horner(c, j, breaks[r])
+                total += abs(value - previous)
+                previous = value
+            V[j] = total
+        _forward(q, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, True, origins, axes)
+        for cap in range(C):
+            for i in range(3):
+                seg[m, 0, cap, i] = slots[point_slot[cap], i]
+                seg[m, 0, cap, 3 + i] = slots[point_slot[C + cap], i]
+        # How far each end point can move on the interval: sum_j V_j (rho_j + growth after j).
+        for e in range(2 * C):
+            x = slots[point_slot[e]]
+            running = 0.0  # numpy's reversed cumsum of the growths V_i lever[e, i]
+            for j in range(depth - 1, -1, -1):
+                growth = V[j] * lever[e, j]
+                running += growth
+                after[j] = running - growth
+            total = 0.0
+            for j in range(depth):
+                rx, ry, rz = x[0] - origins[j, 0], x[1] - origins[j, 1], x[2] - origins[j, 2]
+                wx, wy, wz = axes[j, 0], axes[j, 1], axes[j, 2]
+                cx, cy, cz = ry * wz - rz * wy, rz * wx - rx * wz, rx * wy - ry * wx
+                rho = math.sqrt(cx * cx + cy * cy + cz * cz)
+                arm = 1.0 if fk_prismatic[j] else rho + after[j]
+                total += V[j] * arm * depends[e, j]
+            delta_end[e] = total
+        for cap in range(C):
+            moved[m, cap] = max(delta_end[cap], delta_end[C + cap])
+    _clearances(seg, clear, np.empty((M, 0, P)), radii, scene_margin, kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs,
+                0.0, False, 0.0, False)
+    midpoint = np.empty((M, P))
+    for m in range(M):
+        for p in range(P):
+            d = moved[m, pair_capsules[p, 0]] if pair_capsules[p, 0] >= 0 else 0.0
+            d = d + (moved[m, pair_capsules[p, 1]] if pair_capsules[p, 1] >= 0 else 0.0)
+            midpoint[m, p] = clear[m, 0, p]
+            bound[m, p] = clear[m, 0, p] - d - _SLACK
+    return bound, midpoint
+
+
 # --- packing and dispatch ---
 
 
@@ -798,60 +929,78 @@ class KernelData:
         from ..trajectory import compute_blend
 
         problem = fitness.problem
-        arm = problem.arm
-        kin = arm.kinematics
-        model = problem.clearance_model
-        depth = kin.depth
-        rotation = np.zeros((depth, 3, 3))
-        translation = np.zeros((depth, 3))
-        for k, (rotation_terms, translation_terms) in enumerate(kin._joint_terms):
-            for j, terms in enumerate(rotation_terms):
-                for coefficient, row in terms:
-                    rotation[k, row, j] = coefficient
-            for coefficient, row in translation_terms:
-                translation[k, row] = coefficient
-        # Slots in joint order (numba walks them joint by joint); the points' slots follow.
-        order = [slot for terms in kin._point_terms for slot, _ in terms]
-        renumber = np.empty(len(order), dtype=np.int64)
-        renumber[order] = np.arange(len(order))
-        local = np.zeros((len(order), 3))
-        start = np.zeros(depth + 2, dtype=np.int64)
-        for k, terms in enumerate(kin._point_terms):
-            start[k + 1] = start[k] + len(terms)
-            for slot, coordinates in terms:
-                for coefficient, row in coordinates:
-                    local[renumber[slot], row] = coefficient
-        point_slot = renumber[np.asarray(kin._unique_index, dtype=np.int64)]
-        kinds, sizes, rotations = [], [], []
-        for obstacle in model.obstacles:
-            name = type(obstacle).__name__
-            rotations.append(np.asarray(obstacle.rotation, dtype=float))
-            if name == "Sphere":
-                kinds.append(_SPHERE)
-                sizes.append([obstacle.radius, 0.0, 0.0])
-            elif name == "Box":
-                kinds.append(_BOX)
-                sizes.append(0.5 * np.asarray(obstacle.size, dtype=float))
-            else:
-                kinds.append(_CYLINDER)
-                sizes.append([obstacle.radius, 0.5 * obstacle.length, 0.0])
-        # Fresh, writable, contiguous copies: a read-only array (the arm's frozen limits) is
-        # another numba type, and would compile a second signature.
-        f64 = lambda x, shape: np.array(x, dtype=np.float64).reshape(shape)  # noqa: E731
-        i64 = lambda x, shape: np.array(x, dtype=np.int64).reshape(shape)  # noqa: E731
-        limits = arm.limits
+        limits = problem.arm.limits
+        chain, scene = _pack_chain(problem.arm), _pack_scene(problem.clearance_model)
         arguments = (
-            problem.style == "through", f64(fitness.taus, -1), f64(compute_blend(fitness.taus), -1),
-            f64(limits.velocity, -1), f64(limits.acceleration, -1), f64(limits.jerk, -1),
-            f64(rotation, (depth, 3, 3)), f64(translation, (depth, 3)), np.array(kin.prismatic[:depth], dtype=np.bool_),
-            start, f64(local, (-1, 3)), point_slot,
-            f64(model.radii, -1), float(model.margin), i64(kinds, -1), f64(model._centers, (-1, 3)), f64(rotations, (-1, 3, 3)), f64(sizes, (-1, 3)),
-            f64(model._bounding, -1),
-            i64(model._floor_capsules, -1), float(model.floor.height) if model.floor is not None else 0.0, i64(model._self_pairs, (-1, 2)),
-            f64(problem.joint_weights, -1), float(problem.path_weight), float(problem.collision_weight), float(fitness.collision_offset),
+            problem.style == "through", _f64(fitness.taus, -1), _f64(compute_blend(fitness.taus), -1),
+            _f64(limits.velocity, -1), _f64(limits.acceleration, -1), _f64(limits.jerk, -1),
+            *chain, *scene,
+            _f64(problem.joint_weights, -1), float(problem.path_weight), float(problem.collision_weight), float(fitness.collision_offset),
             float(fitness.safety_margin), int(fitness.collision_density), bool(fitness.between_samples),
         )
         return cls(arguments)
+
+
+def _f64(x: Any, shape: Any) -> np.ndarray:
+    """A fresh, writable, contiguous float64 copy: a read-only array (the arm's frozen
+    limits) is another numba type, and would compile a second signature."""
+    return np.array(x, dtype=np.float64).reshape(shape)
+
+
+def _i64(x: Any, shape: Any) -> np.ndarray:
+    return np.array(x, dtype=np.int64).reshape(shape)
+
+
+def _pack_chain(arm: Any) -> tuple:
+    """The folded placements and point slots of ``arm.kinematics`` (a ChainKinematics):
+    ``(fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot)``."""
+    kin = arm.kinematics
+    depth = kin.depth
+    rotation = np.zeros((depth, 3, 3))
+    translation = np.zeros((depth, 3))
+    for k, (rotation_terms, translation_terms) in enumerate(kin._joint_terms):
+        for j, terms in enumerate(rotation_terms):
+            for coefficient, row in terms:
+                rotation[k, row, j] = coefficient
+        for coefficient, row in translation_terms:
+            translation[k, row] = coefficient
+    # Slots in joint order (numba walks them joint by joint); the points' slots follow.
+    order = [slot for terms in kin._point_terms for slot, _ in terms]
+    renumber = np.empty(len(order), dtype=np.int64)
+    renumber[order] = np.arange(len(order))
+    local = np.zeros((len(order), 3))
+    start = np.zeros(depth + 2, dtype=np.int64)
+    for k, terms in enumerate(kin._point_terms):
+        start[k + 1] = start[k] + len(terms)
+        for slot, coordinates in terms:
+            for coefficient, row in coordinates:
+                local[renumber[slot], row] = coefficient
+    point_slot = renumber[np.asarray(kin._unique_index, dtype=np.int64)]
+    return (_f64(rotation, (depth, 3, 3)), _f64(translation, (depth, 3)), np.array(kin.prismatic[:depth], dtype=np.bool_), start, _f64(local, (-1, 3)),
+            _i64(point_slot, -1))
+
+
+def _pack_scene(model: Any) -> tuple:
+    """A ClearanceModel's capsules, obstacles, floor and self pairs: ``(radii, scene_margin,
+    kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs)``."""
+    kinds, sizes, rotations = [], [], []
+    for obstacle in model.obstacles:
+        name = type(obstacle).__name__
+        rotations.append(np.asarray(obstacle.rotation, dtype=float))
+        if name == "Sphere":
+            kinds.append(_SPHERE)
+            sizes.append([obstacle.radius, 0.0, 0.0])
+        elif name == "Box":
+            kinds.append(_BOX)
+            sizes.append(0.5 * np.asarray(obstacle.size, dtype=float))
+        else:
+            kinds.append(_CYLINDER)
+            sizes.append([obstacle.radius, 0.5 * obstacle.length, 0.0])
+    return (
+        _f64(model.radii, -1), float(model.margin), _i64(kinds, -1), _f64(model._centers, (-1, 3)), _f64(rotations, (-1, 3, 3)), _f64(sizes, (-1, 3)),
+        _f64(model._bounding, -1), _i64(model._floor_capsules, -1), float(model.floor.height) if model.floor is not None else 0.0,
+        _i64(model._self_pairs, (-1, 2)),
+    )
 
 
 def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.ndarray, ...] | None:
@@ -890,6 +1039,34 @@ def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.
     return compute_generation(np.ascontiguousarray(waypoints), *data.arguments)
 
 
+def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """``certificate._Bounder.bound`` on the compiled path: per-interval lower bounds and
+    midpoint clearances, both ``(M, n_pairs)`` [m]; None without numba or when
+    ``IPOA_FITNESS_BACKEND`` is ``numpy`` (then the numpy code runs).
+
+    Args:
+        bounder: A ``certificate._Bounder``; its packed arguments are kept on it.
+        leg, t0, t1: The intervals ``(M,)``: leg index and leg-local times [s].
+    """
+    import os
+
+    if not HAVE_NUMBA or os.environ.get("IPOA_FITNESS_BACKEND") == "numpy":
+        return None
+    data = bounder.__dict__.get("_kernel_arguments")
+    if data is None:
+        model = bounder.model
+        data = (
+            _f64(bounder.trajectory.coefficients, bounder.trajectory.coefficients.shape), _f64(bounder.turning, bounder.turning.shape),
+            _pack_chain(bounder.problem.arm), _f64(bounder.lever, bounder.lever.shape), _f64(bounder.depends, bounder.depends.shape),
+            _i64(model.pair_capsules, (-1, 2)), _pack_scene(model),
+        )
+        bounder._kernel_arguments = data
+    coefficients, turning, chain, lever, depends, pair_capsules, scene = data
+    return compute_interval_bounds(
+        coefficients, turning, _i64(leg, -1), _f64(t0, -1), _f64(t1, -1), *chain, lever, depends, pair_capsules, *scene
+    )
+
+
 def warm_up() -> float:
     """Compile (or load from numba's cache) the kernels on a tiny problem of every obstacle
     type and both styles; returns the time it took [s]. A no-op without numba."""
@@ -905,5 +1082,12 @@ def warm_up() -> float:
         np.zeros((1, 3, 3)), np.zeros((1, 3)), np.zeros(1, dtype=np.bool_), np.array([0, 0, 1], dtype=np.int64), np.zeros((1, 3)),
         np.zeros(3, dtype=np.int64), np.ones(1), 0.0, np.zeros(0, dtype=np.int64), empty3, np.zeros((0, 3, 3)), empty3, np.zeros(0),
         np.zeros(0, dtype=np.int64), 0.0, np.zeros((0, 2), dtype=np.int64), np.ones(1), 1.0, 100.0, 1.0, 0.0, 1, True,
+    )
+    compute_interval_bounds(
+        np.zeros((1, 6, 1)), np.zeros((1, 1, 4)), np.zeros(1, dtype=np.int64), np.zeros(1), np.ones(1),
+        np.zeros((1, 3, 3)), np.zeros((1, 3)), np.zeros(1, dtype=np.bool_), np.array([0, 0, 1], dtype=np.int64), np.zeros((1, 3)),
+        np.zeros(3, dtype=np.int64), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros((0, 2), dtype=np.int64),
+        np.ones(1), 0.0, np.zeros(0, dtype=np.int64), empty3, np.zeros((0, 3, 3)), empty3, np.zeros(0),
+        np.zeros(0, dtype=np.int64), 0.0, np.zeros((0, 2), dtype=np.int64),
     )
     return time.perf_counter() - started
