@@ -251,9 +251,11 @@ def test_a_read_only_install_caches_in_the_user_folder_or_compiles_in_memory(tmp
     assert lines["nowhere"] == ["NullCache", "-"]
 
 
-def test_compiled_culled_bounds_equal_numpy_where_every_obstacle_is_far() -> None:
-    """The paper arm (no self pairs, no floor) among eight obstacles kept 10-40 cm from its
-    motion: the smallest clearance is a culled lower bound, the same in both paths."""
+@pytest.mark.parametrize("gaps, kinds", [((0.2, 0.5), (0, 1, 2)), ((0.1, 0.2), (1,))])
+def test_compiled_culled_bounds_equal_numpy_where_every_obstacle_is_far(gaps: tuple, kinds: tuple) -> None:
+    """The paper arm (no self pairs, no floor) among eight obstacles kept clear of its
+    motion (all kinds 20-50 cm away, or boxes 10-20 cm away, near enough for the per-element
+    box culling; centre distances, both): the smallest clearance is a culled lower bound, the same in both paths."""
     from ipoa.experiments.ip_count import random_on_path_problem
 
     base = random_on_path_problem(0, 1)
@@ -267,9 +269,9 @@ def test_compiled_culled_bounds_equal_numpy_where_every_obstacle_is_far() -> Non
     while len(obstacles) < 8:
         centre = rng.uniform(-0.8, 0.8, 3)
         gap = np.min(np.linalg.norm(points - centre, axis=1))
-        if not 0.2 < gap < 0.5:
+        if not gaps[0] < gap < gaps[1]:
             continue
-        kind = len(obstacles) % 3
+        kind = kinds[len(obstacles) % len(kinds)]
         size = 0.05
         obstacles.append(Sphere(centre, size) if kind == 0 else Box(centre, [size] * 3, _random_unit_quaternion(rng)) if kind == 1 else Cylinder(centre, size, 0.1, _random_unit_quaternion(rng)))
     problem = Problem(base.arm, base.start, base.goal, obstacles, base.rod_radius)
