@@ -70,26 +70,30 @@ _SPHERE, _BOX, _CYLINDER = 0, 1, 2
 _warned = False
 
 
-def _jit(function: Any) -> Any:
+def _jit(function: Any = None, inline: str = "never") -> Any:
     """``numba.njit(cache=True)``, or in memory where numba finds no writable cache folder
-    (it raises RuntimeError at decoration then); the function itself without numba."""
+    (it raises RuntimeError at decoration then); the function itself without numba.
+    ``inline="always"`` inlines a small helper into its callers at numba's level, which
+    also drops the reference counting of the arrays it is passed."""
+    if function is None:
+        return lambda f: _jit(f, inline)
     if numba is None:
         return function
     try:
-        return numba.njit(cache=True)(function)
+        return numba.njit(cache=True, inline=inline)(function)
     except RuntimeError:
-        return numba.njit(cache=False)(function)
+        return numba.njit(cache=False, inline=inline)(function)
 
 
 # --- distances (scalar; each is its numpy twin in ipoa.clearance, element by element) ---
 
 
-@_jit
+@_jit(inline="always")
 def _clip01(x: float) -> float:
     return min(max(x, 0.0), 1.0)
 
 
-@_jit
+@_jit(inline="always")
 def _segment_point(ax: float, ay: float, az: float, bx: float, by: float, bz: float, px: float, py: float, pz: float) -> float:
     """compute_segment_point_distances for one segment and point [m]."""
     abx, aby, abz = bx - ax, by - ay, bz - az
@@ -391,24 +395,27 @@ def _cylinder_distance(ax: float, ay: float, az: float, dx: float, dy: float, dz
     return _cylinder_newton(ax, ay, az, dx, dy, dz, R, H, slope0, slope1)
 
 
-@_jit
-def _obstacle_distance(kind: int, rotation: np.ndarray, size: np.ndarray, center: np.ndarray, seg: np.ndarray) -> float:
-    """Distance from segment ``seg`` (a xyz, b xyz) to one obstacle, before the radii [m]."""
-    cx, cy, cz = center[0], center[1], center[2]
+@_jit(inline="always")
+def _obstacle_distance(kind: int, rotations: np.ndarray, sizes: np.ndarray, centers: np.ndarray, o: int, seg: np.ndarray, b: int, k: int, cap: int) -> float:
+    """Distance from segment ``seg[b, k, cap]`` (a xyz, b xyz) to obstacle ``o``, before the
+    radii [m]. (Indices, not array views: a view costs two reference counts in numba.)"""
+    cx, cy, cz = centers[o, 0], centers[o, 1], centers[o, 2]
+    ax, ay, az = seg[b, k, cap, 0], seg[b, k, cap, 1], seg[b, k, cap, 2]
+    bx, by, bz = seg[b, k, cap, 3], seg[b, k, cap, 4], seg[b, k, cap, 5]
     if kind == _SPHERE:
-        return _segment_point(seg[0], seg[1], seg[2], seg[3], seg[4], seg[5], cx, cy, cz) - size[0]
+        return _segment_point(ax, ay, az, bx, by, bz, cx, cy, cz) - sizes[o, 0]
     # R^T (a - c) and R^T (b - a).
-    ux, uy, uz = seg[0] - cx, seg[1] - cy, seg[2] - cz
-    vx, vy, vz = seg[3] - seg[0], seg[4] - seg[1], seg[5] - seg[2]
-    a0 = rotation[0, 0] * ux + rotation[1, 0] * uy + rotation[2, 0] * uz
-    a1 = rotation[0, 1] * ux + rotation[1, 1] * uy + rotation[2, 1] * uz
-    a2 = rotation[0, 2] * ux + rotation[1, 2] * uy + rotation[2, 2] * uz
-    d0 = rotation[0, 0] * vx + rotation[1, 0] * vy + rotation[2, 0] * vz
-    d1 = rotation[0, 1] * vx + rotation[1, 1] * vy + rotation[2, 1] * vz
-    d2 = rotation[0, 2] * vx + rotation[1, 2] * vy + rotation[2, 2] * vz
+    ux, uy, uz = ax - cx, ay - cy, az - cz
+    vx, vy, vz = bx - ax, by - ay, bz - az
+    a0 = rotations[o, 0, 0] * ux + rotations[o, 1, 0] * uy + rotations[o, 2, 0] * uz
+    a1 = rotations[o, 0, 1] * ux + rotations[o, 1, 1] * uy + rotations[o, 2, 1] * uz
+    a2 = rotations[o, 0, 2] * ux + rotations[o, 1, 2] * uy + rotations[o, 2, 2] * uz
+    d0 = rotations[o, 0, 0] * vx + rotations[o, 1, 0] * vy + rotations[o, 2, 0] * vz
+    d1 = rotations[o, 0, 1] * vx + rotations[o, 1, 1] * vy + rotations[o, 2, 1] * vz
+    d2 = rotations[o, 0, 2] * vx + rotations[o, 1, 2] * vy + rotations[o, 2, 2] * vz
     if kind == _BOX:
-        return _box_distance(a0, a1, a2, d0, d1, d2, size[0], size[1], size[2])
-    return _cylinder_distance(a0, a1, a2, d0, d1, d2, size[0], size[1])
+        return _box_distance(a0, a1, a2, d0, d1, d2, sizes[o, 0], sizes[o, 1], sizes[o, 2])
+    return _cylinder_distance(a0, a1, a2, d0, d1, d2, sizes[o, 0], sizes[o, 1])
 
 
 # --- the generation ---
@@ -416,10 +423,10 @@ def _obstacle_distance(kind: int, rotation: np.ndarray, size: np.ndarray, center
 
 @_jit
 def _forward(
-    q: np.ndarray, fk_rotation: np.ndarray, fk_translation: np.ndarray, fk_prismatic: np.ndarray, slot_start: np.ndarray, slot_local: np.ndarray,
+    q: np.ndarray, row_q: int, fk_rotation: np.ndarray, fk_translation: np.ndarray, fk_prismatic: np.ndarray, slot_start: np.ndarray, slot_local: np.ndarray,
     slots: np.ndarray, record: bool, origins: np.ndarray, axes: np.ndarray,
 ) -> None:
-    """The chain walk of ``ChainKinematics._compute`` for one configuration ``q``: every
+    """The chain walk of ``ChainKinematics._compute`` for configuration ``q[row_q]``: every
     distinct point into ``slots (U, 3)``, and if ``record`` each joint's origin and axis
     (up to the depth) into ``origins`` and ``axes`` ``(D, 3)`` [m]. The rotation is kept
     as its three world-frame columns (nine scalars); zero coefficients are skipped."""
@@ -449,7 +456,6 @@ def _forward(
         if tz != 0.0:
             px, py, pz = px + tz * zx, py + tz * zy, pz + tz * zz
         # The three columns of R @ R_M (zero coefficients skipped, as in numpy).
-        r = fk_rotation[n]
         a0x = a0y = a0z = a1x = a1y = a1z = a2x = a2y = a2z = 0.0
         for row in range(3):
             if row == 0:
@@ -458,31 +464,31 @@ def _forward(
                 ex, ey, ez = yx, yy, yz
             else:
                 ex, ey, ez = zx, zy, zz
-            m = r[row, 0]
+            m = fk_rotation[n, row, 0]
             if m != 0.0:
                 a0x, a0y, a0z = a0x + m * ex, a0y + m * ey, a0z + m * ez
-            m = r[row, 1]
+            m = fk_rotation[n, row, 1]
             if m != 0.0:
                 a1x, a1y, a1z = a1x + m * ex, a1y + m * ey, a1z + m * ez
-            m = r[row, 2]
+            m = fk_rotation[n, row, 2]
             if m != 0.0:
                 a2x, a2y, a2z = a2x + m * ex, a2y + m * ey, a2z + m * ez
         if record:
             origins[n, 0], origins[n, 1], origins[n, 2] = px, py, pz
             axes[n, 0], axes[n, 1], axes[n, 2] = a2x, a2y, a2z
         if fk_prismatic[n]:
-            s = q[n]
+            s = q[row_q, n]
             px, py, pz = px + a2x * s, py + a2y * s, pz + a2z * s
             xx, xy, xz, yx, yy, yz = a0x, a0y, a0z, a1x, a1y, a1z
         else:
-            c = math.cos(q[n])
-            s = math.sin(q[n])
+            c = math.cos(q[row_q, n])
+            s = math.sin(q[row_q, n])
             xx, xy, xz = a0x * c + a1x * s, a0y * c + a1y * s, a0z * c + a1z * s
             yx, yy, yz = a1x * c - a0x * s, a1y * c - a0y * s, a1z * c - a0z * s
         zx, zy, zz = a2x, a2y, a2z
 
 
-@_jit
+@_jit(inline="always")
 def _threshold(travel: np.ndarray, b: int, k: int, p: int, K: int, safety_margin: float) -> float:
     """``Fitness._exact_below`` of sample ``k`` and pair ``p`` [m]."""
     if k == 0:
@@ -605,7 +611,7 @@ def compute_generation(
         length = 0.0
         tx0 = ty0 = tz0 = 0.0
         for k in range(K):
-            _forward(q[k], fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
+            _forward(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
             for cap in range(C):
                 sa, sb = point_slot[cap], point_slot[C + cap]
                 for i in range(3):
@@ -705,10 +711,11 @@ def _clearances(
         for b in range(B):
             for k in range(K):
                 for cap in range(C):
-                    s = seg[b, k, cap]
-                    lo0, hi0 = min(lo0, min(s[0], s[3])), max(hi0, max(s[0], s[3]))
-                    lo1, hi1 = min(lo1, min(s[1], s[4])), max(hi1, max(s[1], s[4]))
-                    lo2, hi2 = min(lo2, min(s[2], s[5])), max(hi2, max(s[2], s[5]))
+                    s0, s1, s2 = seg[b, k, cap, 0], seg[b, k, cap, 1], seg[b, k, cap, 2]
+                    s3, s4, s5 = seg[b, k, cap, 3], seg[b, k, cap, 4], seg[b, k, cap, 5]
+                    lo0, hi0 = min(lo0, min(s0, s3)), max(hi0, max(s0, s3))
+                    lo1, hi1 = min(lo1, min(s1, s4)), max(hi1, max(s1, s4))
+                    lo2, hi2 = min(lo2, min(s2, s5)), max(hi2, max(s2, s5))
         for cap in range(C):
             largest_radius = max(largest_radius, radii[cap])
     for o in range(O):
@@ -733,9 +740,10 @@ def _clearances(
                 for b in range(B):
                     for k in range(K):
                         for cap in range(C):
-                            s = seg[b, k, cap]
-                            mx, my, mz = 0.5 * (s[0] + s[3]), 0.5 * (s[1] + s[4]), 0.5 * (s[2] + s[5])
-                            ux, uy, uz = s[3] - s[0], s[4] - s[1], s[5] - s[2]
+                            s0, s1, s2 = seg[b, k, cap, 0], seg[b, k, cap, 1], seg[b, k, cap, 2]
+                            s3, s4, s5 = seg[b, k, cap, 3], seg[b, k, cap, 4], seg[b, k, cap, 5]
+                            mx, my, mz = 0.5 * (s0 + s3), 0.5 * (s1 + s4), 0.5 * (s2 + s5)
+                            ux, uy, uz = s3 - s0, s4 - s1, s5 - s2
                             reach = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz) + radii[cap]
                             lengths = (mx * mx + my * my + mz * mz) + center2
                             square = lengths - 2.0 * (mx * cx + my * cy + mz * cz)
@@ -754,7 +762,7 @@ def _clearances(
                         below = _threshold(travel, b, k, column, K, safety_margin) if between else exact_below
                         if not clear[b, k, column] < below:
                             continue
-                    clear[b, k, column] = _obstacle_distance(kind, rotations[o], sizes[o], centers[o], seg[b, k, cap]) - (radii[cap] + scene_margin)
+                    clear[b, k, column] = _obstacle_distance(kind, rotations, sizes, centers, o, seg, b, k, cap) - (radii[cap] + scene_margin)
     for f in range(F):
         cap = floor_capsules[f]
         for b in range(B):
@@ -769,12 +777,13 @@ def _clearances(
             for k in range(K):
                 for n in range(Q):
                     i, j = self_pairs[n, 0], self_pairs[n, 1]
-                    si, sj = seg[b, k, i], seg[b, k, j]
-                    dx = 0.5 * (si[0] + si[3]) - 0.5 * (sj[0] + sj[3])
-                    dy = 0.5 * (si[1] + si[4]) - 0.5 * (sj[1] + sj[4])
-                    dz = 0.5 * (si[2] + si[5]) - 0.5 * (sj[2] + sj[5])
-                    ux, uy, uz = si[3] - si[0], si[4] - si[1], si[5] - si[2]
-                    vx, vy, vz = sj[3] - sj[0], sj[4] - sj[1], sj[5] - sj[2]
+                    i0, i1, i2, i3, i4, i5 = seg[b, k, i, 0], seg[b, k, i, 1], seg[b, k, i, 2], seg[b, k, i, 3], seg[b, k, i, 4], seg[b, k, i, 5]
+                    j0, j1, j2, j3, j4, j5 = seg[b, k, j, 0], seg[b, k, j, 1], seg[b, k, j, 2], seg[b, k, j, 3], seg[b, k, j, 4], seg[b, k, j, 5]
+                    dx = 0.5 * (i0 + i3) - 0.5 * (j0 + j3)
+                    dy = 0.5 * (i1 + i4) - 0.5 * (j1 + j4)
+                    dz = 0.5 * (i2 + i5) - 0.5 * (j2 + j5)
+                    ux, uy, uz = i3 - i0, i4 - i1, i5 - i2
+                    vx, vy, vz = j3 - j0, j4 - j1, j5 - j2
                     reach_i = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz) + radii[i]
                     reach_j = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz) + radii[j]
                     gap = math.sqrt(dx * dx + dy * dy + dz * dz) - reach_i - reach_j
@@ -791,8 +800,10 @@ def _clearances(
                     if not clear[b, k, first + n] < below:
                         continue
                 i, j = self_pairs[n, 0], self_pairs[n, 1]
-                si, sj = seg[b, k, i], seg[b, k, j]
-                d = _segment_segment(si[0], si[1], si[2], si[3], si[4], si[5], sj[0], sj[1], sj[2], sj[3], sj[4], sj[5])
+                d = _segment_segment(
+                    seg[b, k, i, 0], seg[b, k, i, 1], seg[b, k, i, 2], seg[b, k, i, 3], seg[b, k, i, 4], seg[b, k, i, 5],
+                    seg[b, k, j, 0], seg[b, k, j, 1], seg[b, k, j, 2], seg[b, k, j, 3], seg[b, k, j, 4], seg[b, k, j, 5],
+                )
                 clear[b, k, first + n] = d - radii[i] - radii[j]
 
 
@@ -800,11 +811,11 @@ def _clearances(
 
 
 @_jit
-def _horner(c: np.ndarray, j: int, t: float) -> float:
-    """Joint ``j`` of a leg with coefficients ``c (6, dof)`` at local time ``t``."""
-    q = c[5, j]
+def _horner(c: np.ndarray, leg: int, j: int, t: float) -> float:
+    """Joint ``j`` of leg ``leg`` (coefficients ``c (legs, 6, dof)``) at local time ``t``."""
+    q = c[leg, 5, j]
     for k in range(4, -1, -1):
-        q = q * t + c[k, j]
+        q = q * t + c[leg, k, j]
     return q
 
 
@@ -836,7 +847,7 @@ def compute_interval_bounds(
     dof = coefficients.shape[2]
     seg = np.empty((M, 1, C, 6))
     clear = np.empty((M, 1, P))
-    q = np.empty(dof)
+    q = np.empty((1, dof))
     slots = np.empty((slot_local.shape[0], 3))
     origins = np.empty((max(depth, 1), 3))
     axes = np.empty((max(depth, 1), 3))
@@ -848,11 +859,11 @@ def compute_interval_bounds(
     bound = np.empty((M, P))
     moved = np.empty((M, C))
     for m in range(M):
-        c = coefficients[leg[m]]
+        lm = leg[m]
         a, b = t0[m], t1[m]
         tm = 0.5 * (a + b)
         for j in range(dof):
-            q[j] = _horner(c, j, tm)
+            q[0, j] = _horner(coefficients, lm, j, tm)
         # Total variation of every joint on [t0, t1]: its values at the sorted breaks.
         for j in range(depth):
             breaks[0] = a
@@ -867,20 +878,20 @@ def compute_interval_bounds(
                     i -= 1
                 breaks[i + 1] = x
             total = 0.0
-            previous = _horner(c, j, breaks[0])
+            previous = _horner(coefficients, lm, j, breaks[0])
             for r in range(1, 6):
-                value = _horner(c, j, breaks[r])
+                value = _horner(coefficients, lm, j, breaks[r])
                 total += abs(value - previous)
                 previous = value
             V[j] = total
-        _forward(q, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, True, origins, axes)
+        _forward(q, 0, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, True, origins, axes)
         for cap in range(C):
             for i in range(3):
                 seg[m, 0, cap, i] = slots[point_slot[cap], i]
                 seg[m, 0, cap, 3 + i] = slots[point_slot[C + cap], i]
         # How far each end point can move on the interval: sum_j V_j (rho_j + growth after j).
         for e in range(2 * C):
-            x = slots[point_slot[e]]
+            u = point_slot[e]
             running = 0.0  # numpy's reversed cumsum of the growths V_i lever[e, i]
             for j in range(depth - 1, -1, -1):
                 growth = V[j] * lever[e, j]
@@ -888,7 +899,7 @@ def compute_interval_bounds(
                 after[j] = running - growth
             total = 0.0
             for j in range(depth):
-                rx, ry, rz = x[0] - origins[j, 0], x[1] - origins[j, 1], x[2] - origins[j, 2]
+                rx, ry, rz = slots[u, 0] - origins[j, 0], slots[u, 1] - origins[j, 1], slots[u, 2] - origins[j, 2]
                 wx, wy, wz = axes[j, 0], axes[j, 1], axes[j, 2]
                 cx, cy, cz = ry * wz - rz * wy, rz * wx - rx * wz, rx * wy - ry * wx
                 rho = math.sqrt(cx * cx + cy * cy + cz * cz)
