@@ -236,7 +236,8 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
     lines += format_backends(results["backends"])
     if not quick and results["backends"]["numba"]:
         results["backends"]["compile"] = compile_times = measure_compile_time()
-        lines.append(f"kernels, fresh processes: first compile {compile_times['compile_s']:.1f} s, load from numba's cache {compile_times['cached_load_s']:.2f} s")
+        lines.append(f"kernels, fresh processes: import numba {compile_times['numba_import_s']:.2f} s, then first compile {compile_times['compile_s']:.1f} s, "
+                     f"or load from numba's cache {compile_times['cached_load_s']:.2f} s")
     Path(out).write_text(json.dumps(results, indent=2))
     lines.append(f"wrote {out}")
     if echo:
@@ -422,18 +423,29 @@ def format_backends(results: dict[str, Any]) -> list[str]:
 
 def measure_compile_time() -> dict[str, float]:
     """The kernels' first compile and their load from numba's cache, each in a fresh
-    process with a new, empty cache folder (``NUMBA_CACHE_DIR``) [s]."""
+    process with a new, empty cache folder (``NUMBA_CACHE_DIR``) [s].
+
+    Returns:
+        ``{"numba_import_s", "compile_s", "cached_load_s"}``: importing numba (after ipoa,
+        whose import is not counted), then importing the kernels' module and making their
+        first call, in the first process (a compile) and in the second (a cache load).
+    """
     import subprocess
     import sys
     import tempfile
 
-    code = "import time; t = time.perf_counter(); from ipoa.kernels.compiled import warm_up; warm_up(); print(time.perf_counter() - t)"
+    code = (
+        "import time, ipoa; t0 = time.perf_counter(); import numba; t1 = time.perf_counter()\n"
+        "from ipoa.kernels.compiled import warm_up; warm_up(); print(t1 - t0, time.perf_counter() - t1)"
+    )
     out: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
         for key in ("compile_s", "cached_load_s"):
             run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
-            out[key] = float(run.stdout.split()[-1])
+            numba_s, kernels_s = (float(x) for x in run.stdout.split()[-2:])
+            out[key] = kernels_s
+            out.setdefault("numba_import_s", numba_s)
     return out
 
 

@@ -48,7 +48,9 @@ With ``collision_density = d > 1`` the clearances are taken at ``d`` times as ma
 (``(S - 1) d + 1`` per leg, a superset of the ``S``), while ``J`` and ``L`` stay those of the
 ``S`` paper samples. The planner uses this to refine a plan that failed certification.
 
-:meth:`Fitness.evaluate` does all this for a whole population at once with numpy;
+:meth:`Fitness.evaluate` does all this for a whole population at once, in one call of the
+compiled kernels of :mod:`ipoa.kernels.compiled` when numba is installed, else with numpy
+(the two agree to rounding; ``Fitness(..., backend=...)`` chooses);
 :meth:`Fitness.evaluate_reference` does the same one sample at a time with Pinocchio and
 Coal, as a check and as the baseline the benchmark compares against.
 """
@@ -218,7 +220,8 @@ class Fitness:
         return self.problem.clearance_model.compute(segments)
 
     def evaluate(self, intermediate_points: np.ndarray) -> FitnessTerms:
-        """The fitness of a batch of candidates, computed with batched numpy.
+        """The fitness of a batch of candidates, computed by the compiled kernels or with
+        batched numpy (see ``backend``).
 
         Args:
             intermediate_points: Shape ``(B, n, dof)`` or ``(n, dof)`` [rad].

@@ -315,3 +315,19 @@ def test_compiled_interval_bounds_equal_the_certificates_numpy_bounds(name: str,
         assert np.any(clearance < 0)  # penetrations too
         assert certificate_c.intervals == certificate.intervals and certificate_c.pair == certificate.pair
         assert certificate_c.min_clearance_lower_bound == pytest.approx(certificate.min_clearance_lower_bound, abs=1e-12)
+
+
+def test_bench_compares_the_two_paths_side_by_side() -> None:
+    from ipoa.bench import benchmark_cases, compare_backends, format_backends
+
+    cases = benchmark_cases(1)
+    results = compare_backends([cases[0], cases[3]], (0,), repeat=3)
+    assert set(results["generations"]) == {"ipoa6, 1 sphere, 1 IP", "ur5, 2 spheres + floor, 1 IP"}
+    for row in results["generations"].values():
+        assert row["configurations"] == row["population"] * (2 * 24 + 1)  # one IP: two legs of 25 samples
+        assert row["numpy_s"] > 0 and row["compiled_s"] > 0 and row["ratio"] == pytest.approx(row["numpy_s"] / row["compiled_s"])
+    for name, row in results["plans"].items():
+        assert row["numpy"]["success_rate"] == row["compiled"]["success_rate"]
+        assert row["largest_fitness_difference"] < 1e-9
+    text = "\n".join(format_backends(results))
+    assert "paper-1obs-1ip" in text and "ur5-2obs-auto" in text and "us/cfg" in text
