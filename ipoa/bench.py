@@ -361,17 +361,17 @@ def compare_backends(cases: list[Case], seeds: tuple[int, ...] = (0,), repeat: i
         X = problem.straight_line_points(n) + np.random.default_rng(0).normal(0.0, 0.3, (population, n, problem.dof))
         fitness = {backend: Fitness(problem, n, backend=backend) for backend in ("numpy", "compiled")}
         times: dict[str, list[float]] = {"numpy": [], "compiled": []}
-        for backend in times:
-            fitness[backend].evaluate(X)
+        for evaluator in fitness.values():
+            evaluator.evaluate(X)
         for _ in range(repeat):
-            for backend in times:
+            for backend, spent in times.items():
                 t = time.perf_counter()
                 fitness[backend].evaluate(X)
-                times[backend].append(time.perf_counter() - t)
+                spent.append(time.perf_counter() - t)
         configurations = population * len(fitness["numpy"].sample_configurations(X[:1])[0])
         row = {"population": population, "configurations": configurations}
-        for backend in times:
-            row[f"{backend}_s"] = float(np.median(times[backend]))
+        for backend, spent in times.items():
+            row[f"{backend}_s"] = float(np.median(spent))
             row[f"{backend}_us_per_configuration"] = row[f"{backend}_s"] / configurations * 1e6
         row["ratio"] = row["numpy_s"] / row["compiled_s"]
         results["generations"][label] = row
@@ -381,9 +381,9 @@ def compare_backends(cases: list[Case], seeds: tuple[int, ...] = (0,), repeat: i
             plans: dict[str, list[Any]] = {"numpy": [], "compiled": []}
             for problem in case.problems:
                 for seed in seeds:
-                    for backend in plans:
+                    for backend, made in plans.items():
                         os.environ["IPOA_FITNESS_BACKEND"] = backend
-                        plans[backend].append(plan(problem, intermediate_points=case.intermediate_points, seed=seed))
+                        made.append(plan(problem, intermediate_points=case.intermediate_points, seed=seed))
             row = {}
             for backend, made in plans.items():
                 times_s = [p.metrics.plan_time_s for p in made]

@@ -185,7 +185,7 @@ def test_without_numba_importable_ipoa_plans_on_numpy_with_one_warning(tmp_path:
         "numba_warnings = [w for w in caught if 'numba' in str(w.message)]\n"
         "print(result.success, len(numba_warnings))\n"
     )
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600, cwd=tmp_path,
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600, cwd=tmp_path, check=False,
                          env={**__import__("os").environ, "PYTHONPATH": str(Path(ipoa.__file__).parent.parent)})
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["True", "1"]
@@ -244,7 +244,7 @@ def test_a_read_only_install_caches_in_the_user_folder_or_compiles_in_memory(tmp
     env.pop("NUMBA_CACHE_DIR", None)
     lines = {}
     for where in ("user", "nowhere"):
-        out = subprocess.run([sys.executable, "-c", script, where], capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+        out = subprocess.run([sys.executable, "-c", script, where], capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env, check=False)
         assert out.returncode == 0, out.stderr
         lines[where] = out.stdout.split()
     assert lines["user"][0] == "FunctionCache" and lines["user"][1].startswith(str(tmp_path))
@@ -326,7 +326,7 @@ def test_bench_compares_the_two_paths_side_by_side() -> None:
     for row in results["generations"].values():
         assert row["configurations"] == row["population"] * (2 * 24 + 1)  # one IP: two legs of 25 samples
         assert row["numpy_s"] > 0 and row["compiled_s"] > 0 and row["ratio"] == pytest.approx(row["numpy_s"] / row["compiled_s"])
-    for name, row in results["plans"].items():
+    for row in results["plans"].values():
         assert row["numpy"]["success_rate"] == row["compiled"]["success_rate"]
         assert row["largest_fitness_difference"] < 1e-9
     text = "\n".join(format_backends(results))

@@ -44,7 +44,7 @@ try:
 except ImportError:  # the numpy path remains
     numba = None
 
-__all__ = ["HAVE_NUMBA", "KernelData", "evaluate_fitness", "compute_generation", "bound_intervals", "compute_interval_bounds", "warm_up"]
+__all__ = ["HAVE_NUMBA", "KernelData", "bound_intervals", "compute_generation", "compute_interval_bounds", "evaluate_fitness", "warm_up"]
 
 HAVE_NUMBA = numba is not None
 """Whether numba could be imported (else :func:`evaluate_fitness` returns None)."""
@@ -543,7 +543,6 @@ def compute_generation(
     F = floor_capsules.shape[0]
     Q = self_pairs.shape[0]
     P = C * O + F + Q
-    depth = fk_rotation.shape[0]
     U = slot_local.shape[0]
     seg = np.empty((B, K, C, 6))
     clear = np.empty((B, K, P))
@@ -855,7 +854,6 @@ def compute_interval_bounds(
     V = np.empty(max(depth, 1))
     after = np.empty(max(depth, 1))
     delta_end = np.empty(2 * C)
-    delta = np.empty(C)
     bound = np.empty((M, P))
     moved = np.empty((M, C))
     for m in range(M):
@@ -935,7 +933,7 @@ class KernelData:
     arguments: tuple
 
     @classmethod
-    def from_fitness(cls, fitness: Any) -> "KernelData":
+    def from_fitness(cls, fitness: Any) -> KernelData:
         """Pack an :class:`ipoa.Fitness` (its problem's arm, clearance model and settings)."""
         from ..trajectory import compute_blend
 
