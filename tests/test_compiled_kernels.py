@@ -138,8 +138,10 @@ def test_compiled_kernels_compile_one_signature_and_handle_one_candidate_and_non
         fitness.evaluate(np.zeros((2, 2, one_obstacle.dof)))
     with pytest.raises(InvalidInputError, match="intermediate_points"):
         fitness.evaluate(np.full((1, one_obstacle.dof), np.nan))
-    # Every fitness of this process, and the warm-up, went through one compiled signature.
+    # Every fitness of this process, and the warm-up, went through one compiled signature,
+    # now in numba's cache.
     compiled.warm_up()
+    assert compiled.is_cached() == (type(compiled.compute_generation._cache).__name__ == "FunctionCache")
     assert len(compiled.compute_generation.signatures) == 1
 
 
@@ -238,7 +240,7 @@ def test_a_read_only_install_caches_in_the_user_folder_or_compiles_in_memory(tmp
         "    caching._CacheLocator.ensure_cache_path = refuse\n"
         "from ipoa.kernels import compiled\n"
         "cache = compiled.compute_generation._cache\n"
-        "print(type(cache).__name__, getattr(cache, '_cache_path', '-'))\n"
+        "print(type(cache).__name__, getattr(cache, '_cache_path', '-'), compiled.is_cached())\n"
     )
     env = {**__import__("os").environ, "PYTHONPATH": str(Path(ipoa.__file__).parent.parent), "XDG_CACHE_HOME": str(tmp_path)}
     env.pop("NUMBA_CACHE_DIR", None)
@@ -248,7 +250,8 @@ def test_a_read_only_install_caches_in_the_user_folder_or_compiles_in_memory(tmp
         assert out.returncode == 0, out.stderr
         lines[where] = out.stdout.split()
     assert lines["user"][0] == "FunctionCache" and lines["user"][1].startswith(str(tmp_path))
-    assert lines["nowhere"] == ["NullCache", "-"]
+    assert lines["user"][2] == "False"  # an empty cache folder: the first call would compile
+    assert lines["nowhere"] == ["NullCache", "-", "False"]
 
 
 @pytest.mark.parametrize("gaps, kinds", [((0.2, 0.5), (0, 1, 2)), ((0.1, 0.2), (1,))])

@@ -44,7 +44,7 @@ try:
 except ImportError:  # the numpy path remains
     numba = None
 
-__all__ = ["HAVE_NUMBA", "KernelData", "bound_intervals", "compute_generation", "compute_interval_bounds", "evaluate_fitness", "warm_up"]
+__all__ = ["HAVE_NUMBA", "KernelData", "bound_intervals", "compute_generation", "compute_interval_bounds", "evaluate_fitness", "is_cached", "warm_up"]
 
 HAVE_NUMBA = numba is not None
 """Whether numba could be imported (else :func:`evaluate_fitness` returns None)."""
@@ -1074,6 +1074,18 @@ def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarra
     return compute_interval_bounds(
         coefficients, turning, _i64(leg, -1), _f64(t0, -1), _f64(t1, -1), *chain, lever, depends, pair_capsules, *scene
     )
+
+
+def is_cached() -> bool:
+    """Whether numba's cache holds the kernels for this source (False without numba, or
+    when they are compiled in memory): if not, the first evaluation compiles them, which
+    takes tens of seconds, and a command can say so first ("compiling kernels (once)")."""
+    if not HAVE_NUMBA:
+        return False
+    try:
+        return all(bool(kernel._cache._cache_file._load_index()) for kernel in (compute_generation, compute_interval_bounds))
+    except AttributeError:  # no cache (compiled in memory), or numba's internals moved
+        return False
 
 
 def warm_up() -> float:
