@@ -31,11 +31,11 @@ def _random_unit_quaternion(rng: np.random.Generator) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def _scene(name: str, seed: int, copies: int = 1, rod_radius: float = 0.0, style: str = "stop") -> Problem:
+def _scene(name: str | ipoa.Arm, seed: int, copies: int = 1, rod_radius: float = 0.0, style: str = "stop") -> Problem:
     """``copies`` spheres, boxes and cylinders (turned at random) along the arm's capsules
     halfway between a random start and goal (each kept only if start and goal stay free),
     a floor, and the arm's self-collision pairs."""
-    arm = load_arm(name)
+    arm = name if isinstance(name, ipoa.Arm) else load_arm(name)
     rng = np.random.default_rng([seed, 14])
     lower, upper = np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi)
     for _ in range(100):
@@ -334,3 +334,55 @@ def test_bench_compares_the_two_paths_side_by_side() -> None:
         assert row["largest_fitness_difference"] < 1e-9
     text = "\n".join(format_backends(results))
     assert "paper-1obs-1ip" in text and "ur5-2obs-auto" in text and "us/cfg" in text
+
+
+def _prismatic_arm() -> ipoa.Arm:
+    """A four-joint chain no built-in arm has: an unaligned revolute base joint, an
+    unaligned prismatic joint, then RY and RZ, with four capsules and two self pairs."""
+    import pinocchio as pin
+
+    from ipoa.arm import Arm, KinematicLimits
+    from ipoa.capsules import Capsule
+
+    model = pin.Model()
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    j1 = model.addJoint(0, pin.JointModelRevoluteUnaligned(axis), pin.SE3(pin.utils.rpyToMatrix(0.1, 0.2, 0.3), np.array([0.0, 0, 0.2])), "r")
+    j2 = model.addJoint(j1, pin.JointModelPrismaticUnaligned(np.array([1.0, 1.0, 0.0]) / np.sqrt(2)), pin.SE3(np.eye(3), np.array([0, 0.3, 0])), "p")
+    j3 = model.addJoint(j2, pin.JointModelRY(), pin.SE3(pin.utils.rpyToMatrix(-0.4, 0.0, 1.0), np.array([0.2, 0, 0])), "ry")
+    j4 = model.addJoint(j3, pin.JointModelRZ(), pin.SE3(np.eye(3), np.array([0.0, 0, 0.25])), "rz")
+    for k, joint in enumerate((j1, j2, j3, j4), 1):
+        model.addFrame(pin.Frame(f"l{k}", joint, 0, pin.SE3.Identity(), pin.FrameType.BODY))
+    capsules = (
+        Capsule("c1", "l1", np.zeros(3), np.array([0.0, 0.3, 0.0]), 0.03),
+        Capsule("c2", "l2", np.zeros(3), np.array([0.2, 0.0, 0.0]), 0.03),
+        Capsule("c3", "l3", np.zeros(3), np.array([0.0, 0.0, 0.25]), 0.02),
+        Capsule("c4", "l4", np.zeros(3), np.array([0.15, 0.0, 0.0]), 0.02),
+    )
+    lower, upper = np.array([-np.pi, -0.2, -2.0, -2.0]), np.array([np.pi, 0.3, 2.0, 2.0])
+    return Arm("prismatic4", model, ("r", "p", "ry", "rz"), lower, upper, KinematicLimits.from_velocity(np.ones(4)), "l4", capsules, ((0, 2), (0, 3)))
+
+
+def test_compiled_paths_equal_numpy_on_a_chain_with_a_prismatic_joint(monkeypatch) -> None:
+    from ipoa.certificate import _Bounder
+    from ipoa.trajectory import Trajectory
+
+    arm = _prismatic_arm()
+    assert arm.kinematics.prismatic.any() and arm.kinematics.depth == 4
+    for style, n in (("stop", 1), ("through", 2)):
+        problem = _scene(arm, 2, rod_radius=0.01, style=style)
+        X = _batch(problem, n, 12, seed=3)
+        terms, _ = _assert_same_terms(problem, n, X, safety_margin=0.01)
+        assert np.any(terms.penalty > 0)
+        ips = problem.straight_line_points(n) + np.random.default_rng(5).normal(0.0, 0.2, (n, problem.dof))
+        trajectory = Trajectory.from_waypoints(np.vstack([problem.start, np.clip(ips, arm.lower, arm.upper), problem.goal]), arm.limits, style)
+        bounder = _Bounder(problem, trajectory)
+        rng = np.random.default_rng(6)
+        leg = rng.integers(0, trajectory.n_legs, 100)
+        t0 = rng.uniform(0, 1, 100) * trajectory.durations[leg]
+        t1 = np.minimum(t0 + 0.2 * trajectory.durations[leg], trajectory.durations[leg])
+        bounds = {}
+        for backend in ("numpy", "compiled"):
+            monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
+            bounds[backend] = bounder.bound(leg, t0, t1)
+        for computed, expected in zip(bounds["compiled"], bounds["numpy"]):
+            np.testing.assert_allclose(computed, expected, rtol=0, atol=1e-12)
