@@ -1089,8 +1089,9 @@ def is_cached() -> bool:
 
 
 def warm_up() -> float:
-    """Compile (or load from numba's cache) the kernels on a tiny problem of every obstacle
-    type and both styles; returns the time it took [s]. A no-op without numba."""
+    """Compile (or load from numba's cache) both kernels, by calling them on a tiny problem
+    (what is compiled depends on the argument types only, which are those of every real
+    call); returns the time it took [s]. A no-op without numba."""
     import time
 
     if not HAVE_NUMBA:
