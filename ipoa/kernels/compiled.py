@@ -421,7 +421,7 @@ def _obstacle_distance(kind: int, rotations: np.ndarray, sizes: np.ndarray, cent
 # --- the generation ---
 
 
-@_jit
+@_jit(inline="always")
 def _forward(
     q: np.ndarray, row_q: int, fk_rotation: np.ndarray, fk_translation: np.ndarray, fk_prismatic: np.ndarray, slot_start: np.ndarray, slot_local: np.ndarray,
     slots: np.ndarray, record: bool, origins: np.ndarray, axes: np.ndarray,
