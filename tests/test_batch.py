@@ -319,10 +319,10 @@ def test_the_ip_count_study_gives_the_same_records_in_the_house_pool():
 
 def test_bench_scenes_as_files_are_the_bench_problems(tmp_path, capsys):
     import numpy as np
-    from ipoa.io.scene import load_scene
 
     from ipoa.bench import benchmark_cases
     from ipoa.cli import main
+    from ipoa.io.scene import load_scene
 
     assert main(["bench", "--write-scenes", str(tmp_path), "--quick"]) == 0
     assert "wrote 48 scene files" in capsys.readouterr().out

@@ -9,17 +9,17 @@ import pytest
 from ipoa import plan
 from ipoa.bench import time_budget
 from ipoa.errors import InvalidInputError
-from ipoa.optimizers.cmaes import evaluated_options
+from ipoa.optimizers.lean_cmaes import default_population_size
 
 
 def test_time_budget_counts_the_plans_generations_and_times_every_part(one_obstacle) -> None:
     budget = time_budget(one_obstacle, 1, repeat=2)
     result = plan(one_obstacle, intermediate_points=1, optimizer="cmaes", seed=0)
     assert result.refinements == 0  # this scene: every evaluation is the start batch's or a generation's
-    population = int(evaluated_options(int(one_obstacle.arm.active_joints.sum()), None)["popsize"])
+    population = default_population_size(int(one_obstacle.arm.active_joints.sum()))
     parts = {part["name"].split(" (")[0]: part for part in budget["parts"]}
     assert set(parts) == {
-        "fitness, start batch", "fitness, one generation", "cma ask + tell, one generation", "cma optimiser created",
+        "fitness, start batch", "fitness, one generation", "CMA-ES ask + tell, one generation", "CMA-ES optimiser created",
         "collision-free start points", "certificate", "metrics of the motion",
     }
     start = next(p["name"] for p in budget["parts"] if p["name"].startswith("fitness, start batch"))
@@ -27,8 +27,8 @@ def test_time_budget_counts_the_plans_generations_and_times_every_part(one_obsta
     # The counts add up to the plan's own tally of evaluations.
     assert result.metrics.evaluations == starts + population * budget["generations"]
     assert f"({population} candidates)" in next(p["name"] for p in budget["parts"] if p["name"].startswith("fitness, one generation"))
-    assert parts["fitness, one generation"]["calls"] == parts["cma ask + tell, one generation"]["calls"] == budget["generations"] > 0
-    assert parts["cma optimiser created"]["calls"] == parts["certificate"]["calls"] == 1
+    assert parts["fitness, one generation"]["calls"] == parts["CMA-ES ask + tell, one generation"]["calls"] == budget["generations"] > 0
+    assert parts["CMA-ES optimiser created"]["calls"] == parts["certificate"]["calls"] == 1
     for part in budget["parts"]:
         assert part["call_s"] > 0 and math.isfinite(part["call_s"]) and part["calls"] >= 1
     assert math.isclose(budget["sum_s"], sum(p["call_s"] * p["calls"] for p in budget["parts"]))

@@ -1,0 +1,178 @@
+"""The compiled path of the fitness and of the certificate: packs a :class:`~ipoa.planning.fitness.Fitness`
+(its arm's chain, its clearance model, its settings) or a certificate's interval bounder into
+the arrays of :mod:`ipoa.kernels.compiled`, once, and calls the kernels.
+
+Without numba, :func:`evaluate_fitness` warns once and returns None, and the fitness takes
+its numpy path; :func:`bound_intervals` returns None and the certificate takes its own.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..errors import InvalidInputError
+from ..kernels.compiled import BOX, CYLINDER, HAVE_NUMBA, SPHERE, compute_generation, compute_interval_bounds
+from .trajectory import compute_blend
+
+__all__ = ["KernelData", "MISSING_NUMBA", "bound_intervals", "evaluate_fitness"]
+
+
+MISSING_NUMBA = "numba is not installed: the fitness runs on its numpy path and the planner runs slower (pip install numba)"
+"""The warning :func:`evaluate_fitness` gives, once per process, when numba is missing."""
+
+
+_warned = False
+
+
+@dataclass(frozen=True, eq=False)
+class KernelData:
+    """What :func:`compute_generation` needs of a fitness besides the waypoints, packed once
+    (contiguous float64 / int64 arrays, so numba compiles a single signature).
+
+    Attributes:
+        arguments: The arguments after ``waypoints``, in order.
+    """
+
+    arguments: tuple
+
+    @classmethod
+    def from_fitness(cls, fitness: Any) -> KernelData:
+        """Pack an :class:`ipoa.Fitness` (its problem's arm, clearance model and settings)."""
+        problem = fitness.problem
+        limits = problem.arm.limits
+        chain, scene = _pack_chain(problem.arm), _pack_scene(problem.clearance_model)
+        arguments = (
+            problem.style == "through", _f64(fitness.taus, -1), _f64(compute_blend(fitness.taus), -1),
+            _f64(limits.velocity, -1), _f64(limits.acceleration, -1), _f64(limits.jerk, -1),
+            *chain, *scene,
+            _f64(problem.joint_weights, -1), float(problem.path_weight), float(problem.collision_weight), float(fitness.collision_offset),
+            float(fitness.safety_margin), int(fitness.collision_density), bool(fitness.between_samples),
+        )
+        return cls(arguments)
+
+
+def _f64(x: Any, shape: Any) -> np.ndarray:
+    """A fresh, writable, contiguous float64 copy: a read-only array (the arm's frozen
+    limits) is another numba type, and would compile a second signature."""
+    return np.array(x, dtype=np.float64).reshape(shape)
+
+
+def _i64(x: Any, shape: Any) -> np.ndarray:
+    return np.array(x, dtype=np.int64).reshape(shape)
+
+
+def _pack_chain(arm: Any) -> tuple:
+    """The folded placements and point slots of ``arm.kinematics`` (a ChainKinematics):
+    ``(fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot)``."""
+    kin = arm.kinematics
+    depth = kin.depth
+    rotation = np.zeros((depth, 3, 3))
+    translation = np.zeros((depth, 3))
+    for k, (rotation_terms, translation_terms) in enumerate(kin._joint_terms):
+        for j, terms in enumerate(rotation_terms):
+            for coefficient, row in terms:
+                rotation[k, row, j] = coefficient
+        for coefficient, row in translation_terms:
+            translation[k, row] = coefficient
+    # Slots in joint order (numba walks them joint by joint); the points' slots follow.
+    order = [slot for terms in kin._point_terms for slot, _ in terms]
+    renumber = np.empty(len(order), dtype=np.int64)
+    renumber[order] = np.arange(len(order))
+    local = np.zeros((len(order), 3))
+    start = np.zeros(depth + 2, dtype=np.int64)
+    for k, terms in enumerate(kin._point_terms):
+        start[k + 1] = start[k] + len(terms)
+        for slot, coordinates in terms:
+            for coefficient, row in coordinates:
+                local[renumber[slot], row] = coefficient
+    point_slot = renumber[np.asarray(kin._unique_index, dtype=np.int64)]
+    return (_f64(rotation, (depth, 3, 3)), _f64(translation, (depth, 3)), np.array(kin.prismatic[:depth], dtype=np.bool_), start, _f64(local, (-1, 3)),
+            _i64(point_slot, -1))
+
+
+def _pack_scene(model: Any) -> tuple:
+    """A ClearanceModel's capsules, obstacles, floor and self pairs: ``(radii, scene_margin,
+    kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs)``."""
+    kinds, sizes, rotations = [], [], []
+    for obstacle in model.obstacles:
+        name = type(obstacle).__name__
+        rotations.append(np.asarray(obstacle.rotation, dtype=float))
+        if name == "Sphere":
+            kinds.append(SPHERE)
+            sizes.append([obstacle.radius, 0.0, 0.0])
+        elif name == "Box":
+            kinds.append(BOX)
+            sizes.append(0.5 * np.asarray(obstacle.size, dtype=float))
+        else:
+            kinds.append(CYLINDER)
+            sizes.append([obstacle.radius, 0.5 * obstacle.length, 0.0])
+    return (
+        _f64(model.radii, -1), float(model.margin), _i64(kinds, -1), _f64(model._centers, (-1, 3)), _f64(rotations, (-1, 3, 3)), _f64(sizes, (-1, 3)),
+        _f64(model._bounding, -1), _i64(model._floor_capsules, -1), float(model.floor.height) if model.floor is not None else 0.0,
+        _i64(model._self_pairs, (-1, 2)),
+    )
+
+
+def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.ndarray, ...] | None:
+    """``Fitness.evaluate``'s terms on the compiled path, or None without numba.
+
+    Args:
+        fitness: An :class:`ipoa.Fitness`; its packed :class:`KernelData` is kept on it.
+        intermediate_points: Shape ``(B, n, dof)`` or ``(n, dof)`` [rad].
+
+    Returns:
+        ``(total, joint_variation, path_length, penalty, min_clearance)``, each ``(B,)``;
+        None when numba is missing and the back-end is ``auto`` (warned once per process).
+
+    Raises:
+        InvalidInputError: The back-end is ``compiled`` and numba is missing, or the
+            intermediate points are malformed.
+    """
+    global _warned
+    if not HAVE_NUMBA:
+        if fitness.backend == "compiled":
+            raise InvalidInputError("backend", "compiled", "needs numba, which cannot be imported (pip install numba, or use backend='numpy')")
+        if not _warned:
+            _warned = True
+            warnings.warn(MISSING_NUMBA, RuntimeWarning, stacklevel=3)
+        return None
+    waypoints = fitness._waypoints(intermediate_points)
+    if waypoints.shape[0] == 0:
+        empty = np.empty(0)
+        return empty, empty, empty, empty, empty
+    data = fitness.__dict__.get("_kernel_data")
+    if data is None:
+        data = KernelData.from_fitness(fitness)
+        fitness._kernel_data = data
+    return compute_generation(np.ascontiguousarray(waypoints), *data.arguments)
+
+
+def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """``certificate._Bounder.bound`` on the compiled path: per-interval lower bounds and
+    midpoint clearances, both ``(M, n_pairs)`` [m]; None without numba or when
+    ``IPOA_FITNESS_BACKEND`` is ``numpy`` (then the numpy code runs).
+
+    Args:
+        bounder: A ``certificate._Bounder``; its packed arguments are kept on it.
+        leg, t0, t1: The intervals ``(M,)``: leg index and leg-local times [s].
+    """
+    if not HAVE_NUMBA or os.environ.get("IPOA_FITNESS_BACKEND") == "numpy":
+        return None
+    data = bounder.__dict__.get("_kernel_arguments")
+    if data is None:
+        model = bounder.model
+        data = (
+            _f64(bounder.trajectory.coefficients, bounder.trajectory.coefficients.shape), _f64(bounder.turning, bounder.turning.shape),
+            _pack_chain(bounder.problem.arm), _f64(bounder.lever, bounder.lever.shape), _f64(bounder.depends, bounder.depends.shape),
+            _i64(model.pair_capsules, (-1, 2)), _pack_scene(model),
+        )
+        bounder._kernel_arguments = data
+    coefficients, turning, chain, lever, depends, pair_capsules, scene = data
+    return compute_interval_bounds(
+        coefficients, turning, _i64(leg, -1), _f64(t0, -1), _f64(t1, -1), *chain, lever, depends, pair_capsules, *scene
+    )

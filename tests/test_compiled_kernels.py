@@ -1,0 +1,394 @@
+"""The compiled fitness kernels (ipoa.kernels.compiled) against the numpy path they mirror.
+
+numba compiles the kernels once per process (and loads them from its cache in later
+processes): the tests group their calls so that happens once.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import ipoa
+from ipoa import Fitness, Problem
+from ipoa.errors import InvalidInputError, IpoaError, UnknownNameError
+from ipoa.model.obstacles import Box, Cylinder, Floor, Sphere
+from ipoa.robots.loading import load_arm
+
+compiled = pytest.importorskip("ipoa.kernels.compiled")
+from ipoa.planning import compiled as compiled_path  # noqa: E402 - after the skip
+
+pytestmark = pytest.mark.skipif(not compiled.HAVE_NUMBA, reason="numba is not installed")
+
+TERMS = ("total", "joint_variation", "path_length", "penalty", "min_clearance")
+
+
+def _random_unit_quaternion(rng: np.random.Generator) -> np.ndarray:
+    q = rng.normal(size=4)
+    return q / np.linalg.norm(q)
+
+
+def _scene(name: str | ipoa.Arm, seed: int, copies: int = 1, rod_radius: float = 0.0, style: str = "stop") -> Problem:
+    """``copies`` spheres, boxes and cylinders (turned at random) along the arm's capsules
+    halfway between a random start and goal (each kept only if start and goal stay free),
+    a floor, and the arm's self-collision pairs."""
+    arm = name if isinstance(name, ipoa.Arm) else load_arm(name)
+    rng = np.random.default_rng([seed, 14])
+    lower, upper = np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi)
+    for _ in range(100):
+        start, goal = rng.uniform(lower, upper), rng.uniform(lower, upper)
+        try:
+            problem = Problem(arm, start, goal, [], rod_radius, floor=Floor(-0.02), style=style)
+        except IpoaError:
+            continue
+        segments, _ = arm.compute_body_points(0.5 * (start + goal))
+        obstacles: list = []
+        for _ in range(20 * copies):
+            kind = (Sphere, Box, Cylinder)[len(obstacles) % 3]
+            a, b = segments[rng.integers(len(arm.capsules))]
+            centre = a + rng.uniform(0, 1) * (b - a) + rng.normal(0, 0.05, 3)
+            size = float(rng.uniform(0.03, 0.1))
+            if kind is Sphere:
+                obstacle = Sphere(centre, size)
+            elif kind is Box:
+                obstacle = Box(centre, rng.uniform(0.03, 0.15, 3), _random_unit_quaternion(rng))
+            else:
+                obstacle = Cylinder(centre, size, float(rng.uniform(0.05, 0.3)), _random_unit_quaternion(rng))
+            try:
+                problem = Problem(arm, start, goal, obstacles + [obstacle], rod_radius, floor=Floor(-0.02), style=style)
+            except IpoaError:
+                continue
+            obstacles.append(obstacle)
+            if len(obstacles) == 3 * copies:
+                return problem
+    raise AssertionError(f"no free start and goal for {name}")
+
+
+def _batch(problem: Problem, n: int, B: int, seed: int) -> np.ndarray:
+    """Candidates across the joint range and near the straight line (most collide)."""
+    rng = np.random.default_rng(seed)
+    far = rng.uniform(problem.arm.lower, problem.arm.upper, (B // 2, n, problem.dof))
+    near = problem.straight_line_points(n) + rng.normal(0.0, 0.3, (B - B // 2, n, problem.dof))
+    return np.concatenate([far, np.clip(near, problem.arm.lower, problem.arm.upper)])
+
+
+def _assert_same_terms(problem: Problem, n: int, X: np.ndarray, **settings) -> tuple:
+    numpy_terms = Fitness(problem, n, backend="numpy", **settings).evaluate(X)
+    compiled_terms = Fitness(problem, n, backend="compiled", **settings).evaluate(X)
+    for name in TERMS:
+        # Relative 1e-12 on the totals (they reach ~10^3 with the offset), absolute 1e-12 m
+        # on clearances near zero.
+        np.testing.assert_allclose(getattr(compiled_terms, name), getattr(numpy_terms, name), rtol=1e-12, atol=1e-12, err_msg=f"{name}, {settings}")
+    return numpy_terms, compiled_terms
+
+
+@pytest.mark.parametrize("name", ipoa.builtin_robot_names())
+def test_compiled_terms_equal_numpy_for_every_builtin_arm_obstacle_type_and_setting(name: str) -> None:
+    collided = free = 0
+    for style, n, rod_radius, margin, density, between in (
+        ("stop", 1, 0.0, 0.0, 1, True),
+        ("stop", 2, 0.01, 0.02, 1, True),
+        ("through", 3, 0.0, 0.01, 2, True),
+        ("through", 1, 0.01, 0.0, 1, False),
+        ("stop", 0, 0.0, 0.03, 1, True),
+    ):
+        problem = _scene(name, n, rod_radius=rod_radius, style=style)
+        X = _batch(problem, n, 12, seed=n)
+        terms, _ = _assert_same_terms(problem, n, X, safety_margin=margin, collision_density=density, between_samples=between)
+        collided += int(np.sum(terms.penalty > 0))
+        free += int(np.sum(terms.penalty == 0))
+    assert collided > 0  # the penalty was exercised, with its depths
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_compiled_culling_equals_numpy_with_many_obstacles(name: str) -> None:
+    """Beyond six obstacles ClearanceModel.compute culls (bounds for far pairs, exact boxes
+    only where needed): the kernels take the same decisions and report the same bounds."""
+    problem = _scene(name, 3, copies=4, rod_radius=0.005)
+    assert len(problem.clearance_model.obstacles) > 6
+    for n, between in ((1, True), (2, False)):
+        X = _batch(problem, n, 16, seed=7)
+        terms, _ = _assert_same_terms(problem, n, X, safety_margin=0.01, between_samples=between)
+        assert np.any(terms.penalty > 0)
+
+
+def test_compiled_clearances_cover_penetration_and_touching() -> None:
+    """Candidates through the obstacles (negative clearances: the box and cylinder depths)
+    and exactly at the start (a free motion): the same terms."""
+    problem = _scene("ur5", 5, copies=2)
+    n = 1
+    rng = np.random.default_rng(3)
+    X = problem.straight_line_points(n)[None] + rng.normal(0.0, 0.05, (10, n, problem.dof))
+    X[0] = problem.start
+    terms, _ = _assert_same_terms(problem, n, X)
+    assert np.any(terms.min_clearance < -0.01)
+
+
+def test_compiled_kernels_compile_one_signature_and_handle_one_candidate_and_none(one_obstacle) -> None:
+    fitness = Fitness(one_obstacle, 1, backend="compiled")
+    reference = Fitness(one_obstacle, 1, backend="numpy")
+    x = one_obstacle.straight_line_points(1)
+    assert fitness(x) == pytest.approx(reference(x), rel=1e-12)
+    empty = fitness.evaluate(np.zeros((0, 1, one_obstacle.dof)))
+    assert all(getattr(empty, name).shape == (0,) for name in TERMS)
+    with pytest.raises(InvalidInputError, match="intermediate_points"):
+        fitness.evaluate(np.zeros((2, 2, one_obstacle.dof)))
+    with pytest.raises(InvalidInputError, match="intermediate_points"):
+        fitness.evaluate(np.full((1, one_obstacle.dof), np.nan))
+    # Every fitness of this process, and the warm-up, went through one compiled signature,
+    # now in numba's cache.
+    compiled.warm_up()
+    assert compiled.is_cached() == (type(compiled.compute_generation._cache).__name__ == "FunctionCache")
+    assert len(compiled.compute_generation.signatures) == 1
+
+
+def test_backend_is_checked_and_read_from_the_environment(one_obstacle, monkeypatch) -> None:
+    with pytest.raises(UnknownNameError, match="backend"):
+        Fitness(one_obstacle, 1, backend="fast")
+    monkeypatch.setenv("IPOA_FITNESS_BACKEND", "numpy")
+    assert Fitness(one_obstacle, 1).backend == "numpy"
+    assert Fitness(one_obstacle, 1, backend="compiled").backend == "compiled"
+    monkeypatch.setenv("IPOA_FITNESS_BACKEND", "gpu")
+    with pytest.raises(UnknownNameError, match="IPOA_FITNESS_BACKEND|backend"):
+        Fitness(one_obstacle, 1)
+    monkeypatch.delenv("IPOA_FITNESS_BACKEND")
+    assert Fitness(one_obstacle, 1).backend == "auto"
+
+
+def test_without_numba_the_numpy_path_runs_after_one_warning(one_obstacle, monkeypatch) -> None:
+    monkeypatch.setattr(compiled_path, "HAVE_NUMBA", False)
+    monkeypatch.setattr(compiled_path, "_warned", False)
+    x = one_obstacle.straight_line_points(1)
+    expected = Fitness(one_obstacle, 1, backend="numpy")(x)
+    fitness = Fitness(one_obstacle, 1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        values = [fitness(x), fitness(x), Fitness(one_obstacle, 2)(np.zeros((2, one_obstacle.dof)))]
+    assert values[0] == values[1] == expected
+    assert [str(w.message) for w in caught] == [compiled_path.MISSING_NUMBA]
+    assert "slower" in compiled_path.MISSING_NUMBA
+    with pytest.raises(InvalidInputError, match="numba"):
+        Fitness(one_obstacle, 1, backend="compiled")(x)
+
+
+def test_without_numba_importable_ipoa_plans_on_numpy_with_one_warning(tmp_path: Path) -> None:
+    """A real interpreter where ``import numba`` fails: the planner still plans."""
+    script = (
+        "import sys, warnings; sys.modules['numba'] = None\n"
+        "import ipoa\n"
+        "from pathlib import Path\n"
+        "problem = ipoa.load_scene(Path(ipoa.__file__).parent / 'scenes' / 'paper-one.json').to_problem()\n"
+        "with warnings.catch_warnings(record=True) as caught:\n"
+        "    warnings.simplefilter('always')\n"
+        "    result = ipoa.plan(problem, intermediate_points=1, seed=0)\n"
+        "numba_warnings = [w for w in caught if 'numba' in str(w.message)]\n"
+        "print(result.success, len(numba_warnings))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600, cwd=tmp_path, check=False,
+                         env={**__import__("os").environ, "PYTHONPATH": str(Path(ipoa.__file__).parent.parent)})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["True", "1"]
+
+
+def test_plans_with_the_compiled_path_are_those_of_the_numpy_path(monkeypatch) -> None:
+    """Same scenes, same seeds: the same success and fitness (the terms agree to rounding,
+    so the optimiser takes the same decisions)."""
+    from ipoa.bench import benchmark_cases
+
+    cases = {case.name: case for case in benchmark_cases(2)}
+    for name in ("paper-1obs-1ip", "ur5-2obs-auto"):
+        case = cases[name]
+        for problem in case.problems:
+            results = {}
+            for backend in ("numpy", "compiled"):
+                monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
+                results[backend] = ipoa.plan(problem, intermediate_points=case.intermediate_points, seed=0)
+            a, b = results["numpy"], results["compiled"]
+            assert a.success == b.success
+            assert b.metrics.fitness == pytest.approx(a.metrics.fitness, rel=1e-9)
+            if b.success:
+                assert b.min_clearance >= 0
+
+
+def test_kernel_constants_mirror_the_numpy_path() -> None:
+    from ipoa.collision import clearance
+    from ipoa.kernels import distances
+    from ipoa.model import kinematics
+    from ipoa.planning import certificate
+
+    assert compiled._CULL_ABOVE == clearance._CULL_ABOVE
+    assert compiled._DENSE_FRACTION == clearance._DENSE_FRACTION
+    assert compiled._SQUARE_SLACK == clearance._SQUARE_SLACK
+    assert compiled._TOUCH == distances._TOUCH
+    assert compiled._NEWTON_TOLERANCE == distances._NEWTON_TOLERANCE
+    assert compiled._NEWTON_ITERATIONS == distances._NEWTON_ITERATIONS
+    assert compiled._CYLINDER_ITERATIONS == distances._CYLINDER_ITERATIONS
+    assert compiled._ZERO == kinematics._ZERO
+    assert compiled._SLACK == certificate._SLACK
+
+
+def test_a_read_only_install_caches_in_the_user_folder_or_compiles_in_memory(tmp_path: Path) -> None:
+    """Where the package folder is not writable numba caches in the user's cache folder;
+    where no folder is, the kernels still load, without a cache (compiled in memory)."""
+    script = (
+        "import sys, numba.core.caching as caching\n"
+        "def refuse(self):\n"
+        "    raise PermissionError('read-only')\n"
+        "original = caching._CacheLocator.ensure_cache_path\n"
+        "caching.InTreeCacheLocator.ensure_cache_path = refuse\n"
+        "if sys.argv[1] == 'nowhere':\n"
+        "    caching._CacheLocator.ensure_cache_path = refuse\n"
+        "from ipoa.kernels import compiled\n"
+        "cache = compiled.compute_generation._cache\n"
+        "print(type(cache).__name__, getattr(cache, '_cache_path', '-'), compiled.is_cached())\n"
+    )
+    env = {**__import__("os").environ, "PYTHONPATH": str(Path(ipoa.__file__).parent.parent), "XDG_CACHE_HOME": str(tmp_path)}
+    env.pop("NUMBA_CACHE_DIR", None)
+    lines = {}
+    for where in ("user", "nowhere"):
+        out = subprocess.run([sys.executable, "-c", script, where], capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env, check=False)
+        assert out.returncode == 0, out.stderr
+        lines[where] = out.stdout.split()
+    assert lines["user"][0] == "FunctionCache" and lines["user"][1].startswith(str(tmp_path))
+    assert lines["user"][2] == "False"  # an empty cache folder: the first call would compile
+    assert lines["nowhere"] == ["NullCache", "-", "False"]
+
+
+@pytest.mark.parametrize("gaps, kinds", [((0.2, 0.5), (0, 1, 2)), ((0.1, 0.2), (1,))])
+def test_compiled_culled_bounds_equal_numpy_where_every_obstacle_is_far(gaps: tuple, kinds: tuple) -> None:
+    """The paper arm (no self pairs, no floor) among eight obstacles kept clear of its
+    motion (all kinds 20-50 cm away, or boxes 10-20 cm away, near enough for the per-element
+    box culling; centre distances, both): the smallest clearance is a culled lower bound, the same in both paths."""
+    from ipoa.experiments.ip_count import random_on_path_problem
+
+    base = random_on_path_problem(0, 1)
+    rng = np.random.default_rng(8)
+    n = 1
+    X = base.straight_line_points(n)[None] + rng.normal(0.0, 0.02, (8, n, base.dof))
+    probe = Fitness(Problem(base.arm, base.start, base.goal, []), n)
+    segments, _ = base.arm.compute_body_points(probe.sample_configurations(X))
+    points = (segments[..., 0, :, None] * np.linspace(0, 1, 20) + segments[..., 1, :, None] * (1 - np.linspace(0, 1, 20))).swapaxes(-1, -2).reshape(-1, 3)
+    obstacles: list = []
+    while len(obstacles) < 8:
+        centre = rng.uniform(-0.8, 0.8, 3)
+        gap = np.min(np.linalg.norm(points - centre, axis=1))
+        if not gaps[0] < gap < gaps[1]:
+            continue
+        kind = kinds[len(obstacles) % len(kinds)]
+        size = 0.05
+        obstacles.append(Sphere(centre, size) if kind == 0 else Box(centre, [size] * 3, _random_unit_quaternion(rng)) if kind == 1 else Cylinder(centre, size, 0.1, _random_unit_quaternion(rng)))
+    problem = Problem(base.arm, base.start, base.goal, obstacles, base.rod_radius)
+    assert len(problem.clearance_model.obstacles) > 6
+    for between in (False, True):
+        terms, _ = _assert_same_terms(problem, n, X, between_samples=between)
+        exact = Fitness(problem, n).compute_clearances(X).min(axis=(1, 2))
+        assert np.all(terms.min_clearance < exact - 1e-3)  # bounds, not the exact values
+        assert np.all(terms.penalty == 0)
+
+
+@pytest.mark.parametrize("name", ["ipoa6", "ur5", "panda", "z1"])
+def test_compiled_interval_bounds_equal_the_certificates_numpy_bounds(name: str, monkeypatch) -> None:
+    """certificate._Bounder.bound on random intervals of both styles' trajectories, with
+    every obstacle type, the floor and self pairs: the same bounds and midpoint clearances;
+    and certify() gives the same certificate."""
+    from ipoa.planning.certificate import _Bounder, certify
+    from ipoa.planning.trajectory import Trajectory
+
+    for style, n in (("stop", 1), ("through", 2)):
+        problem = _scene(name, 11, copies=1 if name != "ur5" else 3, rod_radius=0.01, style=style)
+        rng = np.random.default_rng(4)
+        ips = problem.straight_line_points(n) + rng.normal(0.0, 0.2, (n, problem.dof))
+        trajectory = Trajectory.from_waypoints(np.vstack([problem.start, ips, problem.goal]), problem.arm.limits, style)
+        bounder = _Bounder(problem, trajectory)
+        if style == "through":
+            assert np.any(bounder.turning != 0)  # the variation's roots are exercised
+        M = 200
+        leg = rng.integers(0, trajectory.n_legs, M)
+        T = trajectory.durations[leg]
+        t0 = rng.uniform(0, 1, M) * T
+        t1 = np.minimum(t0 + rng.uniform(0, 0.3, M) * T, T)
+        results = {}
+        for backend in ("numpy", "compiled"):
+            monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
+            results[backend] = (bounder.bound(leg, t0, t1), certify(problem, trajectory))
+        (lb, clearance), certificate = results["numpy"]
+        (lb_c, clearance_c), certificate_c = results["compiled"]
+        np.testing.assert_allclose(lb_c, lb, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(clearance_c, clearance, rtol=0, atol=1e-12)
+        assert np.any(clearance < 0)  # penetrations too
+        assert certificate_c.intervals == certificate.intervals and certificate_c.pair == certificate.pair
+        assert certificate_c.min_clearance_lower_bound == pytest.approx(certificate.min_clearance_lower_bound, abs=1e-12)
+
+
+def test_bench_compares_the_two_paths_side_by_side() -> None:
+    from ipoa.bench import benchmark_cases, compare_backends, format_backends
+
+    cases = benchmark_cases(1)
+    results = compare_backends([cases[0], cases[3]], (0,), repeat=3)
+    assert set(results["generations"]) == {"ipoa6, 1 sphere, 1 IP", "ur5, 2 spheres + floor, 1 IP"}
+    for row in results["generations"].values():
+        assert row["configurations"] == row["population"] * (2 * 24 + 1)  # one IP: two legs of 25 samples
+        assert row["numpy_s"] > 0 and row["compiled_s"] > 0 and row["ratio"] == pytest.approx(row["numpy_s"] / row["compiled_s"])
+    for row in results["plans"].values():
+        assert row["numpy"]["success_rate"] == row["compiled"]["success_rate"]
+        assert row["largest_fitness_difference"] < 1e-9
+    text = "\n".join(format_backends(results))
+    assert "paper-1obs-1ip" in text and "ur5-2obs-auto" in text and "us/cfg" in text
+
+
+def _prismatic_arm() -> ipoa.Arm:
+    """A four-joint chain no built-in arm has: an unaligned revolute base joint, an
+    unaligned prismatic joint, then RY and RZ, with four capsules and two self pairs."""
+    import pinocchio as pin
+
+    from ipoa.model.arm import Arm
+    from ipoa.model.capsules import Capsule
+    from ipoa.model.limits import KinematicLimits
+
+    model = pin.Model()
+    axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    j1 = model.addJoint(0, pin.JointModelRevoluteUnaligned(axis), pin.SE3(pin.utils.rpyToMatrix(0.1, 0.2, 0.3), np.array([0.0, 0, 0.2])), "r")
+    j2 = model.addJoint(j1, pin.JointModelPrismaticUnaligned(np.array([1.0, 1.0, 0.0]) / np.sqrt(2)), pin.SE3(np.eye(3), np.array([0, 0.3, 0])), "p")
+    j3 = model.addJoint(j2, pin.JointModelRY(), pin.SE3(pin.utils.rpyToMatrix(-0.4, 0.0, 1.0), np.array([0.2, 0, 0])), "ry")
+    j4 = model.addJoint(j3, pin.JointModelRZ(), pin.SE3(np.eye(3), np.array([0.0, 0, 0.25])), "rz")
+    for k, joint in enumerate((j1, j2, j3, j4), 1):
+        model.addFrame(pin.Frame(f"l{k}", joint, 0, pin.SE3.Identity(), pin.FrameType.BODY))
+    capsules = (
+        Capsule("c1", "l1", np.zeros(3), np.array([0.0, 0.3, 0.0]), 0.03),
+        Capsule("c2", "l2", np.zeros(3), np.array([0.2, 0.0, 0.0]), 0.03),
+        Capsule("c3", "l3", np.zeros(3), np.array([0.0, 0.0, 0.25]), 0.02),
+        Capsule("c4", "l4", np.zeros(3), np.array([0.15, 0.0, 0.0]), 0.02),
+    )
+    lower, upper = np.array([-np.pi, -0.2, -2.0, -2.0]), np.array([np.pi, 0.3, 2.0, 2.0])
+    return Arm("prismatic4", model, ("r", "p", "ry", "rz"), lower, upper, KinematicLimits.from_velocity(np.ones(4)), "l4", capsules, ((0, 2), (0, 3)))
+
+
+def test_compiled_paths_equal_numpy_on_a_chain_with_a_prismatic_joint(monkeypatch) -> None:
+    from ipoa.planning.certificate import _Bounder
+    from ipoa.planning.trajectory import Trajectory
+
+    arm = _prismatic_arm()
+    assert arm.kinematics.prismatic.any() and arm.kinematics.depth == 4
+    for style, n in (("stop", 1), ("through", 2)):
+        problem = _scene(arm, 2, rod_radius=0.01, style=style)
+        X = _batch(problem, n, 12, seed=3)
+        terms, _ = _assert_same_terms(problem, n, X, safety_margin=0.01)
+        assert np.any(terms.penalty > 0)
+        ips = problem.straight_line_points(n) + np.random.default_rng(5).normal(0.0, 0.2, (n, problem.dof))
+        trajectory = Trajectory.from_waypoints(np.vstack([problem.start, np.clip(ips, arm.lower, arm.upper), problem.goal]), arm.limits, style)
+        bounder = _Bounder(problem, trajectory)
+        rng = np.random.default_rng(6)
+        leg = rng.integers(0, trajectory.n_legs, 100)
+        t0 = rng.uniform(0, 1, 100) * trajectory.durations[leg]
+        t1 = np.minimum(t0 + 0.2 * trajectory.durations[leg], trajectory.durations[leg])
+        bounds = {}
+        for backend in ("numpy", "compiled"):
+            monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
+            bounds[backend] = bounder.bound(leg, t0, t1)
+        for computed, expected in zip(bounds["compiled"], bounds["numpy"]):
+            np.testing.assert_allclose(computed, expected, rtol=0, atol=1e-12)
