@@ -71,6 +71,7 @@ import numpy as np
 
 from .errors import InvalidInputError, IpoaError, SceneFormatError
 from .io.scene import load_scene, scene_from_data, write_result
+from .kernels.compiled import prepare as prepare_kernels
 from .planning.result import RESULT_FORMAT
 from .validation import check_integer, check_positive, parse_json
 
@@ -613,8 +614,8 @@ def plan_many(
     if time_limit is not None:
         time_limit = check_positive(time_limit, "time_limit", unit="s")
     max_attempts = check_integer(max_attempts, "max_attempts", 1)
-    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
-        raise InvalidInputError("workers", workers, "must be an integer >= 1 (local worker processes)")
+    if workers is not None:
+        check_integer(workers, "workers (local worker processes)", 1)
     if client is not None and scheduler is not None:
         raise InvalidInputError("scheduler", scheduler, "give a Dask client or a scheduler address, not both")
     out = None
@@ -651,6 +652,8 @@ def plan_many(
     executor = "local" if client is None else "dask"
     n_workers = (min(workers or default_workers(), max(len(todo), 1))) if client is None else None
 
+    if todo and client is None:  # compiled once here, so that the workers load numba's cache
+        prepare_kernels(notify=(lambda message: print(f"ipoa: {message}", file=sys.stderr, flush=True)) if progress else None)
     bar = _progress_bar(len(jobs), len(rows), progress)
     counts = {status: 0 for status in STATUSES}
     for row in rows.values():

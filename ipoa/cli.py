@@ -102,6 +102,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _plan(args: argparse.Namespace) -> int:
     from .io.scene import load_scene, write_result
+    from .kernels.compiled import prepare as prepare_kernels
     from .validation import check_output_path
 
     for path, option in ((args.output, "--output"), (args.html, "--html")):
@@ -111,6 +112,7 @@ def _plan(args: argparse.Namespace) -> int:
             except IpoaError as err:
                 raise _as_option(err, option) from None
     scene = load_scene(args.scene)
+    prepare_kernels(notify=lambda message: print(f"ipoa: {message}", file=sys.stderr, flush=True))
     plan = scene.plan()
     try:
         text = write_result(plan, args.output, dt=args.dt)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .io.scene import load_scene, write_result
+from .kernels.compiled import prepare as prepare_kernels
 from .planning.metrics import measure_motion
 from .planning.planner import plan
 from .planning.result import Plan
@@ -41,6 +42,7 @@ def run_demo(out_dir: str | Path = "ipoa-demo", echo: bool = True) -> bool:
     scene = load_scene(source)
     shutil.copyfile(source, out / "scene.json")
     problem = scene.to_problem()
+    prepare_kernels(notify=lambda message: print(message, flush=True) if echo else None)
     direct = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), problem.arm.limits, problem.style)
     direct_metrics = measure_motion(problem, direct)
     plans: dict[str, Plan] = {}

@@ -147,6 +147,23 @@ def test_compiled_kernels_compile_one_signature_and_handle_one_candidate_and_non
     assert len(compiled.compute_generation.signatures) == 1
 
 
+def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
+    """The warm-up compiles exactly what real plans call (a second signature would compile
+    again, for tens of seconds, in the middle of a user's first plan)."""
+    from ipoa.planning.certificate import certify
+    from ipoa.planning.trajectory import Trajectory
+
+    compiled.warm_up()
+    for name in ("ipoa6", "ur5", "panda"):
+        problem = _scene(name, 3, copies=2)
+        fitness = Fitness(problem, 1, backend="compiled")
+        fitness(problem.straight_line_points(1))
+        waypoints = np.stack([problem.start, problem.straight_line_points(1)[0], problem.goal])
+        certify(problem, Trajectory.from_waypoints(waypoints, problem.arm.limits, problem.style))
+    assert len(compiled.compute_generation.signatures) == 1
+    assert len(compiled.compute_interval_bounds.signatures) == 1
+
+
 def test_backend_is_checked_and_read_from_the_environment(one_obstacle, monkeypatch) -> None:
     with pytest.raises(UnknownNameError, match="backend"):
         Fitness(one_obstacle, 1, backend="fast")

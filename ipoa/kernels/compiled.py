@@ -34,6 +34,7 @@ an ipoa type.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -43,7 +44,7 @@ try:
 except ImportError:  # the numpy path remains
     numba = None
 
-__all__ = ["BOX", "CYLINDER", "HAVE_NUMBA", "SPHERE", "compute_generation", "compute_interval_bounds", "is_cached", "warm_up"]
+__all__ = ["BOX", "CYLINDER", "HAVE_NUMBA", "SPHERE", "compute_generation", "compute_interval_bounds", "is_cached", "prepare", "warm_up"]
 
 HAVE_NUMBA = numba is not None
 """Whether numba could be imported (else the planner takes its numpy path)."""
@@ -952,3 +953,17 @@ def warm_up() -> float:
         np.zeros(0, dtype=np.int64), 0.0, np.zeros((0, 2), dtype=np.int64),
     )
     return time.perf_counter() - started
+
+
+def prepare(notify: Callable[[str], None] | None = None) -> float:
+    """Have the kernels ready before planning: load them from numba's cache, or compile them
+    (tens of seconds, once after installation), saying so first through ``notify``.
+
+    Returns:
+        The time it took [s]; 0 without numba.
+    """
+    if not HAVE_NUMBA:
+        return 0.0
+    if notify is not None and not is_cached():
+        notify("compiling kernels (once: later runs load them from numba's cache)")
+    return warm_up()

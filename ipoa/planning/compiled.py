@@ -57,13 +57,15 @@ class KernelData:
 
 
 def _f64(x: Any, shape: Any) -> np.ndarray:
-    """A fresh, writable, contiguous float64 copy: a read-only array (the arm's frozen
-    limits) is another numba type, and would compile a second signature."""
-    return np.array(x, dtype=np.float64).reshape(shape)
+    """A fresh, writable, C-contiguous float64 copy: a read-only or Fortran-ordered array
+    (the arm's frozen limits, a transpose) is another numba type, and would compile a second
+    signature."""
+    return np.array(x, dtype=np.float64, order="C").reshape(shape)
 
 
 def _i64(x: Any, shape: Any) -> np.ndarray:
-    return np.array(x, dtype=np.int64).reshape(shape)
+    """As :func:`_f64`, int64."""
+    return np.array(x, dtype=np.int64, order="C").reshape(shape)
 
 
 def _pack_chain(arm: Any) -> tuple:
