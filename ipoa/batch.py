@@ -71,7 +71,7 @@ import numpy as np
 
 from .errors import InvalidInputError, IpoaError, SceneFormatError
 from .io.scene import load_scene, scene_from_data, write_result
-from .kernels.compiled import prepare as prepare_kernels
+from .planning.fitness import prepare_kernels
 from .planning.result import RESULT_FORMAT
 from .validation import check_integer, check_positive, parse_json
 

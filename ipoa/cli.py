@@ -102,7 +102,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _plan(args: argparse.Namespace) -> int:
     from .io.scene import load_scene, write_result
-    from .kernels.compiled import prepare as prepare_kernels
+    from .planning.fitness import prepare_kernels
     from .validation import check_output_path
 
     for path, option in ((args.output, "--output"), (args.html, "--html")):

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .io.scene import load_scene, write_result
-from .kernels.compiled import prepare as prepare_kernels
+from .planning.fitness import prepare_kernels
 from .planning.metrics import measure_motion
 from .planning.planner import plan
 from .planning.result import Plan

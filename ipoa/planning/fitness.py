@@ -57,7 +57,9 @@ Coal, as a check and as the baseline the benchmark compares against.
 
 from __future__ import annotations
 
+import importlib.util
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -69,7 +71,7 @@ from ..validation import check_integer, check_number
 from .problem import Problem, check_samples_per_leg
 from .trajectory import compute_leg_samples
 
-__all__ = ["Fitness", "FitnessTerms"]
+__all__ = ["Fitness", "FitnessTerms", "default_backend", "prepare_kernels"]
 
 
 _BACKENDS = ("auto", "compiled", "numpy")
@@ -79,12 +81,30 @@ def _check_backend(backend: object) -> str:
     """A fitness back-end name, checked (``IPOA_FITNESS_BACKEND`` goes through here too)."""
     if backend not in _BACKENDS:
         raise UnknownNameError("backend", backend, _BACKENDS, "fitness backend")
-    if backend == "compiled":
-        import importlib.util
-
-        if importlib.util.find_spec("numba") is None:
-            raise InvalidInputError("backend", backend, "needs numba, which is not installed (pip install numba, or use backend='numpy')")
+    if backend == "compiled" and importlib.util.find_spec("numba") is None:
+        raise InvalidInputError("backend", backend, "needs numba, which is not installed (pip install numba, or use backend='numpy')")
     return str(backend)
+
+
+def default_backend() -> str:
+    """The fitness back-end when none is given: ``IPOA_FITNESS_BACKEND``, else ``"auto"``."""
+    return _check_backend(os.environ.get("IPOA_FITNESS_BACKEND", "auto"))
+
+
+def prepare_kernels(notify: Callable[[str], None] | None = None) -> float:
+    """Have the compiled kernels ready before planning (see
+    :func:`ipoa.kernels.compiled.prepare`: loaded from numba's cache, or compiled once with
+    ``notify`` told first); nothing when the numpy back-end is chosen or numba is missing,
+    so that numba is not imported for nothing.
+
+    Returns:
+        The time it took [s].
+    """
+    if default_backend() == "numpy" or importlib.util.find_spec("numba") is None:
+        return 0.0
+    from ..kernels.compiled import prepare  # imports numba (a few hundred ms): only here
+
+    return prepare(notify)
 
 
 @dataclass(frozen=True, eq=False)
@@ -158,7 +178,7 @@ class Fitness:
         self._floor_pairs = np.flatnonzero([pair.kind == "floor" for pair in model.pairs])
         self._self_pairs = np.flatnonzero(model.pair_capsules[:, 1] >= 0)
         self.collision_offset = problem.collision_offset if problem.collision_offset is not None else self._largest_objective()
-        self.backend = _check_backend(os.environ.get("IPOA_FITNESS_BACKEND", "auto") if backend is None else backend)
+        self.backend = default_backend() if backend is None else _check_backend(backend)
 
     def _largest_objective(self) -> float:
         """An upper bound on ``J + w_L L`` for any motion through ``n`` intermediate points.
