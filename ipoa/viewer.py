@@ -11,7 +11,10 @@ Two ways to look at it:
 
 Both build the scene through the same :func:`draw_plan` and Pinocchio's own
 ``MeshcatVisualizer`` for the robot geometry; for the static file a recording window stands
-in for the meshcat server and produces exactly the HTML the server's ``static_html`` would.
+in for the meshcat server and keeps the scene tree the server would keep. Both show one
+coherent arm: the objects and still poses come first and the animation last (the static
+page applies them in that order, :mod:`ipoa.preview_page`), and the motion plays once, from
+the start, when everything has loaded.
 """
 
 from __future__ import annotations
@@ -28,8 +31,8 @@ import numpy as np
 import pinocchio as pin
 import umsgpack
 from meshcat.animation import Animation
-from meshcat.servers.tree import SceneTree, find_node, walk
-from meshcat.servers.zmqserver import VIEWER_ROOT, create_command
+from meshcat.commands import SetAnimation
+from meshcat.servers.tree import SceneTree, find_node
 
 from .plan import Plan
 from .problem import Problem
@@ -58,6 +61,9 @@ _LEGEND = (
     + _swatch(_OBSTACLE_COLOUR, "obstacle")
     + _swatch(_EXPANDED_COLOUR, "expanded radius")
     + _swatch(_CAPSULE_COLOUR, "capsules (toggle: Open Controls &rsaquo; Scene &rsaquo; meshcat &rsaquo; capsules)")
+    + "<br>The motion plays once when the scene has loaded; play, pause, reset and the time slider:"
+    + " Open Controls &rsaquo; Animations &rsaquo; default."
+    + ' <b id="ipoa-status"></b>'
     + "</div>\n"
 )
 """A legend for the static page (meshcat itself has none)."""
@@ -95,27 +101,11 @@ class RecordingWindow:
                 self.tree = SceneTree()
 
     def get_scene(self) -> str:
-        """The static HTML page of the recorded scene."""
-        commands = []
-        for node in walk(self.tree):
-            if node.object is not None:
-                commands.append(create_command(node.object))
-            commands.extend(create_command(p) for p in node.properties)
-            if node.transform is not None:
-                commands.append(create_command(node.transform))
-            if node.animation is not None:
-                commands.append(create_command(node.animation))
-        script = Path(VIEWER_ROOT, "main.min.js").read_text(encoding="utf-8")
-        return (
-            "<!DOCTYPE html>\n<html>\n<head><meta charset=utf-8><title>ipoa preview</title></head>\n<body>\n"
-            '<div id="meshcat-pane"></div>\n'
-            f"<script>\n{script}\n</script>\n"
-            '<script>\nvar viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
-            + "".join(commands)
-            + "\n</script>\n"
-            "<style>body {margin: 0;} #meshcat-pane {width: 100vw; height: 100vh; overflow: hidden;}</style>\n"
-            f"{_LEGEND}</body>\n</html>\n"
-        )
+        """The static HTML page of the recorded scene: objects and still poses first, the
+        animation last, applied in that order by the page (:mod:`ipoa.preview_page`)."""
+        from .preview_page import ordered_commands, static_page
+
+        return static_page(ordered_commands(self.tree), legend=_LEGEND)
 
     # meshcat.Visualizer asks its window for these; a recording has none of them.
     def get_image(self) -> None:  # pragma: no cover - signature only
@@ -191,6 +181,7 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
     problem = plan.problem if isinstance(plan, Plan) else plan
     arm = problem.arm
     vis.delete()
+    vis[_ANIMATION_PATH].delete()
     direct = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), arm.limits, problem.style)
     trajectory = plan.trajectory if isinstance(plan, Plan) else direct
 
@@ -251,7 +242,6 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
                     vis[viz.getViewerNodeName(geometry, pin.GeometryType.VISUAL)].set_transform(T)
             for name, frame_id in capsule_nodes:
                 vis["capsules"][name].set_transform(data.oMf[frame_id].homogeneous)
-    vis.set_animation(animation, play=True, repetitions=0)
     # The grid at the foot of the robot (the paper's arm has its base frame at the shoulder).
     if visual_model is not None and len(visual_model.geometryObjects):
         pin.framesForwardKinematics(model, data, arm.to_pinocchio(problem.start))
@@ -262,6 +252,7 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
     # camera coordinates: x, z, -y).
     reach = float(np.max(np.linalg.norm(arm.compute_body_points(qs)[0].reshape(-1, 3), axis=1))) if len(qs) else 1.0
     vis["/Cameras/default/rotated/<object>"].set_property("position", [1.3 * reach, 1.0 * reach, 1.3 * reach])
+    _set_animation_last(vis, animation)  # last: after every object and still pose it moves
 
 
 def _collada_groups(path: str) -> int:
@@ -297,6 +288,31 @@ def _replace_split_collada(vis: meshcat.Visualizer, viz: Any, visual_model: pin.
         r, g, b, a = (float(c) for c in geometry.meshColor)
         material = mg.MeshLambertMaterial(color=int(r * 255) << 16 | int(g * 255) << 8 | int(b * 255), opacity=a, transparent=a < 1)
         vis[viz.getViewerNodeName(geometry, pin.GeometryType.VISUAL)].set_object(mesh, material)
+
+
+_ANIMATION_PATH = "/animation"
+"""Where the animation is recorded: a top-level node created after the scene's, so that a
+meshcat server, which sends its scene tree to a browser in tree order, sends the animation
+after every object and still pose it moves (meshcat's ``set_animation`` records it on the
+root, which comes first)."""
+
+
+def _set_animation_last(vis: meshcat.Visualizer, animation: Animation) -> None:
+    """Send ``animation`` (played once, as soon as it is applied) recorded at
+    :data:`_ANIMATION_PATH`; the browser ignores a ``set_animation``'s own path."""
+    command = SetAnimation(animation, play=True, repetitions=0).lower()
+    command["path"] = _ANIMATION_PATH
+    vis.window.send(_Lowered(command))
+
+
+class _Lowered:
+    """An already lowered meshcat command (what ``window.send`` expects: ``lower()``)."""
+
+    def __init__(self, command: dict[str, Any]) -> None:
+        self.command = command
+
+    def lower(self) -> dict[str, Any]:
+        return self.command
 
 
 def _lowest_point(geometry: pin.GeometryObject, placement: pin.SE3) -> float:

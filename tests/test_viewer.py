@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import base64
+import json
 import re
 
 import pytest
@@ -21,8 +22,24 @@ def plan():
 
 
 def commands(page: str) -> list[dict]:
-    blobs = re.findall(r'fetch\("data:application/octet-binary;base64,([^"]+)"\)', page)
-    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+    """The page's commands in the order the page applies them; a mesh sent once and copied
+    to a later node reads as that node's own ``set_object`` (with ``copy_of`` set)."""
+    if "fetch(\"data:" in page:  # meshcat's own static page: one fetch per command
+        blobs = re.findall(r'fetch\("data:application/octet-binary;base64,([^"]+)"\)', page)
+        return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+    listing = page[page.index("ipoaLoad(viewer, [") :]
+    listing = listing[: listing.index("\n]);\n")]
+    result, by_path = [], {}
+    for line in listing.splitlines()[1:]:
+        entry = json.loads(line.rstrip(","))
+        if isinstance(entry, str):
+            command = umsgpack.unpackb(base64.b64decode(entry))
+        else:
+            command = {**by_path[entry["copy_of"]], "path": entry["path"], "copy_of": entry["copy_of"]}
+        if command["type"] == "set_object":
+            by_path[command["path"]] = command
+        result.append(command)
+    return result
 
 
 def test_static_page_is_self_contained_and_has_the_whole_scene(plan):
