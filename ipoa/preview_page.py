@@ -111,12 +111,29 @@ def ordered_commands(tree: TreeNode) -> list[bytes]:
 
 
 def _without_uuids(value: Any) -> Any:
-    """``value`` with every ``uuid`` entry removed: two sends of one mesh differ only there."""
-    if isinstance(value, dict):
-        return {k: _without_uuids(v) for k, v in value.items() if k != "uuid"}
-    if isinstance(value, list):
-        return [_without_uuids(v) for v in value]
-    return value
+    """``value`` with three.js's uuids numbered in order of appearance (``uuid`` entries and
+    the references to them): two sends of one mesh differ only there."""
+    numbers: dict[str, str] = {}
+
+    def collect(v: Any) -> None:
+        if isinstance(v, dict):
+            if isinstance(v.get("uuid"), str):
+                numbers.setdefault(v["uuid"], f"uuid {len(numbers)}")
+            for item in v.values():
+                collect(item)
+        elif isinstance(v, list):
+            for item in v:
+                collect(item)
+
+    def renamed(v: Any) -> Any:
+        if isinstance(v, dict):
+            return {k: renamed(item) for k, item in v.items()}
+        if isinstance(v, list):
+            return [renamed(item) for item in v]
+        return numbers.get(v, v) if isinstance(v, str) else v
+
+    collect(value)
+    return renamed(value)
 
 
 def page_entries(commands: Sequence[bytes]) -> list[str | dict[str, str]]:

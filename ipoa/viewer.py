@@ -190,6 +190,7 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
         warnings.simplefilter("ignore")
         viz.initViewer(viewer=vis)
         viz.loadViewerModel(rootNodeName="arm")
+    vis["arm"]["collisions"].delete()  # never shown nor moved (the capsules are ipoa's collision bodies): up to half a page's bytes
     _replace_split_collada(vis, viz, arm.visual_model)
     _draw_obstacles(vis, problem)
 

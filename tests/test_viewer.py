@@ -10,7 +10,7 @@ import pytest
 import umsgpack
 
 import ipoa
-from ipoa.viewer import preview_html, show
+from ipoa.viewer import notebook_preview, preview_html, show
 
 
 @pytest.fixture(scope="module")
@@ -151,3 +151,111 @@ def test_a_scaled_mesh_is_drawn_at_its_scale(tmp_path):
     loaded = loadMesh(shoulder.geometry).vertices  # as Pinocchio loaded them: scaled
     np.testing.assert_allclose(sent.max(axis=0) * 2.0, loaded.max(axis=0), rtol=1e-6, atol=1e-6)
     np.testing.assert_allclose(sent.min(axis=0) * 2.0, loaded.min(axis=0), rtol=1e-6, atol=1e-6)
+
+
+PANDA = ([1.0, 0.183, 0.0, -2.211, 0.0, 2.094, 0.785], [-1.0, -0.117, 0.0, -2.211, 0.0, 2.094, 0.785])
+
+
+def late_commands(cs: list[dict]) -> list[str]:
+    """Objects, properties and still poses of animated nodes (or below them) that come after
+    an animation: a browser would apply them over the running or finished motion."""
+    late, animated = [], set()
+    for c in cs:
+        if c["type"] == "set_animation":
+            animated |= {a["path"] for a in c["animations"]}
+        elif c["type"] in ("set_object", "set_transform", "set_property"):
+            if any(c["path"] == p or c["path"].startswith(p + "/") for p in animated):
+                late.append(f'{c["type"]} {c["path"]}')
+    return late
+
+
+def test_the_page_sends_the_animation_after_everything_it_moves(plan):
+    """The order itself, with no browser: in the page, no object or still pose of an animated
+    node comes after the animation (the animation is the last command); every visual and
+    capsule node is animated and has its still pose, at the start, before it."""
+    for source in (plan, ipoa.Problem("panda", *PANDA)):
+        cs = commands(preview_html(source))
+        animations = [i for i, c in enumerate(cs) if c["type"] == "set_animation"]
+        assert animations == [len(cs) - 1]
+        assert cs[-1]["options"] == {"play": True, "repetitions": 0}  # plays once, when applied
+        assert late_commands(cs) == []
+        animated = {a["path"] for a in cs[-1]["animations"]}
+        arm = source.problem.arm if isinstance(source, ipoa.Plan) else source.arm
+        assert {p for p in animated if "/visuals/" in p} == {f"/meshcat/arm/visuals/{g.name}" for g in arm.visual_model.geometryObjects}
+        assert {p for p in animated if p.startswith("/meshcat/capsules/")} == {f"/meshcat/capsules/{c.name}" for c in arm.capsules}
+        still = {c["path"] for c in cs if c["type"] == "set_transform"}
+        assert animated <= still
+
+
+def test_late_commands_finds_the_old_order():
+    """The check above catches the order of meshcat's own recording (animation on the root,
+    sent first), which showed two poses of the arm at once."""
+    animation = {"type": "set_animation", "path": "", "animations": [{"path": "/meshcat/arm/visuals/link", "clip": {}}]}
+    old = [animation, {"type": "set_object", "path": "/meshcat/arm/visuals/link"}, {"type": "set_transform", "path": "/meshcat/arm/visuals/link"}, {"type": "set_transform", "path": "/Grid"}]
+    assert late_commands(old) == ["set_object /meshcat/arm/visuals/link", "set_transform /meshcat/arm/visuals/link"]
+    assert late_commands(old[1:] + old[:1]) == []
+
+
+def test_the_live_server_sends_the_animation_last_also_when_drawn_again(plan):
+    """meshcat's server sends its scene tree to a browser node by node, in tree order
+    (``static_html`` lists the same order): the animation is last, on a first and on a
+    second drawing into the same server."""
+    vis = show(plan)
+    try:
+        for source in (plan, plan.problem):
+            if source is not plan:
+                show(source, vis=vis)
+            live = commands(vis.static_html())
+            assert [c["type"] for c in live].count("set_animation") == 1 and live[-1]["type"] == "set_animation"
+            assert late_commands(live) == []
+    finally:
+        proc = getattr(vis.window, "server_proc", None)
+        if proc is not None:
+            proc.kill()
+            proc.wait()
+
+
+def test_the_notebook_preview_is_the_same_page(plan):
+    from html import unescape
+
+    cell = notebook_preview(plan).data
+    srcdoc = re.search(r'srcdoc="([^"]*)"', cell)[1]
+    page = unescape(srcdoc)
+    assert "ipoaLoad(viewer" in page
+    assert without_uuids(commands(page)) == without_uuids(commands(preview_html(plan)))
+
+
+def without_uuids(value):
+    """Two drawings of one scene differ only in three.js's uuids (and the references to
+    them): every uuid-shaped string reads the same."""
+    if isinstance(value, dict):
+        return {k: without_uuids(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [without_uuids(v) for v in value]
+    if isinstance(value, str) and re.fullmatch(r"[0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12}", value):
+        return "uuid"
+    return value
+
+
+def test_a_repeated_mesh_is_sent_once():
+    """The Panda's two fingers are one mesh file: the page sends it once and gives the second
+    node a copy (its three.js object cloned, geometry and material shared)."""
+    problem = ipoa.Problem("panda", *PANDA)
+    page = preview_html(problem)
+    cs = commands(page)
+    copies = [(c["copy_of"], c["path"]) for c in cs if "copy_of" in c and "/visuals/" in c["path"]]
+    assert copies == [("/meshcat/arm/visuals/panda_leftfinger_0", "/meshcat/arm/visuals/panda_rightfinger_0")]
+    first = next(c for c in cs if c["type"] == "set_object" and c["path"] == copies[0][0])
+    assert first["object"]["object"]["type"] == "_meshfile_object" and "copy_of" not in first
+    assert page.count('"copy_of": "/meshcat/arm/visuals/panda_leftfinger_0"') == 1
+    meshes = [c for c in cs if c["type"] == "set_object" and c["path"].startswith("/meshcat/arm/visuals/")]
+    assert len(meshes) == len(problem.arm.visual_model.geometryObjects)
+    sent = [c for c in cs if c["type"] == "set_object" and "copy_of" not in c and "finger" in c["path"] and "/visuals/" in c["path"]]
+    assert len(sent) == 1
+
+
+def test_collision_meshes_are_not_sent():
+    """Pinocchio's loader also sends the URDF's collision meshes (hidden, never moved: shown,
+    they would lie at the origin); the page leaves them out, the capsules stand for them."""
+    cs = commands(preview_html(ipoa.Problem("panda", *PANDA)))
+    assert not [c["path"] for c in cs if c["path"].startswith("/meshcat/arm/collisions")]
