@@ -286,14 +286,13 @@ def test_every_built_in_arm_is_checked():
 
 @pytest.mark.parametrize("name", NAMES)
 def test_after_loading_the_whole_arm_is_at_the_start(name, problems, reports):
-    report = reports[name]
-    assert report["loaded_by"] == "ipoa-preview-loaded" and report["errors"] == []
-    assert report["loaded"]["playing"], "the motion starts playing once the page has loaded"
-    problem = problems[name]
+    report, problem = reports[name], problems[name]
+    assert _misplaced(problem, report["loaded"], problem.start) == {}
     visuals = [p for p in report["loaded"]["nodes"] if "/visuals/" in p]
     assert len(visuals) == (len(problem.arm.visual_model.geometryObjects) if problem.arm.visual_model else 0)
     assert all(report["loaded"]["nodes"][p]["mesh"] for p in visuals), "every visual node holds its mesh"
-    assert _misplaced(problem, report["loaded"], problem.start) == {}
+    assert report["loaded_by"] == "ipoa-preview-loaded" and report["errors"] == []
+    assert report["loaded"]["playing"], "the motion starts playing once the page has loaded"
 
 
 @pytest.mark.parametrize("name", NAMES)
