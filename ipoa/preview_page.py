@@ -9,8 +9,9 @@ was then left at the start while the others stood at the goal. Here instead:
 - the commands come in one list: every object, property and still pose in scene-tree
   order, then the animation, last;
 - the page applies them one after the other, in that order, yielding to the browser between
-  time slices (so the page stays responsive and shows its progress); the animation is
-  applied, and plays, only once every mesh has been parsed;
+  time slices of about 0.1 s (so the page, or the notebook around it, stays responsive and
+  shows its progress) and drawing no frame until the end; the animation is applied, and
+  plays, only once every mesh has been parsed;
 - a mesh sent more than once (the Panda's two fingers) is sent once: the later nodes get a
   copy of the first node's three.js object, which shares its geometry and material;
 - when everything is applied, the page reports it: ``window.ipoaPreview.state`` becomes
@@ -61,7 +62,7 @@ function ipoaLoad(viewer, entries) {
   }
   function step() {
     var begin = performance.now();
-    while (preview.applied < entries.length && performance.now() - begin < 25) {
+    while (preview.applied < entries.length && performance.now() - begin < 100) {
       try {
         apply(entries[preview.applied]);
       } catch (error) {
@@ -73,6 +74,7 @@ function ipoaLoad(viewer, entries) {
     }
     if (preview.applied < entries.length) {
       status("loading the scene: " + preview.applied + " of " + entries.length + " parts");
+      viewer.needs_render = false;  // no frames of a half-loaded scene: drawing them took longer than loading
       setTimeout(step, 0);
       return;
     }
