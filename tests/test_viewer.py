@@ -163,9 +163,8 @@ def late_commands(cs: list[dict]) -> list[str]:
     for c in cs:
         if c["type"] == "set_animation":
             animated |= {a["path"] for a in c["animations"]}
-        elif c["type"] in ("set_object", "set_transform", "set_property"):
-            if any(c["path"] == p or c["path"].startswith(p + "/") for p in animated):
-                late.append(f'{c["type"]} {c["path"]}')
+        elif c["type"] in ("set_object", "set_transform", "set_property") and any(c["path"] == p or c["path"].startswith(p + "/") for p in animated):
+            late.append(f'{c["type"]} {c["path"]}')
     return late
 
 

@@ -56,7 +56,7 @@ CHROMIUM_FLAGS = (
     "--window-size=1024,768",
 )
 FPS = 30
-SESSION_TIMEOUT = 600.0  # [s] only ends a hung browser; the test waits for the pages' own signals
+SESSION_TIMEOUT = 300.0  # [s] only ends a hung browser; the test waits for the pages' own signals
 TOLERANCE = 2e-5  # keyframes are float32 in three.js: [m] for translations, unitless for rotations
 
 HOOK = """
@@ -175,7 +175,7 @@ class _Session:
         session = self
 
         class Handler(http.server.BaseHTTPRequestHandler):
-            def do_GET(self) -> None:  # noqa: N802 - http.server's name
+            def do_GET(self) -> None:  # http.server's name for it
                 match = re.fullmatch(r"/page/(\d+)", self.path)
                 if not match or int(match[1]) >= len(session.pages):
                     self.send_error(404)
@@ -187,7 +187,7 @@ class _Session:
                 self.end_headers()
                 self.wfile.write(body)
 
-            def do_POST(self) -> None:  # noqa: N802
+            def do_POST(self) -> None:
                 index = int(self.path.rsplit("/", 1)[1])
                 session.results[index] = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
                 self.send_response(204)
