@@ -98,6 +98,9 @@ HOOK = """
     done = true;
     report.loaded_by = how;
     report.errors = window.ipoaPreview ? window.ipoaPreview.errors : [];
+    report.html_mark = document.documentElement.getAttribute("data-ipoa-preview");
+    var status = document.getElementById("ipoa-status");
+    report.status_text = status ? status.textContent : null;
     snapshot("loaded");
     var animator = window.viewer.animator;
     until(function () { return !animator.playing; }, function () {
@@ -292,6 +295,7 @@ def test_after_loading_the_whole_arm_is_at_the_start(name, problems, reports):
     assert len(visuals) == (len(problem.arm.visual_model.geometryObjects) if problem.arm.visual_model else 0)
     assert all(report["loaded"]["nodes"][p]["mesh"] for p in visuals), "every visual node holds its mesh"
     assert report["loaded_by"] == "ipoa-preview-loaded" and report["errors"] == []
+    assert report["html_mark"] == "loaded" and report["status_text"] == ""  # the progress line is cleared
     assert report["loaded"]["playing"], "the motion starts playing once the page has loaded"
 
 
