@@ -12,6 +12,10 @@ reads the nodes' poses at four moments and posts them back:
 - ``paused`` and ``paused_later``: played from the slider's 0 at meshcat's speed 0.05 and
   paused after one frame, the pose stays where it was paused.
 
+The live viewer (:func:`ipoa.viewer.show`) is checked the same way for the Panda: Chromium,
+driven through the DevTools protocol, opens the meshcat server's page with a hook that
+reads the poses once the server's whole scene tree has arrived, and when the motion stops.
+
 Nothing waits for a fixed time: every step waits for the page's own state (its loaded
 event, meshcat's animator no longer playing); the timeout only ends a hung browser. A page
 without ipoa's signal (meshcat's own one-fetch-per-command page, or ipoa's before issue 17)
@@ -322,3 +326,121 @@ def test_the_time_slider_and_pause_of_meshcat_work(name, problems, reports):
     paused, later = report["paused"], report["paused_later"]
     assert not paused["playing"] and 0 < paused["time"] < paused["duration"]  # played from 0, paused on the way
     assert later["time"] == paused["time"] and later["nodes"] == paused["nodes"]
+
+
+LIVE_HOOK = """
+(function () {
+  "use strict";
+  var config = %(config)s;
+  var report = window.ipoaLiveReport = {};
+  var applied = 0, meshcat;
+  function split(path) { return path.split("/").filter(function (x) { return x.length > 0; }); }
+  function world(object) { return Array.prototype.slice.call(object.matrixWorld.elements); }
+  function snapshot(viewer, label) {
+    viewer.scene.updateMatrixWorld(true);
+    var nodes = {};
+    config.paths.forEach(function (path) { nodes[path] = {group: world(viewer.scene_tree.find(split(path)).object)}; });
+    report[label] = {scene: world(viewer.scene), nodes: nodes, playing: viewer.animator.playing};
+  }
+  function until(condition, then) { if (condition()) then(); else requestAnimationFrame(function () { until(condition, then); }); }
+  Object.defineProperty(window, "MeshCat", {configurable: true, get: function () { return meshcat; }, set: function (value) {
+    meshcat = value;
+    var original = value.Viewer.prototype.handle_command_bytearray;
+    value.Viewer.prototype.handle_command_bytearray = function (bytes) {
+      var result = original.call(this, bytes), viewer = this;
+      applied += 1;
+      if (applied === config.commands) {  // the server's whole scene tree has arrived and is applied
+        snapshot(viewer, "loaded");
+        until(function () { return !viewer.animator.playing; }, function () { snapshot(viewer, "end"); report.done = true; });
+      }
+      return result;
+    };
+  }});
+})();
+"""
+
+
+def _cdp(port: int, url: str, hook: str, timeout: float) -> dict:
+    """Open ``url`` in the Chromium listening on ``port`` with ``hook`` run before the page's
+    scripts (Chrome DevTools Protocol over tornado's websocket client, which meshcat brings);
+    returns ``window.ipoaLiveReport`` once it says ``done``."""
+    import asyncio
+    import time
+    import urllib.request
+
+    from tornado.websocket import websocket_connect
+
+    targets = json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list", timeout=10).read())
+    page = next(t for t in targets if t["type"] == "page")
+
+    async def session() -> dict:
+        ws = await websocket_connect(page["webSocketDebuggerUrl"], max_message_size=1 << 26)
+        ids = iter(range(1, 1 << 30))
+
+        async def call(method: str, **params: object) -> dict:
+            number = next(ids)
+            ws.write_message(json.dumps({"id": number, "method": method, "params": params}))
+            while True:
+                message = json.loads(await ws.read_message())
+                if message.get("id") == number:
+                    return message.get("result", {})
+
+        await call("Page.enable")
+        await call("Page.addScriptToEvaluateOnNewDocument", source=hook)
+        await call("Page.navigate", url=url)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            result = await call("Runtime.evaluate", expression="JSON.stringify(window.ipoaLiveReport || {})", returnByValue=True)
+            report = json.loads(result.get("result", {}).get("value", "{}"))
+            if report.get("done"):
+                ws.close()
+                return report
+            await asyncio.sleep(0.2)  # polling the page's own state; the deadline only ends a hung page
+        ws.close()
+        pytest.fail(f"the live viewer's page did not finish within {timeout:.0f} s (report so far: {sorted(report)})")
+
+    return asyncio.run(session())
+
+
+def test_the_live_viewer_shows_one_arm_at_the_start_and_at_the_goal(problems):
+    """``ipoa.viewer.show``'s meshcat server sends its scene tree when a browser connects; in
+    headless Chromium, once all of it is applied, every node of the Panda is at the start,
+    and when the motion has played, at the goal."""
+    import time
+
+    from ipoa.viewer import show
+
+    problem = problems["panda"]
+    vis = show(problem)
+    try:
+        count = vis.static_html().count('fetch("data:')  # the server's tree, one command per fetch
+        assert count > 2 * len(problem.arm.visual_model.geometryObjects)
+        config = {"commands": count, "paths": sorted(_expected(problem, problem.start))}
+        with tempfile.TemporaryDirectory(prefix="ipoa-chromium-") as profile:
+            browser = subprocess.Popen(
+                [CHROMIUM, *CHROMIUM_FLAGS, "--remote-debugging-port=0", "--remote-allow-origins=*", f"--user-data-dir={profile}/profile", "about:blank"],
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+            )
+            try:
+                port_file = Path(profile, "profile", "DevToolsActivePort")
+                deadline = time.monotonic() + 60
+                while not (port_file.exists() and port_file.read_text().strip()) and time.monotonic() < deadline:
+                    time.sleep(0.1)  # Chromium writes its debugging port there once it listens
+                port = int(port_file.read_text().split()[0])
+                report = _cdp(port, vis.url(), LIVE_HOOK % {"config": json.dumps(config)}, SESSION_TIMEOUT)
+            finally:
+                os.killpg(browser.pid, signal.SIGTERM)
+                try:
+                    browser.wait(20)
+                except subprocess.TimeoutExpired:
+                    os.killpg(browser.pid, signal.SIGKILL)
+                    browser.wait()
+    finally:
+        proc = getattr(vis.window, "server_proc", None)
+        if proc is not None:
+            proc.kill()
+            proc.wait()
+    assert _misplaced(problem, report["loaded"], problem.start) == {}
+    assert len(_misplaced(problem, report["loaded"], problem.goal)) >= 2
+    assert _misplaced(problem, report["end"], problem.goal) == {}
+    assert report["loaded"]["playing"], "the motion starts when the whole scene has arrived"
