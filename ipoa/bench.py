@@ -50,7 +50,7 @@ from .validation import check_integer
 
 __all__ = [
     "SETTINGS", "CMAES_BACKENDS", "Case", "benchmark_cases", "compare_backends", "format_backends", "generation_overhead",
-    "measure_compile_time", "run_benchmark", "run_cmaes_backends_benchmark", "run_settings_benchmark", "time_budget", "scene_data",
+    "measure_compile_time", "measure_startup", "run_benchmark", "run_cmaes_backends_benchmark", "run_settings_benchmark", "time_budget", "scene_data",
     "write_scenes",
 ]
 
@@ -289,6 +289,16 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
         results["backends"]["compile"] = compile_times = measure_compile_time()
         lines.append(f"kernels, fresh processes: import numba {compile_times['numba_import_s']:.2f} s, then first compile {compile_times['compile_s']:.1f} s, "
                      f"or load from numba's cache {compile_times['cached_load_s']:.2f} s")
+    # What a command-line user waits for: whole processes.
+    results["startup"] = startup = measure_startup(3 if quick else 7)
+    r = startup["ratios"]
+    lines += [
+        "",
+        "start-up, whole processes (medians): "
+        f"import pinocchio, coal {startup['pin_coal_import_s']:.2f} s; import ipoa {startup['ipoa_import_s']:.2f} s ({r['ipoa_import_s']:.2f}x); "
+        f"ipoa plan (paper scene) {startup['plan_s']:.2f} s ({r['plan_s']:.2f}x), with the numpy fitness {startup['plan_numpy_s']:.2f} s "
+        f"({r['plan_numpy_s']:.2f}x)",
+    ]
     Path(out).write_text(json.dumps(results, indent=2))
     lines.append(f"wrote {out}")
     if echo:
@@ -495,6 +505,45 @@ def measure_compile_time() -> dict[str, float]:
             numba_s, kernels_s = (float(x) for x in run.stdout.split()[-2:])
             out[key] = kernels_s
             out.setdefault("numba_import_s", numba_s)
+    return out
+
+
+def measure_startup(repeat: int = 5) -> dict[str, Any]:
+    """What a command-line user waits for, each a whole process, timed side by side
+    (interleaved rounds, medians) [s]: importing Pinocchio and Coal (the reference), importing
+    ipoa, and ``ipoa plan`` on the paper's one-obstacle scene (its imports, the kernels'
+    load from numba's cache, the plan and the result file), with the compiled and with the
+    numpy fitness.
+
+    Returns:
+        ``{"pin_coal_import_s", "ipoa_import_s", "plan_s", "plan_numpy_s", "ratios"}``, the
+        ratios to the Pinocchio + Coal import.
+    """
+    import subprocess
+    import sys
+    import tempfile
+
+    from .demo import demo_scene_path
+
+    with tempfile.TemporaryDirectory() as folder:
+        result = str(Path(folder) / "result.json")
+        plan_command = [sys.executable, "-m", "ipoa", "plan", str(demo_scene_path()), "-o", result]
+        commands = {
+            "pin_coal_import_s": ([sys.executable, "-c", "import pinocchio, coal"], {}),
+            "ipoa_import_s": ([sys.executable, "-c", "import ipoa"], {}),
+            "plan_s": (plan_command, {}),
+            "plan_numpy_s": (plan_command, {"IPOA_FITNESS_BACKEND": "numpy"}),
+        }
+        for command, extra in commands.values():  # a first run: the kernels compiled (or loaded), bytecode written
+            subprocess.run(command, check=True, capture_output=True, env={**os.environ, **extra})
+        times: dict[str, list[float]] = {key: [] for key in commands}
+        for _ in range(repeat):
+            for key, (command, extra) in commands.items():
+                started = time.perf_counter()
+                subprocess.run(command, check=True, capture_output=True, env={**os.environ, **extra})
+                times[key].append(time.perf_counter() - started)
+    out: dict[str, Any] = {key: float(np.median(values)) for key, values in times.items()}
+    out["ratios"] = {key: out[key] / out["pin_coal_import_s"] for key in commands if key != "pin_coal_import_s"}
     return out
 
 

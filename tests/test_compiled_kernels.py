@@ -151,6 +151,7 @@ def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
     """The warm-up compiles exactly what real plans call (a second signature would compile
     again, for tens of seconds, in the middle of a user's first plan)."""
     from ipoa.planning.certificate import certify
+    from ipoa.planning.metrics import measure_motion
     from ipoa.planning.trajectory import Trajectory
 
     compiled.warm_up()
@@ -160,8 +161,25 @@ def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
         fitness(problem.straight_line_points(1))
         waypoints = np.stack([problem.start, problem.straight_line_points(1)[0], problem.goal])
         certify(problem, Trajectory.from_waypoints(waypoints, problem.arm.limits, problem.style))
+        measure_motion(problem, Trajectory.from_waypoints(waypoints, problem.arm.limits, problem.style))
     assert len(compiled.compute_generation.signatures) == 1
     assert len(compiled.compute_interval_bounds.signatures) == 1
+    assert len(compiled.compute_segment_clearances.signatures) == 1
+
+
+@pytest.mark.parametrize("name", ipoa.builtin_robot_names())
+def test_segment_clearances_equal_the_clearance_model(name) -> None:
+    """The metrics' clearances on the compiled path: every pair of every obstacle type, the
+    floor and the self pairs, nothing culled, as ``ClearanceModel.compute``."""
+    problem = _scene(name, 5, copies=2, rod_radius=0.01)
+    rng = np.random.default_rng(1)
+    q = rng.uniform(np.maximum(problem.arm.lower, -np.pi), np.minimum(problem.arm.upper, np.pi), (200, problem.dof))
+    segments, _ = problem.arm.compute_body_points(q)
+    expected = problem.clearance_model.compute(segments)
+    got = compiled_path.segment_clearances(problem.clearance_model, segments)
+    assert got.shape == expected.shape and expected.shape[1] > 10
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+    assert np.any(expected < 0) and np.any(expected > 0)
 
 
 def test_backend_is_checked_and_read_from_the_environment(one_obstacle, monkeypatch) -> None:

@@ -44,7 +44,7 @@ try:
 except ImportError:  # the numpy path remains
     numba = None
 
-__all__ = ["BOX", "CYLINDER", "HAVE_NUMBA", "SPHERE", "compute_generation", "compute_interval_bounds", "is_cached", "prepare", "warm_up"]
+__all__ = ["BOX", "CYLINDER", "HAVE_NUMBA", "SPHERE", "compute_generation", "compute_interval_bounds", "compute_segment_clearances", "is_cached", "prepare", "warm_up"]
 
 HAVE_NUMBA = numba is not None
 """Whether numba could be imported (else the planner takes its numpy path)."""
@@ -916,6 +916,22 @@ def compute_interval_bounds(
 # --- packing and dispatch ---
 
 
+@_jit
+def compute_segment_clearances(
+    seg: np.ndarray, radii: np.ndarray, scene_margin: float, kinds: np.ndarray, centers: np.ndarray, rotations: np.ndarray, sizes: np.ndarray,
+    bounding: np.ndarray, floor_capsules: np.ndarray, floor_height: float, self_pairs: np.ndarray,
+) -> np.ndarray:
+    """Every clearance of ``ClearanceModel.compute(segments)`` (exact, nothing culled) for
+    the capsule axes ``seg (N, C, 6)`` (start, end) [m], in the order of the model's pairs:
+    shape ``(N, P)``."""
+    N, C = seg.shape[0], seg.shape[1]
+    P = C * kinds.shape[0] + floor_capsules.shape[0] + self_pairs.shape[0]
+    clear = np.empty((N, 1, P))
+    _clearances(seg.reshape((N, 1, C, 6)), clear, np.empty((N, 0, P)), radii, scene_margin, kinds, centers, rotations, sizes, bounding,
+                floor_capsules, floor_height, self_pairs, 0.0, False, 0.0, False)
+    return clear.reshape((N, P))
+
+
 def is_cached() -> bool:
     """Whether numba's cache holds the kernels for this source (False without numba, or
     when they are compiled in memory): if not, the first evaluation compiles them, which
@@ -923,13 +939,13 @@ def is_cached() -> bool:
     if not HAVE_NUMBA:
         return False
     try:
-        return all(bool(kernel._cache._cache_file._load_index()) for kernel in (compute_generation, compute_interval_bounds))
+        return all(bool(kernel._cache._cache_file._load_index()) for kernel in (compute_generation, compute_interval_bounds, compute_segment_clearances))
     except AttributeError:  # no cache (compiled in memory), or numba's internals moved
         return False
 
 
 def warm_up() -> float:
-    """Compile (or load from numba's cache) both kernels, by calling them on a tiny problem
+    """Compile (or load from numba's cache) the kernels, by calling them on a tiny problem
     (what is compiled depends on the argument types only, which are those of every real
     call); returns the time it took [s]. A no-op without numba."""
     import time
@@ -950,6 +966,10 @@ def warm_up() -> float:
         np.zeros((1, 3, 3)), np.zeros((1, 3)), np.zeros(1, dtype=np.bool_), np.array([0, 0, 1], dtype=np.int64), np.zeros((1, 3)),
         np.zeros(3, dtype=np.int64), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros((0, 2), dtype=np.int64),
         np.ones(1), 0.0, np.zeros(0, dtype=np.int64), empty3, np.zeros((0, 3, 3)), empty3, np.zeros(0),
+        np.zeros(0, dtype=np.int64), 0.0, np.zeros((0, 2), dtype=np.int64),
+    )
+    compute_segment_clearances(
+        np.zeros((1, 1, 6)), np.ones(1), 0.0, np.zeros(0, dtype=np.int64), empty3, np.zeros((0, 3, 3)), empty3, np.zeros(0),
         np.zeros(0, dtype=np.int64), 0.0, np.zeros((0, 2), dtype=np.int64),
     )
     return time.perf_counter() - started

@@ -50,6 +50,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..validation import check_integer, check_positive
+from .fitness import kernels_wanted
 from .problem import Problem
 from .trajectory import Trajectory
 
@@ -196,10 +197,10 @@ class _Bounder:
 
     def bound(self, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-interval lower bounds and midpoint clearances, both of shape ``(M, n_pairs)``."""
-        from .compiled import bound_intervals  # the same numbers from numba (None without it); imports numba
+        if kernels_wanted():
+            from .compiled import bound_intervals  # the same numbers from numba; imports numba, so only here
 
-        if (compiled := bound_intervals(self, leg, t0, t1)) is not None:
-            return compiled
+            return bound_intervals(self, leg, t0, t1)
         coefficients = self.trajectory.coefficients[leg]  # (M, 6, dof)
         tm = 0.5 * (t0 + t1)
         q_mid = _evaluate(coefficients, tm[:, None])[:, 0]

@@ -3,12 +3,12 @@
 the arrays of :mod:`ipoa.kernels.compiled`, once, and calls the kernels.
 
 Without numba, :func:`evaluate_fitness` warns once and returns None, and the fitness takes
-its numpy path; :func:`bound_intervals` returns None and the certificate takes its own.
+its numpy path; the certificate takes its own unless
+:func:`~ipoa.planning.fitness.kernels_wanted`.
 """
 
 from __future__ import annotations
 
-import os
 import warnings
 from dataclasses import dataclass
 from typing import Any
@@ -16,10 +16,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..kernels.compiled import BOX, CYLINDER, HAVE_NUMBA, SPHERE, compute_generation, compute_interval_bounds
+from ..kernels.compiled import BOX, CYLINDER, HAVE_NUMBA, SPHERE, compute_generation, compute_interval_bounds, compute_segment_clearances
 from .trajectory import compute_blend
 
-__all__ = ["KernelData", "MISSING_NUMBA", "bound_intervals", "evaluate_fitness"]
+__all__ = ["KernelData", "MISSING_NUMBA", "bound_intervals", "evaluate_fitness", "segment_clearances"]
 
 
 MISSING_NUMBA = "numba is not installed: the fitness runs on its numpy path and the planner runs slower (pip install numba)"
@@ -120,6 +120,26 @@ def _pack_scene(model: Any) -> tuple:
     )
 
 
+def segment_clearances(model: Any, segments: np.ndarray) -> np.ndarray:
+    """``ClearanceModel.compute(segments)`` (exact, nothing culled) on the compiled path.
+
+    Args:
+        model: A :class:`~ipoa.collision.clearance.ClearanceModel`; its packed arrays are
+            kept on it.
+        segments: Capsule axes, shape ``(..., n_capsules, 2, 3)`` [m].
+
+    Returns:
+        Shape ``(..., n_pairs)`` [m].
+    """
+    scene = model.__dict__.get("_kernel_scene")
+    if scene is None:
+        scene = model._kernel_scene = _pack_scene(model)
+    segments = np.asarray(segments, dtype=float)
+    batch, C = segments.shape[:-3], segments.shape[-3]
+    clear = compute_segment_clearances(_f64(segments, (-1, C, 6)), *scene)
+    return clear.reshape(*batch, clear.shape[-1])
+
+
 def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.ndarray, ...] | None:
     """``Fitness.evaluate``'s terms on the compiled path, or None without numba.
 
@@ -154,17 +174,15 @@ def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.
     return compute_generation(np.ascontiguousarray(waypoints), *data.arguments)
 
 
-def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``certificate._Bounder.bound`` on the compiled path: per-interval lower bounds and
-    midpoint clearances, both ``(M, n_pairs)`` [m]; None without numba or when
-    ``IPOA_FITNESS_BACKEND`` is ``numpy`` (then the numpy code runs).
+    midpoint clearances, both ``(M, n_pairs)`` [m] (the certificate calls it only when
+    :func:`~ipoa.planning.fitness.kernels_wanted`).
 
     Args:
         bounder: A ``certificate._Bounder``; its packed arguments are kept on it.
         leg, t0, t1: The intervals ``(M,)``: leg index and leg-local times [s].
     """
-    if not HAVE_NUMBA or os.environ.get("IPOA_FITNESS_BACKEND") == "numpy":
-        return None
     data = bounder.__dict__.get("_kernel_arguments")
     if data is None:
         model = bounder.model

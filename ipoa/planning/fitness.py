@@ -71,7 +71,7 @@ from ..validation import check_integer, check_number
 from .problem import Problem, check_samples_per_leg
 from .trajectory import compute_leg_samples
 
-__all__ = ["Fitness", "FitnessTerms", "default_backend", "prepare_kernels"]
+__all__ = ["Fitness", "FitnessTerms", "default_backend", "kernels_wanted", "prepare_kernels"]
 
 
 _BACKENDS = ("auto", "compiled", "numpy")
@@ -91,6 +91,13 @@ def default_backend() -> str:
     return _check_backend(os.environ.get("IPOA_FITNESS_BACKEND", "auto"))
 
 
+def kernels_wanted() -> bool:
+    """Whether the compiled kernels are to be used (by the certificate, and by every fitness
+    that is not given a back-end): numba is installed and ``IPOA_FITNESS_BACKEND`` is not
+    ``numpy``. Asks without importing numba."""
+    return default_backend() != "numpy" and importlib.util.find_spec("numba") is not None
+
+
 def prepare_kernels(notify: Callable[[str], None] | None = None) -> float:
     """Have the compiled kernels ready before planning (see
     :func:`ipoa.kernels.compiled.prepare`: loaded from numba's cache, or compiled once with
@@ -100,7 +107,7 @@ def prepare_kernels(notify: Callable[[str], None] | None = None) -> float:
     Returns:
         The time it took [s].
     """
-    if default_backend() == "numpy" or importlib.util.find_spec("numba") is None:
+    if not kernels_wanted():
         return 0.0
     from ..kernels.compiled import prepare  # imports numba (a few hundred ms): only here
 

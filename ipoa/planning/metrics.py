@@ -14,6 +14,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ..collision.clearance import ClearanceModel
+from .fitness import kernels_wanted
 from .problem import Problem
 from .trajectory import Trajectory
 
@@ -69,7 +70,12 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     segments, tips = problem.arm.compute_body_points(q_all)
     tip = tips[: len(q)]
     model = problem.clearance_model
-    clearance = model.compute(segments)
+    if kernels_wanted():  # the same numbers (to rounding) from numba
+        from .compiled import segment_clearances  # imports numba, so only here
+
+        clearance = segment_clearances(model, segments)
+    else:
+        clearance = model.compute(segments)
     pair = clearance.min(axis=0) if clearance.shape[-1] else np.empty(0)
     overall = float(pair.min()) if pair.size else float("inf")
     # Obstacles out of reach are not tracked; measure those whose bound could still be lowest.
