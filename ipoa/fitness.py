@@ -215,11 +215,18 @@ class Fitness:
         # gives the same penalty, to rounding (~1e-12).
         if not self.between_samples:
             clearance = p.clearance_model.compute(segments, exact_below=self.safety_margin + 1e-9)
-            return self._terms(q, tip, segments, clearance)
+            return self._terms(q, tip, segments, self._exact_step(q, clearance))
         travel = self._travel(segments)
         thresholds = self._exact_below(travel)
         clearance = p.clearance_model.compute(segments, exact_below=thresholds)
-        return self._terms(q, tip, segments, clearance, travel, thresholds)
+        return self._terms(q, tip, segments, self._exact_step(q, clearance), travel, thresholds)
+
+    def _exact_step(self, q: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+        """Clearances with the exact level (:mod:`ipoa.exact`, the link geometry itself) for
+        every (sample, pair) element whose capsule clearance is below the safety margin (the
+        ones the capsules would penalise), all of a batch in one call; unchanged without one."""
+        exact = self.problem.exact_model
+        return clearance if exact is None else exact.refine(q, clearance, self.safety_margin + 1e-9)
 
     def _exact_below(self, travel: np.ndarray) -> np.ndarray:
         """Per sample and pair, the clearance at or above which its value does not change
@@ -311,5 +318,5 @@ class Fitness:
         B, K = q_all.shape[:2]
         C = len(arm.capsules)
         return self._terms(
-            q_all, np.array(tips).reshape(B, K, 3), np.array(segments).reshape(B, K, C, 2, 3), np.array(clearances).reshape(B, K, -1)
+            q_all, np.array(tips).reshape(B, K, 3), np.array(segments).reshape(B, K, C, 2, 3), self._exact_step(q_all, np.array(clearances).reshape(B, K, -1))
         )

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,6 +21,9 @@ from .errors import CollisionError, InvalidInputError, UnknownNameError
 from .obstacles import Box, Cylinder, Floor, Obstacle, Sphere
 from .trajectory import STYLES
 from .validation import check_integer, check_number, frozen_array
+
+if TYPE_CHECKING:
+    from .exact import ExactModel
 
 __all__ = ["Problem", "DEFAULT_SAMPLES_PER_LEG", "MAX_SAMPLES_PER_LEG", "check_samples_per_leg"]
 
@@ -65,6 +69,10 @@ class Problem:
             every colliding one (a feasibility-first rule; both optimisers only use ranks).
         style: ``"stop"`` (rest at every intermediate point, the paper's) or ``"through"``
             (pass the intermediate points with continuous velocity and acceleration).
+        exact: Use the exact level (:mod:`ipoa.exact`: the URDF's own collision geometry
+            wherever a capsule's clearance is small) in the start and goal checks, the
+            fitness and the certificate. None (default): wherever the arm has one (URDF
+            arms; not the paper arm, whose rods are its model); False: the capsules alone.
     """
 
     arm: Arm
@@ -80,6 +88,7 @@ class Problem:
     collision_weight: float = 100.0
     collision_offset: float | None = None
     style: str = "stop"
+    exact: bool | None = None
 
     def __post_init__(self) -> None:
         arm = load_arm(self.arm) if not isinstance(self.arm, Arm) else self.arm
@@ -117,18 +126,35 @@ class Problem:
             object.__setattr__(self, "collision_offset", check_number(self.collision_offset, "collision_offset", 0.0))
         if self.style not in STYLES:
             raise UnknownNameError("style", self.style, STYLES, "trajectory style")
+        if self.exact is not None and not isinstance(self.exact, (bool, np.bool_)):
+            raise InvalidInputError("exact", self.exact, "must be True, False or None (the exact level wherever the arm has one)")
+        if self.exact and self.exact_model is None:
+            raise InvalidInputError("exact", self.exact, f"arm {arm.name!r} has no collision geometry inside its capsules: its capsules are its model")
         for name in ("start", "goal"):
             self._check_free(name, getattr(self, name))
 
     def _check_free(self, name: str, q: np.ndarray) -> None:
-        clearances = self.clearance_model.compute_reference(q)
+        exact = self.exact_model
+        clearances = self.clearance_model.compute_reference(q) if exact is None else exact.compute_reference(q)
         if clearances.size and clearances.min() < 0:
             k = int(np.argmin(clearances))
             pair = self.clearance_model.pairs[k]
             what = "self-collision" if pair.kind == "self" else "collision"
-            raise CollisionError(
-                name, q, f"the {name} configuration is in {what}: {pair.body} and {pair.other} overlap by {-clearances[k] * 1000:.1f} mm"
-            )
+            if exact is not None and exact.covered_pairs[k]:
+                detail = f"{exact.contact(q, k).describe()} (the link geometry itself, not only its capsule)"
+            else:
+                detail = f"{pair.body} and {pair.other} overlap by {-clearances[k] * 1000:.1f} mm"
+            raise CollisionError(name, q, f"the {name} configuration is in {what}: {detail}")
+
+    @cached_property
+    def exact_model(self) -> "ExactModel | None":
+        """The exact level of this problem's pairs (:mod:`ipoa.exact`), or None when it is
+        off (``exact=False``) or the arm has none (the paper arm)."""
+        if self.exact is False:
+            return None
+        from .exact import ExactModel
+
+        return ExactModel.for_model(self.clearance_model)
 
     @cached_property
     def clearance_model(self) -> ClearanceModel:

@@ -78,7 +78,7 @@ def test_culled_fitness_equals_the_exact_one(robot, settings, rng):
         fast = fitness.evaluate(X)
         q = fitness.sample_configurations(X)
         segments, tip = p.arm.compute_body_points(q)
-        exact = fitness._terms(q, tip, segments, p.clearance_model.compute(segments))
+        exact = fitness._terms(q, tip, segments, fitness._exact_step(q, p.clearance_model.compute(segments)))
         np.testing.assert_allclose(fast.total, exact.total, atol=1e-9, rtol=0)
         np.testing.assert_allclose(fast.penalty, exact.penalty, atol=1e-9, rtol=0)
 

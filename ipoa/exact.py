@@ -1,0 +1,359 @@
+"""The exact level: distances of a URDF arm's own collision geometry, where capsules are too coarse.
+
+A URDF arm has two levels of geometry. Its fitted capsules (:mod:`ipoa.capsule_fit`) enclose
+every vertex of each link's collision geometry, so a capsule's clearance is a lower bound on
+the clearance of the geometry inside it; the closed forms of :mod:`ipoa.clearance` compute
+it fast, for whole populations. Where that bound is small (a grasp, a shelf, a box: the hand
+within millimetres of an object), this module gives the distance of the link's collision
+geometry itself, with Coal:
+
+- meshes as their convex hulls (``coal.Convex``, built once per arm): a hull encloses its
+  mesh, so its distance is a lower bound on the mesh's (equal for convex meshes, such as the
+  Panda's), and two convex bodies have a signed distance (negative: minus the penetration
+  depth, by GJK/EPA) that changes no faster than the bodies move;
+- primitives (boxes, spheres, capsules, cylinders, cones, ellipsoids) as themselves.
+
+Which geometry belongs to which capsule: a geometry object belongs to the link of its
+``parentFrame`` (the grouping of :func:`ipoa.capsule_fit.fit_link_capsules`), and a capsule
+stands for the link it is named after (else the link of its frame). A capsule takes part in
+the exact level only when its link has geometry and *every* vertex (and every ball of a
+sphere or capsule primitive) of that geometry is inside the capsule, checked at
+construction: the lower-bound argument above needs it. Capsules that fail the check (a
+hand-made capsule file, the paper arm's bare rods, a tool added with ``add_capsules``) stand
+for themselves, as a Coal capsule. So the paper arm (ipoa6), whose rods are its model, has no
+exact level.
+
+Pairs are those of a :class:`~ipoa.clearance.ClearanceModel`: each capsule's geometry with
+each obstacle and with the floor (both less the scene's margin, the ``rod_radius``), and the
+self-collision pairs (the SRDF's disabled pairs are not among them), each the smallest
+distance over the two links' geometry objects.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import weakref
+from dataclasses import dataclass
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from .arm import Arm
+from .capsule_fit import geometry_points
+from .clearance import ClearanceModel, capsule_to_coal, compute_segment_point_distances
+from .kinematics import ChainKinematics, PointSpec, find_frame_id
+
+__all__ = [
+    "ExactGeometry",
+    "ExactModel",
+    "ExactContact",
+    "ENCLOSURE_TOLERANCE",
+    "EXACT_SLACK",
+    "geometry_link",
+    "capsule_link",
+]
+
+ENCLOSURE_TOLERANCE = 1e-9
+"""How far [m] a vertex may stick out of its capsule and still count as inside (rounding)."""
+EXACT_SLACK = 1e-7
+"""Rounding allowance [m] of Coal's convex distances (GJK at a relative tolerance of 1e-10),
+subtracted by the certificate from every exact distance."""
+_GJK_TOLERANCE = 1e-10
+
+
+def geometry_link(model: pin.Model, obj: pin.GeometryObject) -> str:
+    """Name of the link a geometry object belongs to (its ``parentFrame``, as capsule_fit does)."""
+    frame_id = obj.parentFrame
+    if 0 <= frame_id < model.nframes and model.frames[frame_id].parentJoint == obj.parentJoint:
+        return model.frames[frame_id].name
+    for frame in model.frames:
+        if frame.parentJoint == obj.parentJoint and frame.type == pin.FrameType.BODY:
+            return frame.name
+    return model.names[obj.parentJoint]
+
+
+def capsule_link(arm: Arm, index: int) -> str:
+    """Name of the link a capsule stands for (its name if that is a link, else its frame)."""
+    links = {f.name for f in arm.model.frames if f.type == pin.FrameType.BODY}
+    capsule = arm.capsules[index]
+    return capsule.name if capsule.name in links else capsule.frame
+
+
+@dataclass(frozen=True)
+class _Part:
+    """One convex piece of a capsule's geometry, placed in the capsule's frame."""
+
+    name: str
+    shape: coal.CollisionGeometry
+    rotation: np.ndarray  # (3, 3) part -> capsule frame
+    translation: np.ndarray  # (3,)
+
+
+@dataclass(frozen=True)
+class ExactContact:
+    """The closest pair of geometry pieces of one clearance pair at one configuration.
+
+    Attributes:
+        distance: Their signed distance, less the scene's margin for obstacles and the
+            floor [m] (negative: overlap).
+        body: The link (capsule name) on the arm's side.
+        part: Its geometry object (a URDF collision element) nearest the other body.
+        other: The obstacle label, ``"floor"``, or the other link.
+        other_part: The other link's geometry object (self-collision), else ``other``.
+    """
+
+    distance: float
+    body: str
+    part: str
+    other: str
+    other_part: str
+
+    def describe(self) -> str:
+        """``"panda_hand (panda_hand_0) and Can1 overlap by 2.3 mm"`` or ``"... are 4.0 mm apart"``."""
+        first = self.body if self.part == self.body else f"{self.body} ({self.part})"
+        second = self.other if self.other_part == self.other else f"{self.other} ({self.other_part})"
+        if self.distance < 0:
+            return f"{first} and {second} overlap by {-self.distance * 1000:.1f} mm"
+        return f"{first} and {second} are {self.distance * 1000:.1f} mm apart"
+
+
+def _convex(geometry: coal.CollisionGeometry) -> coal.CollisionGeometry:
+    """A mesh's convex hull (Coal ``Convex``); any other shape as it is."""
+    if isinstance(geometry, coal.BVHModelBase):
+        if geometry.convex is None:
+            geometry.buildConvexHull(True, "Qt")
+        return geometry.convex
+    return geometry
+
+
+class ExactGeometry:
+    """An arm's collision geometry, grouped by capsule, with batched frame placements.
+
+    Built once per arm (:meth:`for_arm` caches it). Attributes, one entry per capsule:
+
+    Attributes:
+        covered: Whether the capsule's link geometry is inside it (then that geometry is
+            the capsule's exact level); otherwise the capsule stands for itself.
+        parts: The convex pieces of each capsule (its geometry objects, meshes as hulls;
+            or the capsule itself when not covered), in the capsule frame.
+        frame_joints: Each capsule frame's parent joint (1-based; 0 is the base): joints
+            ``1..frame_joints[c]`` move capsule ``c``.
+        rotation_lever: The largest distance of any point of the capsule's exact geometry
+            from the capsule's axis [m] (at most the capsule's radius): how far a point
+            moves per radian the link turns, beyond the axis' own motion.
+    """
+
+    def __init__(self, arm: Arm) -> None:
+        self.arm = arm
+        model = arm.model
+        n = len(arm.capsules)
+        by_link: dict[str, list[pin.GeometryObject]] = {}
+        if arm.collision_model is not None:
+            for obj in arm.collision_model.geometryObjects:
+                by_link.setdefault(geometry_link(model, obj), []).append(obj)
+        covered, parts, levers = [], [], []
+        frame_ids = [find_frame_id(model, c.frame) for c in arm.capsules]
+        for c, capsule in enumerate(arm.capsules):
+            objects = by_link.get(capsule_link(arm, c), []) if capsule.radius > 0 else []
+            frame = model.frames[frame_ids[c]]
+            pieces, inside, lever = [], bool(objects), 0.0
+            for obj in objects:
+                # geometry -> parent joint -> capsule frame (both placements on the same joint)
+                if obj.parentJoint != frame.parentJoint:
+                    inside = False
+                    break
+                to_frame = frame.placement.actInv(obj.placement)
+                centres, radii = geometry_points(obj.geometry, obj.name)
+                if len(centres) == 0:
+                    continue
+                local = centres @ to_frame.rotation.T + to_frame.translation
+                axis = compute_segment_point_distances(capsule.a[None], capsule.b[None], local)[0] + radii
+                if np.any(axis > capsule.radius + ENCLOSURE_TOLERANCE):
+                    inside = False
+                    break
+                lever = max(lever, float(axis.max()))
+                pieces.append(_Part(obj.name, _convex(obj.geometry), np.array(to_frame.rotation), np.array(to_frame.translation)))
+            if not inside or not pieces:
+                shape, pose = capsule_to_coal(capsule.a, capsule.b, capsule.radius)
+                pieces = [_Part(capsule.name, shape, np.array(pose.getRotation()), np.array(pose.getTranslation()))]
+                inside, lever = False, capsule.radius
+            covered.append(inside)
+            parts.append(tuple(pieces))
+            levers.append(lever)
+        self.covered = np.array(covered, dtype=bool)
+        self.covered.setflags(write=False)
+        self.parts: tuple[tuple[_Part, ...], ...] = tuple(parts)
+        self.rotation_lever = np.array(levers)
+        self.rotation_lever.setflags(write=False)
+        self.frame_joints = np.array([model.frames[f].parentJoint for f in frame_ids], dtype=int)
+        # Batched placements of every capsule frame: its origin and the tips of its unit axes.
+        specs = []
+        for capsule in arm.capsules:
+            specs += [PointSpec(capsule.frame, p) for p in ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))]
+        self._kinematics = ChainKinematics(model, specs)
+        self._n = n
+
+    @property
+    def any_covered(self) -> bool:
+        """Whether any capsule has an exact level (False for the paper arm)."""
+        return bool(self.covered.any())
+
+    @classmethod
+    def for_arm(cls, arm: Arm) -> "ExactGeometry":
+        """The arm's exact geometry, built on first use and kept as long as the arm lives."""
+        key = id(arm)
+        entry = _CACHE.get(key)
+        if entry is not None and entry[0]() is arm:
+            return entry[1]
+        geometry = cls(arm)
+        _CACHE[key] = (weakref.ref(arm, lambda _, key=key: _CACHE.pop(key, None)), geometry)
+        return geometry
+
+    def frame_placements(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World placements of every capsule frame for configurations ``q (M, dof)``:
+        rotations ``(M, C, 3, 3)`` and origins ``(M, C, 3)`` [m]."""
+        points = self._kinematics.compute_points(q).reshape(len(q), self._n, 4, 3)
+        origin = points[:, :, 0]
+        rotation = np.stack([points[:, :, 1] - origin, points[:, :, 2] - origin, points[:, :, 3] - origin], axis=-1)
+        return rotation, origin
+
+
+_CACHE: dict[int, tuple[weakref.ref, ExactGeometry]] = {}
+
+
+class ExactModel:
+    """Exact clearances of a clearance model's pairs, for chosen (configuration, pair) elements.
+
+    Args:
+        model: The clearance model whose pairs (and margin, obstacles, floor) to use.
+        geometry: The arm's :class:`ExactGeometry` (default: the cached one).
+
+    Attributes:
+        covered_pairs: Mask over ``model.pairs``: pairs with at least one covered capsule
+            (the others are exactly their capsule clearance already).
+        elements: How many (configuration, pair) elements were computed so far.
+        seconds: Time spent computing them [s].
+    """
+
+    def __init__(self, model: ClearanceModel, geometry: ExactGeometry | None = None) -> None:
+        self.model = model
+        self.geometry = ExactGeometry.for_arm(model.arm) if geometry is None else geometry
+        covered = self.geometry.covered
+        pc = model.pair_capsules
+        self.covered_pairs = covered[pc[:, 0]] | np.where(pc[:, 1] >= 0, covered[np.maximum(pc[:, 1], 0)], False)
+        self.covered_pairs.setflags(write=False)
+        O = len(model.obstacles)
+        targets: list[tuple[str, coal.CollisionGeometry, coal.Transform3s, float]] = []
+        for k, pair in enumerate(model.pairs):
+            if pair.kind == "obstacle":
+                obstacle = model.obstacles[k % O]
+                targets.append((pair.other, obstacle.to_coal(), obstacle.transform, model.margin))
+            elif pair.kind == "floor":
+                targets.append(("floor", model.floor.to_coal(), model.floor.transform, model.margin))
+            else:
+                targets.append((pair.other, None, None, 0.0))
+        self._targets = targets
+        self._request = coal.DistanceRequest()
+        self._request.gjk_tolerance = _GJK_TOLERANCE
+        self._result = coal.DistanceResult()
+        self.elements = 0
+        self.seconds = 0.0
+
+    @classmethod
+    def for_model(cls, model: ClearanceModel) -> "ExactModel | None":
+        """The exact level of ``model``'s arm, or None when it has none (the paper arm)."""
+        geometry = ExactGeometry.for_arm(model.arm)
+        return cls(model, geometry) if geometry.any_covered else None
+
+    def _pose(self, R: np.ndarray, t: np.ndarray, part: _Part) -> coal.Transform3s:
+        return coal.Transform3s(R @ part.rotation, R @ part.translation + t)
+
+    def _closest(self, R: np.ndarray, t: np.ndarray, k: int) -> tuple[float, str, str]:
+        """Distance of pair ``k`` with capsule frames at ``R (C, 3, 3)``, ``t (C, 3)``, and
+        the two nearest parts."""
+        first, second = self.model.pair_capsules[k]
+        label, shape, transform, margin = self._targets[k]
+        request, result = self._request, self._result
+        best, names = math.inf, ("", "")
+        parts = self.geometry.parts
+        if second < 0:
+            for part in parts[first]:
+                result.clear()
+                d = coal.distance(part.shape, self._pose(R[first], t[first], part), shape, transform, request, result)
+                if d < best:
+                    best, names = d, (part.name, label)
+        else:
+            poses = [self._pose(R[second], t[second], part) for part in parts[second]]
+            for part in parts[first]:
+                pose = self._pose(R[first], t[first], part)
+                for other, other_pose in zip(parts[second], poses):
+                    result.clear()
+                    d = coal.distance(part.shape, pose, other.shape, other_pose, request, result)
+                    if d < best:
+                        best, names = d, (part.name, other.name)
+        return best - margin, names[0], names[1]
+
+    def compute(self, q: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """Exact clearances of elements: configuration ``q[m]`` (shape ``(M, dof)``) and pair
+        index ``pairs[m]`` into ``model.pairs``, shape ``(M,)`` [m]."""
+        started = time.perf_counter()
+        q = np.asarray(q, dtype=float).reshape(-1, self.model.arm.dof)
+        pairs = np.asarray(pairs, dtype=int).reshape(-1)
+        out = np.empty(len(pairs))
+        if len(pairs):
+            # One placement per distinct configuration (a configuration is often near several obstacles).
+            unique, inverse = np.unique(q, axis=0, return_inverse=True)
+            R, t = self.geometry.frame_placements(unique)
+            for m, (u, k) in enumerate(zip(inverse.reshape(-1), pairs)):
+                out[m] = self._closest(R[u], t[u], int(k))[0]
+        self.elements += len(pairs)
+        self.seconds += time.perf_counter() - started
+        return out
+
+    def contact(self, q: np.ndarray, pair: int) -> ExactContact:
+        """The closest geometry pieces of pair ``pair`` at configuration ``q (dof,)``."""
+        R, t = self.geometry.frame_placements(np.asarray(q, dtype=float)[None])
+        distance, part, other_part = self._closest(R[0], t[0], int(pair))
+        p = self.model.pairs[pair]
+        return ExactContact(float(distance), p.body, part, p.other, other_part)
+
+    def refine(self, q: np.ndarray, clearance: np.ndarray, below: float | np.ndarray) -> np.ndarray:
+        """Clearances with the exact level wherever the capsule's is under ``below``.
+
+        Args:
+            q: Configurations, shape ``(..., dof)`` [rad].
+            clearance: Capsule clearances at them, shape ``(..., n_pairs)`` [m].
+            below: Threshold [m], a number or an array broadcastable to ``clearance``.
+
+        Returns:
+            A copy of ``clearance`` in which every covered (configuration, pair) element
+            below its threshold holds the exact clearance instead (all of them in one batch).
+        """
+        mask = (clearance < below) & self.covered_pairs
+        if not mask.any():
+            return clearance
+        index = np.nonzero(mask.reshape(-1, clearance.shape[-1]))
+        flat_q = np.asarray(q, dtype=float).reshape(-1, q.shape[-1])
+        out = np.array(clearance, dtype=float, copy=True)
+        out.reshape(-1, clearance.shape[-1])[index] = self.compute(flat_q[index[0]], index[1])
+        return out
+
+    def compute_reference(self, q: np.ndarray, below: float = 0.0) -> np.ndarray:
+        """Clearances at one configuration ``q (dof,)``: the capsules' by Coal
+        (:meth:`ClearanceModel.compute_reference`), and the exact level's for covered pairs
+        whose capsule clearance is under ``below`` [m] (default 0: wherever the capsules
+        overlap). Shape ``(n_pairs,)`` [m]."""
+        clearance = self.model.compute_reference(q)
+        return self.refine(np.asarray(q, dtype=float)[None], clearance[None], below)[0]
+
+    def describe(self) -> dict:
+        """Counts: covered capsules and pairs, elements computed and the time they took."""
+        return {
+            "covered_capsules": [c.name for c, on in zip(self.model.arm.capsules, self.geometry.covered) if on],
+            "covered_pairs": int(self.covered_pairs.sum()),
+            "pairs": len(self.model.pairs),
+            "elements": self.elements,
+            "seconds": self.seconds,
+        }
