@@ -33,6 +33,24 @@ The clearance at ``tm`` comes from the closed forms of :mod:`ipoa.clearance` (ca
 -box, -capsule and -floor exact; capsule-cylinder certified to 1e-13 m); 1e-9 m is subtracted
 for rounding.
 
+4. *The link geometry itself (the exact level, URDF arms).* Where a pair's capsule bound is
+   below ``tolerance`` on an interval, the proof also bounds the clearance of the link's own
+   collision geometry (:mod:`ipoa.exact`: meshes as convex hulls, primitives as themselves),
+   and keeps the larger of the two bounds. Any point ``x`` of that geometry is ``p + u``
+   with ``p`` a point of the capsule's axis fixed in the link and ``|u| <= r_G``, the
+   largest distance of the geometry from the axis (at most the capsule's radius: every
+   vertex is inside the capsule, checked when the arm is loaded). Then
+   ``|x(t) - x(tm)| <= |p(t) - p(tm)| + |u| theta``, where ``theta``, the angle the link
+   turns between ``tm`` and ``t``, is at most ``sum_j V_j`` over the revolute joints between
+   the base and the link (the link's angular velocity is ``sum_j qdot_j w_j``). So the
+   geometry moves by at most ``delta_A + r_G sum_j V_j``, and its clearance at ``t`` is at
+   least its exact distance at ``tm`` (Coal, GJK/EPA on convex shapes) minus that (minus the
+   other body's, for a self-collision pair) minus ``EXACT_SLACK`` (1e-7 m) for GJK's
+   rounding. Assumptions: the kinematic model is exact (the Pinocchio model is the robot),
+   the collision geometry is rigid in its link, and a mesh stands for its convex hull (a
+   hull encloses its mesh, so the mesh is at least as clear). The sampled clearance of such
+   a pair is its exact distance.
+
 Branch and bound: each leg starts as ``samples_per_leg - 1`` intervals; every interval whose
 bound is more than ``tolerance`` below the smallest clearance sampled so far is split (into
 2 to 16 pieces, as many as its motion bound suggests are needed), until none is (then the
@@ -48,6 +66,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .exact import EXACT_SLACK
 from .problem import Problem
 from .trajectory import Trajectory
 
@@ -73,10 +92,14 @@ class Certificate:
         interval: The time interval [s], from the start of the motion, where it is smallest.
         intervals: How many time intervals the proof used.
         sampled_min_clearance: Smallest clearance actually observed at the intervals'
-            midpoints [m]: the true minimum lies between the two numbers.
+            midpoints [m]: the true minimum lies between the two numbers (with the exact
+            level, a pair's exact distance where it was computed, its capsule's elsewhere).
         within_joint_limits: The motion stays inside the joint limits at every instant.
         within_kinematic_limits: Peak velocity, acceleration and jerk stay within limits.
         complete: False when ``max_intervals`` stopped the refinement early.
+        geometry: What the bound is about: ``"capsules"``, or ``"capsules+meshes"`` when the
+            exact level (the URDF's collision geometry, :mod:`ipoa.exact`) was used where the
+            capsules were too coarse.
     """
 
     min_clearance_lower_bound: float
@@ -88,6 +111,7 @@ class Certificate:
     within_joint_limits: bool
     within_kinematic_limits: bool
     complete: bool = True
+    geometry: str = "capsules"
 
     @property
     def collision_free(self) -> bool:
@@ -107,12 +131,14 @@ class Certificate:
     def to_data(self) -> dict:
         """The result file's ``certificate`` entry (see ``docs/scene-format.md``)."""
         bound = self.min_clearance_lower_bound
+        geometry = {} if self.geometry == "capsules" else {"geometry": self.geometry}  # read by the preview's legend
         return {
             "min_clearance_lower_bound": bound if math.isfinite(bound) else None,
             "pair": list(self.pair),
             "leg": self.leg,
             "interval": list(self.interval),
             "intervals": self.intervals,
+            **geometry,
         }
 
 
@@ -160,7 +186,7 @@ def _evaluate_per_joint(coefficients: np.ndarray, t: np.ndarray) -> np.ndarray:
 class _Bounder:
     """Everything about the problem and trajectory that does not change between intervals."""
 
-    def __init__(self, problem: Problem, trajectory: Trajectory) -> None:
+    def __init__(self, problem: Problem, trajectory: Trajectory, exact_below: float = 0.0) -> None:
         self.problem = problem
         self.trajectory = trajectory
         arm = problem.arm
@@ -191,6 +217,17 @@ class _Bounder:
         # joint, 1 for a prismatic one; zero for joints that do not move e.
         self.lever = np.where(self.prismatic[None, :], 1.0, G) * self.depends
         self.turning = _turning_points(trajectory)
+        # The exact level: which revolute joints turn each capsule's link, and how far
+        # (per radian) its geometry lies from the capsule's axis.
+        self.exact = problem.exact_model
+        self.exact_below = float(exact_below)
+        self.v_depth = depth
+        if self.exact is not None:
+            geometry = self.exact.geometry
+            self.v_depth = max(depth, int(geometry.frame_joints.max()))
+            turns = np.arange(self.v_depth)[None, :] < geometry.frame_joints[:, None]
+            self.turns = turns & ~kin.prismatic[None, : self.v_depth]  # (C, v_depth)
+            self.rotation_lever = geometry.rotation_lever
 
     def bound(self, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-interval lower bounds and midpoint clearances, both of shape ``(M, n_pairs)``."""
@@ -198,16 +235,17 @@ class _Bounder:
         tm = 0.5 * (t0 + t1)
         q_mid = _evaluate(coefficients, tm[:, None])[:, 0]
         # Total variation of every joint on [t0, t1].
-        depth = self.depth
+        depth, v_depth = self.depth, self.v_depth
         breaks = np.concatenate(
-            [np.broadcast_to(t0[:, None, None], (len(t0), depth, 1)),
-             np.clip(self.turning[leg, :depth], t0[:, None, None], t1[:, None, None]),
-             np.broadcast_to(t1[:, None, None], (len(t0), depth, 1))],
+            [np.broadcast_to(t0[:, None, None], (len(t0), v_depth, 1)),
+             np.clip(self.turning[leg, :v_depth], t0[:, None, None], t1[:, None, None]),
+             np.broadcast_to(t1[:, None, None], (len(t0), v_depth, 1))],
             axis=2,
         )
         breaks.sort(axis=2)
-        values = _evaluate_per_joint(coefficients[:, :, :depth], breaks)
-        V = np.abs(np.diff(values, axis=2)).sum(axis=2)  # (M, depth)
+        values = _evaluate_per_joint(coefficients[:, :, :v_depth], breaks)
+        V_all = np.abs(np.diff(values, axis=2)).sum(axis=2)  # (M, v_depth)
+        V = V_all[:, :depth]
         points, origins, axes = self.kin.compute_points_and_axes(q_mid)
         C = self.n_capsules
         ends = points[:, : 2 * C]  # (M, 2C, 3)
@@ -228,7 +266,28 @@ class _Bounder:
         pc = self.model.pair_capsules
         delta_pair = np.where(pc[:, 0] >= 0, delta[:, np.maximum(pc[:, 0], 0)], 0.0)
         delta_pair = delta_pair + np.where(pc[:, 1] >= 0, delta[:, np.maximum(pc[:, 1], 0)], 0.0)
-        return clearance - delta_pair - _SLACK, clearance
+        lower = clearance - delta_pair - _SLACK
+        if self.exact is not None:
+            self._exact_bound(q_mid, V_all, delta_pair, lower, clearance)
+        return lower, clearance
+
+    def _exact_bound(self, q_mid: np.ndarray, V: np.ndarray, delta_pair: np.ndarray, lower: np.ndarray, clearance: np.ndarray) -> None:
+        """Step 4 of the module docstring, in place: for every (interval, pair) element
+        whose capsule bound in ``lower`` is below ``exact_below`` and whose pair has an exact
+        level, the exact distance at the midpoint goes into ``clearance`` and the larger of
+        the two bounds into ``lower`` (all elements in one batch)."""
+        m, k = np.nonzero((lower < self.exact_below) & self.exact.covered_pairs[None])
+        if not len(m):
+            return
+        distance = self.exact.compute(q_mid[m], k)
+        # How far each capsule's geometry moves beyond its axis: r_G times the angle its
+        # link can turn on the interval (the sum of its revolute joints' variations).
+        spin = (V @ self.turns.T) * self.rotation_lever  # (M, C)
+        pc = self.exact.model.pair_capsules[k]
+        extra = spin[m, pc[:, 0]] + np.where(pc[:, 1] >= 0, spin[m, np.maximum(pc[:, 1], 0)], 0.0)
+        bound = distance - delta_pair[m, k] - extra - EXACT_SLACK
+        lower[m, k] = np.maximum(lower[m, k], bound)
+        clearance[m, k] = distance
 
 
 def _limits_hold(problem: Problem, trajectory: Trajectory, turning: np.ndarray) -> bool:
@@ -277,6 +336,8 @@ def certify(
     if initial_intervals_per_leg is not None:
         initial_intervals_per_leg = check_integer(initial_intervals_per_leg, "initial_intervals_per_leg", 1)
     certificate = _certify_tracked(problem, trajectory, tolerance, max_intervals, initial_intervals_per_leg)
+    if problem.exact_model is not None:
+        certificate = dataclasses.replace(certificate, geometry="capsules+meshes")
     unreachable = problem.clearance_model.unreachable
     if unreachable:
         label, bound = min(unreachable, key=lambda item: item[1])
@@ -291,7 +352,7 @@ def _certify_tracked(
     problem: Problem, trajectory: Trajectory, tolerance: float, max_intervals: int, initial_intervals_per_leg: int | None
 ) -> Certificate:
     """:func:`certify` for the pairs the clearance model tracks."""
-    bounder = _Bounder(problem, trajectory)
+    bounder = _Bounder(problem, trajectory, exact_below=tolerance)
     pairs = problem.clearance_model.pairs
     within_joint = _limits_hold(problem, trajectory, bounder.turning)
     within_kinematic = trajectory.peaks().within_limits
@@ -299,7 +360,8 @@ def _certify_tracked(
     moving_legs = [k for k in range(trajectory.n_legs) if trajectory.durations[k] > 0]
     if not pairs or not moving_legs:
         if pairs:  # nothing moves: the clearance is that of the start
-            c = problem.clearance_model.compute_reference(trajectory.waypoints[0])
+            exact = problem.exact_model
+            c = (problem.clearance_model if exact is None else exact).compute_reference(trajectory.waypoints[0])
             k = int(np.argmin(c))
             return Certificate(float(c[k]), (pairs[k].body, pairs[k].other), 0, (0.0, 0.0), 0, float(c[k]), within_joint, within_kinematic)
         return Certificate(math.inf, ("", ""), 0, (0.0, trajectory.duration), 0, math.inf, within_joint, within_kinematic)
