@@ -334,10 +334,31 @@ class ExactModel:
         mask = (clearance < below) & self.covered_pairs
         if not mask.any():
             return clearance
-        index = np.nonzero(mask.reshape(-1, clearance.shape[-1]))
-        flat_q = np.asarray(q, dtype=float).reshape(-1, q.shape[-1])
         out = np.array(clearance, dtype=float, copy=True)
-        out.reshape(-1, clearance.shape[-1])[index] = self.compute(flat_q[index[0]], index[1])
+        self._fill(q, out, mask)
+        return out
+
+    def _fill(self, q: np.ndarray, out: np.ndarray, mask: np.ndarray) -> None:
+        """Write the exact clearances of the elements ``mask`` selects into ``out`` (both of
+        shape ``(..., n_pairs)``; ``q`` of shape ``(..., dof)``)."""
+        index = np.nonzero(mask.reshape(-1, out.shape[-1]))
+        flat_q = np.asarray(q, dtype=float).reshape(-1, np.shape(q)[-1])
+        out.reshape(-1, out.shape[-1])[index] = self.compute(flat_q[index[0]], index[1])
+
+    def refine_minimum(self, q: np.ndarray, clearance: np.ndarray, band: float = 2e-3) -> np.ndarray:
+        """Clearances whose overall minimum is exact: the exact level for every covered
+        element below 0 and within ``band`` [m] of the running minimum, repeated until the
+        smallest value is an exact one (or a pair's without an exact level). Every other
+        element keeps its capsule clearance (a lower bound). Shapes as :meth:`refine`."""
+        out = self.refine(q, clearance, 0.0)
+        done = (clearance < 0.0) & self.covered_pairs
+        while out.size:
+            todo = (out < out.min() + band) & self.covered_pairs & ~done
+            if not todo.any():
+                break
+            out = np.array(out, dtype=float, copy=True)
+            self._fill(q, out, todo)
+            done |= todo
         return out
 
     def compute_reference(self, q: np.ndarray, below: float = 0.0) -> np.ndarray:

@@ -314,8 +314,9 @@ def solve_pose(
     ``start``; joints that move neither the tip point nor, with an orientation, the tip
     frame, such as ipoa6's wrist for a position, set to their ``start`` values unless
     that collides), those with every clearance >= 0 (obstacles grown by ``rod_radius``,
-    the floor, the arm's self-collision pairs; :meth:`ClearanceModel.compute_reference`)
-    are kept, and the one nearest ``start`` in the Euclidean norm of joint space is
+    the floor, the arm's self-collision pairs; :meth:`ClearanceModel.compute_reference`,
+    and for URDF arms the link geometry itself wherever a capsule overlaps,
+    :meth:`ipoa.exact.ExactModel.compute_reference`) are kept, and the one nearest ``start`` in the Euclidean norm of joint space is
     returned (the earlier start's when there is a tie). A collision-free ``start`` that
     already reaches the pose is returned unchanged, without trying other starts. The
     result depends only on the arguments (same seed, same answer).
@@ -377,6 +378,9 @@ def solve_pose(
 
     solver = _Solver(arm, goal, tolerance, angular_tolerance, max_iterations, damping, max_step)
     clearance = ClearanceModel(arm, tuple(obstacles), float(rod_radius), floor)
+    from .exact import ExactModel
+
+    checker = ExactModel.for_model(clearance) or clearance  # the link geometry itself where capsules overlap (URDF arms)
     revolute = _revolute(arm)
     idle = _idle_joints(arm, goal)
     starts = [reference] + [rng.uniform(arm.lower, arm.upper) for _ in range(attempts - 1)]
@@ -401,7 +405,7 @@ def solve_pose(
             if not solver.converged(*solver.residual(q)[1:3]):
                 continue
             distance = float(np.linalg.norm(q - reference))
-            clearances = clearance.compute_reference(q)
+            clearances = checker.compute_reference(q)
             if clearances.size == 0 or clearances.min() >= 0:
                 if free is None or distance < free[0]:
                     free = (distance, q)

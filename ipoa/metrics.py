@@ -65,7 +65,7 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     model = problem.clearance_model
     clearance = model.compute(segments)
     if problem.exact_model is not None:  # the link geometry itself where the capsules overlap (ipoa.exact)
-        clearance = problem.exact_model.refine(q_all, clearance, 0.0)
+        clearance = problem.exact_model.refine_minimum(q_all, clearance)
     pair = clearance.min(axis=0) if clearance.shape[-1] else np.empty(0)
     overall = float(pair.min()) if pair.size else float("inf")
     # Obstacles out of reach are not tracked; measure those whose bound could still be lowest.

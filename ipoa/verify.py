@@ -12,7 +12,9 @@ Nothing the result file claims is taken on trust. The checks:
    (and the file's own certificate may not claim more than that);
 6. a dense check: every sample of the file, and the rebuilt motion every millisecond, is
    placed with Pinocchio's forward kinematics and measured with Coal, against the capsules
-   and, for arms with collision meshes, against the URDF's meshes themselves.
+   (where a capsule overlaps and the problem uses the exact level, against its link's
+   geometry, :mod:`ipoa.exact`) and, for arms with collision meshes, against the URDF's
+   meshes themselves (as Coal holds them, not their hulls: independent of the certificate).
 
 A result whose samples were edited (say, to pass through an obstacle) fails 4 and usually 6.
 """
@@ -31,6 +33,7 @@ import pinocchio as pin
 from .certificate import certify
 from .clearance import ClearanceModel
 from .errors import SceneFormatError
+from .exact import ExactModel
 from .problem import Problem
 from .scene import load_scene, read_json
 from .trajectory import Trajectory
@@ -176,6 +179,8 @@ def verify_result(problem: Problem, result: Any, style: str | None = None) -> Ve
     all_q = np.concatenate([q, dense_q])
     reference = _reference_model(problem)
     clearances = _reference_clearances(reference, all_q)
+    if problem.exact_model is not None:  # where a capsule overlaps, the link geometry itself decides (ipoa.exact)
+        clearances = ExactModel(reference).refine(all_q, clearances, 0.0)
     dense = float(clearances.min()) if clearances.size else math.inf
     if dense < 0:
         k = int(np.argmin(clearances.min(axis=1)))
