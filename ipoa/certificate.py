@@ -34,7 +34,7 @@ The clearance at ``tm`` comes from the closed forms of :mod:`ipoa.clearance` (ca
 for rounding.
 
 4. *The link geometry itself (the exact level, URDF arms).* Where a pair's capsule bound is
-   below ``tolerance`` on an interval, the proof also bounds the clearance of the link's own
+   below ``EXACT_BELOW`` (1 cm) on an interval, the proof also bounds the clearance of the link's own
    collision geometry (:mod:`ipoa.exact`: meshes as convex hulls, primitives as themselves),
    and keeps the larger of the two bounds. Any point ``x`` of that geometry is ``p + u``
    with ``p`` a point of the capsule's axis fixed in the link and ``|u| <= r_G``, the
@@ -70,7 +70,7 @@ from .exact import EXACT_SLACK
 from .problem import Problem
 from .trajectory import Trajectory
 
-__all__ = ["Certificate", "certify", "DEFAULT_TOLERANCE", "DEFAULT_MAX_INTERVALS"]
+__all__ = ["Certificate", "certify", "DEFAULT_TOLERANCE", "DEFAULT_MAX_INTERVALS", "EXACT_BELOW"]
 
 DEFAULT_TOLERANCE = 1e-3
 """Largest accepted gap [m] between the certified and the sampled minimum clearance."""
@@ -78,6 +78,9 @@ DEFAULT_MAX_INTERVALS = 200_000
 """Most intervals the proof may use before it reports the bound it has."""
 
 _SLACK = 1e-9  # [m] rounding allowance of the closed-form distances
+EXACT_BELOW = 0.01
+"""Capsule bound [m] under which an (interval, pair) element also gets the exact level's
+bound (URDF arms): the sampled minimum is then the link geometry's wherever it is below this."""
 
 
 @dataclass(frozen=True)
@@ -93,7 +96,7 @@ class Certificate:
         intervals: How many time intervals the proof used.
         sampled_min_clearance: Smallest clearance actually observed at the intervals'
             midpoints [m]: the true minimum lies between the two numbers (with the exact
-            level, a pair's exact distance where it was computed, its capsule's elsewhere).
+            level, the link geometry's wherever a capsule's bound is under ``EXACT_BELOW``).
         within_joint_limits: The motion stays inside the joint limits at every instant.
         within_kinematic_limits: Peak velocity, acceleration and jerk stay within limits.
         complete: False when ``max_intervals`` stopped the refinement early.
@@ -352,7 +355,7 @@ def _certify_tracked(
     problem: Problem, trajectory: Trajectory, tolerance: float, max_intervals: int, initial_intervals_per_leg: int | None
 ) -> Certificate:
     """:func:`certify` for the pairs the clearance model tracks."""
-    bounder = _Bounder(problem, trajectory, exact_below=tolerance)
+    bounder = _Bounder(problem, trajectory, exact_below=max(EXACT_BELOW, tolerance))
     pairs = problem.clearance_model.pairs
     within_joint = _limits_hold(problem, trajectory, bounder.turning)
     within_kinematic = trajectory.peaks().within_limits

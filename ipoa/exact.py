@@ -83,12 +83,23 @@ def capsule_link(arm: Arm, index: int) -> str:
 
 @dataclass(frozen=True)
 class _Part:
-    """One convex piece of a capsule's geometry, placed in the capsule's frame."""
+    """One convex piece of a capsule's geometry, placed in the capsule's frame, with a ball
+    (centre in the capsule frame, radius) that encloses it."""
 
     name: str
     shape: coal.CollisionGeometry
     rotation: np.ndarray  # (3, 3) part -> capsule frame
     translation: np.ndarray  # (3,)
+    centre: np.ndarray  # (3,) [m]
+    radius: float  # [m]
+
+
+def _part(name: str, shape: coal.CollisionGeometry, rotation: np.ndarray, translation: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> _Part:
+    """A part whose enclosing ball is centred on the middle of its balls' bounding box;
+    ``centres`` and ``radii`` are the balls of :func:`geometry_points`, in the capsule frame."""
+    middle = 0.5 * (centres.min(axis=0) + centres.max(axis=0))
+    radius = float((np.linalg.norm(centres - middle, axis=1) + radii).max()) + ENCLOSURE_TOLERANCE
+    return _Part(name, shape, rotation, translation, middle, radius)
 
 
 @dataclass(frozen=True)
@@ -174,10 +185,11 @@ class ExactGeometry:
                     inside = False
                     break
                 lever = max(lever, float(axis.max()))
-                pieces.append(_Part(obj.name, _convex(obj.geometry), np.array(to_frame.rotation), np.array(to_frame.translation)))
+                pieces.append(_part(obj.name, _convex(obj.geometry), np.array(to_frame.rotation), np.array(to_frame.translation), local, radii))
             if not inside or not pieces:
                 shape, pose = capsule_to_coal(capsule.a, capsule.b, capsule.radius)
-                pieces = [_Part(capsule.name, shape, np.array(pose.getRotation()), np.array(pose.getTranslation()))]
+                ends = np.stack([capsule.a, capsule.b])
+                pieces = [_part(capsule.name, shape, np.array(pose.getRotation()), np.array(pose.getTranslation()), ends, np.full(2, capsule.radius))]
                 inside, lever = False, capsule.radius
             covered.append(inside)
             parts.append(tuple(pieces))
@@ -188,6 +200,17 @@ class ExactGeometry:
         self.rotation_lever = np.array(levers)
         self.rotation_lever.setflags(write=False)
         self.frame_joints = np.array([model.frames[f].parentJoint for f in frame_ids], dtype=int)
+        # Every part of every capsule in one list: its capsule, placement and enclosing ball.
+        flat = [(c, part) for c, pieces in enumerate(self.parts) for part in pieces]
+        self.part_capsule = np.array([c for c, _ in flat], dtype=int)
+        self.part_rotation = np.array([part.rotation for _, part in flat]).reshape(-1, 3, 3)
+        self.part_translation = np.array([part.translation for _, part in flat]).reshape(-1, 3)
+        self.part_centre = np.array([part.centre for _, part in flat]).reshape(-1, 3)
+        self.part_radius = np.array([part.radius for _, part in flat])
+        self.part_shapes = [part.shape for _, part in flat]
+        self.part_names = [part.name for _, part in flat]
+        starts = np.cumsum([0] + [len(pieces) for pieces in self.parts])
+        self.capsule_parts = tuple(np.arange(starts[c], starts[c + 1]) for c in range(n))
         # Batched placements of every capsule frame: its origin and the tips of its unit axes.
         specs = []
         for capsule in arm.capsules:
@@ -219,6 +242,17 @@ class ExactGeometry:
         rotation = np.stack([points[:, :, 1] - origin, points[:, :, 2] - origin, points[:, :, 3] - origin], axis=-1)
         return rotation, origin
 
+    def part_placements(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World placements of every part for configurations ``q (M, dof)``: rotations
+        ``(M, n_parts, 3, 3)``, translations ``(M, n_parts, 3)`` and the centres of their
+        enclosing balls ``(M, n_parts, 3)`` [m]."""
+        R, t = self.frame_placements(q)
+        Rc, tc = R[:, self.part_capsule], t[:, self.part_capsule]
+        rotation = np.einsum("mpij,pjk->mpik", Rc, self.part_rotation)
+        translation = np.einsum("mpij,pj->mpi", Rc, self.part_translation) + tc
+        centre = np.einsum("mpij,pj->mpi", Rc, self.part_centre) + tc
+        return rotation, translation, centre
+
 
 _CACHE: dict[int, tuple[weakref.ref, ExactGeometry]] = {}
 
@@ -245,16 +279,20 @@ class ExactModel:
         self.covered_pairs = covered[pc[:, 0]] | np.where(pc[:, 1] >= 0, covered[np.maximum(pc[:, 1], 0)], False)
         self.covered_pairs.setflags(write=False)
         O = len(model.obstacles)
-        targets: list[tuple[str, coal.CollisionGeometry, coal.Transform3s, float]] = []
+        # Per pair: the other body's label, Coal shape and pose, the margin, and a ball
+        # around it (centre, radius; None for the floor and the other link's parts).
+        targets: list[tuple] = []
+        shapes = [(o.to_coal(), o.transform) for o in model.obstacles]
         for k, pair in enumerate(model.pairs):
             if pair.kind == "obstacle":
                 obstacle = model.obstacles[k % O]
-                targets.append((pair.other, obstacle.to_coal(), obstacle.transform, model.margin))
+                targets.append((pair.other, *shapes[k % O], model.margin, np.asarray(obstacle.center, dtype=float), obstacle.bounding_radius))
             elif pair.kind == "floor":
-                targets.append(("floor", model.floor.to_coal(), model.floor.transform, model.margin))
+                targets.append(("floor", model.floor.to_coal(), model.floor.transform, model.margin, None, 0.0))
             else:
-                targets.append((pair.other, None, None, 0.0))
+                targets.append((pair.other, None, None, 0.0, None, 0.0))
         self._targets = targets
+        self._poses = [coal.Transform3s() for _ in self.geometry.part_shapes]  # reused, one per part
         self._request = coal.DistanceRequest()
         self._request.gjk_tolerance = _GJK_TOLERANCE
         self._result = coal.DistanceResult()
@@ -267,33 +305,64 @@ class ExactModel:
         geometry = ExactGeometry.for_arm(model.arm)
         return cls(model, geometry) if geometry.any_covered else None
 
-    def _pose(self, R: np.ndarray, t: np.ndarray, part: _Part) -> coal.Transform3s:
-        return coal.Transform3s(R @ part.rotation, R @ part.translation + t)
-
-    def _closest(self, R: np.ndarray, t: np.ndarray, k: int) -> tuple[float, str, str]:
-        """Distance of pair ``k`` with capsule frames at ``R (C, 3, 3)``, ``t (C, 3)``, and
-        the two nearest parts."""
+    def _closest(self, rotation: np.ndarray, translation: np.ndarray, centre: np.ndarray, k: int, placed: np.ndarray) -> tuple[float, int, int]:
+        """Distance of pair ``k`` with the parts at ``rotation (n_parts, 3, 3)``,
+        ``translation`` and ``centre (n_parts, 3)`` (one configuration), and the nearest
+        parts (-1 for an obstacle or the floor). A part whose enclosing ball is already
+        farther than the best distance is skipped (the bound holds for depths too: a body
+        inside another's ball penetrates no deeper than the balls do). ``placed`` marks the
+        parts whose reusable Coal pose already holds this configuration."""
         first, second = self.model.pair_capsules[k]
-        label, shape, transform, margin = self._targets[k]
-        request, result = self._request, self._result
-        best, names = math.inf, ("", "")
-        parts = self.geometry.parts
+        label, shape, transform, margin, other_centre, other_radius = self._targets[k]
+        g = self.geometry
+        request, result, poses, shapes = self._request, self._result, self._poses, g.part_shapes
+        mine = g.capsule_parts[first]
+
+        def pose(p: int) -> coal.Transform3s:
+            if not placed[p]:
+                poses[p].setRotation(rotation[p])
+                poses[p].setTranslation(translation[p])
+                placed[p] = True
+            return poses[p]
+
+        best, nearest = math.inf, (-1, -1)
         if second < 0:
-            for part in parts[first]:
+            if len(mine) == 1:
+                candidates, bounds = mine, (-math.inf,)
+            elif other_centre is None:  # the floor: z <= h
+                bounds = centre[mine, 2] - g.part_radius[mine] - self.model.floor.height
+                order = np.argsort(bounds)
+                candidates, bounds = mine[order], bounds[order]
+            else:
+                gap = centre[mine] - other_centre
+                bounds = np.sqrt((gap * gap).sum(axis=1)) - g.part_radius[mine] - other_radius
+                order = np.argsort(bounds)
+                candidates, bounds = mine[order], bounds[order]
+            for p, bound in zip(candidates, bounds):
+                if bound >= best:
+                    break
                 result.clear()
-                d = coal.distance(part.shape, self._pose(R[first], t[first], part), shape, transform, request, result)
+                d = coal.distance(shapes[p], pose(p), shape, transform, request, result)
                 if d < best:
-                    best, names = d, (part.name, label)
+                    best, nearest = d, (int(p), -1)
         else:
-            poses = [self._pose(R[second], t[second], part) for part in parts[second]]
-            for part in parts[first]:
-                pose = self._pose(R[first], t[first], part)
-                for other, other_pose in zip(parts[second], poses):
-                    result.clear()
-                    d = coal.distance(part.shape, pose, other.shape, other_pose, request, result)
-                    if d < best:
-                        best, names = d, (part.name, other.name)
-        return best - margin, names[0], names[1]
+            theirs = g.capsule_parts[second]
+            a, b = np.repeat(mine, len(theirs)), np.tile(theirs, len(mine))
+            if len(a) == 1:
+                order, bounds = np.zeros(1, dtype=int), (-math.inf,)
+            else:
+                gap = centre[a] - centre[b]
+                bounds = np.sqrt((gap * gap).sum(axis=1)) - g.part_radius[a] - g.part_radius[b]
+                order = np.argsort(bounds)
+                bounds = bounds[order]
+            for i, bound in zip(order, bounds):
+                if bound >= best:
+                    break
+                result.clear()
+                d = coal.distance(shapes[a[i]], pose(a[i]), shapes[b[i]], pose(b[i]), request, result)
+                if d < best:
+                    best, nearest = d, (int(a[i]), int(b[i]))
+        return best - margin, nearest[0], nearest[1]
 
     def compute(self, q: np.ndarray, pairs: np.ndarray) -> np.ndarray:
         """Exact clearances of elements: configuration ``q[m]`` (shape ``(M, dof)``) and pair
@@ -303,21 +372,30 @@ class ExactModel:
         pairs = np.asarray(pairs, dtype=int).reshape(-1)
         out = np.empty(len(pairs))
         if len(pairs):
-            # One placement per distinct configuration (a configuration is often near several obstacles).
+            # One placement per distinct configuration (a configuration is often near
+            # several obstacles), all of them at once; elements grouped by configuration.
             unique, inverse = np.unique(q, axis=0, return_inverse=True)
-            R, t = self.geometry.frame_placements(unique)
-            for m, (u, k) in enumerate(zip(inverse.reshape(-1), pairs)):
-                out[m] = self._closest(R[u], t[u], int(k))[0]
+            inverse = inverse.reshape(-1)
+            rotation, translation, centre = self.geometry.part_placements(unique)
+            placed = np.zeros(len(self._poses), dtype=bool)
+            current = -1
+            for m in np.argsort(inverse, kind="stable"):
+                u = inverse[m]
+                if u != current:
+                    current = u
+                    placed[:] = False
+                out[m] = self._closest(rotation[u], translation[u], centre[u], int(pairs[m]), placed)[0]
         self.elements += len(pairs)
         self.seconds += time.perf_counter() - started
         return out
 
     def contact(self, q: np.ndarray, pair: int) -> ExactContact:
         """The closest geometry pieces of pair ``pair`` at configuration ``q (dof,)``."""
-        R, t = self.geometry.frame_placements(np.asarray(q, dtype=float)[None])
-        distance, part, other_part = self._closest(R[0], t[0], int(pair))
+        rotation, translation, centre = self.geometry.part_placements(np.asarray(q, dtype=float)[None])
+        distance, part, other_part = self._closest(rotation[0], translation[0], centre[0], int(pair), np.zeros(len(self._poses), dtype=bool))
         p = self.model.pairs[pair]
-        return ExactContact(float(distance), p.body, part, p.other, other_part)
+        names = self.geometry.part_names
+        return ExactContact(float(distance), p.body, names[part], p.other, names[other_part] if other_part >= 0 else p.other)
 
     def refine(self, q: np.ndarray, clearance: np.ndarray, below: float | np.ndarray) -> np.ndarray:
         """Clearances with the exact level wherever the capsule's is under ``below``.

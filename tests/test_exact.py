@@ -1,0 +1,307 @@
+"""The exact level (ipoa/exact.py): the URDF's own collision geometry where capsules are too coarse.
+
+Held to an independent path (Pinocchio's geometry placements and Coal, one configuration at
+a time), to the meshes themselves (Coal on the BVH meshes, densely), and used by the start and
+goal checks, the pose goals, the fitness and the certificate. Two MotionBenchMaker Panda
+scenes (tests/scenes/mbm, see its README) have goals that the capsules overlap and the
+geometry clears (bookshelf_small 09 by 1.6 mm) or touches (cage 08).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import ipoa
+from ipoa.capsule_fit import geometry_points
+from ipoa.certificate import certify
+from ipoa.clearance import ClearanceModel, compute_segment_point_distances
+from ipoa.errors import CollisionError, InvalidInputError
+from ipoa.exact import ExactGeometry, ExactModel, capsule_link, geometry_link
+from ipoa.fitness import Fitness
+from ipoa.trajectory import Trajectory
+from ipoa.verify import compute_mesh_clearance
+
+MBM = Path(__file__).parent / "scenes" / "mbm"
+
+
+def _scene(name: str) -> ipoa.Scene:
+    return ipoa.load_scene(MBM / f"{name}.json")
+
+
+@pytest.fixture(scope="module")
+def shelf() -> ipoa.Problem:
+    """bookshelf_small 09: the goal's capsules overlap the shelf, its geometry is clear."""
+    return _scene("bookshelf_small_panda-09").to_problem()
+
+
+def _panda() -> ipoa.Arm:
+    return ipoa.load_arm({"name": "panda", "fixed": {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}})
+
+
+def _mixed_obstacles(rng: np.random.Generator, n: int = 9) -> list:
+    """Spheres, boxes and cylinders within reach of a UR5 or a Panda."""
+    out = []
+    for k in range(n):
+        center = rng.uniform([-0.6, -0.6, 0.0], [0.6, 0.6, 0.8])
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        if k % 3 == 0:
+            out.append(ipoa.Sphere(center, rng.uniform(0.02, 0.08)))
+        elif k % 3 == 1:
+            out.append(ipoa.Box(center, rng.uniform(0.02, 0.2, 3), q))
+        else:
+            out.append(ipoa.Cylinder(center, rng.uniform(0.02, 0.06), rng.uniform(0.05, 0.3), q))
+    return out
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_fitted_capsules_enclose_every_vertex_and_are_covered(robot):
+    """The claim the lower bound rests on: every vertex (and primitive ball) of a link's
+    collision geometry lies inside the link's capsule; so every capsule has an exact level."""
+    arm = ipoa.load_arm(robot)
+    model = arm.model
+    capsule_of = {capsule_link(arm, c): c for c in range(len(arm.capsules))}
+    checked = 0
+    for obj in arm.collision_model.geometryObjects:
+        c = capsule_of[geometry_link(model, obj)]
+        capsule = arm.capsules[c]
+        frame = model.frames[ipoa.kinematics.find_frame_id(model, capsule.frame)]
+        to_frame = frame.placement.actInv(obj.placement)
+        centres, radii = geometry_points(obj.geometry, obj.name)
+        local = centres @ to_frame.rotation.T + to_frame.translation
+        outside = compute_segment_point_distances(capsule.a[None], capsule.b[None], local)[0] + radii - capsule.radius
+        assert outside.max() <= 1e-9, (obj.name, outside.max())
+        checked += len(local)
+    assert checked > 500
+    geometry = ExactGeometry(arm)
+    assert geometry.covered.all()
+    assert np.all(geometry.rotation_lever <= arm.capsule_radii + 1e-12) and np.all(geometry.rotation_lever > 0)
+
+
+def test_the_paper_arm_has_no_exact_level(one_obstacle):
+    assert one_obstacle.exact_model is None
+    assert not ExactGeometry(one_obstacle.arm).any_covered  # bare rods: the rods are the model
+    with pytest.raises(InvalidInputError) as err:
+        dataclasses.replace(one_obstacle, exact=True)
+    assert err.value.field == "exact"
+    with pytest.raises(InvalidInputError):
+        dataclasses.replace(one_obstacle, exact="yes")
+
+
+def _independent_clearances(model: ClearanceModel, q: np.ndarray) -> np.ndarray:
+    """Every pair's clearance on the link geometry, by Pinocchio's own geometry placements and
+    Coal (meshes as their convex hulls): the smallest distance over the two links' objects."""
+    arm = model.arm
+    geometry = arm.collision_model
+    data, gdata = arm.model.createData(), geometry.createData()
+    pin.updateGeometryPlacements(arm.model, data, geometry, gdata, arm.to_pinocchio(q))
+    objects: dict[str, list] = {}
+    for g, obj in enumerate(geometry.geometryObjects):
+        shape = obj.geometry
+        if isinstance(shape, coal.BVHModelBase):
+            shape = shape.convex  # its hull (built by ExactGeometry)
+        pose = coal.Transform3s(gdata.oMg[g].rotation, gdata.oMg[g].translation)
+        objects.setdefault(geometry_link(arm.model, obj), []).append((shape, pose))
+    request = coal.DistanceRequest()
+    request.gjk_tolerance = 1e-10
+
+    def distance(a, b) -> float:
+        return min(coal.distance(*x, *y, request, coal.DistanceResult()) for x in a for y in b)
+
+    O = len(model.obstacles)
+    out = []
+    for k, pair in enumerate(model.pairs):
+        first, second = model.pair_capsules[k]
+        mine = objects[capsule_link(arm, first)]
+        if pair.kind == "obstacle":
+            obstacle = model.obstacles[k % O]
+            out.append(distance(mine, [(obstacle.to_coal(), obstacle.transform)]) - model.margin)
+        elif pair.kind == "floor":
+            out.append(distance(mine, [(model.floor.to_coal(), model.floor.transform)]) - model.margin)
+        else:
+            out.append(distance(mine, objects[capsule_link(arm, second)]))
+    return np.array(out)
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_exact_distances_equal_an_independent_pinocchio_coal_path(robot, rng):
+    """Batched frame placements (ChainKinematics) against Pinocchio's geometry placements, on
+    obstacles of every type, the floor and the self-collision pairs; and the capsule
+    clearance is a lower bound wherever the capsule is clear."""
+    arm = ipoa.load_arm(robot) if robot == "ur5" else _panda()
+    model = ClearanceModel(arm, _mixed_obstacles(rng), margin=0.01, floor=ipoa.Floor(-0.005))
+    exact = ExactModel(model)
+    assert exact.covered_pairs.all()
+    qs = rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), (6, arm.dof))
+    P = model.n_pairs
+    batched = exact.compute(np.repeat(qs, P, axis=0), np.tile(np.arange(P), len(qs))).reshape(len(qs), P)
+    assert exact.elements == len(qs) * P and exact.seconds > 0
+    for q, values in zip(qs, batched):
+        np.testing.assert_allclose(values, _independent_clearances(model, q), atol=1e-7, rtol=0)
+        capsule = model.compute_reference(q)
+        clear = capsule > 0
+        assert np.all(capsule[clear] <= values[clear] + 1e-9)
+    assert (batched < 0).any() and (batched > 0).any()
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_exact_distance_is_a_lower_bound_on_the_meshes_themselves(robot, rng):
+    """A hull encloses its mesh: the exact level never claims more clearance than Coal finds
+    on the BVH meshes (equal for the Panda's convex meshes)."""
+    arm = ipoa.load_arm(robot) if robot == "ur5" else _panda()
+    obstacles = _mixed_obstacles(rng, 6)
+    model = ClearanceModel(arm, obstacles, cull_unreachable=False)
+    exact = ExactModel(model)
+    O = len(obstacles)
+    geometry = arm.collision_model
+    data, gdata = arm.model.createData(), geometry.createData()
+    compared = 0
+    for q in rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), (4, arm.dof)):
+        values = exact.compute(np.repeat(q[None], model.n_obstacle_pairs, 0), np.arange(model.n_obstacle_pairs)).reshape(-1, O)
+        pin.updateGeometryPlacements(arm.model, data, geometry, gdata, arm.to_pinocchio(q))
+        for g, obj in enumerate(geometry.geometryObjects):
+            c = arm.capsule_names.index(geometry_link(arm.model, obj))
+            pose = coal.Transform3s(gdata.oMg[g].rotation, gdata.oMg[g].translation)
+            for o, obstacle in enumerate(obstacles):
+                mesh = coal.distance(obj.geometry, pose, obstacle.to_coal(), obstacle.transform, coal.DistanceRequest(), coal.DistanceResult())
+                if mesh > 0:  # (Coal's BVH distance is not a depth when they overlap)
+                    assert values[c, o] <= mesh + 1e-7
+                    compared += 1
+    assert compared > 100
+
+
+def test_a_goal_the_capsules_overlap_but_the_geometry_clears_is_accepted(shelf):
+    capsule = shelf.clearance_model.compute_reference(shelf.goal)
+    assert capsule.min() < -1e-3  # the capsules overlap the shelf by millimetres
+    exact = shelf.exact_model.compute_reference(shelf.goal)
+    assert exact.min() > 0
+    with pytest.raises(CollisionError) as err:
+        dataclasses.replace(shelf, exact=False)
+    assert "overlap by" in str(err.value)
+
+
+def test_a_goal_whose_geometry_collides_is_refused_with_the_link_part_and_depth():
+    """cage 08's goal: the capsules overlap the cube by 3 mm, the geometry clears it. Move
+    the cube along the line between the nearest points until it overlaps the geometry by
+    2 mm: then the goal is refused, with the link, its geometry object and the depth."""
+    problem = _scene("cage_panda-08").to_problem()
+    exact = problem.exact_model
+    capsule = problem.clearance_model.compute_reference(problem.goal)
+    everything = exact.refine(problem.goal[None], capsule[None], np.inf)[0]
+    obstacle_pairs = np.arange(problem.clearance_model.n_obstacle_pairs)
+    k = int(obstacle_pairs[np.argmin(everything[obstacle_pairs])])
+    contact = exact.contact(problem.goal, k)
+    assert 0 < contact.distance < 0.01 and capsule[k] < 0
+    index = [o.label(i) for i, o in enumerate(problem.obstacles)].index(contact.other)
+    cube = problem.obstacles[index]
+    R, t = exact.geometry.frame_placements(problem.goal[None])
+    c = problem.arm.capsule_names.index(contact.body)
+    part = next(p for p in exact.geometry.parts[c] if p.name == contact.part)
+    pose = coal.Transform3s(R[0, c] @ part.rotation, R[0, c] @ part.translation + t[0, c])
+    result = coal.DistanceResult()
+    coal.distance(part.shape, pose, cube.to_coal(), cube.transform, coal.DistanceRequest(), result)
+    toward = result.getNearestPoint1() - result.getNearestPoint2()
+    moved = dataclasses.replace(cube, center=cube.center + (contact.distance + 0.002) * toward / np.linalg.norm(toward))
+    obstacles = list(problem.obstacles)
+    obstacles[index] = moved
+    with pytest.raises(CollisionError) as err:
+        dataclasses.replace(problem, obstacles=obstacles)
+    message = str(err.value)
+    assert err.value.field == "goal"
+    assert "the link geometry itself" in message and f"{contact.body} ({contact.part}) and {contact.other} overlap by" in message
+    depth = float(message.split("overlap by ")[1].split(" mm")[0])
+    assert 1.5 <= depth <= 2.5
+
+
+def test_the_fitness_takes_exact_distances_below_the_margin(shelf):
+    """Batched and reference fitness agree with the exact step, which replaces exactly the
+    elements whose capsule clearance is below the margin (0)."""
+    fitness = Fitness(shelf, 1)
+    rng = np.random.default_rng(3)
+    X = shelf.straight_line_points(1)[None] + rng.normal(0.0, 0.05, (4, 1, shelf.dof))
+    X = np.clip(X, shelf.arm.lower, shelf.arm.upper)
+    before = shelf.exact_model.elements
+    fast, ref = fitness.evaluate(X), fitness.evaluate_reference(X)
+    assert shelf.exact_model.elements > before
+    np.testing.assert_allclose(fast.total, ref.total, atol=1e-7, rtol=0)
+    q = fitness.sample_configurations(X)
+    capsule = shelf.clearance_model.compute(shelf.arm.compute_body_points(q)[0])
+    exact = fitness._exact_step(q, capsule)
+    changed = exact != capsule
+    assert changed.any() and np.all(capsule[changed] < 1e-9)
+    assert (exact[changed] > 0).any()  # samples the capsules alone would penalise are clear
+
+
+def _dense_exact_minimum(problem: ipoa.Problem, trajectory: Trajectory, dt: float, band: float) -> float:
+    """Smallest clearance over the motion sampled every ``dt`` [s]: the exact level for
+    every element whose capsule clearance is under ``band`` (elsewhere the capsule's, which
+    the geometry's is at least)."""
+    _, q = trajectory.sample(dt)
+    capsule = problem.clearance_model.compute(problem.arm.compute_body_points(q)[0])
+    return float(problem.exact_model.refine(q, capsule, band).min())
+
+
+def test_certificate_is_never_above_dense_sampling_near_a_tight_goal(shelf):
+    """Motions into the goal from nearby: the capsules overlap the shelf at the goal, the
+    certificate proves the geometry clear and never claims more than 0.1 ms sampling finds
+    on it, nor than Coal finds on the BVH meshes."""
+    rng = np.random.default_rng(0)
+    proven = 0
+    for _ in range(3):
+        near = np.clip(shelf.goal + rng.normal(0.0, 0.01, shelf.dof), shelf.arm.lower, shelf.arm.upper)
+        trajectory = Trajectory.from_waypoints(np.stack([near, shelf.goal]), shelf.arm.limits, "stop")
+        certificate = certify(shelf, trajectory)
+        assert certificate.geometry == "capsules+meshes"
+        dense = _dense_exact_minimum(shelf, trajectory, 1e-4, certificate.min_clearance_lower_bound + 0.01)
+        assert certificate.min_clearance_lower_bound <= dense + 1e-9
+        assert certificate.sampled_min_clearance >= dense - 1e-9
+        _, q = trajectory.sample(1e-3)
+        assert certificate.min_clearance_lower_bound <= compute_mesh_clearance(shelf, q[-50:]) + 1e-9
+        proven += certificate.collision_free
+    assert proven >= 2
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_plans_are_certified_on_the_geometry_and_clear_of_the_meshes(robot, shelf):
+    """A planned motion (a UR5 peer scene; the shelf grasp): the bound is never above dense
+    exact sampling, and Coal finds the BVH meshes clear at every 1 ms sample near an obstacle
+    (elsewhere the capsules, which enclose the meshes, are clear by 5 mm)."""
+    from ipoa.peers import peer_scenes
+
+    problem = peer_scenes("ur5", 1)[0] if robot == "ur5" else shelf
+    plan = ipoa.plan(problem, seed=0)
+    assert plan.success, plan.message
+    bound = plan.certificate.min_clearance_lower_bound
+    assert bound <= _dense_exact_minimum(problem, plan.trajectory, 1e-3, bound + 0.01) + 1e-9
+    assert plan.metrics.min_clearance >= bound - 1e-9
+    _, q = plan.trajectory.sample(1e-3)
+    capsule = problem.clearance_model.compute(problem.arm.compute_body_points(q)[0])
+    near = capsule.min(axis=1) < 0.005
+    assert compute_mesh_clearance(problem, q[near]) >= 0 if near.any() else True
+
+
+def test_refine_minimum_gives_the_exact_minimum(shelf):
+    _, q = Trajectory.from_waypoints(np.stack([shelf.start, shelf.goal]), shelf.arm.limits, "stop").sample(0.05)
+    capsule = shelf.clearance_model.compute(shelf.arm.compute_body_points(q)[0])
+    exact = shelf.exact_model
+    refined = exact.refine_minimum(q, capsule)
+    everything = exact.refine(q, capsule, np.inf)
+    assert refined.min() == pytest.approx(everything.min(), abs=1e-12)
+    assert np.all(refined >= capsule - 1e-9) and np.all(refined <= everything + 1e-12)
+
+
+def test_a_pose_goal_inside_the_capsules_but_clear_of_the_geometry_is_solved(shelf):
+    arm = shelf.arm
+    data = arm.model.createData()
+    pin.framesForwardKinematics(arm.model, data, arm.to_pinocchio(shelf.goal))
+    pose = data.oMf[ipoa.kinematics.find_frame_id(arm.model, arm.tip)]
+    quaternion = pin.Quaternion(pose.rotation).coeffs()  # (x, y, z, w)
+    q = ipoa.solve_pose(arm, pose.translation, quaternion, start=shelf.goal, obstacles=shelf.obstacles)
+    np.testing.assert_allclose(q, shelf.goal, atol=1e-9)
+    assert shelf.clearance_model.compute_reference(q).min() < 0  # the capsules alone would refuse it
