@@ -71,6 +71,7 @@ import pinocchio as pin
 from .arm import Arm, load_arm
 from .clearance import ClearanceModel
 from .errors import IpoaError
+from .exact import capsule_link, geometry_link
 from .kinematics import find_frame_id
 from .obstacles import Floor, Obstacle, Sphere
 from .problem import Problem
@@ -111,22 +112,9 @@ _ROBOT_KEYS = {"ur5": 5, "panda": 7}  # mixed into the scene seeds
 # --------------------------------------------------------------------------------------
 
 
-def _geometry_link(model: pin.Model, obj: pin.GeometryObject) -> str:
-    """Name of the link a geometry object belongs to (its ``parentFrame``, as capsule_fit does)."""
-    frame_id = obj.parentFrame
-    if 0 <= frame_id < model.nframes and model.frames[frame_id].parentJoint == obj.parentJoint:
-        return model.frames[frame_id].name
-    for frame in model.frames:
-        if frame.parentJoint == obj.parentJoint and frame.type == pin.FrameType.BODY:
-            return frame.name
-    return model.names[obj.parentJoint]
-
-
-def _capsule_link(arm: Arm, index: int) -> str:
-    """Name of the link a capsule stands for (its name if that is a link, else its frame)."""
-    links = {f.name for f in arm.model.frames if f.type == pin.FrameType.BODY}
-    capsule = arm.capsules[index]
-    return capsule.name if capsule.name in links else capsule.frame
+# Which link a geometry object and a capsule stand for: shared with the exact level.
+_geometry_link = geometry_link
+_capsule_link = capsule_link
 
 
 @dataclass(frozen=True)
