@@ -42,7 +42,7 @@ from .obstacles import Floor, Sphere
 from .planner import plan
 from .problem import Problem
 
-__all__ = ["SETTINGS", "Case", "benchmark_cases", "run_benchmark", "run_settings_benchmark", "time_budget"]
+__all__ = ["SETTINGS", "Case", "benchmark_cases", "run_benchmark", "run_settings_benchmark", "run_mbm_benchmark", "time_budget"]
 
 
 @dataclass(frozen=True)
@@ -380,6 +380,118 @@ def run_settings_benchmark(out: str | Path = "benchmark-settings.json", quick: b
             )
         results["sets"][label] = rows
         lines.append("")
+    Path(out).write_text(json.dumps(results, indent=2))
+    lines.append(f"wrote {out}")
+    if echo:
+        print("\n".join(lines))
+    return results
+
+
+# --------------------------------------------------------------------------------------
+# MotionBenchMaker scenes, with and without the exact level
+# --------------------------------------------------------------------------------------
+
+
+_MESH_NEAR = 0.005  # [m] samples with a capsule this close to something get the dense mesh check
+
+
+def _mesh_clear(problem: Problem, trajectory: Any, dt: float = 0.002) -> float:
+    """Smallest distance of the URDF's meshes (Coal on the BVH meshes, as ``ipoa verify``)
+    to the obstacles and the floor over the motion sampled every ``dt`` [s], at the samples
+    where some capsule is within ``_MESH_NEAR`` of something (elsewhere the capsules, which
+    enclose the meshes, keep them clear by that much); +inf when there is none."""
+    from .verify import compute_mesh_clearance
+
+    _, q = trajectory.sample(dt)
+    capsule = problem.clearance_model.compute(problem.arm.compute_body_points(q)[0])
+    near = capsule.min(axis=1) < _MESH_NEAR if capsule.shape[-1] else np.zeros(len(q), dtype=bool)
+    return compute_mesh_clearance(problem, q[near]) if near.any() else float("inf")
+
+
+def run_mbm_benchmark(folder: str | Path, out: str | Path = "benchmark-mbm.json", per_family: int | None = None, echo: bool = True) -> dict[str, Any]:
+    """Plan every MotionBenchMaker scene of ``folder`` (``<family>_panda-NN.json``) with its
+    own settings, twice side by side: with the exact level (the default) and with the
+    capsules alone (``Problem(exact=False)``); per family, how many were accepted and
+    solved, median and p95 plan time (of the accepted scenes), how many (configuration,
+    pair) elements went to the exact level and what they cost; every success is checked
+    densely on the meshes (:func:`_mesh_clear`, not timed with the plan).
+
+    Args:
+        folder: The scenes (e.g. the shared ``mbm-panda`` conversion).
+        out: JSON file for every number.
+        per_family: Only the first this many scenes of each family (None: all).
+        echo: Print the table.
+    """
+    import dataclasses
+
+    from .planner import plan as plan_problem
+    from .scene import load_scene
+
+    files = sorted(Path(folder).glob("*_panda-*.json"))
+    if not files:
+        raise IpoaError(f"no MotionBenchMaker scenes (<family>_panda-NN.json) in {folder}")
+    families: dict[str, list[Path]] = {}
+    for path in files:
+        families.setdefault(path.stem.rsplit("_panda-", 1)[0], []).append(path)
+    rows: list[dict[str, Any]] = []
+    for family, paths in families.items():
+        for path in paths[:per_family]:
+            scene = load_scene(path)
+            for exact in (True, False):
+                row: dict[str, Any] = {"family": family, "scene": path.stem, "exact": exact}
+                try:
+                    problem = scene.to_problem() if exact else dataclasses.replace(scene.to_problem(), exact=False)
+                except IpoaError as err:  # the goal or start collides (on what this variant checks)
+                    row.update(accepted=False, success=False, message=str(err))
+                    rows.append(row)
+                    continue
+                model = problem.exact_model
+                elements, seconds = (model.elements, model.seconds) if model is not None else (0, 0.0)
+                result = plan_problem(
+                    problem, intermediate_points=scene.intermediate_points, optimizer=scene.optimizer, seed=scene.seed,
+                    options=scene.options, time_limit=scene.time_limit, search_widening=scene.search_widening,
+                )
+                row.update(
+                    accepted=True, success=bool(result.success), time_s=result.metrics.plan_time_s, message=result.message,
+                    bound_m=result.certificate.min_clearance_lower_bound,
+                    exact_elements=(model.elements - elements) if model is not None else 0,
+                    exact_s=(model.seconds - seconds) if model is not None else 0.0,
+                )
+                if result.success:
+                    row["mesh_clearance_m"] = _mesh_clear(problem, result.trajectory)
+                rows.append(row)
+    summary: dict[str, Any] = {}
+    lines = [
+        f"MotionBenchMaker scenes in {folder}: with the exact level / capsules alone ({platform.processor() or platform.machine()}, one process)",
+        "",
+        f"{'family':<18} {'level':<8} {'scenes':>6} {'accepted':>8} {'solved':>6} {'median s':>8} {'p95 s':>6} {'exact elements':>14} {'exact s':>8} {'share':>6} {'meshes clear':>12}",
+    ]
+    for family in list(families) + ["all"]:
+        for exact in (True, False):
+            chosen = [r for r in rows if r["exact"] == exact and (family == "all" or r["family"] == family)]
+            accepted = [r for r in chosen if r["accepted"]]
+            times = [r["time_s"] for r in accepted]
+            successes = [r for r in accepted if r["success"]]
+            entry = {
+                "scenes": len(chosen), "accepted": len(accepted), "solved": len(successes),
+                "median_s": float(np.median(times)) if times else None, "p95_s": float(np.percentile(times, 95)) if times else None,
+                "exact_elements": int(sum(r["exact_elements"] for r in accepted)), "exact_s": float(sum(r["exact_s"] for r in accepted)),
+                "plan_s": float(sum(times)),
+                "meshes_clear": sum(r["mesh_clearance_m"] >= 0 for r in successes),
+            }
+            summary.setdefault(family, {})["exact" if exact else "capsules"] = entry
+            share = entry["exact_s"] / entry["plan_s"] if entry["plan_s"] else 0.0
+            median = f"{entry['median_s']:.2f}" if times else "-"
+            p95 = f"{entry['p95_s']:.2f}" if times else "-"
+            lines.append(
+                f"{family:<18} {'exact' if exact else 'capsules':<8} {entry['scenes']:>6} {entry['accepted']:>8} {entry['solved']:>6} {median:>8} {p95:>6} "
+                f"{entry['exact_elements']:>14} {entry['exact_s']:>8.2f} {share * 100:>5.0f}% {entry['meshes_clear']:>5}/{len(successes):<6}"
+            )
+    results = {
+        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
+                    "python": platform.python_version()},
+        "summary": summary, "scenes": rows,
+    }
     Path(out).write_text(json.dumps(results, indent=2))
     lines.append(f"wrote {out}")
     if echo:
