@@ -293,6 +293,27 @@ class ExactModel:
                 targets.append((pair.other, None, None, 0.0, None, 0.0))
         self._targets = targets
         self._poses = [coal.Transform3s() for _ in self.geometry.part_shapes]  # reused, one per part
+        # Per pair, as arrays: kind (0 obstacle, 1 floor, 2 self), margin, the obstacle's
+        # ball, and the candidate rows (part of the first body, part of the second or -1)
+        # in one flat list (rows of pair k: _row_start[k] to _row_start[k + 1]).
+        g = self.geometry
+        self._kind = np.array([{"obstacle": 0, "floor": 1, "self": 2}[p.kind] for p in model.pairs], dtype=int)
+        self._margin = np.array([t[3] for t in targets])
+        self._other_centre = np.array([t[4] if t[4] is not None else np.zeros(3) for t in targets]).reshape(-1, 3)
+        self._other_radius = np.array([t[5] for t in targets])
+        rows_a, rows_b, counts = [], [], []
+        for k in range(len(model.pairs)):
+            first, second = pc[k]
+            mine = g.capsule_parts[first]
+            theirs = g.capsule_parts[second] if second >= 0 else np.array([-1])
+            rows_a.append(np.repeat(mine, len(theirs)))
+            rows_b.append(np.tile(theirs, len(mine)))
+            counts.append(len(mine) * len(theirs))
+        self._row_a = np.concatenate(rows_a) if rows_a else np.empty(0, dtype=int)
+        self._row_b = np.concatenate(rows_b) if rows_b else np.empty(0, dtype=int)
+        self._row_count = np.array(counts, dtype=int)
+        self._row_start = np.concatenate([[0], np.cumsum(counts)]).astype(int)
+        self._floor_height = model.floor.height if model.floor is not None else 0.0
         self._request = coal.DistanceRequest()
         self._request.gjk_tolerance = _GJK_TOLERANCE
         self._result = coal.DistanceResult()
@@ -305,64 +326,65 @@ class ExactModel:
         geometry = ExactGeometry.for_arm(model.arm)
         return cls(model, geometry) if geometry.any_covered else None
 
-    def _closest(self, rotation: np.ndarray, translation: np.ndarray, centre: np.ndarray, k: int, placed: np.ndarray) -> tuple[float, int, int]:
-        """Distance of pair ``k`` with the parts at ``rotation (n_parts, 3, 3)``,
-        ``translation`` and ``centre (n_parts, 3)`` (one configuration), and the nearest
-        parts (-1 for an obstacle or the floor). A part whose enclosing ball is already
-        farther than the best distance is skipped (the bound holds for depths too: a body
-        inside another's ball penetrates no deeper than the balls do). ``placed`` marks the
-        parts whose reusable Coal pose already holds this configuration."""
-        first, second = self.model.pair_capsules[k]
-        label, shape, transform, margin, other_centre, other_radius = self._targets[k]
+    def _closest(self, q: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Signed distances (before the margin) of elements ``(q[m], pairs[m])``, and for
+        each the nearest part of the first body and of the second (-1: the obstacle or
+        floor itself).
+
+        Every element is a few candidate rows (a part of its link against the obstacle,
+        the floor, or a part of the other link), each with a lower bound from enclosing
+        balls (it holds for depths too: a body inside another's ball penetrates no deeper
+        than the balls do); rows are visited by configuration, then element, then bound,
+        and one whose bound is not below the element's best distance so far is skipped.
+        Each part's Coal pose is set once per configuration.
+        """
         g = self.geometry
-        request, result, poses, shapes = self._request, self._result, self._poses, g.part_shapes
-        mine = g.capsule_parts[first]
-
-        def pose(p: int) -> coal.Transform3s:
-            if not placed[p]:
-                poses[p].setRotation(rotation[p])
-                poses[p].setTranslation(translation[p])
-                placed[p] = True
-            return poses[p]
-
-        best, nearest = math.inf, (-1, -1)
-        if second < 0:
-            if len(mine) == 1:
-                candidates, bounds = mine, (-math.inf,)
-            elif other_centre is None:  # the floor: z <= h
-                bounds = centre[mine, 2] - g.part_radius[mine] - self.model.floor.height
-                order = np.argsort(bounds)
-                candidates, bounds = mine[order], bounds[order]
+        M = len(pairs)
+        unique, inverse = np.unique(q, axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        rotation, translation, centre = g.part_placements(unique)
+        counts = self._row_count[pairs]
+        element = np.repeat(np.arange(M), counts)
+        offset = np.arange(len(element)) - np.repeat(np.cumsum(counts) - counts, counts)
+        rows = self._row_start[pairs][element] + offset
+        a, b = self._row_a[rows], self._row_b[rows]
+        u = inverse[element]
+        k = pairs[element]
+        kind = self._kind[k]
+        ca = centre[u, a]
+        ra = g.part_radius[a]
+        gap = ca - np.where((kind == 2)[:, None], centre[u, np.maximum(b, 0)], self._other_centre[k])
+        bound = np.sqrt((gap * gap).sum(axis=1)) - ra - np.where(kind == 2, g.part_radius[np.maximum(b, 0)], self._other_radius[k])
+        bound = np.where(kind == 1, ca[:, 2] - ra - self._floor_height, bound)
+        bound = np.where(counts[element] == 1, -np.inf, bound)  # a single candidate is always computed
+        order = np.lexsort((bound, element, u))
+        best = [math.inf] * M
+        nearest = [-1] * M
+        stamp = [-1] * len(self._poses)
+        request, result, poses, shapes, targets = self._request, self._result, self._poses, g.part_shapes, self._targets
+        for r, m, uu, pa, pb, kk, bb in zip(order.tolist(), element[order].tolist(), u[order].tolist(), a[order].tolist(),
+                                            b[order].tolist(), k[order].tolist(), bound[order].tolist()):
+            if bb >= best[m]:
+                continue
+            if stamp[pa] != uu:
+                poses[pa].setRotation(rotation[uu, pa])
+                poses[pa].setTranslation(translation[uu, pa])
+                stamp[pa] = uu
+            result.clear()
+            if pb >= 0:
+                if stamp[pb] != uu:
+                    poses[pb].setRotation(rotation[uu, pb])
+                    poses[pb].setTranslation(translation[uu, pb])
+                    stamp[pb] = uu
+                d = coal.distance(shapes[pa], poses[pa], shapes[pb], poses[pb], request, result)
             else:
-                gap = centre[mine] - other_centre
-                bounds = np.sqrt((gap * gap).sum(axis=1)) - g.part_radius[mine] - other_radius
-                order = np.argsort(bounds)
-                candidates, bounds = mine[order], bounds[order]
-            for p, bound in zip(candidates, bounds):
-                if bound >= best:
-                    break
-                result.clear()
-                d = coal.distance(shapes[p], pose(p), shape, transform, request, result)
-                if d < best:
-                    best, nearest = d, (int(p), -1)
-        else:
-            theirs = g.capsule_parts[second]
-            a, b = np.repeat(mine, len(theirs)), np.tile(theirs, len(mine))
-            if len(a) == 1:
-                order, bounds = np.zeros(1, dtype=int), (-math.inf,)
-            else:
-                gap = centre[a] - centre[b]
-                bounds = np.sqrt((gap * gap).sum(axis=1)) - g.part_radius[a] - g.part_radius[b]
-                order = np.argsort(bounds)
-                bounds = bounds[order]
-            for i, bound in zip(order, bounds):
-                if bound >= best:
-                    break
-                result.clear()
-                d = coal.distance(shapes[a[i]], pose(a[i]), shapes[b[i]], pose(b[i]), request, result)
-                if d < best:
-                    best, nearest = d, (int(a[i]), int(b[i]))
-        return best - margin, nearest[0], nearest[1]
+                target = targets[kk]
+                d = coal.distance(shapes[pa], poses[pa], target[1], target[2], request, result)
+            if d < best[m]:
+                best[m] = d
+                nearest[m] = r
+        nearest_rows = np.array(nearest, dtype=int)
+        return np.array(best), a[nearest_rows], b[nearest_rows]
 
     def compute(self, q: np.ndarray, pairs: np.ndarray) -> np.ndarray:
         """Exact clearances of elements: configuration ``q[m]`` (shape ``(M, dof)``) and pair
@@ -372,30 +394,18 @@ class ExactModel:
         pairs = np.asarray(pairs, dtype=int).reshape(-1)
         out = np.empty(len(pairs))
         if len(pairs):
-            # One placement per distinct configuration (a configuration is often near
-            # several obstacles), all of them at once; elements grouped by configuration.
-            unique, inverse = np.unique(q, axis=0, return_inverse=True)
-            inverse = inverse.reshape(-1)
-            rotation, translation, centre = self.geometry.part_placements(unique)
-            placed = np.zeros(len(self._poses), dtype=bool)
-            current = -1
-            for m in np.argsort(inverse, kind="stable"):
-                u = inverse[m]
-                if u != current:
-                    current = u
-                    placed[:] = False
-                out[m] = self._closest(rotation[u], translation[u], centre[u], int(pairs[m]), placed)[0]
+            distance, _, _ = self._closest(q, pairs)
+            out = distance - self._margin[pairs]
         self.elements += len(pairs)
         self.seconds += time.perf_counter() - started
         return out
 
     def contact(self, q: np.ndarray, pair: int) -> ExactContact:
         """The closest geometry pieces of pair ``pair`` at configuration ``q (dof,)``."""
-        rotation, translation, centre = self.geometry.part_placements(np.asarray(q, dtype=float)[None])
-        distance, part, other_part = self._closest(rotation[0], translation[0], centre[0], int(pair), np.zeros(len(self._poses), dtype=bool))
+        distance, part, other_part = self._closest(np.asarray(q, dtype=float).reshape(1, -1), np.array([int(pair)]))
         p = self.model.pairs[pair]
         names = self.geometry.part_names
-        return ExactContact(float(distance), p.body, names[part], p.other, names[other_part] if other_part >= 0 else p.other)
+        return ExactContact(float(distance[0] - self._margin[pair]), p.body, names[part[0]], p.other, names[other_part[0]] if other_part[0] >= 0 else p.other)
 
     def refine(self, q: np.ndarray, clearance: np.ndarray, below: float | np.ndarray) -> np.ndarray:
         """Clearances with the exact level wherever the capsule's is under ``below``.
