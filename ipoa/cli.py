@@ -81,6 +81,7 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--out", type=Path, default=Path("benchmark.json"), help="JSON file for the numbers (default benchmark.json)")
     b.add_argument("--quick", action="store_true", help="4 scenes per case and seed 0 only (the full run: 12 scenes x seeds 0-1)")
     b.add_argument("--peers", action="store_true", help="also run the UR5/Panda comparison with OMPL's RRT-Connect (needs OMPL: pip install \".[peers]\" in a checkout); writes OUT-peers.json")
+    b.add_argument("--mbm", type=Path, metavar="DIR", help="also plan the MotionBenchMaker scenes in DIR (<family>_panda-NN.json), with the exact level and with the capsules alone; writes OUT-mbm.json")
     b.add_argument("--settings", action="store_true", help="also compare plan time and quality for other CMA-ES settings (about 1.5 minutes more); writes OUT-settings.json")
     return parser
 
@@ -158,6 +159,10 @@ def _bench(args: argparse.Namespace) -> int:
         from .bench import run_settings_benchmark
 
         run_settings_benchmark(out.with_name(out.stem + "-settings.json"), quick=args.quick)
+    if args.mbm is not None:
+        from .bench import run_mbm_benchmark
+
+        run_mbm_benchmark(args.mbm, out.with_name(out.stem + "-mbm.json"), per_family=2 if args.quick else None)
     if args.peers:
         from .peers import main as peers_main
 

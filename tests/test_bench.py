@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 
+import ipoa
 from ipoa import plan
 from ipoa.errors import InvalidInputError
 from ipoa.bench import time_budget
@@ -79,3 +81,25 @@ def test_settings_benchmark_compares_every_setting_with_the_defaults(tmp_path) -
             assert row["mean_fitness"] is None or row["mean_fitness"] > 0
         # The settings are applied: a bigger population or a restart evaluates more.
         assert rows["restarts=1"]["median_evaluations"] > rows["defaults"]["median_evaluations"]
+
+
+def test_mbm_benchmark_counts_accepted_solved_and_exact_work(tmp_path) -> None:
+    """bookshelf_small 09, whose goal the capsules overlap: refused by the capsules alone,
+    accepted and solved with the exact level, which did some work; the success is clear of
+    the meshes."""
+    import shutil
+
+    from ipoa.bench import run_mbm_benchmark
+
+    folder = tmp_path / "mbm"
+    folder.mkdir()
+    shutil.copy(Path(__file__).parent / "scenes" / "mbm" / "bookshelf_small_panda-09.json", folder)
+    results = run_mbm_benchmark(folder, tmp_path / "mbm.json", echo=False)
+    exact, capsules = results["summary"]["bookshelf_small"]["exact"], results["summary"]["bookshelf_small"]["capsules"]
+    assert capsules["scenes"] == 1 and capsules["accepted"] == 0 and capsules["solved"] == 0
+    assert exact["accepted"] == 1 and exact["solved"] == 1 and exact["meshes_clear"] == 1
+    assert exact["exact_elements"] > 0 and 0 < exact["exact_s"] < exact["plan_s"]
+    assert results["summary"]["all"] == results["summary"]["bookshelf_small"]
+    assert (tmp_path / "mbm.json").exists()
+    with pytest.raises(ipoa.IpoaError):
+        run_mbm_benchmark(tmp_path / "nothing-here", tmp_path / "x.json", echo=False)
