@@ -231,7 +231,7 @@ class ExactGeometry:
         if entry is not None and entry[0]() is arm:
             return entry[1]
         geometry = cls(arm)
-        _CACHE[key] = (weakref.ref(arm, lambda _, key=key: _CACHE.pop(key, None)), geometry)
+        _CACHE[key] = (weakref.ref(arm, lambda _, key=key, cache=_CACHE: cache.pop(key, None)), geometry)
         return geometry
 
     def frame_placements(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
