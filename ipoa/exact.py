@@ -157,7 +157,6 @@ class ExactGeometry:
     """
 
     def __init__(self, arm: Arm) -> None:
-        self.arm = arm
         model = arm.model
         n = len(arm.capsules)
         by_link: dict[str, list[pin.GeometryObject]] = {}
