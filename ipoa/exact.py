@@ -35,6 +35,7 @@ import math
 import time
 import weakref
 from dataclasses import dataclass
+from functools import cached_property
 
 import coal
 import numpy as np
@@ -61,6 +62,16 @@ EXACT_SLACK = 1e-7
 """Rounding allowance [m] of Coal's convex distances (GJK at a relative tolerance of 1e-10),
 subtracted by the certificate from every exact distance."""
 _GJK_TOLERANCE = 1e-10
+_RINGS, _RING_POINTS, _CAP_POINTS = 16, 24, 120  # samples of a capsule's surface (ExactGeometry.looseness)
+
+
+def _fibonacci_directions(count: int) -> np.ndarray:
+    """``count`` nearly evenly spread unit vectors (a Fibonacci lattice)."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    phi = math.pi * (3.0 - math.sqrt(5.0)) * k
+    r = np.sqrt(1.0 - z * z)
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
 def geometry_link(model: pin.Model, obj: pin.GeometryObject) -> str:
@@ -216,6 +227,43 @@ class ExactGeometry:
             specs += [PointSpec(capsule.frame, p) for p in ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))]
         self._kinematics = ChainKinematics(model, specs)
         self._n = n
+        self._capsules = arm.capsules
+
+    @cached_property
+    def looseness(self) -> np.ndarray:
+        """Per capsule, how far its surface can lie from its geometry [m]: the largest
+        distance from a point of the capsule to the nearest part, over some 500 points of
+        its surface plus their spacing (distance to a set is 1-Lipschitz). For a convex
+        geometry inside the capsule, its signed distance to anything is at most the
+        capsule's plus this (signed distances of convex sets drop by ``h`` when one is grown
+        by a ball of radius ``h``); 0 for capsules that stand for themselves."""
+        out = np.zeros(self._n)
+        point = coal.Sphere(1e-9)
+        request = coal.DistanceRequest()
+        for c, capsule in enumerate(self._capsules):
+            if not self.covered[c]:
+                continue
+            axis = capsule.b - capsule.a
+            length = float(np.linalg.norm(axis))
+            u = axis / length if length > 0 else np.array([0.0, 0.0, 1.0])
+            e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(u, e1)
+            r = capsule.radius
+            phi = 2 * np.pi * np.arange(_RING_POINTS) / _RING_POINTS
+            ring = r * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+            side = (capsule.a + np.linspace(0.0, 1.0, _RINGS)[:, None, None] * axis + ring[None]).reshape(-1, 3)
+            directions = _fibonacci_directions(_CAP_POINTS)
+            caps = np.concatenate([capsule.a + r * directions[directions @ u <= 0], capsule.b + r * directions[directions @ u >= 0]])
+            spacing = max(math.hypot(0.5 * length / (_RINGS - 1), r * math.pi / _RING_POINTS), r * math.sqrt(4 * math.pi / _CAP_POINTS))
+            poses = [coal.Transform3s(part.rotation, part.translation) for part in self.parts[c]]
+            farthest = 0.0
+            for x in np.concatenate([side, caps]):
+                at = coal.Transform3s(np.eye(3), x)
+                farthest = max(farthest, min(coal.distance(part.shape, pose, point, at, request, coal.DistanceResult()) for part, pose in zip(self.parts[c], poses)))
+            out[c] = farthest + spacing
+        out.setflags(write=False)
+        return out
 
     @property
     def any_covered(self) -> bool:
@@ -406,19 +454,33 @@ class ExactModel:
         names = self.geometry.part_names
         return ExactContact(float(distance[0] - self._margin[pair]), p.body, names[part[0]], p.other, names[other_part[0]] if other_part[0] >= 0 else p.other)
 
-    def refine(self, q: np.ndarray, clearance: np.ndarray, below: float | np.ndarray) -> np.ndarray:
+    @cached_property
+    def pair_looseness(self) -> np.ndarray:
+        """Per pair, how much more clearance its geometry can have than its capsules [m]
+        (:attr:`ExactGeometry.looseness` of one capsule, or of both for a self pair)."""
+        loose = self.geometry.looseness
+        pc = self.model.pair_capsules
+        return loose[pc[:, 0]] + np.where(pc[:, 1] >= 0, loose[np.maximum(pc[:, 1], 0)], 0.0)
+
+    def refine(self, q: np.ndarray, clearance: np.ndarray, below: float | np.ndarray, deep: bool = True) -> np.ndarray:
         """Clearances with the exact level wherever the capsule's is under ``below``.
 
         Args:
             q: Configurations, shape ``(..., dof)`` [rad].
             clearance: Capsule clearances at them, shape ``(..., n_pairs)`` [m].
             below: Threshold [m], a number or an array broadcastable to ``clearance``.
+            deep: Also elements so deep that the geometry is below ``below`` too (capsule
+                clearance plus :attr:`pair_looseness` under it); False keeps their capsule
+                clearance, for a penalty that only needs to know they collide (exact for
+                links of one convex piece, an estimate for links of several).
 
         Returns:
             A copy of ``clearance`` in which every covered (configuration, pair) element
             below its threshold holds the exact clearance instead (all of them in one batch).
         """
         mask = (clearance < below) & self.covered_pairs
+        if not deep:
+            mask &= clearance + self.pair_looseness >= below
         if not mask.any():
             return clearance
         out = np.array(clearance, dtype=float, copy=True)
@@ -430,7 +492,8 @@ class ExactModel:
         shape ``(..., n_pairs)``; ``q`` of shape ``(..., dof)``)."""
         index = np.nonzero(mask.reshape(-1, out.shape[-1]))
         flat_q = np.asarray(q, dtype=float).reshape(-1, np.shape(q)[-1])
-        out.reshape(-1, out.shape[-1])[index] = self.compute(flat_q[index[0]], index[1])
+        flat = out.reshape(-1, out.shape[-1])
+        flat[index] = np.maximum(flat[index], self.compute(flat_q[index[0]], index[1]))
 
     def refine_minimum(self, q: np.ndarray, clearance: np.ndarray, band: float = 2e-3) -> np.ndarray:
         """Clearances whose overall minimum is exact: the exact level for every covered

@@ -220,22 +220,27 @@ def test_a_goal_whose_geometry_collides_is_refused_with_the_link_part_and_depth(
 
 
 def test_the_fitness_takes_exact_distances_below_the_margin(shelf):
-    """Batched and reference fitness agree with the exact step, which replaces exactly the
-    elements whose capsule clearance is below the margin (0)."""
+    """The batched fitness replaces exactly the elements whose capsule clearance is below
+    the margin (0) but within the pair's looseness of it by the larger of the capsule's and
+    the geometry's clearance; samples the capsules alone would penalise become clear."""
     fitness = Fitness(shelf, 1)
     rng = np.random.default_rng(3)
     X = shelf.straight_line_points(1)[None] + rng.normal(0.0, 0.05, (4, 1, shelf.dof))
     X = np.clip(X, shelf.arm.lower, shelf.arm.upper)
-    before = shelf.exact_model.elements
-    fast, ref = fitness.evaluate(X), fitness.evaluate_reference(X)
-    assert shelf.exact_model.elements > before
-    np.testing.assert_allclose(fast.total, ref.total, atol=1e-7, rtol=0)
+    exact = shelf.exact_model
+    before = exact.elements
+    fast = fitness.evaluate(X)
     q = fitness.sample_configurations(X)
-    capsule = shelf.clearance_model.compute(shelf.arm.compute_body_points(q)[0])
-    exact = fitness._exact_step(q, capsule)
-    changed = exact != capsule
-    assert changed.any() and np.all(capsule[changed] < 1e-9)
-    assert (exact[changed] > 0).any()  # samples the capsules alone would penalise are clear
+    segments, tip = shelf.arm.compute_body_points(q)
+    capsule = shelf.clearance_model.compute(segments)
+    chosen = (capsule < 1e-9) & (capsule + exact.pair_looseness >= 1e-9)
+    assert exact.elements - before == chosen.sum() > 0
+    expected = capsule.copy()
+    b, k, p = np.nonzero(chosen)
+    expected[b, k, p] = np.maximum(capsule[b, k, p], exact.compute(q[b, k], p))
+    np.testing.assert_allclose(fast.total, fitness._terms(q, tip, segments, expected).total, atol=1e-9, rtol=0)
+    assert (expected[chosen] > 0).any()  # samples the capsules alone would penalise are clear
+    assert fast.penalty.min() < fitness._terms(q, tip, segments, capsule).penalty.min()
 
 
 def _dense_exact_minimum(problem: ipoa.Problem, trajectory: Trajectory, dt: float, band: float) -> float:
@@ -305,3 +310,28 @@ def test_a_pose_goal_inside_the_capsules_but_clear_of_the_geometry_is_solved(she
     q = ipoa.solve_pose(arm, pose.translation, quaternion, start=shelf.goal, obstacles=shelf.obstacles)
     np.testing.assert_allclose(q, shelf.goal, atol=1e-9)
     assert shelf.clearance_model.compute_reference(q).min() < 0  # the capsules alone would refuse it
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_looseness_bounds_how_much_clearer_the_geometry_is(robot, rng):
+    """The fitness skips elements so deep that the geometry must collide too: for links of
+    one convex piece, geometry clearance <= capsule clearance + looseness, overlapping or not
+    (small spheres scattered around each link, most inside its capsule)."""
+    arm = ipoa.load_arm(robot) if robot == "ur5" else _panda()
+    geometry = ExactGeometry.for_arm(arm)
+    assert np.all(geometry.looseness[geometry.covered] > 0)
+    checked = 0
+    for q in rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), (3, arm.dof)):
+        _, origins = geometry.frame_placements(q[None])
+        spheres = [ipoa.Sphere(o + rng.uniform(-0.08, 0.08, 3), rng.uniform(0.005, 0.03)) for o in origins[0] for _ in range(3)]
+        model = ClearanceModel(arm, spheres, cull_unreachable=False)
+        exact = ExactModel(model)
+        single = np.array([len(geometry.parts[c]) == 1 for c in model.pair_capsules[:, 0]])
+        pairs = np.flatnonzero(single[: model.n_obstacle_pairs])
+        capsule = model.compute_reference(q)[pairs]
+        values = exact.compute(np.repeat(q[None], len(pairs), 0), pairs)
+        assert np.all(values <= capsule + exact.pair_looseness[pairs] + 1e-7)
+        checked += int((capsule < 0).sum())
+    assert checked > 10
+    deep = np.full((1, model.n_pairs), -1.0)  # a metre deep: nothing to compute
+    assert np.array_equal(exact.refine(np.zeros((1, arm.dof)), deep, 0.0, deep=False), deep)
