@@ -462,7 +462,7 @@ class ExactModel:
         pc = self.model.pair_capsules
         return loose[pc[:, 0]] + np.where(pc[:, 1] >= 0, loose[np.maximum(pc[:, 1], 0)], 0.0)
 
-    def refine(self, q: np.ndarray, clearance: np.ndarray, below: float | np.ndarray, deep: bool = True) -> np.ndarray:
+    def refine(self, q: np.ndarray, clearance: np.ndarray, below: float | np.ndarray, deep: bool = True, spread: int = 0) -> np.ndarray:
         """Clearances with the exact level wherever the capsule's is under ``below``.
 
         Args:
@@ -473,6 +473,10 @@ class ExactModel:
                 clearance plus :attr:`pair_looseness` under it); False keeps their capsule
                 clearance, for a penalty that only needs to know they collide (exact for
                 links of one convex piece, an estimate for links of several).
+            spread: Also the elements of the same pair up to this many configurations
+                before and after a chosen one along the second-to-last axis of ``q`` (the
+                samples of a motion), so that differences between neighbouring samples (the
+                fitness's secants) compare exact values with exact values.
 
         Returns:
             A copy of ``clearance`` in which every covered (configuration, pair) element
@@ -481,6 +485,12 @@ class ExactModel:
         mask = (clearance < below) & self.covered_pairs
         if not deep:
             mask &= clearance + self.pair_looseness >= below
+        if spread and mask.ndim >= 2 and mask.any():
+            grown = mask.copy()
+            for shift in range(1, spread + 1):
+                grown[..., shift:, :] |= mask[..., :-shift, :]
+                grown[..., :-shift, :] |= mask[..., shift:, :]
+            mask = grown
         if not mask.any():
             return clearance
         out = np.array(clearance, dtype=float, copy=True)

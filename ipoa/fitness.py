@@ -225,9 +225,11 @@ class Fitness:
         """Clearances with the exact level (:mod:`ipoa.exact`, the link geometry itself) for
         every (sample, pair) element whose capsule clearance is below the safety margin (the
         ones the capsules would penalise) but not so far below that the geometry must be too
-        (``ExactModel.refine(deep=False)``), all of a batch in one call; unchanged without one."""
+        (``ExactModel.refine(deep=False)``), and their neighbours up to two samples away
+        (the between-sample secants then compare exact values), all of a batch in one call;
+        unchanged without one."""
         exact = self.problem.exact_model
-        return clearance if exact is None else exact.refine(q, clearance, self.safety_margin + 1e-9, deep=False)
+        return clearance if exact is None else exact.refine(q, clearance, self.safety_margin + 1e-9, deep=False, spread=2)
 
     def _exact_below(self, travel: np.ndarray) -> np.ndarray:
         """Per sample and pair, the clearance at or above which its value does not change

@@ -221,8 +221,9 @@ def test_a_goal_whose_geometry_collides_is_refused_with_the_link_part_and_depth(
 
 def test_the_fitness_takes_exact_distances_below_the_margin(shelf):
     """The batched fitness replaces exactly the elements whose capsule clearance is below
-    the margin (0) but within the pair's looseness of it by the larger of the capsule's and
-    the geometry's clearance; samples the capsules alone would penalise become clear."""
+    the margin (0) but within the pair's looseness of it, and their neighbours two samples
+    either side, by the larger of the capsule's and the geometry's clearance; samples the
+    capsules alone would penalise become clear."""
     fitness = Fitness(shelf, 1)
     rng = np.random.default_rng(3)
     X = shelf.straight_line_points(1)[None] + rng.normal(0.0, 0.05, (4, 1, shelf.dof))
@@ -233,13 +234,17 @@ def test_the_fitness_takes_exact_distances_below_the_margin(shelf):
     q = fitness.sample_configurations(X)
     segments, tip = shelf.arm.compute_body_points(q)
     capsule = shelf.clearance_model.compute(segments)
-    chosen = (capsule < 1e-9) & (capsule + exact.pair_looseness >= 1e-9)
+    below = (capsule < 1e-9) & (capsule + exact.pair_looseness >= 1e-9)
+    chosen = below.copy()
+    for shift in (1, 2):  # and the same pair's neighbours, two samples either side
+        chosen[:, shift:] |= below[:, :-shift]
+        chosen[:, :-shift] |= below[:, shift:]
     assert exact.elements - before == chosen.sum() > 0
     expected = capsule.copy()
     b, k, p = np.nonzero(chosen)
     expected[b, k, p] = np.maximum(capsule[b, k, p], exact.compute(q[b, k], p))
     np.testing.assert_allclose(fast.total, fitness._terms(q, tip, segments, expected).total, atol=1e-9, rtol=0)
-    assert (expected[chosen] > 0).any()  # samples the capsules alone would penalise are clear
+    assert (expected[below] > 0).any()  # samples the capsules alone would penalise are clear
     assert fast.penalty.min() < fitness._terms(q, tip, segments, capsule).penalty.min()
 
 
