@@ -180,7 +180,7 @@ def verify_result(problem: Problem, result: Any, style: str | None = None) -> Ve
     reference = _reference_model(problem)
     clearances = _reference_clearances(reference, all_q)
     if problem.exact_model is not None:  # where a capsule overlaps, the link geometry itself decides (ipoa.exact)
-        clearances = ExactModel(reference).refine(all_q, clearances, 0.0)
+        clearances = ExactModel(reference).refine_minimum(all_q, clearances)
     dense = float(clearances.min()) if clearances.size else math.inf
     if dense < 0:
         k = int(np.argmin(clearances.min(axis=1)))
