@@ -47,13 +47,13 @@ from .clearance import ClearanceModel, capsule_to_coal, compute_segment_point_di
 from .kinematics import ChainKinematics, PointSpec, find_frame_id
 
 __all__ = [
-    "ExactGeometry",
-    "ExactModel",
-    "ExactContact",
     "ENCLOSURE_TOLERANCE",
     "EXACT_SLACK",
-    "geometry_link",
+    "ExactContact",
+    "ExactGeometry",
+    "ExactModel",
     "capsule_link",
+    "geometry_link",
 ]
 
 ENCLOSURE_TOLERANCE = 1e-9
@@ -271,7 +271,7 @@ class ExactGeometry:
         return bool(self.covered.any())
 
     @classmethod
-    def for_arm(cls, arm: Arm) -> "ExactGeometry":
+    def for_arm(cls, arm: Arm) -> ExactGeometry:
         """The arm's exact geometry, built on first use and kept as long as the arm lives."""
         key = id(arm)
         entry = _CACHE.get(key)
@@ -368,7 +368,7 @@ class ExactModel:
         self.seconds = 0.0
 
     @classmethod
-    def for_model(cls, model: ClearanceModel) -> "ExactModel | None":
+    def for_model(cls, model: ClearanceModel) -> ExactModel | None:
         """The exact level of ``model``'s arm, or None when it has none (the paper arm)."""
         geometry = ExactGeometry.for_arm(model.arm)
         return cls(model, geometry) if geometry.any_covered else None

@@ -147,7 +147,7 @@ class Problem:
             raise CollisionError(name, q, f"the {name} configuration is in {what}: {detail}")
 
     @cached_property
-    def exact_model(self) -> "ExactModel | None":
+    def exact_model(self) -> ExactModel | None:
         """The exact level of this problem's pairs (:mod:`ipoa.exact`), or None when it is
         off (``exact=False``) or the arm has none (the paper arm)."""
         if self.exact is False:
