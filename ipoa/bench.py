@@ -487,10 +487,23 @@ def run_mbm_benchmark(folder: str | Path, out: str | Path = "benchmark-mbm.json"
                 f"{family:<18} {'exact' if exact else 'capsules':<8} {entry['scenes']:>6} {entry['accepted']:>8} {entry['solved']:>6} {median:>8} {p95:>6} "
                 f"{entry['exact_elements']:>14} {entry['exact_s']:>8.2f} {share * 100:>5.0f}% {entry['meshes_clear']:>5}/{len(successes):<6}"
             )
+    # Side by side on the scenes both variants accept: the time the exact level adds.
+    by_scene: dict[str, dict[bool, dict[str, Any]]] = {}
+    for r in rows:
+        by_scene.setdefault(r["scene"], {})[r["exact"]] = r
+    both = np.array([[v[True]["time_s"], v[False]["time_s"]] for v in by_scene.values() if v[True]["accepted"] and v[False]["accepted"]]).reshape(-1, 2)
+    paired = {
+        "scenes": len(both),
+        "median_s": [float(x) for x in np.median(both, axis=0)] if len(both) else None,
+        "median_ratio": float(np.median(both[:, 0] / both[:, 1])) if len(both) else None,
+    }
+    if len(both):
+        lines.append(f"on the {len(both)} scenes both accept: median {paired['median_s'][0]:.2f} s with the exact level, "
+                    f"{paired['median_s'][1]:.2f} s with the capsules alone (median ratio {paired['median_ratio']:.2f})")
     results = {
         "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
                     "python": platform.python_version()},
-        "summary": summary, "scenes": rows,
+        "summary": summary, "paired": paired, "scenes": rows,
     }
     Path(out).write_text(json.dumps(results, indent=2))
     lines.append(f"wrote {out}")

@@ -100,6 +100,7 @@ def test_mbm_benchmark_counts_accepted_solved_and_exact_work(tmp_path) -> None:
     assert exact["accepted"] == 1 and exact["solved"] == 1 and exact["meshes_clear"] == 1
     assert exact["exact_elements"] > 0 and 0 < exact["exact_s"] < exact["plan_s"]
     assert results["summary"]["all"] == results["summary"]["bookshelf_small"]
+    assert results["paired"] == {"scenes": 0, "median_s": None, "median_ratio": None}  # the capsules refuse it
     assert (tmp_path / "mbm.json").exists()
     with pytest.raises(ipoa.IpoaError):
         run_mbm_benchmark(tmp_path / "nothing-here", tmp_path / "x.json", echo=False)
