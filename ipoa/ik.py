@@ -316,8 +316,9 @@ def solve_pose(
     that collides), those with every clearance >= 0 (obstacles grown by ``rod_radius``,
     the floor, the arm's self-collision pairs; :meth:`ClearanceModel.compute_reference`,
     and for URDF arms the link geometry itself wherever a capsule overlaps,
-    :meth:`ipoa.exact.ExactModel.compute_reference`) are kept, and the one nearest ``start`` in the Euclidean norm of joint space is
-    returned (the earlier start's when there is a tie). A collision-free ``start`` that
+    :meth:`ipoa.exact.ExactModel.compute_reference`) are kept, and the one nearest
+    ``start`` in the Euclidean norm of joint space is returned (the earlier start's when
+    there is a tie). A collision-free ``start`` that
     already reaches the pose is returned unchanged, without trying other starts. The
     result depends only on the arguments (same seed, same answer).
 
