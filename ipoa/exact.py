@@ -471,8 +471,11 @@ class ExactModel:
             below: Threshold [m], a number or an array broadcastable to ``clearance``.
             deep: Also elements so deep that the geometry is below ``below`` too (capsule
                 clearance plus :attr:`pair_looseness` under it); False keeps their capsule
-                clearance, for a penalty that only needs to know they collide (exact for
-                links of one convex piece, an estimate for links of several).
+                clearance, and computes nothing for a row (an index of the first axis: a
+                candidate) that has such an element or one below ``below`` without an exact
+                level, which is below it whatever the rest: for a penalty that only needs to
+                know that they collide (exact for links of one convex piece, an estimate for
+                links of several).
             spread: Also the elements of the same pair up to this many configurations
                 before and after a chosen one along the second-to-last axis of ``q`` (the
                 samples of a motion), so that differences between neighbouring samples (the
@@ -484,7 +487,10 @@ class ExactModel:
         """
         mask = (clearance < below) & self.covered_pairs
         if not deep:
-            mask &= clearance + self.pair_looseness >= below
+            certain = (clearance < below) & ~mask | mask & (clearance + self.pair_looseness < below)
+            mask &= ~certain
+            if mask.ndim >= 2:
+                mask &= ~certain.reshape(len(mask), -1).any(axis=1).reshape((-1,) + (1,) * (mask.ndim - 1))
         if spread and mask.ndim >= 2 and mask.any():
             grown = mask.copy()
             for shift in range(1, spread + 1):

@@ -220,13 +220,17 @@ def test_a_goal_whose_geometry_collides_is_refused_with_the_link_part_and_depth(
 
 
 def test_the_fitness_takes_exact_distances_below_the_margin(shelf):
-    """The batched fitness replaces exactly the elements whose capsule clearance is below
-    the margin (0) but within the pair's looseness of it, and their neighbours two samples
-    either side, by the larger of the capsule's and the geometry's clearance; samples the
-    capsules alone would penalise become clear."""
-    fitness = Fitness(shelf, 1)
+    """Near a solved plan, the batched fitness replaces exactly the elements whose capsule
+    clearance is below the margin (0) but within the pair's looseness of it, and their
+    neighbours two samples either side, by the larger of the capsule's and the geometry's
+    clearance, for every candidate that does not surely collide (a deeper element); samples
+    the capsules alone would penalise become clear."""
+    solved = ipoa.plan(shelf, seed=0)
+    assert solved.success
+    n = len(solved.intermediate_points)
+    fitness = Fitness(shelf, n)
     rng = np.random.default_rng(3)
-    X = shelf.straight_line_points(1)[None] + rng.normal(0.0, 0.05, (4, 1, shelf.dof))
+    X = np.concatenate([solved.intermediate_points[None] + rng.normal(0.0, 0.02, (5, n, shelf.dof)), shelf.straight_line_points(n)[None]])
     X = np.clip(X, shelf.arm.lower, shelf.arm.upper)
     exact = shelf.exact_model
     before = exact.elements
@@ -234,17 +238,21 @@ def test_the_fitness_takes_exact_distances_below_the_margin(shelf):
     q = fitness.sample_configurations(X)
     segments, tip = shelf.arm.compute_body_points(q)
     capsule = shelf.clearance_model.compute(segments)
-    below = (capsule < 1e-9) & (capsule + exact.pair_looseness >= 1e-9)
+    loose = capsule + exact.pair_looseness
+    below = (capsule < 1e-9) & (loose >= 1e-9)
+    surely = ((capsule < 1e-9) & (loose < 1e-9)).reshape(len(X), -1).any(axis=1)
+    assert surely.any() and not surely.all()  # the straight line collides for sure
     chosen = below.copy()
     for shift in (1, 2):  # and the same pair's neighbours, two samples either side
         chosen[:, shift:] |= below[:, :-shift]
         chosen[:, :-shift] |= below[:, shift:]
+    chosen[surely] = False
     assert exact.elements - before == chosen.sum() > 0
     expected = capsule.copy()
     b, k, p = np.nonzero(chosen)
     expected[b, k, p] = np.maximum(capsule[b, k, p], exact.compute(q[b, k], p))
     np.testing.assert_allclose(fast.total, fitness._terms(q, tip, segments, expected).total, atol=1e-9, rtol=0)
-    assert (expected[below] > 0).any()  # samples the capsules alone would penalise are clear
+    assert (expected[below & chosen] > 0).any()  # samples the capsules alone would penalise are clear
     assert fast.penalty.min() < fitness._terms(q, tip, segments, capsule).penalty.min()
 
 
