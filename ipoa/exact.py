@@ -455,6 +455,11 @@ class ExactModel:
         return ExactContact(float(distance[0] - self._margin[pair]), p.body, names[part[0]], p.other, names[other_part[0]] if other_part[0] >= 0 else p.other)
 
     @cached_property
+    def _looseness_or_zero(self) -> np.ndarray:
+        """:attr:`pair_looseness` for pairs with an exact level, 0 for the others."""
+        return np.where(self.covered_pairs, self.pair_looseness, 0.0)
+
+    @cached_property
     def pair_looseness(self) -> np.ndarray:
         """Per pair, how much more clearance its geometry can have than its capsules [m]
         (:attr:`ExactGeometry.looseness` of one capsule, or of both for a self pair)."""
@@ -485,20 +490,26 @@ class ExactModel:
             A copy of ``clearance`` in which every covered (configuration, pair) element
             below its threshold holds the exact clearance instead (all of them in one batch).
         """
-        mask = (clearance < below) & self.covered_pairs
+        under = clearance < below
+        if not under.any():
+            return clearance
+        mask = under & self.covered_pairs
         if not deep:
-            certain = (clearance < below) & ~mask | mask & (clearance + self.pair_looseness < below)
+            # Surely below: deeper than the looseness, or without an exact level (looseness 0).
+            certain = under & (clearance + self._looseness_or_zero < below)
             mask &= ~certain
             if mask.ndim >= 2:
                 mask &= ~certain.reshape(len(mask), -1).any(axis=1).reshape((-1,) + (1,) * (mask.ndim - 1))
-        if spread and mask.ndim >= 2 and mask.any():
-            grown = mask.copy()
-            for shift in range(1, spread + 1):
-                grown[..., shift:, :] |= mask[..., :-shift, :]
-                grown[..., :-shift, :] |= mask[..., shift:, :]
-            mask = grown
         if not mask.any():
             return clearance
+        if spread and mask.ndim >= 2:
+            rows = np.flatnonzero(mask.reshape(len(mask), -1).any(axis=1))  # dilate only the rows that need it
+            part = mask[rows]
+            grown = part.copy()
+            for shift in range(1, spread + 1):
+                grown[..., shift:, :] |= part[..., :-shift, :]
+                grown[..., :-shift, :] |= part[..., shift:, :]
+            mask[rows] = grown & self.covered_pairs
         out = np.array(clearance, dtype=float, copy=True)
         self._fill(q, out, mask)
         return out
