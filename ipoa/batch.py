@@ -615,7 +615,7 @@ def plan_many(
         time_limit = check_positive(time_limit, "time_limit", unit="s")
     max_attempts = check_integer(max_attempts, "max_attempts", 1)
     if workers is not None:
-        check_integer(workers, "workers (local worker processes)", 1)
+        check_integer(workers, "workers", 1)  # local worker processes
     if client is not None and scheduler is not None:
         raise InvalidInputError("scheduler", scheduler, "give a Dask client or a scheduler address, not both")
     out = None

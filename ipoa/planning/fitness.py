@@ -258,7 +258,33 @@ class Fitness:
 
             terms = evaluate_fitness(self, intermediate_points)  # None: numba is missing
             if terms is not None:
-                return FitnessTerms(*terms)
+                return self._with_exact_level(intermediate_points, FitnessTerms(*terms))
+        return self._evaluate_numpy(intermediate_points)
+
+    def _with_exact_level(self, intermediate_points: np.ndarray, terms: FitnessTerms) -> FitnessTerms:
+        """The compiled terms, with the candidates the exact level could change evaluated
+        again on the numpy path (which applies :meth:`_exact_step`).
+
+        The exact step only changes elements whose capsule clearance is below the safety
+        margin, so a candidate whose smallest clearance (the between-sample estimate
+        included) is at or above it has the same terms either way; the others are the few
+        that touch something.
+        """
+        if self.problem.exact_model is None:
+            return terms
+        touching = np.flatnonzero(terms.min_clearance < self.safety_margin + 1e-9)
+        if touching.size == 0:
+            return terms
+        again = self._evaluate_numpy(np.asarray(intermediate_points, dtype=float).reshape(len(terms.total), self.n_intermediate, self.problem.dof)[touching])
+        merged = []
+        for name in ("total", "joint_variation", "path_length", "penalty", "min_clearance"):
+            values = getattr(terms, name).copy()
+            values[touching] = getattr(again, name)
+            merged.append(values)
+        return FitnessTerms(*merged)
+
+    def _evaluate_numpy(self, intermediate_points: np.ndarray) -> FitnessTerms:
+        """:meth:`evaluate` on the batched numpy path."""
         p = self.problem
         if np.ndim(intermediate_points) == 3 and len(intermediate_points) == 0:
             self._waypoints(intermediate_points)  # checks the shape
@@ -271,11 +297,21 @@ class Fitness:
         # gives the same penalty, to rounding (~1e-12).
         if not self.between_samples:
             clearance = p.clearance_model.compute(segments, exact_below=self.safety_margin + 1e-9)
-            return self._terms(q, tip, segments, clearance)
+            return self._terms(q, tip, segments, self._exact_step(q, clearance))
         travel = self._travel(segments)
         thresholds = self._exact_below(travel)
         clearance = p.clearance_model.compute(segments, exact_below=thresholds)
-        return self._terms(q, tip, segments, clearance, travel, thresholds)
+        return self._terms(q, tip, segments, self._exact_step(q, clearance), travel, thresholds)
+
+    def _exact_step(self, q: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+        """Clearances with the exact level (:mod:`ipoa.collision.exact`, the link geometry itself) for
+        every (sample, pair) element whose capsule clearance is below the safety margin (the
+        ones the capsules would penalise) but not so far below that the geometry must be too
+        (``ExactModel.refine(deep=False)``), and their neighbours up to two samples away
+        (the between-sample secants then compare exact values), all of a batch in one call;
+        unchanged without one."""
+        exact = self.problem.exact_model
+        return clearance if exact is None else exact.refine(q, clearance, self.safety_margin + 1e-9, deep=False, spread=2)
 
     def _exact_below(self, travel: np.ndarray) -> np.ndarray:
         """Per sample and pair, the clearance at or above which its value does not change
@@ -367,5 +403,5 @@ class Fitness:
         B, K = q_all.shape[:2]
         C = len(arm.capsules)
         return self._terms(
-            q_all, np.array(tips).reshape(B, K, 3), np.array(segments).reshape(B, K, C, 2, 3), np.array(clearances).reshape(B, K, -1)
+            q_all, np.array(tips).reshape(B, K, 3), np.array(segments).reshape(B, K, C, 2, 3), self._exact_step(q_all, np.array(clearances).reshape(B, K, -1))
         )

@@ -76,6 +76,8 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
         clearance = segment_clearances(model, segments)
     else:
         clearance = model.compute(segments)
+    if problem.exact_model is not None:  # the link geometry itself where the capsules overlap (collision.exact)
+        clearance = problem.exact_model.refine_minimum(q_all, clearance)
     pair = clearance.min(axis=0) if clearance.shape[-1] else np.empty(0)
     overall = float(pair.min()) if pair.size else float("inf")
     # Obstacles out of reach are not tracked; measure those whose bound could still be lowest.

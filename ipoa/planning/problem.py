@@ -15,6 +15,7 @@ from functools import cached_property
 import numpy as np
 
 from ..collision.clearance import ClearanceModel
+from ..collision.exact import ExactModel
 from ..errors import CollisionError, InvalidInputError
 from ..model.arm import Arm
 from ..model.obstacles import Box, Cylinder, Floor, Obstacle, Sphere
@@ -66,6 +67,10 @@ class Problem:
             every colliding one (a feasibility-first rule; both optimisers only use ranks).
         style: ``"stop"`` (rest at every intermediate point, the paper's) or ``"through"``
             (pass the intermediate points with continuous velocity and acceleration).
+        exact: Use the exact level (:mod:`ipoa.collision.exact`: the URDF's own collision geometry
+            wherever a capsule's clearance is small) in the start and goal checks, the
+            fitness and the certificate. None (default): wherever the arm has one (URDF
+            arms; not the paper arm, whose rods are its model); False: the capsules alone.
     """
 
     arm: Arm
@@ -81,6 +86,7 @@ class Problem:
     collision_weight: float = 100.0
     collision_offset: float | None = None
     style: str = "stop"
+    exact: bool | None = None
 
     def __post_init__(self) -> None:
         arm = load_arm(self.arm) if not isinstance(self.arm, Arm) else self.arm
@@ -115,18 +121,33 @@ class Problem:
         if self.collision_offset is not None:
             object.__setattr__(self, "collision_offset", check_number(self.collision_offset, "collision_offset", 0.0))
         check_style(self.style)
+        if self.exact is not None and not isinstance(self.exact, (bool, np.bool_)):
+            raise InvalidInputError("exact", self.exact, "must be True, False or None (the exact level wherever the arm has one)")
+        if self.exact and self.exact_model is None:
+            raise InvalidInputError("exact", self.exact, f"arm {arm.name!r} has no collision geometry inside its capsules: its capsules are its model")
         for name in ("start", "goal"):
             self._check_free(name, getattr(self, name))
 
     def _check_free(self, name: str, q: np.ndarray) -> None:
-        clearances = self.clearance_model.compute_reference(q)
+        exact = self.exact_model
+        clearances = self.clearance_model.compute_reference(q) if exact is None else exact.compute_reference(q)
         if clearances.size and clearances.min() < 0:
             k = int(np.argmin(clearances))
             pair = self.clearance_model.pairs[k]
             what = "self-collision" if pair.kind == "self" else "collision"
-            raise CollisionError(
-                name, q, f"the {name} configuration is in {what}: {pair.body} and {pair.other} overlap by {-clearances[k] * 1000:.1f} mm"
-            )
+            if exact is not None and exact.covered_pairs[k]:
+                detail = f"{exact.contact(q, k).describe()} (the link geometry itself, not only its capsule)"
+            else:
+                detail = f"{pair.body} and {pair.other} overlap by {-clearances[k] * 1000:.1f} mm"
+            raise CollisionError(name, q, f"the {name} configuration is in {what}: {detail}")
+
+    @cached_property
+    def exact_model(self) -> ExactModel | None:
+        """The exact level of this problem's pairs (:mod:`ipoa.collision.exact`), or None when it is
+        off (``exact=False``) or the arm has none (the paper arm)."""
+        if self.exact is False:
+            return None
+        return ExactModel.for_model(self.clearance_model)
 
     @cached_property
     def clearance_model(self) -> ClearanceModel:

@@ -1,0 +1,558 @@
+"""The exact level: distances of a URDF arm's own collision geometry, where capsules are too coarse.
+
+A URDF arm has two levels of geometry. Its fitted capsules (:mod:`ipoa.capsule_fit`) enclose
+every vertex of each link's collision geometry, so a capsule's clearance is a lower bound on
+the clearance of the geometry inside it; the closed forms of :mod:`ipoa.clearance` compute
+it fast, for whole populations. Where that bound is small (a grasp, a shelf, a box: the hand
+within millimetres of an object), this module gives the distance of the link's collision
+geometry itself, with Coal:
+
+- meshes as their convex hulls (``coal.Convex``, built once per arm): a hull encloses its
+  mesh, so its distance is a lower bound on the mesh's (equal for convex meshes, such as the
+  Panda's), and two convex bodies have a signed distance (negative: minus the penetration
+  depth, by GJK/EPA) that changes no faster than the bodies move;
+- primitives (boxes, spheres, capsules, cylinders, cones, ellipsoids) as themselves.
+
+Which geometry belongs to which capsule: a geometry object belongs to the link of its
+``parentFrame`` (the grouping of :func:`ipoa.capsule_fit.fit_link_capsules`), and a capsule
+stands for the link it is named after (else the link of its frame). A capsule takes part in
+the exact level only when its link has geometry and *every* vertex (and every ball of a
+sphere or capsule primitive) of that geometry is inside the capsule, checked at
+construction: the lower-bound argument above needs it. Capsules that fail the check (a
+hand-made capsule file, the paper arm's bare rods, a tool added with ``add_capsules``) stand
+for themselves, as a Coal capsule. So the paper arm (ipoa6), whose rods are its model, has no
+exact level.
+
+Pairs are those of a :class:`~ipoa.clearance.ClearanceModel`: each capsule's geometry with
+each obstacle and with the floor (both less the scene's margin, the ``rod_radius``), and the
+self-collision pairs (the SRDF's disabled pairs are not among them), each the smallest
+distance over the two links' geometry objects.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import weakref
+from dataclasses import dataclass
+from functools import cached_property
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from ..kernels.distances import compute_segment_point_distances
+from ..model.arm import Arm
+from ..model.capsule_fit import geometry_points
+from ..model.kinematics import ChainKinematics, PointSpec, find_frame_id
+from .clearance import ClearanceModel, capsule_to_coal
+
+__all__ = [
+    "ENCLOSURE_TOLERANCE",
+    "EXACT_SLACK",
+    "ExactContact",
+    "ExactGeometry",
+    "ExactModel",
+    "capsule_link",
+    "geometry_link",
+]
+
+ENCLOSURE_TOLERANCE = 1e-9
+"""How far [m] a vertex may stick out of its capsule and still count as inside (rounding)."""
+EXACT_SLACK = 1e-7
+"""Rounding allowance [m] of Coal's convex distances (GJK at a relative tolerance of 1e-10),
+subtracted by the certificate from every exact distance."""
+_GJK_TOLERANCE = 1e-10
+_RINGS, _RING_POINTS, _CAP_POINTS = 16, 24, 120  # samples of a capsule's surface (ExactGeometry.looseness)
+
+
+def _fibonacci_directions(count: int) -> np.ndarray:
+    """``count`` nearly evenly spread unit vectors (a Fibonacci lattice)."""
+    k = np.arange(count) + 0.5
+    z = 1.0 - 2.0 * k / count
+    phi = math.pi * (3.0 - math.sqrt(5.0)) * k
+    r = np.sqrt(1.0 - z * z)
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+def geometry_link(model: pin.Model, obj: pin.GeometryObject) -> str:
+    """Name of the link a geometry object belongs to (its ``parentFrame``, as capsule_fit does)."""
+    frame_id = obj.parentFrame
+    if 0 <= frame_id < model.nframes and model.frames[frame_id].parentJoint == obj.parentJoint:
+        return model.frames[frame_id].name
+    for frame in model.frames:
+        if frame.parentJoint == obj.parentJoint and frame.type == pin.FrameType.BODY:
+            return frame.name
+    return model.names[obj.parentJoint]
+
+
+def capsule_link(arm: Arm, index: int) -> str:
+    """Name of the link a capsule stands for (its name if that is a link, else its frame)."""
+    links = {f.name for f in arm.model.frames if f.type == pin.FrameType.BODY}
+    capsule = arm.capsules[index]
+    return capsule.name if capsule.name in links else capsule.frame
+
+
+@dataclass(frozen=True)
+class _Part:
+    """One convex piece of a capsule's geometry, placed in the capsule's frame, with a ball
+    (centre in the capsule frame, radius) that encloses it."""
+
+    name: str
+    shape: coal.CollisionGeometry
+    rotation: np.ndarray  # (3, 3) part -> capsule frame
+    translation: np.ndarray  # (3,)
+    centre: np.ndarray  # (3,) [m]
+    radius: float  # [m]
+
+
+def _part(name: str, shape: coal.CollisionGeometry, rotation: np.ndarray, translation: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> _Part:
+    """A part whose enclosing ball is centred on the middle of its balls' bounding box;
+    ``centres`` and ``radii`` are the balls of :func:`geometry_points`, in the capsule frame."""
+    middle = 0.5 * (centres.min(axis=0) + centres.max(axis=0))
+    radius = float((np.linalg.norm(centres - middle, axis=1) + radii).max()) + ENCLOSURE_TOLERANCE
+    return _Part(name, shape, rotation, translation, middle, radius)
+
+
+@dataclass(frozen=True)
+class ExactContact:
+    """The closest pair of geometry pieces of one clearance pair at one configuration.
+
+    Attributes:
+        distance: Their signed distance, less the scene's margin for obstacles and the
+            floor [m] (negative: overlap).
+        body: The link (capsule name) on the arm's side.
+        part: Its geometry object (a URDF collision element) nearest the other body.
+        other: The obstacle label, ``"floor"``, or the other link.
+        other_part: The other link's geometry object (self-collision), else ``other``.
+    """
+
+    distance: float
+    body: str
+    part: str
+    other: str
+    other_part: str
+
+    def describe(self) -> str:
+        """``"panda_hand (panda_hand_0) and Can1 overlap by 2.3 mm"`` or ``"... are 4.0 mm apart"``."""
+        first = self.body if self.part == self.body else f"{self.body} ({self.part})"
+        second = self.other if self.other_part == self.other else f"{self.other} ({self.other_part})"
+        if self.distance < 0:
+            return f"{first} and {second} overlap by {-self.distance * 1000:.1f} mm"
+        return f"{first} and {second} are {self.distance * 1000:.1f} mm apart"
+
+
+def _convex(geometry: coal.CollisionGeometry) -> coal.CollisionGeometry:
+    """A mesh's convex hull (Coal ``Convex``); any other shape as it is."""
+    if isinstance(geometry, coal.BVHModelBase):
+        if geometry.convex is None:
+            geometry.buildConvexHull(True, "Qt")
+        return geometry.convex
+    return geometry
+
+
+class ExactGeometry:
+    """An arm's collision geometry, grouped by capsule, with batched frame placements.
+
+    Built once per arm (:meth:`for_arm` caches it). Attributes, one entry per capsule:
+
+    Attributes:
+        covered: Whether the capsule's link geometry is inside it (then that geometry is
+            the capsule's exact level); otherwise the capsule stands for itself.
+        parts: The convex pieces of each capsule (its geometry objects, meshes as hulls;
+            or the capsule itself when not covered), in the capsule frame.
+        frame_joints: Each capsule frame's parent joint (1-based; 0 is the base): joints
+            ``1..frame_joints[c]`` move capsule ``c``.
+        rotation_lever: The largest distance of any point of the capsule's exact geometry
+            from the capsule's axis [m] (at most the capsule's radius): how far a point
+            moves per radian the link turns, beyond the axis' own motion.
+    """
+
+    def __init__(self, arm: Arm) -> None:
+        model = arm.model
+        n = len(arm.capsules)
+        by_link: dict[str, list[pin.GeometryObject]] = {}
+        if arm.collision_model is not None:
+            for obj in arm.collision_model.geometryObjects:
+                by_link.setdefault(geometry_link(model, obj), []).append(obj)
+        covered, parts, levers = [], [], []
+        frame_ids = [find_frame_id(model, c.frame) for c in arm.capsules]
+        for c, capsule in enumerate(arm.capsules):
+            objects = by_link.get(capsule_link(arm, c), []) if capsule.radius > 0 else []
+            frame = model.frames[frame_ids[c]]
+            pieces, inside, lever = [], bool(objects), 0.0
+            for obj in objects:
+                # geometry -> parent joint -> capsule frame (both placements on the same joint)
+                if obj.parentJoint != frame.parentJoint:
+                    inside = False
+                    break
+                to_frame = frame.placement.actInv(obj.placement)
+                centres, radii = geometry_points(obj.geometry, obj.name)
+                if len(centres) == 0:
+                    continue
+                local = centres @ to_frame.rotation.T + to_frame.translation
+                axis = compute_segment_point_distances(capsule.a[None], capsule.b[None], local)[0] + radii
+                if np.any(axis > capsule.radius + ENCLOSURE_TOLERANCE):
+                    inside = False
+                    break
+                lever = max(lever, float(axis.max()))
+                pieces.append(_part(obj.name, _convex(obj.geometry), np.array(to_frame.rotation), np.array(to_frame.translation), local, radii))
+            if not inside or not pieces:
+                shape, pose = capsule_to_coal(capsule.a, capsule.b, capsule.radius)
+                ends = np.stack([capsule.a, capsule.b])
+                pieces = [_part(capsule.name, shape, np.array(pose.getRotation()), np.array(pose.getTranslation()), ends, np.full(2, capsule.radius))]
+                inside, lever = False, capsule.radius
+            covered.append(inside)
+            parts.append(tuple(pieces))
+            levers.append(lever)
+        self.covered = np.array(covered, dtype=bool)
+        self.covered.setflags(write=False)
+        self.parts: tuple[tuple[_Part, ...], ...] = tuple(parts)
+        self.rotation_lever = np.array(levers)
+        self.rotation_lever.setflags(write=False)
+        self.frame_joints = np.array([model.frames[f].parentJoint for f in frame_ids], dtype=int)
+        # Every part of every capsule in one list: its capsule, placement and enclosing ball.
+        flat = [(c, part) for c, pieces in enumerate(self.parts) for part in pieces]
+        self.part_capsule = np.array([c for c, _ in flat], dtype=int)
+        self.part_rotation = np.array([part.rotation for _, part in flat]).reshape(-1, 3, 3)
+        self.part_translation = np.array([part.translation for _, part in flat]).reshape(-1, 3)
+        self.part_centre = np.array([part.centre for _, part in flat]).reshape(-1, 3)
+        self.part_radius = np.array([part.radius for _, part in flat])
+        self.part_shapes = [part.shape for _, part in flat]
+        self.part_names = [part.name for _, part in flat]
+        starts = np.cumsum([0] + [len(pieces) for pieces in self.parts])
+        self.capsule_parts = tuple(np.arange(starts[c], starts[c + 1]) for c in range(n))
+        # Batched placements of every capsule frame: its origin and the tips of its unit axes.
+        specs = []
+        for capsule in arm.capsules:
+            specs += [PointSpec(capsule.frame, p) for p in ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))]
+        self._kinematics = ChainKinematics(model, specs)
+        self._n = n
+        self._capsules = arm.capsules
+
+    @cached_property
+    def looseness(self) -> np.ndarray:
+        """Per capsule, how far its surface can lie from its geometry [m]: the largest
+        distance from a point of the capsule to the nearest part, over some 500 points of
+        its surface plus their spacing (distance to a set is 1-Lipschitz). For a convex
+        geometry inside the capsule, its signed distance to anything is at most the
+        capsule's plus this (signed distances of convex sets drop by ``h`` when one is grown
+        by a ball of radius ``h``); 0 for capsules that stand for themselves."""
+        out = np.zeros(self._n)
+        point = coal.Sphere(1e-9)
+        request = coal.DistanceRequest()
+        for c, capsule in enumerate(self._capsules):
+            if not self.covered[c]:
+                continue
+            axis = capsule.b - capsule.a
+            length = float(np.linalg.norm(axis))
+            u = axis / length if length > 0 else np.array([0.0, 0.0, 1.0])
+            e1 = np.cross(u, [1.0, 0.0, 0.0] if abs(u[0]) < 0.9 else [0.0, 1.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(u, e1)
+            r = capsule.radius
+            phi = 2 * np.pi * np.arange(_RING_POINTS) / _RING_POINTS
+            ring = r * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+            side = (capsule.a + np.linspace(0.0, 1.0, _RINGS)[:, None, None] * axis + ring[None]).reshape(-1, 3)
+            directions = _fibonacci_directions(_CAP_POINTS)
+            caps = np.concatenate([capsule.a + r * directions[directions @ u <= 0], capsule.b + r * directions[directions @ u >= 0]])
+            spacing = max(math.hypot(0.5 * length / (_RINGS - 1), r * math.pi / _RING_POINTS), r * math.sqrt(4 * math.pi / _CAP_POINTS))
+            poses = [coal.Transform3s(part.rotation, part.translation) for part in self.parts[c]]
+            farthest = 0.0
+            for x in np.concatenate([side, caps]):
+                at = coal.Transform3s(np.eye(3), x)
+                farthest = max(farthest, min(coal.distance(part.shape, pose, point, at, request, coal.DistanceResult()) for part, pose in zip(self.parts[c], poses)))
+            out[c] = farthest + spacing
+        out.setflags(write=False)
+        return out
+
+    @property
+    def any_covered(self) -> bool:
+        """Whether any capsule has an exact level (False for the paper arm)."""
+        return bool(self.covered.any())
+
+    @classmethod
+    def for_arm(cls, arm: Arm) -> ExactGeometry:
+        """The arm's exact geometry, built on first use and kept as long as the arm lives."""
+        key = id(arm)
+        entry = _CACHE.get(key)
+        if entry is not None and entry[0]() is arm:
+            return entry[1]
+        geometry = cls(arm)
+        _CACHE[key] = (weakref.ref(arm, lambda _, key=key, cache=_CACHE: cache.pop(key, None)), geometry)
+        return geometry
+
+    def frame_placements(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World placements of every capsule frame for configurations ``q (M, dof)``:
+        rotations ``(M, C, 3, 3)`` and origins ``(M, C, 3)`` [m]."""
+        points = self._kinematics.compute_points(q).reshape(len(q), self._n, 4, 3)
+        origin = points[:, :, 0]
+        rotation = np.stack([points[:, :, 1] - origin, points[:, :, 2] - origin, points[:, :, 3] - origin], axis=-1)
+        return rotation, origin
+
+    def part_placements(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """World placements of every part for configurations ``q (M, dof)``: rotations
+        ``(M, n_parts, 3, 3)``, translations ``(M, n_parts, 3)`` and the centres of their
+        enclosing balls ``(M, n_parts, 3)`` [m]."""
+        R, t = self.frame_placements(q)
+        Rc, tc = R[:, self.part_capsule], t[:, self.part_capsule]
+        rotation = np.einsum("mpij,pjk->mpik", Rc, self.part_rotation)
+        translation = np.einsum("mpij,pj->mpi", Rc, self.part_translation) + tc
+        centre = np.einsum("mpij,pj->mpi", Rc, self.part_centre) + tc
+        return rotation, translation, centre
+
+
+_CACHE: dict[int, tuple[weakref.ref, ExactGeometry]] = {}
+
+
+class ExactModel:
+    """Exact clearances of a clearance model's pairs, for chosen (configuration, pair) elements.
+
+    Args:
+        model: The clearance model whose pairs (and margin, obstacles, floor) to use.
+        geometry: The arm's :class:`ExactGeometry` (default: the cached one).
+
+    Attributes:
+        covered_pairs: Mask over ``model.pairs``: pairs with at least one covered capsule
+            (the others are exactly their capsule clearance already).
+        elements: How many (configuration, pair) elements were computed so far.
+        seconds: Time spent computing them [s].
+    """
+
+    def __init__(self, model: ClearanceModel, geometry: ExactGeometry | None = None) -> None:
+        self.model = model
+        self.geometry = ExactGeometry.for_arm(model.arm) if geometry is None else geometry
+        covered = self.geometry.covered
+        pc = model.pair_capsules
+        self.covered_pairs = covered[pc[:, 0]] | np.where(pc[:, 1] >= 0, covered[np.maximum(pc[:, 1], 0)], False)
+        self.covered_pairs.setflags(write=False)
+        O = len(model.obstacles)
+        # Per pair: the other body's label, Coal shape and pose, the margin, and a ball
+        # around it (centre, radius; None for the floor and the other link's parts).
+        targets: list[tuple] = []
+        shapes = [(o.to_coal(), o.transform) for o in model.obstacles]
+        for k, pair in enumerate(model.pairs):
+            if pair.kind == "obstacle":
+                obstacle = model.obstacles[k % O]
+                targets.append((pair.other, *shapes[k % O], model.margin, np.asarray(obstacle.center, dtype=float), obstacle.bounding_radius))
+            elif pair.kind == "floor":
+                targets.append(("floor", model.floor.to_coal(), model.floor.transform, model.margin, None, 0.0))
+            else:
+                targets.append((pair.other, None, None, 0.0, None, 0.0))
+        self._targets = targets
+        self._poses = [coal.Transform3s() for _ in self.geometry.part_shapes]  # reused, one per part
+        # Per pair, as arrays: kind (0 obstacle, 1 floor, 2 self), margin, the obstacle's
+        # ball, and the candidate rows (part of the first body, part of the second or -1)
+        # in one flat list (rows of pair k: _row_start[k] to _row_start[k + 1]).
+        g = self.geometry
+        self._kind = np.array([{"obstacle": 0, "floor": 1, "self": 2}[p.kind] for p in model.pairs], dtype=int)
+        self._margin = np.array([t[3] for t in targets])
+        self._other_centre = np.array([t[4] if t[4] is not None else np.zeros(3) for t in targets]).reshape(-1, 3)
+        self._other_radius = np.array([t[5] for t in targets])
+        rows_a, rows_b, counts = [], [], []
+        for k in range(len(model.pairs)):
+            first, second = pc[k]
+            mine = g.capsule_parts[first]
+            theirs = g.capsule_parts[second] if second >= 0 else np.array([-1])
+            rows_a.append(np.repeat(mine, len(theirs)))
+            rows_b.append(np.tile(theirs, len(mine)))
+            counts.append(len(mine) * len(theirs))
+        self._row_a = np.concatenate(rows_a) if rows_a else np.empty(0, dtype=int)
+        self._row_b = np.concatenate(rows_b) if rows_b else np.empty(0, dtype=int)
+        self._row_count = np.array(counts, dtype=int)
+        self._row_start = np.concatenate([[0], np.cumsum(counts)]).astype(int)
+        self._floor_height = model.floor.height if model.floor is not None else 0.0
+        self._request = coal.DistanceRequest()
+        self._request.gjk_tolerance = _GJK_TOLERANCE
+        self._result = coal.DistanceResult()
+        self.elements = 0
+        self.seconds = 0.0
+
+    @classmethod
+    def for_model(cls, model: ClearanceModel) -> ExactModel | None:
+        """The exact level of ``model``'s arm, or None when it has none (the paper arm)."""
+        geometry = ExactGeometry.for_arm(model.arm)
+        return cls(model, geometry) if geometry.any_covered else None
+
+    def _closest(self, q: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Signed distances (before the margin) of elements ``(q[m], pairs[m])``, and for
+        each the nearest part of the first body and of the second (-1: the obstacle or
+        floor itself).
+
+        Every element is a few candidate rows (a part of its link against the obstacle,
+        the floor, or a part of the other link), each with a lower bound from enclosing
+        balls (it holds for depths too: a body inside another's ball penetrates no deeper
+        than the balls do); rows are visited by configuration, then element, then bound,
+        and one whose bound is not below the element's best distance so far is skipped.
+        Each part's Coal pose is set once per configuration.
+        """
+        g = self.geometry
+        M = len(pairs)
+        unique, inverse = np.unique(q, axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        rotation, translation, centre = g.part_placements(unique)
+        counts = self._row_count[pairs]
+        element = np.repeat(np.arange(M), counts)
+        offset = np.arange(len(element)) - np.repeat(np.cumsum(counts) - counts, counts)
+        rows = self._row_start[pairs][element] + offset
+        a, b = self._row_a[rows], self._row_b[rows]
+        u = inverse[element]
+        k = pairs[element]
+        kind = self._kind[k]
+        ca = centre[u, a]
+        ra = g.part_radius[a]
+        gap = ca - np.where((kind == 2)[:, None], centre[u, np.maximum(b, 0)], self._other_centre[k])
+        bound = np.sqrt((gap * gap).sum(axis=1)) - ra - np.where(kind == 2, g.part_radius[np.maximum(b, 0)], self._other_radius[k])
+        bound = np.where(kind == 1, ca[:, 2] - ra - self._floor_height, bound)
+        bound = np.where(counts[element] == 1, -np.inf, bound)  # a single candidate is always computed
+        order = np.lexsort((bound, element, u))
+        best = [math.inf] * M
+        nearest = [-1] * M
+        stamp = [-1] * len(self._poses)
+        request, result, poses, shapes, targets = self._request, self._result, self._poses, g.part_shapes, self._targets
+        for r, m, uu, pa, pb, kk, bb in zip(order.tolist(), element[order].tolist(), u[order].tolist(), a[order].tolist(),
+                                            b[order].tolist(), k[order].tolist(), bound[order].tolist()):
+            if bb >= best[m]:
+                continue
+            if stamp[pa] != uu:
+                poses[pa].setRotation(rotation[uu, pa])
+                poses[pa].setTranslation(translation[uu, pa])
+                stamp[pa] = uu
+            result.clear()
+            if pb >= 0:
+                if stamp[pb] != uu:
+                    poses[pb].setRotation(rotation[uu, pb])
+                    poses[pb].setTranslation(translation[uu, pb])
+                    stamp[pb] = uu
+                d = coal.distance(shapes[pa], poses[pa], shapes[pb], poses[pb], request, result)
+            else:
+                target = targets[kk]
+                d = coal.distance(shapes[pa], poses[pa], target[1], target[2], request, result)
+            if d < best[m]:
+                best[m] = d
+                nearest[m] = r
+        nearest_rows = np.array(nearest, dtype=int)
+        return np.array(best), a[nearest_rows], b[nearest_rows]
+
+    def compute(self, q: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """Exact clearances of elements: configuration ``q[m]`` (shape ``(M, dof)``) and pair
+        index ``pairs[m]`` into ``model.pairs``, shape ``(M,)`` [m]."""
+        started = time.perf_counter()
+        q = np.asarray(q, dtype=float).reshape(-1, self.model.arm.dof)
+        pairs = np.asarray(pairs, dtype=int).reshape(-1)
+        out = np.empty(len(pairs))
+        if len(pairs):
+            distance, _, _ = self._closest(q, pairs)
+            out = distance - self._margin[pairs]
+        self.elements += len(pairs)
+        self.seconds += time.perf_counter() - started
+        return out
+
+    def contact(self, q: np.ndarray, pair: int) -> ExactContact:
+        """The closest geometry pieces of pair ``pair`` at configuration ``q (dof,)``."""
+        distance, part, other_part = self._closest(np.asarray(q, dtype=float).reshape(1, -1), np.array([int(pair)]))
+        p = self.model.pairs[pair]
+        names = self.geometry.part_names
+        return ExactContact(float(distance[0] - self._margin[pair]), p.body, names[part[0]], p.other, names[other_part[0]] if other_part[0] >= 0 else p.other)
+
+    @cached_property
+    def _looseness_or_zero(self) -> np.ndarray:
+        """:attr:`pair_looseness` for pairs with an exact level, 0 for the others."""
+        return np.where(self.covered_pairs, self.pair_looseness, 0.0)
+
+    @cached_property
+    def pair_looseness(self) -> np.ndarray:
+        """Per pair, how much more clearance its geometry can have than its capsules [m]
+        (:attr:`ExactGeometry.looseness` of one capsule, or of both for a self pair)."""
+        loose = self.geometry.looseness
+        pc = self.model.pair_capsules
+        return loose[pc[:, 0]] + np.where(pc[:, 1] >= 0, loose[np.maximum(pc[:, 1], 0)], 0.0)
+
+    def refine(self, q: np.ndarray, clearance: np.ndarray, below: float | np.ndarray, deep: bool = True, spread: int = 0) -> np.ndarray:
+        """Clearances with the exact level wherever the capsule's is under ``below``.
+
+        Args:
+            q: Configurations, shape ``(..., dof)`` [rad].
+            clearance: Capsule clearances at them, shape ``(..., n_pairs)`` [m].
+            below: Threshold [m], a number or an array broadcastable to ``clearance``.
+            deep: Also elements so deep that the geometry is below ``below`` too (capsule
+                clearance plus :attr:`pair_looseness` under it); False keeps their capsule
+                clearance, and computes nothing for a row (an index of the first axis: a
+                candidate) that has such an element or one below ``below`` without an exact
+                level, which is below it whatever the rest: for a penalty that only needs to
+                know that they collide (exact for links of one convex piece, an estimate for
+                links of several).
+            spread: Also the elements of the same pair up to this many configurations
+                before and after a chosen one along the second-to-last axis of ``q`` (the
+                samples of a motion), so that differences between neighbouring samples (the
+                fitness's secants) compare exact values with exact values.
+
+        Returns:
+            A copy of ``clearance`` in which every covered (configuration, pair) element
+            below its threshold holds the exact clearance instead (all of them in one batch).
+        """
+        under = clearance < below
+        if not under.any():
+            return clearance
+        mask = under & self.covered_pairs
+        if not deep:
+            # Surely below: deeper than the looseness, or without an exact level (looseness 0).
+            certain = under & (clearance + self._looseness_or_zero < below)
+            mask &= ~certain
+            if mask.ndim >= 2:
+                mask &= ~certain.reshape(len(mask), -1).any(axis=1).reshape((-1,) + (1,) * (mask.ndim - 1))
+        if not mask.any():
+            return clearance
+        if spread and mask.ndim >= 2:
+            rows = np.flatnonzero(mask.reshape(len(mask), -1).any(axis=1))  # dilate only the rows that need it
+            part = mask[rows]
+            grown = part.copy()
+            for shift in range(1, spread + 1):
+                grown[..., shift:, :] |= part[..., :-shift, :]
+                grown[..., :-shift, :] |= part[..., shift:, :]
+            mask[rows] = grown & self.covered_pairs
+        out = np.array(clearance, dtype=float, copy=True)
+        self._fill(q, out, mask)
+        return out
+
+    def _fill(self, q: np.ndarray, out: np.ndarray, mask: np.ndarray) -> None:
+        """Write the exact clearances of the elements ``mask`` selects into ``out`` (both of
+        shape ``(..., n_pairs)``; ``q`` of shape ``(..., dof)``)."""
+        index = np.nonzero(mask.reshape(-1, out.shape[-1]))
+        flat_q = np.asarray(q, dtype=float).reshape(-1, np.shape(q)[-1])
+        flat = out.reshape(-1, out.shape[-1])
+        flat[index] = np.maximum(flat[index], self.compute(flat_q[index[0]], index[1]))
+
+    def refine_minimum(self, q: np.ndarray, clearance: np.ndarray, band: float = 2e-3) -> np.ndarray:
+        """Clearances whose overall minimum is exact: the exact level for every covered
+        element below 0 and within ``band`` [m] of the running minimum, repeated until the
+        smallest value is an exact one (or a pair's without an exact level). Every other
+        element keeps its capsule clearance (a lower bound). Shapes as :meth:`refine`."""
+        out = self.refine(q, clearance, 0.0)
+        done = (clearance < 0.0) & self.covered_pairs
+        while out.size:
+            todo = (out < out.min() + band) & self.covered_pairs & ~done
+            if not todo.any():
+                break
+            out = np.array(out, dtype=float, copy=True)
+            self._fill(q, out, todo)
+            done |= todo
+        return out
+
+    def compute_reference(self, q: np.ndarray, below: float = 0.0) -> np.ndarray:
+        """Clearances at one configuration ``q (dof,)``: the capsules' by Coal
+        (:meth:`ClearanceModel.compute_reference`), and the exact level's for covered pairs
+        whose capsule clearance is under ``below`` [m] (default 0: wherever the capsules
+        overlap). Shape ``(n_pairs,)`` [m]."""
+        clearance = self.model.compute_reference(q)
+        return self.refine(np.asarray(q, dtype=float)[None], clearance[None], below)[0]
+
+    def describe(self) -> dict:
+        """Counts: covered capsules and pairs, elements computed and the time they took."""
+        return {
+            "covered_capsules": [c.name for c, on in zip(self.model.arm.capsules, self.geometry.covered) if on],
+            "covered_pairs": int(self.covered_pairs.sum()),
+            "pairs": len(self.model.pairs),
+            "elements": self.elements,
+            "seconds": self.seconds,
+        }
