@@ -41,6 +41,7 @@ from typing import Any
 
 import numpy as np
 
+from .collision.reference import compute_mesh_clearance
 from .errors import IpoaError
 from .io.scene import load_scene
 from .model.obstacles import Floor, Sphere
@@ -718,6 +719,11 @@ def run_cmaes_backends_benchmark(out: str | Path = "benchmark-cmaes-backends.jso
             f"{dimension:>9} {o['population']:>10} {o['cma_generation_s'] * 1e6:>16.0f} {o['lean_generation_s'] * 1e6:>8.0f} "
             f"{o['lean_generation_s'] / o['cma_generation_s']:>6.3f} {o['cma_create_s'] * 1e6:>14.0f} {o['lean_create_s'] * 1e6:>15.0f}"
         )
+    Path(out).write_text(json.dumps(results, indent=2))
+    lines.append(f"wrote {out}")
+    if echo:
+        print("\n".join(lines))
+    return results
 
 
 # --------------------------------------------------------------------------------------
@@ -733,12 +739,11 @@ def _mesh_clear(problem: Problem, trajectory: Any, dt: float = 0.002) -> float:
     to the obstacles and the floor over the motion sampled every ``dt`` [s], at the samples
     where some capsule is within ``_MESH_NEAR`` of something (elsewhere the capsules, which
     enclose the meshes, keep them clear by that much); +inf when there is none."""
-    from .verify import compute_mesh_clearance
 
     _, q = trajectory.sample(dt)
     capsule = problem.clearance_model.compute(problem.arm.compute_body_points(q)[0])
     near = capsule.min(axis=1) < _MESH_NEAR if capsule.shape[-1] else np.zeros(len(q), dtype=bool)
-    return compute_mesh_clearance(problem, q[near]) if near.any() else float("inf")
+    return compute_mesh_clearance(problem.arm, problem.obstacles, problem.floor, problem.rod_radius, q[near]) if near.any() else float("inf")
 
 
 def run_mbm_benchmark(folder: str | Path, out: str | Path = "benchmark-mbm.json", per_family: int | None = None, echo: bool = True) -> dict[str, Any]:

@@ -211,9 +211,12 @@ def _bench(args: argparse.Namespace) -> int:
 
         run_mbm_benchmark(args.mbm, out.with_name(out.stem + "-mbm.json"), per_family=2 if args.quick else None)
     if args.peers:
-        from .peers import main as peers_main
+        from .peers import OMPL_MISSING, ompl_available, run_peer_benchmark
 
-        return peers_main(["--scenes", "4" if args.quick else "20", "--out", str(out.with_name(out.stem + "-peers.json"))])
+        if not ompl_available():
+            print(OMPL_MISSING, file=sys.stderr)
+            return 1
+        run_peer_benchmark(n_scenes=4 if args.quick else 20, out=out.with_name(out.stem + "-peers.json"))
     return EXIT_OK
 
 

@@ -17,7 +17,7 @@ resolution (``check_resolution`` x the space's maximum extent, 1 % by default, a
 default), ``SimpleSetup.simplifySolution()``, and the path reported as joint waypoints joined by
 straight joint-space segments (no time parametrisation).
 
-The validity check (:class:`MeshChecker`), Pinocchio + Coal, a configuration ``q`` is valid
+The validity check (:class:`~ipoa.collision.reference.MeshChecker`), Pinocchio + Coal, a configuration ``q`` is valid
 when none of these pairs collide (Coal ``collide`` through ``pin.computeCollisions`` after
 ``pin.updateGeometryPlacements`` with ``arm.to_pinocchio(q)``):
 
@@ -33,7 +33,7 @@ when none of these pairs collide (Coal ``collide`` through ``pin.computeCollisio
    ``arm.self_collision_pairs`` (the non-adjacent link pairs ipoa checks, less those the SRDF
    disables and those overlapping at the neutral pose), where a capsule's link is the capsule's
    name when that is a link (BODY frame) and its frame otherwise, and a geometry object's link
-   is its ``parentFrame`` (the grouping of :func:`ipoa.capsule_fit.fit_link_capsules`).
+   is its ``parentFrame`` (the grouping of :func:`ipoa.model.capsule_fit.fit_link_capsules`).
 
 Joint limits are enforced by the state space. The dense check (:meth:`MeshChecker.check_path`)
 resamples a joint-space polyline so that no joint moves more than ``DENSE_STEP`` (0.002 rad)
@@ -64,16 +64,14 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import coal
 import numpy as np
-import pinocchio as pin
 
 from .collision.clearance import ClearanceModel
-from .collision.exact import capsule_link, geometry_link
+from .collision.reference import DENSE_STEP, MeshChecker, densify
 from .errors import IpoaError
 from .model.arm import Arm
 from .model.kinematics import find_frame_id
-from .model.obstacles import Floor, Obstacle, Sphere
+from .model.obstacles import Floor, Sphere
 from .planning.problem import Problem
 from .robots.loading import load_arm
 from .validation import check_integer
@@ -81,15 +79,13 @@ from .validation import check_integer
 __all__ = [
     "PEER_ROBOTS",
     "DEFAULT_CHECK_RESOLUTION",
-    "DENSE_STEP",
     "FLOOR_HEIGHT",
-    "MeshChecker",
     "RRTResult",
     "peer_scenes",
     "plan_rrt_connect",
-    "densify",
     "ee_path_length",
     "run_peer_benchmark",
+    "ompl_available",
     "main",
 ]
 
@@ -97,15 +93,11 @@ PEER_ROBOTS = ("ur5", "panda")
 """Robots :func:`peer_scenes` knows."""
 DEFAULT_CHECK_RESOLUTION = 0.01
 """OMPL's longest valid segment as a fraction of the state space's maximum extent (OMPL's default)."""
-DENSE_STEP = 0.002
-"""Largest joint change between two samples of the dense check [rad]."""
 FLOOR_HEIGHT = -0.005
 """Floor of the peer scenes [m]."""
 SPHERE_RADII = (0.05, 0.15)
 """Range of the spheres' radii [m]."""
 MAX_SPHERES = 4
-_FLOOR_HALF_EXTENT = 50.0  # [m] half the side of the box that stands for the floor
-_FLOOR_DEPTH = 50.0  # [m]
 _ROBOT_KEYS = {"ur5": 5, "panda": 7}  # mixed into the scene seeds
 
 
@@ -114,145 +106,6 @@ _ROBOT_KEYS = {"ur5": 5, "panda": 7}  # mixed into the scene seeds
 # --------------------------------------------------------------------------------------
 
 
-# Which link a geometry object and a capsule stand for: shared with the exact level.
-_geometry_link = geometry_link
-_capsule_link = capsule_link
-
-
-@dataclass(frozen=True)
-class PairInfo:
-    """One checked pair of the mesh check: two geometry names and the kind of pair."""
-
-    first: str
-    second: str
-    kind: str  # "obstacle", "floor" or "self"
-
-
-class MeshChecker:
-    """Collision check of an arm's URDF collision geometry for a problem's scene.
-
-    See the module docstring for exactly what is checked. One instance holds a Pinocchio
-    geometry model (the arm's collision model plus the obstacles and the floor, fixed to the
-    world) with the checked pairs, and the data to evaluate it; it is not thread-safe.
-
-    Args:
-        arm: The arm (its ``collision_model`` and ``self_collision_pairs``).
-        obstacles: Obstacles in the world frame.
-        floor: The floor, or None.
-        margin: Security margin [m] for the obstacle and floor pairs (a problem's
-            ``rod_radius``); a pair closer than this counts as a collision.
-
-    Attributes:
-        pairs: What each collision pair of the geometry model stands for.
-        checks: Configurations checked so far.
-    """
-
-    def __init__(self, arm: Arm, obstacles: Sequence[Obstacle] = (), floor: Floor | None = None, margin: float = 0.0) -> None:
-        if arm.collision_model is None or len(arm.collision_model.geometryObjects) == 0:
-            raise IpoaError(f"arm {arm.name!r} has no collision geometry to check")
-        self.arm = arm
-        self.obstacles = tuple(obstacles)
-        self.floor = floor
-        self.margin = float(margin)
-        self.model = arm.model
-        self.data = arm.model.createData()
-        # What the arm's objects are, read before the copy grows (adding objects reallocates
-        # the vector that Python wrappers of its elements point into).
-        arm_objects = [(obj.parentJoint, _geometry_link(arm.model, obj)) for obj in arm.collision_model.geometryObjects]
-        n_arm = len(arm_objects)
-        geometry = arm.collision_model.copy()
-        pairs: list[tuple[int, int, str]] = []
-        for k, obstacle in enumerate(self.obstacles):
-            transform = obstacle.transform
-            placement = pin.SE3(np.array(transform.getRotation()), np.array(transform.getTranslation()))
-            index = geometry.addGeometryObject(pin.GeometryObject(f"obstacle:{obstacle.label(k)}", 0, 0, placement, obstacle.to_coal()))
-            pairs += [(g, index, "obstacle") for g in range(n_arm)]
-        if floor is not None:
-            placement = pin.SE3(np.eye(3), np.array([0.0, 0.0, floor.height - _FLOOR_DEPTH / 2]))
-            box = coal.Box(2 * _FLOOR_HALF_EXTENT, 2 * _FLOOR_HALF_EXTENT, _FLOOR_DEPTH)
-            index = geometry.addGeometryObject(pin.GeometryObject("floor", 0, 0, placement, box))
-            pairs += [(g, index, "floor") for g in range(n_arm) if arm_objects[g][0] > 0]
-        by_link: dict[str, list[int]] = {}
-        for g, (_, link) in enumerate(arm_objects):
-            by_link.setdefault(link, []).append(g)
-        self.self_link_pairs: tuple[tuple[str, str], ...] = tuple((_capsule_link(arm, i), _capsule_link(arm, j)) for i, j in arm.self_collision_pairs)
-        for link_i, link_j in self.self_link_pairs:
-            pairs += [(gi, gj, "self") for gi in by_link.get(link_i, ()) for gj in by_link.get(link_j, ())]
-        for first, second, _ in pairs:
-            geometry.addCollisionPair(pin.CollisionPair(first, second))
-        self.geometry_model = geometry
-        self.geometry_data = geometry.createData()
-        for k, (_, _, kind) in enumerate(pairs):
-            self.geometry_data.collisionRequests[k].security_margin = self.margin if kind != "self" else 0.0
-        names = [obj.name for obj in geometry.geometryObjects]
-        self.pairs: tuple[PairInfo, ...] = tuple(PairInfo(names[a], names[b], kind) for a, b, kind in pairs)
-        self.checks = 0
-        self._direct_q = arm.model.nq == arm.dof
-
-    @classmethod
-    def from_problem(cls, problem: Problem) -> "MeshChecker":
-        """The check for a problem's arm, obstacles, floor and ``rod_radius`` (as margin)."""
-        return cls(problem.arm, problem.obstacles, problem.floor, problem.rod_radius)
-
-    def describe(self) -> dict[str, Any]:
-        """Counts of the checked pairs, by kind, and the self-collision link pairs."""
-        counts = {kind: sum(p.kind == kind for p in self.pairs) for kind in ("obstacle", "floor", "self")}
-        return {"pairs": counts, "self_collision_links": [list(p) for p in self.self_link_pairs], "security_margin_m": self.margin}
-
-    def _pin_q(self, q: np.ndarray) -> np.ndarray:
-        return np.asarray(q, dtype=float) if self._direct_q else self.arm.to_pinocchio(q)
-
-    def collides(self, q: np.ndarray) -> bool:
-        """Whether configuration ``q`` (one value per chain joint) is in collision."""
-        self.checks += 1
-        return bool(pin.computeCollisions(self.model, self.data, self.geometry_model, self.geometry_data, self._pin_q(q), True))
-
-    def is_valid(self, q: np.ndarray) -> bool:
-        """``not collides(q)``."""
-        return not self.collides(q)
-
-    def colliding_pairs(self, q: np.ndarray) -> list[PairInfo]:
-        """Every checked pair in collision at ``q``."""
-        self.checks += 1
-        pin.computeCollisions(self.model, self.data, self.geometry_model, self.geometry_data, self._pin_q(q), False)
-        return [p for p, r in zip(self.pairs, self.geometry_data.collisionResults) if r.isCollision()]
-
-    def check_path(self, waypoints: np.ndarray, step: float = DENSE_STEP) -> dict[str, Any]:
-        """Dense check of the joint-space polyline through ``waypoints``.
-
-        Returns:
-            ``{"collides", "samples", "colliding_samples", "colliding_rad", "first_at",
-            "first_pair"}``: whether any sample collides, the number of samples, how many
-            collide, the joint-space length [rad, max-joint norm] of the colliding stretch
-            (``colliding_samples x`` the sample spacing), where along the path the first
-            collision is (fraction of the samples) and its pairs (``"a|b"`` strings).
-        """
-        samples = densify(waypoints, step)
-        hits = np.fromiter((self.collides(q) for q in samples), dtype=bool, count=len(samples))
-        out: dict[str, Any] = {"collides": bool(hits.any()), "samples": int(len(samples)), "colliding_samples": int(hits.sum())}
-        if hits.any():
-            spacing = np.abs(np.diff(samples, axis=0)).max(axis=1)
-            k = int(np.argmax(hits))
-            out["colliding_rad"] = float(spacing[hits[1:]].sum()) if len(spacing) else 0.0
-            out["first_at"] = k / max(len(samples) - 1, 1)
-            out["first_pair"] = [f"{p.first}|{p.second}" for p in self.colliding_pairs(samples[k])]
-        else:
-            out.update(colliding_rad=0.0, first_at=None, first_pair=[])
-        return out
-
-
-def densify(waypoints: np.ndarray, step: float = DENSE_STEP) -> np.ndarray:
-    """Samples of the joint-space polyline through ``waypoints`` with no joint moving more than
-    ``step`` [rad] between neighbours; every waypoint is a sample. Shape ``(N, dof)``."""
-    waypoints = np.asarray(waypoints, dtype=float)
-    if len(waypoints) < 2:
-        return waypoints.copy()
-    parts = [waypoints[:1]]
-    for a, b in zip(waypoints[:-1], waypoints[1:]):
-        n = max(int(math.ceil(float(np.max(np.abs(b - a))) / step - 1e-9)), 1)
-        s = np.arange(1, n + 1)[:, None] / n
-        parts.append(a + s * (b - a))
-    return np.concatenate(parts)
 
 
 def ee_path_length(arm: Arm, waypoints: np.ndarray, step: float = DENSE_STEP) -> float:
@@ -735,6 +588,18 @@ def _table(results: dict[str, Any]) -> list[str]:
     return lines
 
 
+OMPL_MISSING = "the peer benchmark needs OMPL's Python bindings: pip install ompl"
+
+
+def ompl_available() -> bool:
+    """Whether OMPL's Python bindings import (the peer benchmark needs them)."""
+    try:
+        import ompl.base  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m ipoa.peers``: run :func:`run_peer_benchmark` from the command line."""
     parser = argparse.ArgumentParser(prog="python -m ipoa.peers", description="ipoa against OMPL's RRT-Connect on seeded UR5 and Panda scenes.")
@@ -748,10 +613,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--ipoa-time-limit", type=float, default=None, help="time_limit [s] of ipoa.plan (default: none)")
     parser.add_argument("--quiet", action="store_true", help="print nothing")
     args = parser.parse_args(argv)
-    try:
-        import ompl.base  # noqa: F401
-    except ImportError:
-        print("the peer benchmark needs OMPL's Python bindings: pip install ompl", file=sys.stderr)
+    if not ompl_available():
+        print(OMPL_MISSING, file=sys.stderr)
         return 1
     if args.scenes < 0 or args.rrt_seeds < 1 or not args.time_limit > 0 or not args.resolution > 0:
         parser.error("--scenes >= 0, --rrt-seeds >= 1, --time-limit > 0 and --resolution > 0 please")

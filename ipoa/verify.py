@@ -26,12 +26,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import coal
 import numpy as np
-import pinocchio as pin
 
 from .collision.clearance import ClearanceModel
 from .collision.exact import ExactModel
+from .collision.reference import compute_mesh_clearance
 from .errors import SceneFormatError
 from .io.scene import load_scene
 from .planning.certificate import certify
@@ -40,7 +39,7 @@ from .planning.problem import Problem
 from .planning.trajectory import Trajectory
 from .validation import read_json
 
-__all__ = ["Verdict", "verify_result", "verify_files", "compute_mesh_clearance"]
+__all__ = ["Verdict", "verify_result", "verify_files"]
 
 _SAMPLE_TOLERANCE = 1e-6  # [rad] samples must match the rebuilt motion this closely
 
@@ -90,37 +89,6 @@ def _reference_model(problem: Problem) -> ClearanceModel:
 def _reference_clearances(model: ClearanceModel, q_samples: np.ndarray) -> np.ndarray:
     """Coal clearances of the capsules at every sample, placed by Pinocchio FK."""
     return np.array([model.compute_reference(q) for q in q_samples]).reshape(len(q_samples), -1)
-
-
-def compute_mesh_clearance(problem: Problem, q_samples: np.ndarray) -> float:
-    """Smallest distance between the URDF's collision geometry and the obstacles (and the
-    floor) over the samples [m], by Pinocchio placement and Coal distance; the scene's
-    ``rod_radius`` margin is subtracted as for the capsules. ``nan`` if the arm has no
-    collision geometry."""
-    arm = problem.arm
-    geometry = arm.collision_model
-    if geometry is None or len(geometry.geometryObjects) == 0 or (not problem.obstacles and problem.floor is None):
-        return math.nan
-    model, data = arm.model, arm.model.createData()
-    gdata = geometry.createData()
-    others = [(o.to_coal(), o.transform) for o in problem.obstacles]
-    # The floor as a 100 m x 100 m x 50 m box with its top face at the floor's height: the
-    # same distance as Coal's half-space for anything above it, some 50x faster for meshes.
-    if problem.floor is not None:
-        floor = (coal.Box(100.0, 100.0, 50.0), coal.Transform3s(np.eye(3), np.array([0.0, 0.0, problem.floor.height - 25.0])))
-    request, result = coal.DistanceRequest(), coal.DistanceResult()
-    worst = math.inf
-    for q in q_samples:
-        pin.updateGeometryPlacements(model, data, geometry, gdata, arm.to_pinocchio(q))
-        for g, obj in enumerate(geometry.geometryObjects):
-            pose = coal.Transform3s(gdata.oMg[g].rotation, gdata.oMg[g].translation)
-            targets = list(others)
-            if problem.floor is not None and obj.parentJoint > 0:
-                targets.append(floor)
-            for shape, transform in targets:
-                result.clear()
-                worst = min(worst, coal.distance(obj.geometry, pose, shape, transform, request, result) - problem.rod_radius)
-    return worst
 
 
 def verify_result(problem: Problem, result: Any, style: str | None = None) -> Verdict:
@@ -188,7 +156,7 @@ def verify_result(problem: Problem, result: Any, style: str | None = None) -> Ve
         pair = reference.pairs[int(np.argmin(clearances[k]))]
         where = f"sample {k} of the file" if k < len(q) else f"t = {(k - len(q)) * DEFAULT_MEASURE_DT:.3f} s of the motion"
         failures.append(f"collision at {where}: {pair.body} and {pair.other} overlap by {-dense * 1000:.2f} mm")
-    mesh = compute_mesh_clearance(problem, all_q)
+    mesh = compute_mesh_clearance(problem.arm, problem.obstacles, problem.floor, problem.rod_radius, all_q)
     if not math.isnan(mesh) and mesh < 0:
         failures.append(f"the URDF's collision meshes touch an obstacle ({-mesh * 1000:.2f} mm deep)")
     return Verdict(

@@ -20,6 +20,7 @@ import pytest
 import ipoa
 from ipoa.collision.clearance import ClearanceModel
 from ipoa.collision.exact import ExactGeometry, ExactModel, capsule_link, geometry_link
+from ipoa.collision.reference import compute_mesh_clearance
 from ipoa.errors import CollisionError, InvalidInputError
 from ipoa.kernels.distances import compute_segment_point_distances
 from ipoa.model.capsule_fit import geometry_points
@@ -27,7 +28,6 @@ from ipoa.model.kinematics import find_frame_id
 from ipoa.planning.certificate import certify
 from ipoa.planning.fitness import Fitness
 from ipoa.planning.trajectory import Trajectory
-from ipoa.verify import compute_mesh_clearance
 
 MBM = Path(__file__).parent / "scenes" / "mbm"
 
@@ -282,7 +282,7 @@ def test_certificate_is_never_above_dense_sampling_near_a_tight_goal(shelf):
         assert certificate.min_clearance_lower_bound <= dense + 1e-9
         assert certificate.sampled_min_clearance >= dense - 1e-9
         _, q = trajectory.sample(1e-3)
-        assert certificate.min_clearance_lower_bound <= compute_mesh_clearance(shelf, q[-50:]) + 1e-9
+        assert certificate.min_clearance_lower_bound <= compute_mesh_clearance(shelf.arm, shelf.obstacles, shelf.floor, shelf.rod_radius, q[-50:]) + 1e-9
         proven += certificate.collision_free
     assert proven >= 2
 
@@ -303,7 +303,7 @@ def test_plans_are_certified_on_the_geometry_and_clear_of_the_meshes(robot, shel
     _, q = plan.trajectory.sample(1e-3)
     capsule = problem.clearance_model.compute(problem.arm.compute_body_points(q)[0])
     near = capsule.min(axis=1) < 0.005
-    assert compute_mesh_clearance(problem, q[near]) >= 0 if near.any() else True
+    assert compute_mesh_clearance(problem.arm, problem.obstacles, problem.floor, problem.rod_radius, q[near]) >= 0 if near.any() else True
 
 
 def test_refine_minimum_gives_the_exact_minimum(shelf):

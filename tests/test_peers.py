@@ -13,6 +13,7 @@ pytest.importorskip("ompl")
 
 import ipoa  # noqa: E402
 from ipoa import peers  # noqa: E402
+from ipoa.collision import reference  # noqa: E402
 
 
 def _scene_data(problem: ipoa.Problem) -> tuple:
@@ -42,14 +43,14 @@ def test_peer_scenes_are_deterministic_and_well_formed(ur5_scenes: list[ipoa.Pro
 def test_direct_moves_collide_with_capsules_and_meshes(robot: str, ur5_scenes: list[ipoa.Problem]) -> None:
     scenes = ur5_scenes[:2] if robot == "ur5" else peers.peer_scenes(robot, 2)
     for problem in scenes:
-        line = peers.densify(np.stack([problem.start, problem.goal]), 0.01)
+        line = reference.densify(np.stack([problem.start, problem.goal]), 0.01)
         segments, _ = problem.arm.compute_body_points(line)
         assert problem.clearance_model.compute(segments).min() < 0
-        checker = peers.MeshChecker.from_problem(problem)
+        checker = reference.MeshChecker.from_problem(problem)
         assert checker.is_valid(problem.start) and checker.is_valid(problem.goal)
         # every sphere is hit by the real meshes somewhere on the direct move
         for k, sphere in enumerate(problem.obstacles):
-            alone = peers.MeshChecker(problem.arm, [sphere])
+            alone = reference.MeshChecker(problem.arm, [sphere])
             assert any(alone.collides(q) for q in line), f"sphere {k} is not across the direct move"
 
 
@@ -92,15 +93,15 @@ def test_mesh_checker_agrees_with_a_direct_coal_check(robot: str) -> None:
     # a sphere on a mesh vertex of the third link (known colliding), one far away (known free)
     vertex = gdata.oMg[3].act(np.asarray(arm.collision_model.geometryObjects[3].geometry.vertices())[0])
     near, far = [ipoa.Sphere(vertex, 0.05)], [ipoa.Sphere([2.0, 2.0, 2.0], 0.1)]
-    hit, free = peers.MeshChecker(arm, near, floor), peers.MeshChecker(arm, far, floor)
+    hit, free = reference.MeshChecker(arm, near, floor), reference.MeshChecker(arm, far, floor)
     assert not free.collides(q) and not _direct_coal_collides(arm, far, floor, q)
     assert hit.collides(q) and _direct_coal_collides(arm, near, floor, q)
     assert {p.kind for p in hit.colliding_pairs(q)} == {"obstacle"}
-    assert peers.MeshChecker(arm, far, floor, margin=2.0).collides(q)  # the margin is a security margin
+    assert reference.MeshChecker(arm, far, floor, margin=2.0).collides(q)  # the margin is a security margin
     # random configurations in a peer scene: obstacles, floor (a box in the checker, a
     # half-space here) and self-collision pairs give the same verdicts
     scene = peers.peer_scenes(robot, 1)[0]
-    checker = peers.MeshChecker.from_problem(scene)
+    checker = reference.MeshChecker.from_problem(scene)
     rng = np.random.default_rng(7)
     verdicts = []
     kinds = set()
@@ -116,7 +117,7 @@ def test_mesh_checker_agrees_with_a_direct_coal_check(robot: str) -> None:
 
 def test_mesh_checker_counts_the_pairs_ipoa_checks() -> None:
     problem = peers.peer_scenes("ur5", 1)[0]
-    checker = peers.MeshChecker.from_problem(problem)
+    checker = reference.MeshChecker.from_problem(problem)
     counts = checker.describe()["pairs"]
     n_geometry = len(problem.arm.collision_model.geometryObjects)
     assert counts["obstacle"] == n_geometry * len(problem.obstacles)
@@ -133,17 +134,17 @@ def test_rrt_connect_plans_and_is_reproducible(ur5_scenes: list[ipoa.Problem]) -
     assert first.longest_valid_segment == pytest.approx(0.01 * np.linalg.norm(problem.arm.upper - problem.arm.lower))
     again = peers.plan_rrt_connect(problem, time_limit=3.0, seed=4)
     assert np.array_equal(first.waypoints, again.waypoints)
-    checker = peers.MeshChecker.from_problem(problem)
+    checker = reference.MeshChecker.from_problem(problem)
     assert all(checker.is_valid(q) for q in first.waypoints)
 
 
 def test_dense_check_finds_a_collision_between_valid_waypoints(ur5_scenes: list[ipoa.Problem]) -> None:
     problem = ur5_scenes[0]
     line = np.stack([problem.start, problem.goal])  # both ends valid, the middle is not
-    report = peers.MeshChecker.from_problem(problem).check_path(line)
+    report = reference.MeshChecker.from_problem(problem).check_path(line)
     assert report["collides"] and report["colliding_samples"] > 0 and 0 < report["first_at"] < 1
     assert any("obstacle:" in pair for pair in report["first_pair"])
-    samples = peers.densify(line)
+    samples = reference.densify(line)
     assert np.abs(np.diff(samples, axis=0)).max() <= peers.DENSE_STEP + 1e-12
 
 

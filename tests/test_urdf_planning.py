@@ -10,7 +10,8 @@ import pytest
 
 import ipoa
 from ipoa.cli import main
-from ipoa.verify import compute_mesh_clearance, verify_files
+from ipoa.collision.reference import compute_mesh_clearance
+from ipoa.verify import verify_files
 
 # The README's scene: two spheres across the direct move of each arm, above a floor.
 SCENES = {
@@ -36,10 +37,10 @@ def test_plan_cli_solves_and_the_meshes_stay_clear(tmp_path, capsys, robot, n_sp
     assert result["success"] and result["certificate"]["min_clearance_lower_bound"] >= 0
     problem = ipoa.load_scene(scene_path).to_problem()
     direct = ipoa.Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), problem.arm.limits)
-    assert compute_mesh_clearance(problem, direct.sample(0.01)[1]) < 0  # the obstacles are in the way
+    assert compute_mesh_clearance(problem.arm, problem.obstacles, problem.floor, problem.rod_radius, direct.sample(0.01)[1]) < 0  # the obstacles are in the way
     q = np.array(result["trajectory"]["q"])
     assert np.all(q >= problem.arm.lower - 1e-9) and np.all(q <= problem.arm.upper + 1e-9)
-    assert compute_mesh_clearance(problem, q) >= 0
+    assert compute_mesh_clearance(problem.arm, problem.obstacles, problem.floor, problem.rod_radius, q) >= 0
     verdict = verify_files(scene_path, result_path)  # certificate recomputed + meshes at 1 ms
     assert verdict.ok, verdict.summary()
     assert verdict.mesh_clearance >= 0

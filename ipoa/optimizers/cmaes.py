@@ -40,12 +40,9 @@ class CMAESOptions:
         sigma0: Initial step size, as a fraction of each variable's range.
         max_generations: Upper bound on generations.
         stall_generations: Stop when the best improved by less than ``function_tolerance``
-            (relative) over this many generations. The defaults (8, 1e-3) stop the paper
-            arm's plans after a median of 13 generations (one obstacle, one intermediate
-            point) and 29 (two and two), 0.7 % and 4 % (mean) above the best of three runs
-            to 1e-7, which take 100 and 190. A window of 10 gets within 0.7 % and 1.8 % at
-            1.15x and 1.35x the time; on the UR5 and Panda peer scenes it lowers the mean
-            fitness by 2 % and 3.5 % at 1.2x and 1.5x the median plan time.
+            (relative) over this many generations. The defaults (8, 1e-3) trade a few
+            percent of fitness for several times fewer generations than a run to 1e-7;
+            ``ipoa bench --settings`` measures other windows and tolerances side by side.
         function_tolerance: See ``stall_generations``.
         x_tolerance: Stop when the search distribution's largest standard deviation falls
             below this fraction of the range.
@@ -57,12 +54,10 @@ class CMAESOptions:
             samples and the ``x0`` rows no run has started from (with ``initial_samples=0``
             and no such row left, there is nothing to start from and the restarts are
             skipped); the best point of all runs is returned. Each costs about as much as
-            the first. A local method's result depends on the basin it starts in: on the
-            Panda peer scenes (:mod:`ipoa.peers`) one restart lowers the mean fitness by 5 %
-            (seeds 0-1, median end-effector path 1.89 -> 1.82 m) to 6 % (seed 0) at about
-            twice the median plan time; on the UR5's it lowers it on 8 scenes of 20 and
-            raises it on 4 (seed 0: the later ``"auto"`` attempts draw other random
-            numbers), +3 % in the mean (see ``ipoa bench --settings``).
+            the first. A local method's result depends on the basin it starts in, so a
+            restart usually lowers the fitness, at the price of a second run (``ipoa bench
+            --settings`` measures it; under ``"auto"``, the later attempts draw other random
+            numbers, so a plan may also come out longer).
     """
 
     population_size: int | None = None
@@ -107,7 +102,7 @@ def evaluated_options(dimension: int, population_size: int | None) -> dict[str, 
     """``cma``'s options for a dimension and population size, every default evaluated.
 
     ``cma`` keeps its defaults as expressions (``"4 + 3 * log(N)"``) and evaluates them all
-    on every construction, which is half of its 6 ms start-up. They depend on the
+    on every construction, a large part of its start-up. They depend on the
     dimension and the population size alone (checked: a run from these gives the same bits
     as one from the raw defaults), so they are evaluated once per pair.
     """

@@ -22,9 +22,9 @@ stopping              100 x nvars generations, or stall:   200 generations, or s
 ====================  ===================================  ===============================
 
 The stall rule is looser than MATLAB's because the paper reports convergence after about 30
-generations and a planner should not pay 50 idle generations for every plan: measured on
-the paper-arm scenes, it stops after about 40 generations, within 0.2 % (mean) of the
-fitness a run to 1e-7 reaches after over 100. Elitism makes the best fitness per
+generations and a planner should not pay 50 idle generations for every plan: it stops
+long before a run to 1e-7, within a fraction of a percent of its fitness (``ipoa bench
+--settings`` and the README have the numbers). Elitism makes the best fitness per
 generation non-increasing.
 """
 

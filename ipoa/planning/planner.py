@@ -36,8 +36,7 @@ __all__ = ["plan", "plan_with", "search_box", "free_starts", "AUTO_TRIES", "AUTO
 AUTO_TRIES = 2
 """Optimiser runs ``"auto"`` makes for each number of intermediate points before adding one:
 a second run from other random starts solves more scenes than a further point, and faster
-(measured on UR5 scenes with two large spheres: 83 % solved with 1,1,2,2,3,3 against 67 %
-with 1,2,3,4)."""
+(the README's Performance section has the measurement)."""
 AUTO_IMPROVEMENT = 1e-3
 """Relative fitness gain an intermediate point must bring over a collision-free direct move."""
 _REFINEMENT_MARGIN = 1e-3  # [m] added to the shortfall when the margin is raised
