@@ -60,6 +60,7 @@ def __getattr__(name: str):  # PEP 562: ``ipoa.viewer``, ``ipoa.plan_many`` etc.
         return getattr(importlib.import_module(f".{_LAZY[name]}", __name__), name)
     raise AttributeError(f"module 'ipoa' has no attribute {name!r}")
 
+
 __all__ = [
     "Arm",
     "KinematicLimits",

@@ -159,10 +159,18 @@ class BatchRow:
     def to_data(self) -> dict[str, Any]:
         """JSON-ready form (a row of ``summary.json``)."""
         return {
-            "name": self.name, "source": self.source, "status": self.status, "solved": self.status == "solved",
-            "message": self.message, "plan_time_s": self.plan_time_s, "cpu_time_s": self.cpu_time_s, "ee_path_length": self.ee_path_length,
-            "joint_variation": self.joint_variation, "intermediate_points": self.intermediate_points,
-            "resumed": self.resumed, "attempts": self.attempts,
+            "name": self.name,
+            "source": self.source,
+            "status": self.status,
+            "solved": self.status == "solved",
+            "message": self.message,
+            "plan_time_s": self.plan_time_s,
+            "cpu_time_s": self.cpu_time_s,
+            "ee_path_length": self.ee_path_length,
+            "joint_variation": self.joint_variation,
+            "intermediate_points": self.intermediate_points,
+            "resumed": self.resumed,
+            "attempts": self.attempts,
         }
 
 
@@ -191,7 +199,8 @@ class BatchReport:
     @property
     def exit_code(self) -> int:
         """The CLI's exit code: 1 some internal error, else 2 some scene invalid, else 3 some
-        scene unsolved, else 0 (the codes of ``ipoa plan``)."""
+        scene unsolved, else 0 (the codes of ``ipoa plan``).
+        """
         if self.count("internal"):
             return 1
         if self.count("invalid"):
@@ -266,7 +275,9 @@ def collect_scenes(inputs: Iterable[str | os.PathLike[str]]) -> list[SceneJob]:
         if not _NAME.match(job.name):
             raise InvalidInputError("scenes", job.source, f"{job.name!r} cannot name a result file (letters, digits, '.', '_' and '-')")
         if job.name in seen:
-            raise InvalidInputError("scenes", job.source, f"its name {job.name!r} is also the name of {seen[job.name]} (results would overwrite each other)")
+            raise InvalidInputError(
+                "scenes", job.source, f"its name {job.name!r} is also the name of {seen[job.name]} (results would overwrite each other)"
+            )
         seen[job.name] = job.source
     return jobs
 
@@ -309,7 +320,8 @@ def _jsonl_jobs(path: Path) -> list[SceneJob]:
 
 def _error_result(kind: str, err: BaseException | str) -> dict[str, Any]:
     """The result object of a scene that could not be planned: format 1's ``success`` and
-    ``message`` and an ``error`` entry (``kind`` ``"invalid"`` or ``"internal"``)."""
+    ``message`` and an ``error`` entry (``kind`` ``"invalid"`` or ``"internal"``).
+    """
     if isinstance(err, str):
         message, entry = err, {"kind": kind, "type": "SceneFormatError" if kind == "invalid" else "WorkerError"}
     else:
@@ -353,8 +365,12 @@ def plan_job(job: SceneJob, dt: float = 0.01, time_limit: float | None = None) -
         return "internal", _dump(_error_result("internal", err)), {}
     m = plan.metrics
     summary = {
-        "plan_time_s": m.plan_time_s, "ee_path_length": m.ee_path_length, "joint_variation": m.joint_variation,
-        "intermediate_points": len(plan.intermediate_points), "cpu_time_s": cpu_time, "message": plan.message,
+        "plan_time_s": m.plan_time_s,
+        "ee_path_length": m.ee_path_length,
+        "joint_variation": m.joint_variation,
+        "intermediate_points": len(plan.intermediate_points),
+        "cpu_time_s": cpu_time,
+        "message": plan.message,
     }
     return ("solved" if plan.success else "unsolved"), text, summary
 
@@ -375,6 +391,7 @@ def _worker_init(started: Any) -> None:
     """Local worker start-up (importing this module imported the planner): keep the start queue."""
     global _STARTED
     _STARTED = started
+
 
 def _run_task(fn: Callable[..., Any], index: int, args: tuple[Any, ...]) -> Any:
     if _STARTED is not None:
@@ -520,19 +537,30 @@ def pool_map(fn: Callable[[Any], Any], items: Sequence[Any], workers: int | None
 
 def is_finished_result(path: str | os.PathLike[str]) -> bool:
     """Whether ``path`` holds a finished result: a whole result file of a plan (solved or not),
-    not an error result."""
+    not an error result.
+    """
     try:
         data = json.loads(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError):
         return False
-    return isinstance(data, dict) and data.get("format") == 1 and isinstance(data.get("success"), bool) and "error" not in data and "trajectory" in data
+    return (
+        isinstance(data, dict) and data.get("format") == 1 and isinstance(data.get("success"), bool) and "error" not in data and "trajectory" in data
+    )
 
 
 def _row_from_result(job: SceneJob, data: Mapping[str, Any]) -> BatchRow:
     m = data.get("metrics", {})
     return BatchRow(
-        job.name, job.source, "solved" if data["success"] else "unsolved", str(data.get("message", "")),
-        m.get("plan_time_s"), None, m.get("ee_path_length"), m.get("joint_variation"), len(data.get("intermediate_points", [])), resumed=True,
+        job.name,
+        job.source,
+        "solved" if data["success"] else "unsolved",
+        str(data.get("message", "")),
+        m.get("plan_time_s"),
+        None,
+        m.get("ee_path_length"),
+        m.get("joint_variation"),
+        len(data.get("intermediate_points", [])),
+        resumed=True,
     )
 
 
@@ -544,7 +572,8 @@ def _umask() -> int:
 
 def write_atomic(path: str | os.PathLike[str], text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder and
-    :func:`os.replace`: a reader sees the old file or the whole new one, never a part."""
+    :func:`os.replace`: a reader sees the old file or the whole new one, never a part.
+    """
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -676,7 +705,9 @@ def plan_many(
             rows[i] = BatchRow(job.name, job.source, status, message, **summary, attempts=attempts)
             counts[status] += 1
             if bar is not None:
-                bar.set_postfix_str(f"solved {counts['solved']}, unsolved {counts['unsolved']}, invalid {counts['invalid'] + counts['internal']}", refresh=False)
+                bar.set_postfix_str(
+                    f"solved {counts['solved']}, unsolved {counts['unsolved']}, invalid {counts['invalid'] + counts['internal']}", refresh=False
+                )
                 bar.update(1)
     finally:
         if bar is not None:
@@ -685,7 +716,10 @@ def plan_many(
             own_client.close()
 
     report = BatchReport(
-        tuple(rows[i] for i in range(len(jobs))), time.perf_counter() - started_at, executor, n_workers,
+        tuple(rows[i] for i in range(len(jobs))),
+        time.perf_counter() - started_at,
+        executor,
+        n_workers,
         results if out is None else {},
     )
     if out is not None:
@@ -748,7 +782,8 @@ def format_report(report: BatchReport) -> str:
         f"{d['scenes']} scenes: {d['solved']} solved, {d['unsolved']} unsolved, {d['invalid']} invalid"
         + (f", {d['internal']} internal errors" if d["internal"] else "")
         + (f" ({d['resumed']} already done)" if d["resumed"] else "")
-        + f"; {report.wall_time_s:.1f} s on {report.executor}" + (f" with {report.workers} worker{'s' if report.workers != 1 else ''}" if report.workers else ""),
+        + f"; {report.wall_time_s:.1f} s on {report.executor}"
+        + (f" with {report.workers} worker{'s' if report.workers != 1 else ''}" if report.workers else ""),
     ]
     if d["median_plan_time_s"] is not None:
         lines.append(f"plan time median {d['median_plan_time_s'] * 1000:.0f} ms, total {d['total_plan_time_s']:.1f} s")

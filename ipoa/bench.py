@@ -52,9 +52,22 @@ from .robots.loading import load_arm
 from .validation import check_integer
 
 __all__ = [
-    "SETTINGS", "CMAES_BACKENDS", "Case", "benchmark_cases", "compare_backends", "format_backends", "generation_overhead",
-    "measure_compile_time", "measure_startup", "run_benchmark", "run_cmaes_backends_benchmark", "run_settings_benchmark", "time_budget", "scene_data",
-    "write_scenes", "run_mbm_benchmark",
+    "SETTINGS",
+    "CMAES_BACKENDS",
+    "Case",
+    "benchmark_cases",
+    "compare_backends",
+    "format_backends",
+    "generation_overhead",
+    "measure_compile_time",
+    "measure_startup",
+    "run_benchmark",
+    "run_cmaes_backends_benchmark",
+    "run_settings_benchmark",
+    "time_budget",
+    "scene_data",
+    "write_scenes",
+    "run_mbm_benchmark",
 ]
 
 
@@ -112,7 +125,8 @@ def _ur5_problem(seed: int, n_obstacles: int = 2) -> Problem:
 def _shelf_problem(seed: int, n_boxes: int = 12) -> Problem:
     """The UR5 on a floor beside a shelf (three boards, two side walls), with scattered
     blocks and one box across the direct move: ``n_boxes`` boxes in all (1: only the one
-    across the move). The same start and goal for every ``n_boxes``."""
+    across the move). The same start and goal for every ``n_boxes``.
+    """
     from .model.obstacles import Box
 
     arm = load_arm("ur5")
@@ -169,9 +183,15 @@ def scene_data(problem: Problem, intermediate_points: int | str, optimizer: str 
     if problem.arm.source not in builtin_robot_names():
         raise InvalidInputError("problem.arm", problem.arm.name, "a scene file can name only a built-in arm here")
     data: dict[str, Any] = {
-        "format": 1, "robot": problem.arm.source, "start": problem.start.tolist(), "goal": problem.goal.tolist(),
-        "obstacles": [o.to_data() for o in problem.obstacles], "rod_radius": float(problem.rod_radius),
-        "intermediate_points": intermediate_points, "optimizer": optimizer, "seed": int(seed),
+        "format": 1,
+        "robot": problem.arm.source,
+        "start": problem.start.tolist(),
+        "goal": problem.goal.tolist(),
+        "obstacles": [o.to_data() for o in problem.obstacles],
+        "rod_radius": float(problem.rod_radius),
+        "intermediate_points": intermediate_points,
+        "optimizer": optimizer,
+        "seed": int(seed),
     }
     if problem.floor is not None:
         data["floor"] = {"z": float(problem.floor.height)}
@@ -181,7 +201,8 @@ def scene_data(problem: Problem, intermediate_points: int | str, optimizer: str 
 def write_scenes(out_dir: str | Path, quick: bool = False) -> list[Path]:
     """Write the scenes :func:`run_benchmark` plans (its cases, both optimisers, its seeds) as
     scene files ``<case>-<index>-<optimizer>-s<seed>.json`` in ``out_dir`` (created), for
-    ``ipoa batch``; returns the paths."""
+    ``ipoa batch``; returns the paths.
+    """
     from .errors import InvalidInputError
 
     out = Path(out_dir)
@@ -214,8 +235,12 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
     cases = benchmark_cases(4 if quick else 12)
     seeds = (0,) if quick else (0, 1)
     results: dict[str, Any] = {
-        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
-                    "python": platform.python_version()},
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+        },
         "cases": {},
     }
     lines = [
@@ -236,8 +261,10 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
                     evaluations.append(p.metrics.evaluations)
                     successes.append(p.success)
             row = {
-                "plans": len(times), "success_rate": float(np.mean(successes)),
-                "median_s": float(np.median(times)), "p90_s": float(np.percentile(times, 90)),
+                "plans": len(times),
+                "success_rate": float(np.mean(successes)),
+                "median_s": float(np.median(times)),
+                "p90_s": float(np.percentile(times, 90)),
                 "evaluations_per_plan": float(np.median(evaluations)),
                 "evaluations_per_s": float(np.sum(evaluations) / np.sum(times)),
             }
@@ -253,7 +280,7 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
         fitness = Fitness(problem, n)
         rng = np.random.default_rng(0)
         X = rng.uniform(problem.arm.lower, problem.arm.upper, (40, n, problem.dof))
-        fast = _time(lambda: fitness.evaluate(X), 20)
+        fast = _time(lambda fitness=fitness, X=X: fitness.evaluate(X), 20)
         ref_started = time.perf_counter()
         reference = fitness.evaluate_reference(X)
         slow = time.perf_counter() - ref_started
@@ -275,8 +302,11 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
     median_scene = cases[0].problems[int(np.argsort(first_case_times)[len(first_case_times) // 2])]
     budget = time_budget(median_scene, int(cases[0].intermediate_points))
     results["time_budget"] = budget
-    lines += ["", f"where a median plan's time goes ({cases[0].name}, CMA-ES, seed 0; each part timed on its own)",
-              f"{'part':<44} {'ms per call':>12} {'calls':>6} {'ms per plan':>12}"]
+    lines += [
+        "",
+        f"where a median plan's time goes ({cases[0].name}, CMA-ES, seed 0; each part timed on its own)",
+        f"{'part':<44} {'ms per call':>12} {'calls':>6} {'ms per plan':>12}",
+    ]
     for part in budget["parts"]:
         lines.append(f"{part['name']:<44} {part['call_s'] * 1000:>12.3f} {part['calls']:>6} {part['call_s'] * part['calls'] * 1000:>12.1f}")
     lines += [
@@ -290,8 +320,10 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
     lines += format_backends(results["backends"])
     if not quick and results["backends"]["numba"]:
         results["backends"]["compile"] = compile_times = measure_compile_time()
-        lines.append(f"kernels, fresh processes: import numba {compile_times['numba_import_s']:.2f} s, then first compile {compile_times['compile_s']:.1f} s, "
-                     f"or load from numba's cache {compile_times['cached_load_s']:.2f} s")
+        lines.append(
+            f"kernels, fresh processes: import numba {compile_times['numba_import_s']:.2f} s, then first compile {compile_times['compile_s']:.1f} s, "
+            f"or load from numba's cache {compile_times['cached_load_s']:.2f} s"
+        )
     # What a command-line user waits for: whole processes.
     results["startup"] = startup = measure_startup(3 if quick else 7)
     r = startup["ratios"]
@@ -315,10 +347,13 @@ def _reference_plan(problem: Problem, batched: Any) -> dict[str, Any]:
     reference = plan(problem, intermediate_points=1, optimizer="cmaes", seed=0, evaluation="reference")
     elapsed = time.perf_counter() - started
     return {
-        "batched_s": batched.metrics.plan_time_s, "reference_s": elapsed,
-        "batched_fitness": batched.metrics.fitness, "reference_fitness": reference.metrics.fitness,
+        "batched_s": batched.metrics.plan_time_s,
+        "reference_s": elapsed,
+        "batched_fitness": batched.metrics.fitness,
+        "reference_fitness": reference.metrics.fitness,
         "relative_difference": abs(reference.metrics.fitness - batched.metrics.fitness) / abs(batched.metrics.fitness),
-        "batched_success": batched.success, "reference_success": reference.success,
+        "batched_success": batched.success,
+        "reference_success": reference.success,
         "same_intermediate_points": bool(np.allclose(reference.intermediate_points, batched.intermediate_points, atol=1e-9)),
     }
 
@@ -449,9 +484,15 @@ def compare_backends(cases: list[Case], seeds: tuple[int, ...] = (0,), repeat: i
             row = {}
             for backend, made in plans.items():
                 times_s = [p.metrics.plan_time_s for p in made]
-                row[backend] = {"median_s": float(np.median(times_s)), "p90_s": float(np.percentile(times_s, 90)), "success_rate": float(np.mean([p.success for p in made]))}
+                row[backend] = {
+                    "median_s": float(np.median(times_s)),
+                    "p90_s": float(np.percentile(times_s, 90)),
+                    "success_rate": float(np.mean([p.success for p in made])),
+                }
             row["ratio"] = row["numpy"]["median_s"] / row["compiled"]["median_s"]
-            row["largest_fitness_difference"] = float(max(abs(a.metrics.fitness - b.metrics.fitness) / abs(a.metrics.fitness) for a, b in zip(plans["numpy"], plans["compiled"])))
+            row["largest_fitness_difference"] = float(
+                max(abs(a.metrics.fitness - b.metrics.fitness) / abs(a.metrics.fitness) for a, b in zip(plans["numpy"], plans["compiled"]))
+            )
             results["plans"][case.name] = row
     finally:
         if previous is None:
@@ -465,15 +506,22 @@ def format_backends(results: dict[str, Any]) -> list[str]:
     """The printout of :func:`compare_backends`."""
     if not results["numba"]:
         return ["", "compiled kernels: numba is not installed (numpy path only)"]
-    lines = ["", f"one generation, numpy and compiled fitness side by side (compiled first call {results['first_call_s']:.2f} s: compile or cache load)",
-             f"{'scene':<30} {'pop':>4} {'configs':>8} {'numpy ms':>9} {'compiled ms':>12} {'numpy us/cfg':>13} {'compiled us/cfg':>16} {'speed-up':>9}"]
+    lines = [
+        "",
+        f"one generation, numpy and compiled fitness side by side (compiled first call {results['first_call_s']:.2f} s: compile or cache load)",
+        f"{'scene':<30} {'pop':>4} {'configs':>8} {'numpy ms':>9} {'compiled ms':>12} {'numpy us/cfg':>13} {'compiled us/cfg':>16} {'speed-up':>9}",
+    ]
     for label, row in results["generations"].items():
         lines.append(
             f"{label:<30} {row['population']:>4} {row['configurations']:>8} {row['numpy_s'] * 1000:>9.3f} {row['compiled_s'] * 1000:>12.3f} "
             f"{row['numpy_us_per_configuration']:>13.2f} {row['compiled_us_per_configuration']:>16.3f} {row['ratio']:>8.1f}x"
         )
-    lines += ["", "plans (CMA-ES), numpy and compiled fitness, interleaved",
-              f"{'case':<16} {'numpy median ms':>16} {'p90':>8} {'compiled median ms':>19} {'p90':>8} {'speed-up':>9} {'success n/c':>12} {'max fitness diff':>17}"]
+    lines += [
+        "",
+        "plans (CMA-ES), numpy and compiled fitness, interleaved",
+        f"{'case':<16} {'numpy median ms':>16} {'p90':>8} {'compiled median ms':>19} {'p90':>8} {'speed-up':>9} "
+        f"{'success n/c':>12} {'max fitness diff':>17}",
+    ]
     for name, row in results["plans"].items():
         a, b = row["numpy"], row["compiled"]
         lines.append(
@@ -657,8 +705,10 @@ def generation_overhead(dimension: int, population_size: int | None = None, repe
         lean_create.append(_time(lambda: LeanStrategy(y0, 0.2, population_size, rng), max(1, repeat // 50)))
     return {
         "population": strategy_parameters(dimension, population_size).population_size,
-        "cma_generation_s": float(np.median(cma_s)), "lean_generation_s": float(np.median(lean_s)),
-        "cma_create_s": float(np.median(cma_create)), "lean_create_s": float(np.median(lean_create)),
+        "cma_generation_s": float(np.median(cma_s)),
+        "lean_generation_s": float(np.median(lean_s)),
+        "cma_create_s": float(np.median(cma_create)),
+        "lean_create_s": float(np.median(lean_create)),
     }
 
 
@@ -681,7 +731,8 @@ def run_cmaes_backends_benchmark(out: str | Path = "benchmark-cmaes-backends.jso
     lines = [
         f"CMA-ES back-ends side by side ({'quick' if quick else 'full'}): {reference!r} (the cma package) and {lean!r} (ipoa's own), one process",
         "",
-        f"{'case':<16} {'back-end':<10} {'plans':>5} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'median fitness':>15} {'x time':>7} {'x fitness':>10}",
+        f"{'case':<16} {'back-end':<10} {'plans':>5} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'median fitness':>15} "
+        f"{'x time':>7} {'x fitness':>10}",
     ]
     for case in cases:
         plans: dict[str, list[Any]] = {name: [] for name in CMAES_BACKENDS}
@@ -693,8 +744,10 @@ def run_cmaes_backends_benchmark(out: str | Path = "benchmark-cmaes-backends.jso
         for name in CMAES_BACKENDS:
             times = [p.metrics.plan_time_s for p in plans[name]]
             rows[name] = {
-                "plans": len(times), "success_rate": float(np.mean([p.success for p in plans[name]])),
-                "median_s": float(np.median(times)), "p90_s": float(np.percentile(times, 90)),
+                "plans": len(times),
+                "success_rate": float(np.mean([p.success for p in plans[name]])),
+                "median_s": float(np.median(times)),
+                "p90_s": float(np.percentile(times, 90)),
                 "median_fitness": float(np.median([p.metrics.fitness for p in plans[name]])),
             }
         both = [(a.metrics.fitness, b.metrics.fitness) for a, b in zip(plans[reference], plans[lean]) if a.success and b.success]
@@ -710,8 +763,11 @@ def run_cmaes_backends_benchmark(out: str | Path = "benchmark-cmaes-backends.jso
                 f"{case.name:<16} {name:<10} {row['plans']:>5} {row['success_rate'] * 100:>7.0f}% {row['median_s'] * 1000:>10.1f} "
                 f"{row['p90_s'] * 1000:>8.1f} {row['median_fitness']:>15.4f} {time_ratio:>7} {fitness_ratio:>10}"
             )
-    lines += ["", "one generation's optimiser overhead (objective: sum of squares), interleaved rounds, median",
-              f"{'variables':>9} {'population':>10} {'cma ask+tell us':>16} {'lean us':>8} {'x':>6} {'cma create us':>14} {'lean create us':>15}"]
+    lines += [
+        "",
+        "one generation's optimiser overhead (objective: sum of squares), interleaved rounds, median",
+        f"{'variables':>9} {'population':>10} {'cma ask+tell us':>16} {'lean us':>8} {'x':>6} {'cma create us':>14} {'lean create us':>15}",
+    ]
     for dimension in (6, 12, 18):
         o = generation_overhead(dimension)
         results["overhead"][str(dimension)] = o
@@ -738,8 +794,8 @@ def _mesh_clear(problem: Problem, trajectory: Any, dt: float = 0.002) -> float:
     """Smallest distance of the URDF's meshes (Coal on the BVH meshes, as ``ipoa verify``)
     to the obstacles and the floor over the motion sampled every ``dt`` [s], at the samples
     where some capsule is within ``_MESH_NEAR`` of something (elsewhere the capsules, which
-    enclose the meshes, keep them clear by that much); +inf when there is none."""
-
+    enclose the meshes, keep them clear by that much); +inf when there is none.
+    """
     _, q = trajectory.sample(dt)
     capsule = problem.clearance_model.compute(problem.arm.compute_body_points(q)[0])
     near = capsule.min(axis=1) < _MESH_NEAR if capsule.shape[-1] else np.zeros(len(q), dtype=bool)
@@ -782,7 +838,10 @@ def run_mbm_benchmark(folder: str | Path, out: str | Path = "benchmark-mbm.json"
                 elements, seconds = (model.elements, model.seconds) if model is not None else (0, 0.0)
                 result = plan_with(problem, scene.settings)
                 row.update(
-                    accepted=True, success=bool(result.success), time_s=result.metrics.plan_time_s, message=result.message,
+                    accepted=True,
+                    success=bool(result.success),
+                    time_s=result.metrics.plan_time_s,
+                    message=result.message,
                     bound_m=result.certificate.min_clearance_lower_bound,
                     exact_elements=(model.elements - elements) if model is not None else 0,
                     exact_s=(model.seconds - seconds) if model is not None else 0.0,
@@ -794,7 +853,8 @@ def run_mbm_benchmark(folder: str | Path, out: str | Path = "benchmark-mbm.json"
     lines = [
         f"MotionBenchMaker scenes in {folder}: with the exact level / capsules alone ({platform.processor() or platform.machine()}, one process)",
         "",
-        f"{'family':<18} {'level':<8} {'scenes':>6} {'accepted':>8} {'solved':>6} {'median s':>8} {'p95 s':>6} {'exact elements':>14} {'exact s':>8} {'share':>6} {'meshes clear':>12}",
+        f"{'family':<18} {'level':<8} {'scenes':>6} {'accepted':>8} {'solved':>6} {'median s':>8} {'p95 s':>6} "
+        f"{'exact elements':>14} {'exact s':>8} {'share':>6} {'meshes clear':>12}",
     ]
     for family in list(families) + ["all"]:
         for exact in (True, False):
@@ -803,9 +863,13 @@ def run_mbm_benchmark(folder: str | Path, out: str | Path = "benchmark-mbm.json"
             times = [r["time_s"] for r in accepted]
             successes = [r for r in accepted if r["success"]]
             entry = {
-                "scenes": len(chosen), "accepted": len(accepted), "solved": len(successes),
-                "median_s": float(np.median(times)) if times else None, "p95_s": float(np.percentile(times, 95)) if times else None,
-                "exact_elements": int(sum(r["exact_elements"] for r in accepted)), "exact_s": float(sum(r["exact_s"] for r in accepted)),
+                "scenes": len(chosen),
+                "accepted": len(accepted),
+                "solved": len(successes),
+                "median_s": float(np.median(times)) if times else None,
+                "p95_s": float(np.percentile(times, 95)) if times else None,
+                "exact_elements": int(sum(r["exact_elements"] for r in accepted)),
+                "exact_s": float(sum(r["exact_s"] for r in accepted)),
                 "plan_s": float(sum(times)),
                 "meshes_clear": sum(r["mesh_clearance_m"] >= 0 for r in successes),
             }
@@ -814,26 +878,37 @@ def run_mbm_benchmark(folder: str | Path, out: str | Path = "benchmark-mbm.json"
             median = f"{entry['median_s']:.2f}" if times else "-"
             p95 = f"{entry['p95_s']:.2f}" if times else "-"
             lines.append(
-                f"{family:<18} {'exact' if exact else 'capsules':<8} {entry['scenes']:>6} {entry['accepted']:>8} {entry['solved']:>6} {median:>8} {p95:>6} "
+                f"{family:<18} {'exact' if exact else 'capsules':<8} {entry['scenes']:>6} {entry['accepted']:>8} {entry['solved']:>6} "
+                f"{median:>8} {p95:>6} "
                 f"{entry['exact_elements']:>14} {entry['exact_s']:>8.2f} {share * 100:>5.0f}% {entry['meshes_clear']:>5}/{len(successes):<6}"
             )
     # Side by side on the scenes both variants accept: the time the exact level adds.
     by_scene: dict[str, dict[bool, dict[str, Any]]] = {}
     for r in rows:
         by_scene.setdefault(r["scene"], {})[r["exact"]] = r
-    both = np.array([[v[True]["time_s"], v[False]["time_s"]] for v in by_scene.values() if v[True]["accepted"] and v[False]["accepted"]]).reshape(-1, 2)
+    both = np.array([[v[True]["time_s"], v[False]["time_s"]] for v in by_scene.values() if v[True]["accepted"] and v[False]["accepted"]]).reshape(
+        -1, 2
+    )
     paired = {
         "scenes": len(both),
         "median_s": [float(x) for x in np.median(both, axis=0)] if len(both) else None,
         "median_ratio": float(np.median(both[:, 0] / both[:, 1])) if len(both) else None,
     }
     if len(both):
-        lines.append(f"on the {len(both)} scenes both accept: median {paired['median_s'][0]:.2f} s with the exact level, "
-                    f"{paired['median_s'][1]:.2f} s with the capsules alone (median ratio {paired['median_ratio']:.2f})")
+        lines.append(
+            f"on the {len(both)} scenes both accept: median {paired['median_s'][0]:.2f} s with the exact level, "
+            f"{paired['median_s'][1]:.2f} s with the capsules alone (median ratio {paired['median_ratio']:.2f})"
+        )
     results = {
-        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
-                    "python": platform.python_version()},
-        "summary": summary, "paired": paired, "scenes": rows,
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+        },
+        "summary": summary,
+        "paired": paired,
+        "scenes": rows,
     }
     Path(out).write_text(json.dumps(results, indent=2))
     lines.append(f"wrote {out}")

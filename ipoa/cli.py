@@ -46,7 +46,8 @@ def _positive_seconds(text: str) -> float:
 
 def _as_option(err: IpoaError, option: str) -> IpoaError:
     """An error about a file argument (field ``path``), or about ``dt``, renamed after the
-    command-line option that gave it."""
+    command-line option that gave it.
+    """
     from .errors import InvalidInputError
 
     if isinstance(err, InvalidInputError) and err.field in ("path", "dt"):
@@ -69,7 +70,9 @@ def _parser() -> argparse.ArgumentParser:
 
     ba = sub.add_parser("batch", help="plan many scenes on every core (or a Dask cluster): one result file a scene, and a summary")
     ba.add_argument("scenes", type=Path, nargs="+", metavar="SCENES", help="scene files, folders of them, or JSON-lines files (one scene a line)")
-    ba.add_argument("-o", "--output", type=Path, required=True, metavar="OUT_DIR", help="folder for <scene>.json, summary.json and plan_times.png (created)")
+    ba.add_argument(
+        "-o", "--output", type=Path, required=True, metavar="OUT_DIR", help="folder for <scene>.json, summary.json and plan_times.png (created)"
+    )
     ba.add_argument("--workers", type=int, help="local worker processes (default: every core)")
     ba.add_argument("--scheduler", metavar="ADDRESS", help='plan on this Dask scheduler instead (tcp://host:8786; pip install "ipoa[distributed]")')
     ba.add_argument("--time-limit", type=_positive_seconds, metavar="S", help="planning budget [s] for every scene that sets no time_limit")
@@ -93,11 +96,32 @@ def _parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmark plan times and the speed-up over a per-sample Pinocchio + Coal loop")
     b.add_argument("--out", type=Path, default=Path("benchmark.json"), help="JSON file for the numbers (default benchmark.json)")
     b.add_argument("--quick", action="store_true", help="4 scenes per case and seed 0 only (the full run: 12 scenes x seeds 0-1)")
-    b.add_argument("--peers", action="store_true", help="also run the UR5/Panda comparison with OMPL's RRT-Connect (needs OMPL: pip install \".[peers]\" in a checkout); writes OUT-peers.json")
-    b.add_argument("--write-scenes", type=Path, metavar="DIR", help="only write the benchmark's scenes as scene files into DIR (for ipoa batch), then stop")
-    b.add_argument("--mbm", type=Path, metavar="DIR", help="also plan the MotionBenchMaker scenes in DIR (<family>_panda-NN.json), with the exact level and with the capsules alone; writes OUT-mbm.json")
-    b.add_argument("--settings", action="store_true", help="also compare plan time and quality for other CMA-ES settings (about 1.5 minutes more); writes OUT-settings.json")
-    b.add_argument("--cmaes-backends", action="store_true", help="also plan the cases with both CMA-ES back-ends (cma's and ipoa's own) side by side, and time one generation of each; writes OUT-cmaes-backends.json")
+    b.add_argument(
+        "--peers",
+        action="store_true",
+        help='also run the UR5/Panda comparison with OMPL\'s RRT-Connect (needs OMPL: pip install ".[peers]" in a checkout); writes OUT-peers.json',
+    )
+    b.add_argument(
+        "--write-scenes", type=Path, metavar="DIR", help="only write the benchmark's scenes as scene files into DIR (for ipoa batch), then stop"
+    )
+    b.add_argument(
+        "--mbm",
+        type=Path,
+        metavar="DIR",
+        help="also plan the MotionBenchMaker scenes in DIR (<family>_panda-NN.json), with the exact level and with the capsules alone; "
+        "writes OUT-mbm.json",
+    )
+    b.add_argument(
+        "--settings",
+        action="store_true",
+        help="also compare plan time and quality for other CMA-ES settings (about 1.5 minutes more); writes OUT-settings.json",
+    )
+    b.add_argument(
+        "--cmaes-backends",
+        action="store_true",
+        help="also plan the cases with both CMA-ES back-ends (cma's and ipoa's own) side by side, and time one generation of each; "
+        "writes OUT-cmaes-backends.json",
+    )
     return parser
 
 
@@ -142,8 +166,13 @@ def _batch(args: argparse.Namespace) -> int:
 
     try:
         report = plan_many(
-            args.scenes, args.output, workers=args.workers, scheduler=args.scheduler, dt=args.dt,
-            time_limit=args.time_limit, progress=not args.quiet,
+            args.scenes,
+            args.output,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            dt=args.dt,
+            time_limit=args.time_limit,
+            progress=not args.quiet,
         )
     except IpoaError as err:
         names = {"out_dir": "--output", "workers": "--workers", "scheduler": "--scheduler", "time_limit": "--time-limit", "dt": "--dt"}

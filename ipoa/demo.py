@@ -58,7 +58,14 @@ def run_demo(out_dir: str | Path = "ipoa-demo", echo: bool = True) -> bool:
         f"rod radius {problem.rod_radius * 1000:.0f} mm, obstacle radius {problem.obstacles[0].radius * 1000:.0f} mm; scene in {out / 'scene.json'})",
         "",
         f"{'motion':<18} {'collision?':>10} {'joint var. [rad]':>16} {'EE path [m]':>12} {'min clearance [mm]':>18} {'plan time [ms]':>14}",
-        _row("direct quintic", not direct_metrics.collision_free, direct_metrics.joint_variation, direct_metrics.ee_path_length, direct_metrics.min_clearance, "-"),
+        _row(
+            "direct quintic",
+            not direct_metrics.collision_free,
+            direct_metrics.joint_variation,
+            direct_metrics.ee_path_length,
+            direct_metrics.min_clearance,
+            "-",
+        ),
     ]
     for optimizer, p in plans.items():
         m = p.metrics
@@ -69,11 +76,29 @@ def run_demo(out_dir: str | Path = "ipoa-demo", echo: bool = True) -> bool:
     if echo:
         print("\n".join(lines))
     (out / "summary.txt").write_text("\n".join(lines) + "\n")
-    (out / "summary.json").write_text(json.dumps({
-        "direct": {"collision_free": direct_metrics.collision_free, "joint_variation": direct_metrics.joint_variation,
-                   "ee_path_length": direct_metrics.ee_path_length, "min_clearance": direct_metrics.min_clearance},
-        **{k: {"success": p.success, "message": p.message, "joint_variation": p.metrics.joint_variation,
-               "ee_path_length": p.metrics.ee_path_length, "min_clearance": p.metrics.min_clearance,
-               "plan_time_s": p.metrics.plan_time_s, "fitness": p.metrics.fitness} for k, p in plans.items()},
-    }, indent=2))
+    (out / "summary.json").write_text(
+        json.dumps(
+            {
+                "direct": {
+                    "collision_free": direct_metrics.collision_free,
+                    "joint_variation": direct_metrics.joint_variation,
+                    "ee_path_length": direct_metrics.ee_path_length,
+                    "min_clearance": direct_metrics.min_clearance,
+                },
+                **{
+                    k: {
+                        "success": p.success,
+                        "message": p.message,
+                        "joint_variation": p.metrics.joint_variation,
+                        "ee_path_length": p.metrics.ee_path_length,
+                        "min_clearance": p.metrics.min_clearance,
+                        "plan_time_s": p.metrics.plan_time_s,
+                        "fitness": p.metrics.fitness,
+                    }
+                    for k, p in plans.items()
+                },
+            },
+            indent=2,
+        )
+    )
     return all(p.success for p in plans.values())

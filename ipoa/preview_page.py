@@ -114,7 +114,8 @@ def ordered_commands(tree: TreeNode) -> list[bytes]:
 
 def _without_uuids(value: Any) -> Any:
     """``value`` with three.js's uuids numbered in order of appearance (``uuid`` entries and
-    the references to them): two sends of one mesh differ only there."""
+    the references to them): two sends of one mesh differ only there.
+    """
     numbers: dict[str, str] = {}
 
     def collect(v: Any) -> None:

@@ -68,6 +68,7 @@ class Verdict:
 
     def summary(self) -> str:
         """One line: the verdict and its numbers."""
+
         def mm(x: float) -> str:
             return "n/a" if math.isnan(x) else f"{x * 1000:.2f} mm"
 
@@ -82,7 +83,8 @@ class Verdict:
 
 def _reference_model(problem: Problem) -> ClearanceModel:
     """Every pair of the problem, obstacles out of the arm's reach included: the planner's
-    reach argument is not taken on trust."""
+    reach argument is not taken on trust.
+    """
     return ClearanceModel(problem.arm, problem.obstacles, problem.rod_radius, problem.floor, cull_unreachable=False)
 
 
@@ -126,9 +128,7 @@ def verify_result(problem: Problem, result: Any, style: str | None = None) -> Ve
     rebuilt = motion.evaluate(np.clip(t, 0.0, motion.duration))[0]
     deviation = float(np.max(np.abs(rebuilt - q)))
     if deviation > _SAMPLE_TOLERANCE or abs(t[-1] - motion.duration) > 1e-6:
-        failures.append(
-            f"the samples are not the motion through the intermediate points (off by {deviation:.3g} rad): the trajectory was edited"
-        )
+        failures.append(f"the samples are not the motion through the intermediate points (off by {deviation:.3g} rad): the trajectory was edited")
     # 5. Certificate, recomputed.
     certificate = certify(problem, motion)
     if not certificate.collision_free:
@@ -142,7 +142,9 @@ def verify_result(problem: Problem, result: Any, style: str | None = None) -> Ve
         failures.append("the motion exceeds the velocity, acceleration or jerk limits")
     claimed = (result.get("certificate") or {}).get("min_clearance_lower_bound")
     if isinstance(claimed, (int, float)) and claimed > certificate.min_clearance_lower_bound + 1e-6:
-        failures.append(f"the file claims a clearance bound of {claimed * 1000:.2f} mm; only {certificate.min_clearance_lower_bound * 1000:.2f} mm can be proven")
+        failures.append(
+            f"the file claims a clearance bound of {claimed * 1000:.2f} mm; only {certificate.min_clearance_lower_bound * 1000:.2f} mm can be proven"
+        )
     # 6. Dense check with Pinocchio + Coal: the file's samples and the rebuilt motion at 1 ms.
     _, dense_q = motion.sample(DEFAULT_MEASURE_DT)
     all_q = np.concatenate([q, dense_q])

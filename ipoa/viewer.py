@@ -71,7 +71,8 @@ _LEGEND = (
 
 class RecordingWindow:
     """Stands in for meshcat's ZMQ server: keeps the scene tree the server would keep and
-    renders it as the server's static HTML page, with no server process."""
+    renders it as the server's static HTML page, with no server process.
+    """
 
     def __init__(self) -> None:
         self.tree = SceneTree()
@@ -102,13 +103,15 @@ class RecordingWindow:
 
     def get_scene(self) -> str:
         """The static HTML page of the recorded scene: objects and still poses first, the
-        animation last, applied in that order by the page (:mod:`ipoa.preview_page`)."""
+        animation last, applied in that order by the page (:mod:`ipoa.preview_page`).
+        """
         from .preview_page import ordered_commands, static_page
 
         return static_page(ordered_commands(self.tree), legend=_LEGEND)
 
     # meshcat.Visualizer asks its window for these; a recording has none of them.
     def get_image(self) -> None:  # pragma: no cover - signature only
+        """Refused: a static recording has no image to capture."""
         raise NotImplementedError("a static recording cannot capture images")
 
 
@@ -144,9 +147,7 @@ def _draw_obstacles(vis: meshcat.Visualizer, problem: Problem) -> None:
             node["body"].set_transform(mtf.rotation_matrix(np.pi / 2, [1, 0, 0]))
             node.set_transform(_transform(obstacle.center, R))
     if problem.floor is not None:
-        vis["obstacles"]["floor"].set_object(
-            mg.Box([2.4, 2.4, 0.002]), mg.MeshLambertMaterial(color=0x95A5A6, opacity=0.35, transparent=True)
-        )
+        vis["obstacles"]["floor"].set_object(mg.Box([2.4, 2.4, 0.002]), mg.MeshLambertMaterial(color=0x95A5A6, opacity=0.35, transparent=True))
         vis["obstacles"]["floor"].set_transform(_transform(np.array([0.0, 0.0, problem.floor.height - 0.001])))
 
 
@@ -258,7 +259,8 @@ def draw_plan(vis: meshcat.Visualizer, plan: Plan | Problem, fps: int = 30, show
 
 def _collada_groups(path: str) -> int:
     """Most primitive groups (``<triangles>``, ``<polylist>``, ...) of one ``<mesh>`` in a
-    Collada file (0 if it is not one, or cannot be read)."""
+    Collada file (0 if it is not one, or cannot be read).
+    """
     import xml.etree.ElementTree as ET
 
     if Path(path).suffix.lower() != ".dae":
@@ -273,10 +275,11 @@ def _collada_groups(path: str) -> int:
 
 
 def _replace_split_collada(vis: meshcat.Visualizer, viz: Any, visual_model: pin.GeometryModel | None) -> None:
-    """meshcat's Collada loader draws only part of a mesh made of several primitive groups
+    """Meshcat's Collada loader draws only part of a mesh made of several primitive groups
     (materials): the UR arms' housings and end caps went missing. Such meshes are drawn
     instead from the triangles Pinocchio loaded from the same file, complete, in the
-    URDF's colour (their per-material colours are lost)."""
+    URDF's colour (their per-material colours are lost).
+    """
     from pinocchio.visualize.meshcat_visualizer import loadMesh
 
     if visual_model is None:
@@ -300,7 +303,8 @@ root, which comes first)."""
 
 def _set_animation_last(vis: meshcat.Visualizer, animation: Animation) -> None:
     """Send ``animation`` (played once, as soon as it is applied) recorded at
-    :data:`_ANIMATION_PATH`; the browser ignores a ``set_animation``'s own path."""
+    :data:`_ANIMATION_PATH`; the browser ignores a ``set_animation``'s own path.
+    """
     command = SetAnimation(animation, play=True, repetitions=0).lower()
     command["path"] = _ANIMATION_PATH
     vis.window.send(_Lowered(command))
@@ -351,9 +355,12 @@ def write_html(plan: Plan | Problem, path: str | os.PathLike[str], fps: int = 30
     return write_text(path, preview_html(plan, fps=fps, show_capsules=show_capsules), "path")
 
 
-def show(plan: Plan | Problem, vis: meshcat.Visualizer | None = None, open_browser: bool = False, show_capsules: bool | None = None) -> meshcat.Visualizer:
+def show(
+    plan: Plan | Problem, vis: meshcat.Visualizer | None = None, open_browser: bool = False, show_capsules: bool | None = None
+) -> meshcat.Visualizer:
     """Show the plan in a live meshcat server (started if ``vis`` is None); returns the
-    visualizer, whose ``url()`` a browser can open."""
+    visualizer, whose ``url()`` a browser can open.
+    """
     vis = vis if vis is not None else meshcat.Visualizer()
     draw_plan(vis, plan, show_capsules=show_capsules)
     if open_browser:

@@ -1,5 +1,5 @@
 """The house rules, checked: the layers and no import cycle (import-linter, configured in
-pyproject.toml)."""
+pyproject.toml), and ruff clean."""
 
 from __future__ import annotations
 
@@ -36,9 +36,22 @@ def test_an_upward_import_breaks_the_contract(tmp_path):
     capsules.write_text(capsules.read_text() + "\nfrom ..planning import problem as _upward  # noqa: E402,F401\n")
     proc = subprocess.run(
         [sys.executable, "-c", "import sys; from importlinter.cli import lint_imports_command; sys.exit(lint_imports_command())", "--no-cache"],
-        cwd=copy, capture_output=True, text=True, timeout=300, env={"PYTHONPATH": str(copy), "PATH": ""},
+        cwd=copy,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={"PYTHONPATH": str(copy), "PATH": ""},
     )
     assert proc.returncode != 0, proc.stdout
     assert "ipoa.model is not allowed to import ipoa.planning" in proc.stdout, proc.stdout
     assert "ipoa.model.capsules -> ipoa.planning.problem" in proc.stdout, proc.stdout
 
+
+def test_ruff_lint_and_format_are_clean():
+    """The ruff rules configured in pyproject.toml (pyflakes, pycodestyle, import order,
+    Google docstrings, pyupgrade, bugbear), and its formatting, on the package and the tests."""
+    pytest.importorskip("ruff")
+    lint = _run("-m", "ruff", "check", "--no-cache", "ipoa", "tests")
+    assert lint.returncode == 0, lint.stdout + lint.stderr
+    form = _run("-m", "ruff", "format", "--check", "--no-cache", "ipoa", "tests")
+    assert form.returncode == 0, form.stdout + form.stderr

@@ -96,10 +96,16 @@ def test_scene_robot_objects(tmp_path):
 def test_start_in_self_collision_is_named():
     arm = ipoa.load_arm("ur5")
     q = np.array([0.0, -1.5, 3.0, -1.3, 0.0, 0.0])  # elbow folded onto the upper arm (the meshes overlap)
-    clearances = ipoa.Problem(arm, np.array([0.0, -1.5, 1.0, -1.0, -1.5, 0.0]), np.array([0.0, -1.5, 1.0, -1.0, -1.5, 0.0])).clearance_model.compute_reference(q)
+    clearances = ipoa.Problem(
+        arm, np.array([0.0, -1.5, 1.0, -1.0, -1.5, 0.0]), np.array([0.0, -1.5, 1.0, -1.0, -1.5, 0.0])
+    ).clearance_model.compute_reference(q)
     if clearances.min() >= 0:
         pytest.skip("this configuration is not self-colliding for the fitted capsules")
-    with pytest.raises(ipoa.CollisionError, match=r"start: the start configuration is in self-collision: upper_arm_link \(upper_arm_link_0\) and wrist_1_link \(wrist_1_link_0\) overlap by \d+\.\d mm \(the link geometry itself"):
+    with pytest.raises(
+        ipoa.CollisionError,
+        match=r"start: the start configuration is in self-collision: upper_arm_link \(upper_arm_link_0\) and wrist_1_link \(wrist_1_link_0\) "
+        r"overlap by \d+\.\d mm \(the link geometry itself",
+    ):
         ipoa.Problem(arm, q, np.array([0.0, -1.5, 1.0, -1.0, -1.5, 0.0]))
     with pytest.raises(ipoa.CollisionError, match="start: the start configuration is in self-collision"):
         ipoa.Problem(arm, q, np.array([0.0, -1.5, 1.0, -1.0, -1.5, 0.0]), exact=False)

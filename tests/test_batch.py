@@ -92,7 +92,10 @@ def test_results_are_identical_on_dask_one_worker_and_single_runs(scene_dir, loc
     distributed = pytest.importorskip("dask.distributed")
     _, out2 = local_two
     reference = _results(out2)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         dask_report = plan_many([scene_dir], tmp_path / "dask", client=client)
         # the same through the scheduler's address (ipoa batch --scheduler)
         two = sorted(scene_dir.glob("*.json"))[:2]
@@ -110,7 +113,9 @@ def test_results_are_identical_on_dask_one_worker_and_single_runs(scene_dir, loc
         assert _strip_times(json.loads(text)) == reference[path.stem], path.name
     for path in sorted(scene_dir.glob("*.json"))[:3]:  # the command itself, a process a scene
         single = tmp_path / f"{path.stem}-single.json"
-        proc = subprocess.run([sys.executable, "-m", "ipoa", "plan", str(path), "-o", str(single)], capture_output=True, text=True, timeout=300, check=False)
+        proc = subprocess.run(
+            [sys.executable, "-m", "ipoa", "plan", str(path), "-o", str(single)], capture_output=True, text=True, timeout=300, check=False
+        )
         assert proc.returncode in (0, 3), proc.stderr
         assert _strip_times(json.loads(single.read_text())) == reference[path.stem]
         # and byte for byte, once the wall time is set equal
@@ -159,7 +164,10 @@ def test_a_dask_worker_killed_mid_batch_loses_no_result(scene_dir, local_two, tm
     out = tmp_path / "out"
     out.mkdir()
     killed: list[int] = []
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         killer = threading.Thread(target=_kill_a_worker_when, args=(out, 3, killed))  # a "Dask Worker process (from Nanny)"
         killer.start()
         report = plan_many([scene_dir], out, client=client)
@@ -281,9 +289,16 @@ def test_collecting_scenes_names_and_refusals(tmp_path):
     with pytest.raises(InvalidInputError, match="no .json or .jsonl"):
         collect_scenes([tmp_path / "empty"])
     data = json.loads(scene)
-    (tmp_path / "lines.jsonl").write_text("\n".join([
-        json.dumps(dict(data, name="by-name")), json.dumps(dict(data, id="../escape")), json.dumps(dict(data, id="a", name="b")), json.dumps(data),
-    ]))
+    (tmp_path / "lines.jsonl").write_text(
+        "\n".join(
+            [
+                json.dumps(dict(data, name="by-name")),
+                json.dumps(dict(data, id="../escape")),
+                json.dumps(dict(data, id="a", name="b")),
+                json.dumps(data),
+            ]
+        )
+    )
     jobs = collect_scenes([tmp_path / "lines.jsonl"])
     assert [j.name for j in jobs] == ["by-name", "lines-2", "lines-3", "lines-4"]
     assert "name" not in jobs[0].data and jobs[0].error is None and jobs[3].error is None

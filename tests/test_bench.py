@@ -21,8 +21,13 @@ def test_time_budget_counts_the_plans_generations_and_times_every_part(one_obsta
     population = default_population_size(int(one_obstacle.arm.active_joints.sum()))
     parts = {part["name"].split(" (")[0]: part for part in budget["parts"]}
     assert set(parts) == {
-        "fitness, start batch", "fitness, one generation", "CMA-ES ask + tell, one generation", "CMA-ES optimiser created",
-        "collision-free start points", "certificate", "metrics of the motion",
+        "fitness, start batch",
+        "fitness, one generation",
+        "CMA-ES ask + tell, one generation",
+        "CMA-ES optimiser created",
+        "collision-free start points",
+        "certificate",
+        "metrics of the motion",
     }
     start = next(p["name"] for p in budget["parts"] if p["name"].startswith("fitness, start batch"))
     starts = int(start.split("(")[1].split()[0])

@@ -58,7 +58,7 @@ def load(name: str) -> Arm:
             )
         except RobotLoadError as second:
             pytest.skip(f"{name} cannot be loaded (outside ipoa.capsule_fit): {err}; with package_dirs={dirs}: {second}")
-        warnings.warn(f"ipoa.load_arm({name!r}) failed ({err}); loaded with package_dirs={[str(d) for d in dirs]} instead")
+        warnings.warn(f"ipoa.load_arm({name!r}) failed ({err}); loaded with package_dirs={[str(d) for d in dirs]} instead", stacklevel=2)
     _ARMS[name] = arm
     return arm
 
@@ -490,7 +490,9 @@ def test_a_pair_overlapping_at_the_neutral_pose_is_noted_and_dropped() -> None:
     pair = (index["base_link"], index["forearm_link"])
     assert pair in self_collision_pairs(arm.model, arm.capsules, None)[0]
     assert pair not in pairs
-    assert any(n.startswith("self-collision pair 'base_link'-'forearm_link' overlaps by ") and n.endswith("at the neutral pose; not checked") for n in notes)
+    assert any(
+        n.startswith("self-collision pair 'base_link'-'forearm_link' overlaps by ") and n.endswith("at the neutral pose; not checked") for n in notes
+    )
 
 
 # --------------------------------------------------------------------------------------

@@ -89,8 +89,12 @@ def test_max_intervals_reports_an_incomplete_but_sound_bound(one_obstacle):
 
 @pytest.mark.parametrize(
     "kwargs, field",
-    [({"tolerance": float("nan")}, "tolerance"), ({"max_intervals": 0}, "max_intervals"),
-     ({"initial_intervals_per_leg": -3}, "initial_intervals_per_leg"), ({"initial_intervals_per_leg": 0}, "initial_intervals_per_leg")],
+    [
+        ({"tolerance": float("nan")}, "tolerance"),
+        ({"max_intervals": 0}, "max_intervals"),
+        ({"initial_intervals_per_leg": -3}, "initial_intervals_per_leg"),
+        ({"initial_intervals_per_leg": 0}, "initial_intervals_per_leg"),
+    ],
 )
 def test_certify_checks_its_arguments(one_obstacle, kwargs, field):
     trajectory = ipoa.plan(one_obstacle, intermediate_points=1, seed=0).trajectory

@@ -20,7 +20,12 @@ def test_capsule_sphere_matches_coal(rng):
     centres = rng.normal(size=(3000, 3)) * 0.4
     capsule_r, sphere_r = rng.uniform(0.0, 0.05, 3000), rng.uniform(0.01, 0.1, 3000)
     closed = np.array([compute_segment_point_distances(a[i][None], b[i][None], centres[i][None])[0, 0] for i in range(3000)]) - capsule_r - sphere_r
-    reference = np.array([coal_distance(*capsule_to_coal(a[i], b[i], capsule_r[i]), coal.Sphere(sphere_r[i]), coal.Transform3s(np.eye(3), centres[i])) for i in range(3000)])
+    reference = np.array(
+        [
+            coal_distance(*capsule_to_coal(a[i], b[i], capsule_r[i]), coal.Sphere(sphere_r[i]), coal.Transform3s(np.eye(3), centres[i]))
+            for i in range(3000)
+        ]
+    )
     apart = reference > 0
     assert apart.sum() > 1000 and (~apart).sum() > 20
     np.testing.assert_allclose(closed[apart], reference[apart], atol=1e-9, rtol=0)
@@ -59,11 +64,14 @@ def test_model_matches_its_coal_reference_on_real_arms(name):
 
 def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):
     arm = ipoa.load_arm("ur5")
+
     def turn(rng):
         q = rng.normal(size=4)
         return q / np.linalg.norm(q)
 
-    obstacles = [ipoa.Sphere(rng.uniform(-0.8, 0.8, 3), 0.05) for _ in range(30)] + [ipoa.Box(rng.uniform(-0.8, 0.8, 3), [0.1, 0.2, 0.05]) for _ in range(5)]
+    obstacles = [ipoa.Sphere(rng.uniform(-0.8, 0.8, 3), 0.05) for _ in range(30)] + [
+        ipoa.Box(rng.uniform(-0.8, 0.8, 3), [0.1, 0.2, 0.05]) for _ in range(5)
+    ]
     obstacles += [ipoa.Box(rng.uniform(-0.6, 0.6, 3), [0.3, 0.1, 0.05], turn(rng)) for _ in range(4)]
     obstacles += [ipoa.Cylinder(rng.uniform(-0.6, 0.6, 3), 0.05, 0.3, turn(rng)) for _ in range(4)]
     model = ClearanceModel(arm, obstacles, margin=0.01)

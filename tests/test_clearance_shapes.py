@@ -141,8 +141,12 @@ def test_batched_shapes_match_single_calls() -> None:
         a, b, np.array([o.center for o in boxes]), np.array([o.rotation for o in boxes]), np.array([0.5 * o.size for o in boxes])
     )
     d_cyl = compute_segment_cylinder_distances(
-        a, b, np.array([o.center for o in cylinders]), np.array([o.rotation for o in cylinders]),
-        np.array([o.radius for o in cylinders]), np.array([0.5 * o.length for o in cylinders]),
+        a,
+        b,
+        np.array([o.center for o in cylinders]),
+        np.array([o.rotation for o in cylinders]),
+        np.array([o.radius for o in cylinders]),
+        np.array([0.5 * o.length for o in cylinders]),
     )
     assert d_box.shape == (5, 2, 3, 4) and d_cyl.shape == (5, 2, 3, 3)
     for idx in np.ndindex(5, 2, 3):
@@ -449,4 +453,3 @@ def test_model_no_longer_calls_coal(monkeypatch) -> None:
 
     monkeypatch.setattr(coal, "distance", forbidden)
     np.testing.assert_array_equal(model.compute(segments), expected)
-

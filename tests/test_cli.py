@@ -121,9 +121,25 @@ BAD_SCENES = [
     ({"robot": {"urdf": "nope.urdf"}}, "robot.urdf"),
     ({"robot": {"name": "ipoa6", "tip": "flange"}}, "robot.tip"),
     ({"robot": {"name": "ipoa6", "fixed": {"joint6": "a"}}}, "robot.fixed.joint6"),
-    ({"obstacles": [{"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05, "id": "a"}, {"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05, "id": "a"}]}, "obstacles[1].id"),
+    (
+        {
+            "obstacles": [
+                {"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05, "id": "a"},
+                {"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05, "id": "a"},
+            ]
+        },
+        "obstacles[1].id",
+    ),
     ({"obstacles": [{"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05, "id": "forearm"}]}, "obstacles[0].id"),
-    ({"obstacles": [{"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05, "id": "sphere1"}, {"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05}]}, "obstacles[1]"),
+    (
+        {
+            "obstacles": [
+                {"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05, "id": "sphere1"},
+                {"type": "sphere", "center": [0.9, 0.9, 0.9], "radius": 0.05},
+            ]
+        },
+        "obstacles[1]",
+    ),
 ]
 
 

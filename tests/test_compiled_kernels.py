@@ -224,8 +224,15 @@ def test_without_numba_importable_ipoa_plans_on_numpy_with_one_warning(tmp_path:
         "numba_warnings = [w for w in caught if 'numba' in str(w.message)]\n"
         "print(result.success, len(numba_warnings))\n"
     )
-    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600, cwd=tmp_path, check=False,
-                         env={**__import__("os").environ, "PYTHONPATH": str(Path(ipoa.__file__).parent.parent)})
+    out = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+        check=False,
+        env={**__import__("os").environ, "PYTHONPATH": str(Path(ipoa.__file__).parent.parent)},
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.split() == ["True", "1"]
 
@@ -307,7 +314,9 @@ def test_compiled_culled_bounds_equal_numpy_where_every_obstacle_is_far(gaps: tu
     X = base.straight_line_points(n)[None] + rng.normal(0.0, 0.02, (8, n, base.dof))
     probe = Fitness(Problem(base.arm, base.start, base.goal, []), n)
     segments, _ = base.arm.compute_body_points(probe.sample_configurations(X))
-    points = (segments[..., 0, :, None] * np.linspace(0, 1, 20) + segments[..., 1, :, None] * (1 - np.linspace(0, 1, 20))).swapaxes(-1, -2).reshape(-1, 3)
+    points = (
+        (segments[..., 0, :, None] * np.linspace(0, 1, 20) + segments[..., 1, :, None] * (1 - np.linspace(0, 1, 20))).swapaxes(-1, -2).reshape(-1, 3)
+    )
     obstacles: list = []
     while len(obstacles) < 8:
         centre = rng.uniform(-0.8, 0.8, 3)
@@ -316,7 +325,13 @@ def test_compiled_culled_bounds_equal_numpy_where_every_obstacle_is_far(gaps: tu
             continue
         kind = kinds[len(obstacles) % len(kinds)]
         size = 0.05
-        obstacles.append(Sphere(centre, size) if kind == 0 else Box(centre, [size] * 3, _random_unit_quaternion(rng)) if kind == 1 else Cylinder(centre, size, 0.1, _random_unit_quaternion(rng)))
+        obstacles.append(
+            Sphere(centre, size)
+            if kind == 0
+            else Box(centre, [size] * 3, _random_unit_quaternion(rng))
+            if kind == 1
+            else Cylinder(centre, size, 0.1, _random_unit_quaternion(rng))
+        )
     problem = Problem(base.arm, base.start, base.goal, obstacles, base.rod_radius)
     assert len(problem.clearance_model.obstacles) > 6
     for between in (False, True):

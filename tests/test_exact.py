@@ -282,7 +282,9 @@ def test_certificate_is_never_above_dense_sampling_near_a_tight_goal(shelf):
         assert certificate.min_clearance_lower_bound <= dense + 1e-9
         assert certificate.sampled_min_clearance >= dense - 1e-9
         _, q = trajectory.sample(1e-3)
-        assert certificate.min_clearance_lower_bound <= compute_mesh_clearance(shelf.arm, shelf.obstacles, shelf.floor, shelf.rod_radius, q[-50:]) + 1e-9
+        assert (
+            certificate.min_clearance_lower_bound <= compute_mesh_clearance(shelf.arm, shelf.obstacles, shelf.floor, shelf.rod_radius, q[-50:]) + 1e-9
+        )
         proven += certificate.collision_free
     assert proven >= 2
 

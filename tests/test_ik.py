@@ -189,8 +189,13 @@ def test_a_pose_reachable_only_in_collision_raises(arm):
     with pytest.raises(ipoa.UnreachablePoseError, match=r"reachable only in collision: .* forearm and sphere0 overlap by 5\d\.\d mm"):
         solve_pose(arm, tip, start=START, obstacles=[ball])
     # ... also through the scene file, with the rod radius as margin.
-    data = {"robot": "ipoa6", "start": START.tolist(), "goal_pose": {"position": tip.tolist()},
-            "obstacles": [{"type": "sphere", "center": tip.tolist(), "radius": 0.05}], "rod_radius": 0.01}
+    data = {
+        "robot": "ipoa6",
+        "start": START.tolist(),
+        "goal_pose": {"position": tip.tolist()},
+        "obstacles": [{"type": "sphere", "center": tip.tolist(), "radius": 0.05}],
+        "rod_radius": 0.01,
+    }
     with pytest.raises(ipoa.UnreachablePoseError, match=r"overlap by 60\.0 mm"):
         ipoa.scene_from_data(data)
 
@@ -217,7 +222,10 @@ def test_a_pose_reachable_only_in_self_collision_names_the_pair(urdf_robot):
             break
     pair = model.pairs[int(np.argmin(c))]
     pose = tip_pose(arm, q)
-    pattern = rf"reachable only in self-collision: all 1 inverse-kinematics solutions found from 1 starts collide; .*{pair.body} and {pair.other} overlap by"
+    pattern = (
+        rf"reachable only in self-collision: all 1 inverse-kinematics solutions found from 1 starts collide; "
+        rf".*{pair.body} and {pair.other} overlap by"
+    )
     with pytest.raises(ipoa.UnreachablePoseError, match=pattern):
         solve_pose(arm, pose.translation, quaternion(pose.rotation), start=q, attempts=1)
 
@@ -311,8 +319,13 @@ def test_bad_solver_arguments_name_the_field(arm, kwargs, field):
 def test_a_scene_with_a_goal_pose(arm):
     other = np.array([1.2, 0.9, -2.5, -0.3, -0.2, 0.5])
     position = tip_pose(arm, other).translation
-    data = {"robot": "ipoa6", "start": START.tolist(), "goal_pose": {"position": position.tolist()},
-            "obstacles": [{"type": "sphere", "center": [0.544, 0.0, 0.25], "radius": 0.05}], "rod_radius": 0.03}
+    data = {
+        "robot": "ipoa6",
+        "start": START.tolist(),
+        "goal_pose": {"position": position.tolist()},
+        "obstacles": [{"type": "sphere", "center": [0.544, 0.0, 0.25], "radius": 0.05}],
+        "rod_radius": 0.03,
+    }
     scene = ipoa.scene_from_data(data)
     assert_solves(arm, scene.goal, tip_pose(arm, other), orientation=False)
     assert np.all(scene.goal >= arm.lower) and np.all(scene.goal <= arm.upper)

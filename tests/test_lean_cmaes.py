@@ -163,7 +163,9 @@ def test_the_deadline_stops_a_run_and_its_restarts():
         return rastrigin(X)
 
     started = time.perf_counter()
-    r = minimize_lean_cmaes(slow, -3 * np.ones(4), 3 * np.ones(4), np.full(4, 2.0), 0, {"stall_generations": 1000, "max_generations": 1000, "restarts": 3}, Deadline(0.2))
+    r = minimize_lean_cmaes(
+        slow, -3 * np.ones(4), 3 * np.ones(4), np.full(4, 2.0), 0, {"stall_generations": 1000, "max_generations": 1000, "restarts": 3}, Deadline(0.2)
+    )
     assert r.stop_reason == "time_limit" and r.history.generations < 40
     assert time.perf_counter() - started < 0.2 + 0.5  # at most one generation beyond the limit, plus slack for a loaded machine
 
@@ -212,8 +214,11 @@ def plans_of_both_backends():
     cases = {case.name: case for case in benchmark_cases(8)}
     chosen = [(cases["paper-1obs-1ip"], 3), (cases["paper-2obs-2ip"], 2), (cases["ur5-2obs-auto"], 8)]
     return {
-        optimizer: [ipoa.plan(problem, intermediate_points=case.intermediate_points, optimizer=optimizer, seed=0)
-                    for case, count in chosen for problem in case.problems[:count]]
+        optimizer: [
+            ipoa.plan(problem, intermediate_points=case.intermediate_points, optimizer=optimizer, seed=0)
+            for case, count in chosen
+            for problem in case.problems[:count]
+        ]
         for optimizer in ("pycma", "cmaes")
     }
 
@@ -268,7 +273,9 @@ def test_backends_benchmark_plans_every_scene_with_both_and_computes_its_ratios(
     assert json.loads(out.read_text()) == json.loads(json.dumps(results))
     rows = results["cases"][case.name]
     assert list(rows) == list(CMAES_BACKENDS) == ["pycma", "cmaes"]
-    plans = {name: [ipoa.plan(p, intermediate_points=case.intermediate_points, optimizer=name, seed=0) for p in case.problems] for name in CMAES_BACKENDS}
+    plans = {
+        name: [ipoa.plan(p, intermediate_points=case.intermediate_points, optimizer=name, seed=0) for p in case.problems] for name in CMAES_BACKENDS
+    }
     for name, row in rows.items():
         assert row["plans"] == 2 and row["success_rate"] == np.mean([p.success for p in plans[name]])
         assert row["median_fitness"] == float(np.median([p.metrics.fitness for p in plans[name]]))

@@ -18,7 +18,8 @@ def wheel(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("wheel")
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(out), str(ROOT)],
-        check=True, capture_output=True,
+        check=True,
+        capture_output=True,
     )
     (path,) = out.glob("ipoa-*.whl")
     return path
@@ -35,8 +36,8 @@ def test_installed_wheel_loads_ipoa6_outside_the_checkout(wheel, tmp_path):
     subprocess.run([sys.executable, "-m", "pip", "install", "--no-deps", "-q", "--target", str(target), str(wheel)], check=True, capture_output=True)
     code = (
         "import ipoa, ipoa.robots as r; "
-        "assert ipoa.__file__.startswith(%r), ipoa.__file__; "
-        "print(r.robots_dir()); print(ipoa.load_arm('ipoa6').dof)" % str(target)
+        f"assert ipoa.__file__.startswith({str(target)!r}), ipoa.__file__; "
+        "print(r.robots_dir()); print(ipoa.load_arm('ipoa6').dof)"
     )
     result = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env={"PYTHONPATH": str(target), "PATH": ""}, capture_output=True, text=True)
     assert result.returncode == 0, result.stderr

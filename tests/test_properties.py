@@ -25,8 +25,15 @@ def scenes(draw):
         a, b = segments[draw(st.integers(0, 1))]
         offset = np.array([draw(st.floats(-0.05, 0.05)) for _ in range(3)])
         obstacles.append({"type": "sphere", "center": (a + draw(st.floats(0, 1)) * (b - a) + offset).tolist(), "radius": draw(st.floats(0.02, 0.08))})
-    return {"start": start, "goal": goal, "obstacles": obstacles, "rod_radius": draw(st.floats(0.0, 0.04)),
-            "optimizer": draw(st.sampled_from(["ga", "cmaes"])), "seed": draw(st.integers(0, 2**16)), "n": draw(st.sampled_from([1, 2, "auto"]))}
+    return {
+        "start": start,
+        "goal": goal,
+        "obstacles": obstacles,
+        "rod_radius": draw(st.floats(0.0, 0.04)),
+        "optimizer": draw(st.sampled_from(["ga", "cmaes"])),
+        "seed": draw(st.integers(0, 2**16)),
+        "n": draw(st.sampled_from([1, 2, "auto"])),
+    }
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)

@@ -28,8 +28,17 @@ OBSTACLES = [
 @pytest.mark.parametrize("n_spheres", [1, 2])
 def test_plan_cli_solves_and_the_meshes_stay_clear(tmp_path, capsys, robot, n_spheres):
     start, goal = SCENES[robot]
-    scene = {"format": 1, "robot": robot, "start": start, "goal": goal, "obstacles": OBSTACLES[:n_spheres],
-             "floor": {"z": -0.005}, "intermediate_points": "auto", "optimizer": "cmaes", "seed": 0}
+    scene = {
+        "format": 1,
+        "robot": robot,
+        "start": start,
+        "goal": goal,
+        "obstacles": OBSTACLES[:n_spheres],
+        "floor": {"z": -0.005},
+        "intermediate_points": "auto",
+        "optimizer": "cmaes",
+        "seed": 0,
+    }
     scene_path, result_path = tmp_path / "scene.json", tmp_path / "result.json"
     scene_path.write_text(json.dumps(scene))
     assert main(["plan", str(scene_path), "-o", str(result_path), "--dt", "0.005"]) == 0, capsys.readouterr().err
@@ -37,7 +46,9 @@ def test_plan_cli_solves_and_the_meshes_stay_clear(tmp_path, capsys, robot, n_sp
     assert result["success"] and result["certificate"]["min_clearance_lower_bound"] >= 0
     problem = ipoa.load_scene(scene_path).to_problem()
     direct = ipoa.Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), problem.arm.limits)
-    assert compute_mesh_clearance(problem.arm, problem.obstacles, problem.floor, problem.rod_radius, direct.sample(0.01)[1]) < 0  # the obstacles are in the way
+    assert (
+        compute_mesh_clearance(problem.arm, problem.obstacles, problem.floor, problem.rod_radius, direct.sample(0.01)[1]) < 0
+    )  # the obstacles are in the way
     q = np.array(result["trajectory"]["q"])
     assert np.all(q >= problem.arm.lower - 1e-9) and np.all(q <= problem.arm.upper + 1e-9)
     assert compute_mesh_clearance(problem.arm, problem.obstacles, problem.floor, problem.rod_radius, q) >= 0

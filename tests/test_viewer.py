@@ -24,7 +24,7 @@ def plan():
 def commands(page: str) -> list[dict]:
     """The page's commands in the order the page applies them; a mesh sent once and copied
     to a later node reads as that node's own ``set_object`` (with ``copy_of`` set)."""
-    if "fetch(\"data:" in page:  # meshcat's own static page: one fetch per command
+    if 'fetch("data:' in page:  # meshcat's own static page: one fetch per command
         blobs = re.findall(r'fetch\("data:application/octet-binary;base64,([^"]+)"\)', page)
         return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
     listing = page[page.index("ipoaLoad(viewer, [") :]
@@ -47,7 +47,13 @@ def test_static_page_is_self_contained_and_has_the_whole_scene(plan):
     assert page.startswith("<!DOCTYPE html>") and "MeshCat.Viewer" in page
     assert not re.search(r'(src|href)="https?://', page)  # nothing fetched from the network
     paths = {c.get("path", "") for c in commands(page)}
-    for expected in ("/meshcat/obstacles/ball/body", "/meshcat/obstacles/ball/expanded", "/meshcat/paths/direct", "/meshcat/paths/plan", "/meshcat/paths/ip1"):
+    for expected in (
+        "/meshcat/obstacles/ball/body",
+        "/meshcat/obstacles/ball/expanded",
+        "/meshcat/paths/direct",
+        "/meshcat/paths/plan",
+        "/meshcat/paths/ip1",
+    ):
         assert expected in paths, expected
     assert any(p.startswith("/meshcat/arm/visuals/") for p in paths)
     animations = [c for c in commands(page) if c["type"] == "set_animation"]
@@ -164,7 +170,7 @@ def late_commands(cs: list[dict]) -> list[str]:
         if c["type"] == "set_animation":
             animated |= {a["path"] for a in c["animations"]}
         elif c["type"] in ("set_object", "set_transform", "set_property") and any(c["path"] == p or c["path"].startswith(p + "/") for p in animated):
-            late.append(f'{c["type"]} {c["path"]}')
+            late.append(f"{c['type']} {c['path']}")
     return late
 
 
@@ -190,7 +196,12 @@ def test_late_commands_finds_the_old_order():
     """The check above catches the order of meshcat's own recording (animation on the root,
     sent first), which showed two poses of the arm at once."""
     animation = {"type": "set_animation", "path": "", "animations": [{"path": "/meshcat/arm/visuals/link", "clip": {}}]}
-    old = [animation, {"type": "set_object", "path": "/meshcat/arm/visuals/link"}, {"type": "set_transform", "path": "/meshcat/arm/visuals/link"}, {"type": "set_transform", "path": "/Grid"}]
+    old = [
+        animation,
+        {"type": "set_object", "path": "/meshcat/arm/visuals/link"},
+        {"type": "set_transform", "path": "/meshcat/arm/visuals/link"},
+        {"type": "set_transform", "path": "/Grid"},
+    ]
     assert late_commands(old) == ["set_object /meshcat/arm/visuals/link", "set_transform /meshcat/arm/visuals/link"]
     assert late_commands(old[1:] + old[:1]) == []
 

@@ -45,7 +45,9 @@ from ipoa.robots.loading import load_arm
 from ipoa.viewer import preview_html
 
 CHROMIUM = next((p for p in map(shutil.which, ("chromium", "chromium-browser", "google-chrome")) if p), None)
-pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="no Chromium found (chromium, chromium-browser or google-chrome; Debian: apt-get install chromium)")
+pytestmark = pytest.mark.skipif(
+    CHROMIUM is None, reason="no Chromium found (chromium, chromium-browser or google-chrome; Debian: apt-get install chromium)"
+)
 
 CHROMIUM_FLAGS = (
     "--headless=new",
@@ -167,7 +169,7 @@ def _keyframes(problem: ipoa.Problem) -> np.ndarray:
 
 
 def _instrument(page: str, config: dict) -> str:
-    anchor = '<script>\nvar viewer = new MeshCat.Viewer('
+    anchor = "<script>\nvar viewer = new MeshCat.Viewer("
     assert page.count(anchor) == 1, "the page no longer creates its viewer where the hook expects it"
     return page.replace(anchor, HOOK % {"config": json.dumps(config)} + anchor)
 
@@ -239,7 +241,9 @@ def run_pages(problems: dict[str, ipoa.Problem]) -> dict[str, dict]:
         with open(log_path, "wb") as log:
             browser = subprocess.Popen(
                 [CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}/profile", f"{session.url}/page/0"],
-                stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                start_new_session=True,
             )
             try:
                 finished = session.finished.wait(SESSION_TIMEOUT)
@@ -418,8 +422,17 @@ def test_the_live_viewer_shows_one_arm_at_the_start_and_at_the_goal(problems):
         config = {"commands": count, "paths": sorted(_expected(problem, problem.start))}
         with tempfile.TemporaryDirectory(prefix="ipoa-chromium-") as profile:
             browser = subprocess.Popen(
-                [CHROMIUM, *CHROMIUM_FLAGS, "--remote-debugging-port=0", "--remote-allow-origins=*", f"--user-data-dir={profile}/profile", "about:blank"],
-                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True,
+                [
+                    CHROMIUM,
+                    *CHROMIUM_FLAGS,
+                    "--remote-debugging-port=0",
+                    "--remote-allow-origins=*",
+                    f"--user-data-dir={profile}/profile",
+                    "about:blank",
+                ],
+                stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL,
+                start_new_session=True,
             )
             try:
                 port_file = Path(profile, "profile", "DevToolsActivePort")

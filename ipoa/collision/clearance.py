@@ -110,7 +110,9 @@ class ClearanceModel:
     of distant obstacles costs little more than one without them.
     """
 
-    def __init__(self, arm: Arm, obstacles: Sequence[Obstacle], margin: float = 0.0, floor: Floor | None = None, cull_unreachable: bool = True) -> None:
+    def __init__(
+        self, arm: Arm, obstacles: Sequence[Obstacle], margin: float = 0.0, floor: Floor | None = None, cull_unreachable: bool = True
+    ) -> None:
         self.arm = arm
         self.margin = float(margin)
         self.floor = floor
@@ -261,7 +263,12 @@ class ClearanceModel:
                     d = compute_segment_box_distances(a, b, self._box_centers[keep], self._box_rotations[keep], self._box_half_sizes[keep])
                 else:
                     d = compute_segment_cylinder_distances(
-                        a, b, self._cylinder_centers[keep], self._cylinder_rotations[keep], self._cylinder_radii[keep], self._cylinder_half_lengths[keep]
+                        a,
+                        b,
+                        self._cylinder_centers[keep],
+                        self._cylinder_rotations[keep],
+                        self._cylinder_radii[keep],
+                        self._cylinder_half_lengths[keep],
                     )
                 obstacle[..., cols] = d - rc
             parts.append(obstacle.reshape(batch + (C * O,)))
@@ -286,7 +293,9 @@ class ClearanceModel:
                     ends = segments.reshape(-1, C, 2, 3)
                     first, second = ends[n, i[k]], ends[n, j[k]]  # (M, 2, 3)
                     flat = d.reshape(-1, len(i))
-                    flat[n, k] = compute_segment_segment_distances(first[:, 0], first[:, 1], second[:, 0], second[:, 1]) - self.radii[i[k]] - self.radii[j[k]]
+                    flat[n, k] = (
+                        compute_segment_segment_distances(first[:, 0], first[:, 1], second[:, 0], second[:, 1]) - self.radii[i[k]] - self.radii[j[k]]
+                    )
             parts.append(d)
         if not parts:
             return np.empty(batch + (0,))
@@ -366,5 +375,3 @@ class ClearanceModel:
 def _indices(obstacles: Sequence[Obstacle], kind: type) -> np.ndarray:
     """Positions of the obstacles of one type."""
     return np.array([i for i, o in enumerate(obstacles) if isinstance(o, kind)], dtype=int)
-
-

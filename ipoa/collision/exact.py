@@ -96,7 +96,8 @@ def capsule_link(arm: Arm, index: int) -> str:
 @dataclass(frozen=True)
 class _Part:
     """One convex piece of a capsule's geometry, placed in the capsule's frame, with a ball
-    (centre in the capsule frame, radius) that encloses it."""
+    (centre in the capsule frame, radius) that encloses it.
+    """
 
     name: str
     shape: coal.CollisionGeometry
@@ -108,7 +109,8 @@ class _Part:
 
 def _part(name: str, shape: coal.CollisionGeometry, rotation: np.ndarray, translation: np.ndarray, centres: np.ndarray, radii: np.ndarray) -> _Part:
     """A part whose enclosing ball is centred on the middle of its balls' bounding box;
-    ``centres`` and ``radii`` are the balls of :func:`geometry_points`, in the capsule frame."""
+    ``centres`` and ``radii`` are the balls of :func:`geometry_points`, in the capsule frame.
+    """
     middle = 0.5 * (centres.min(axis=0) + centres.max(axis=0))
     radius = float((np.linalg.norm(centres - middle, axis=1) + radii).max()) + ENCLOSURE_TOLERANCE
     return _Part(name, shape, rotation, translation, middle, radius)
@@ -237,7 +239,8 @@ class ExactGeometry:
         its surface plus their spacing (distance to a set is 1-Lipschitz). For a convex
         geometry inside the capsule, its signed distance to anything is at most the
         capsule's plus this (signed distances of convex sets drop by ``h`` when one is grown
-        by a ball of radius ``h``); 0 for capsules that stand for themselves."""
+        by a ball of radius ``h``); 0 for capsules that stand for themselves.
+        """
         out = np.zeros(self._n)
         point = coal.Sphere(1e-9)
         request = coal.DistanceRequest()
@@ -261,7 +264,10 @@ class ExactGeometry:
             farthest = 0.0
             for x in np.concatenate([side, caps]):
                 at = coal.Transform3s(np.eye(3), x)
-                farthest = max(farthest, min(coal.distance(part.shape, pose, point, at, request, coal.DistanceResult()) for part, pose in zip(self.parts[c], poses)))
+                farthest = max(
+                    farthest,
+                    min(coal.distance(part.shape, pose, point, at, request, coal.DistanceResult()) for part, pose in zip(self.parts[c], poses)),
+                )
             out[c] = farthest + spacing
         out.setflags(write=False)
         return out
@@ -284,7 +290,8 @@ class ExactGeometry:
 
     def frame_placements(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """World placements of every capsule frame for configurations ``q (M, dof)``:
-        rotations ``(M, C, 3, 3)`` and origins ``(M, C, 3)`` [m]."""
+        rotations ``(M, C, 3, 3)`` and origins ``(M, C, 3)`` [m].
+        """
         points = self._kinematics.compute_points(q).reshape(len(q), self._n, 4, 3)
         origin = points[:, :, 0]
         rotation = np.stack([points[:, :, 1] - origin, points[:, :, 2] - origin, points[:, :, 3] - origin], axis=-1)
@@ -293,7 +300,8 @@ class ExactGeometry:
     def part_placements(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """World placements of every part for configurations ``q (M, dof)``: rotations
         ``(M, n_parts, 3, 3)``, translations ``(M, n_parts, 3)`` and the centres of their
-        enclosing balls ``(M, n_parts, 3)`` [m]."""
+        enclosing balls ``(M, n_parts, 3)`` [m].
+        """
         R, t = self.frame_placements(q)
         Rc, tc = R[:, self.part_capsule], t[:, self.part_capsule]
         rotation = np.einsum("mpij,pjk->mpik", Rc, self.part_rotation)
@@ -410,8 +418,9 @@ class ExactModel:
         nearest = [-1] * M
         stamp = [-1] * len(self._poses)
         request, result, poses, shapes, targets = self._request, self._result, self._poses, g.part_shapes, self._targets
-        for r, m, uu, pa, pb, kk, bb in zip(order.tolist(), element[order].tolist(), u[order].tolist(), a[order].tolist(),
-                                            b[order].tolist(), k[order].tolist(), bound[order].tolist()):
+        for r, m, uu, pa, pb, kk, bb in zip(
+            order.tolist(), element[order].tolist(), u[order].tolist(), a[order].tolist(), b[order].tolist(), k[order].tolist(), bound[order].tolist()
+        ):
             if bb >= best[m]:
                 continue
             if stamp[pa] != uu:
@@ -436,7 +445,8 @@ class ExactModel:
 
     def compute(self, q: np.ndarray, pairs: np.ndarray) -> np.ndarray:
         """Exact clearances of elements: configuration ``q[m]`` (shape ``(M, dof)``) and pair
-        index ``pairs[m]`` into ``model.pairs``, shape ``(M,)`` [m]."""
+        index ``pairs[m]`` into ``model.pairs``, shape ``(M,)`` [m].
+        """
         started = time.perf_counter()
         q = np.asarray(q, dtype=float).reshape(-1, self.model.arm.dof)
         pairs = np.asarray(pairs, dtype=int).reshape(-1)
@@ -453,7 +463,9 @@ class ExactModel:
         distance, part, other_part = self._closest(np.asarray(q, dtype=float).reshape(1, -1), np.array([int(pair)]))
         p = self.model.pairs[pair]
         names = self.geometry.part_names
-        return ExactContact(float(distance[0] - self._margin[pair]), p.body, names[part[0]], p.other, names[other_part[0]] if other_part[0] >= 0 else p.other)
+        return ExactContact(
+            float(distance[0] - self._margin[pair]), p.body, names[part[0]], p.other, names[other_part[0]] if other_part[0] >= 0 else p.other
+        )
 
     @cached_property
     def _looseness_or_zero(self) -> np.ndarray:
@@ -463,7 +475,8 @@ class ExactModel:
     @cached_property
     def pair_looseness(self) -> np.ndarray:
         """Per pair, how much more clearance its geometry can have than its capsules [m]
-        (:attr:`ExactGeometry.looseness` of one capsule, or of both for a self pair)."""
+        (:attr:`ExactGeometry.looseness` of one capsule, or of both for a self pair).
+        """
         loose = self.geometry.looseness
         pc = self.model.pair_capsules
         return loose[pc[:, 0]] + np.where(pc[:, 1] >= 0, loose[np.maximum(pc[:, 1], 0)], 0.0)
@@ -517,7 +530,8 @@ class ExactModel:
 
     def _fill(self, q: np.ndarray, out: np.ndarray, mask: np.ndarray) -> None:
         """Write the exact clearances of the elements ``mask`` selects into ``out`` (both of
-        shape ``(..., n_pairs)``; ``q`` of shape ``(..., dof)``)."""
+        shape ``(..., n_pairs)``; ``q`` of shape ``(..., dof)``).
+        """
         index = np.nonzero(mask.reshape(-1, out.shape[-1]))
         flat_q = np.asarray(q, dtype=float).reshape(-1, np.shape(q)[-1])
         flat = out.reshape(-1, out.shape[-1])
@@ -527,7 +541,8 @@ class ExactModel:
         """Clearances whose overall minimum is exact: the exact level for every covered
         element below 0 and within ``band`` [m] of the running minimum, repeated until the
         smallest value is an exact one (or a pair's without an exact level). Every other
-        element keeps its capsule clearance (a lower bound). Shapes as :meth:`refine`."""
+        element keeps its capsule clearance (a lower bound). Shapes as :meth:`refine`.
+        """
         out = self.refine(q, clearance, 0.0)
         done = (clearance < 0.0) & self.covered_pairs
         while out.size:
@@ -543,7 +558,8 @@ class ExactModel:
         """Clearances at one configuration ``q (dof,)``: the capsules' by Coal
         (:meth:`ClearanceModel.compute_reference`), and the exact level's for covered pairs
         whose capsule clearance is under ``below`` [m] (default 0: wherever the capsules
-        overlap). Shape ``(n_pairs,)`` [m]."""
+        overlap). Shape ``(n_pairs,)`` [m].
+        """
         clearance = self.model.compute_reference(q)
         return self.refine(np.asarray(q, dtype=float)[None], clearance[None], below)[0]
 

@@ -39,7 +39,8 @@ _FLOOR_DEPTH = 50.0  # [m]
 
 def floor_box(floor: Floor) -> tuple[coal.Box, coal.Transform3s]:
     """The box that stands for the floor ``z <= floor.height`` in the reference checks: 100 m
-    x 100 m x 50 m, its top face at the floor's height (see the module docstring)."""
+    x 100 m x 50 m, its top face at the floor's height (see the module docstring).
+    """
     box = coal.Box(2 * _FLOOR_HALF_EXTENT, 2 * _FLOOR_HALF_EXTENT, _FLOOR_DEPTH)
     return box, coal.Transform3s(np.eye(3), np.array([0.0, 0.0, floor.height - _FLOOR_DEPTH / 2]))
 
@@ -168,7 +169,8 @@ class MeshChecker:
 
 def densify(waypoints: np.ndarray, step: float = DENSE_STEP) -> np.ndarray:
     """Samples of the joint-space polyline through ``waypoints`` with no joint moving more than
-    ``step`` [rad] between neighbours; every waypoint is a sample. Shape ``(N, dof)``."""
+    ``step`` [rad] between neighbours; every waypoint is a sample. Shape ``(N, dof)``.
+    """
     waypoints = np.asarray(waypoints, dtype=float)
     if len(waypoints) < 2:
         return waypoints.copy()

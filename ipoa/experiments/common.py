@@ -178,8 +178,16 @@ def run_table(title: str, records: Iterable[dict[str, Any]], label_keys: Sequenc
     evaluations, plan time.
     """
     header = tuple(label_keys) + (
-        "optimiser", "IPs", "collision-free", "fitness", "joint var. [rad]", "EE path [m]",
-        "min clearance [mm]", "certified [mm]", "evaluations", "plan time [ms]",
+        "optimiser",
+        "IPs",
+        "collision-free",
+        "fitness",
+        "joint var. [rad]",
+        "EE path [m]",
+        "min clearance [mm]",
+        "certified [mm]",
+        "evaluations",
+        "plan time [ms]",
     )
     rows = []
     for r in records:
@@ -239,8 +247,12 @@ def history_figure(panels: dict[str, dict[str, Plan]], title: str) -> Any:
 def _sphere_wire(ax: Any, centre: np.ndarray, radius: float, colour: str, alpha: float = 0.25) -> None:
     u, v = np.meshgrid(np.linspace(0, 2 * np.pi, 24), np.linspace(0, np.pi, 12))
     ax.plot_wireframe(
-        centre[0] + radius * np.cos(u) * np.sin(v), centre[1] + radius * np.sin(u) * np.sin(v), centre[2] + radius * np.cos(v),
-        color=colour, alpha=alpha, linewidth=0.6,
+        centre[0] + radius * np.cos(u) * np.sin(v),
+        centre[1] + radius * np.sin(u) * np.sin(v),
+        centre[2] + radius * np.cos(v),
+        color=colour,
+        alpha=alpha,
+        linewidth=0.6,
     )
 
 
@@ -256,7 +268,9 @@ def ee_path_figure(problem: Problem, plans: dict[str, Plan], title: str) -> Any:
     direct = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), arm.limits, problem.style)
     tip_direct = arm.compute_body_points(direct.sample(0.01)[1])[1]
     ax.plot(*np.stack([tip_direct[0], tip_direct[-1]]).T, color=_COLOURS["line"], lw=1.5, label="straight line start-goal")
-    ax.plot(*tip_direct.T, color="0.4", ls="--", lw=1.2, label="direct quintic move (collides)" if _collides(problem, direct) else "direct quintic move")
+    ax.plot(
+        *tip_direct.T, color="0.4", ls="--", lw=1.2, label="direct quintic move (collides)" if _collides(problem, direct) else "direct quintic move"
+    )
     for optimizer, p in plans.items():
         tip = arm.compute_body_points(p.trajectory.sample(0.01)[1])[1]
         ax.plot(*tip.T, color=_COLOURS[optimizer], lw=2, label=f"IPOA {OPTIMIZER_LABELS[optimizer]} ({len(p.intermediate_points)} IP)")
@@ -310,11 +324,15 @@ def rod_distance_figure(p: Plan, title: str) -> Any:
         ax = axes[0][leg]
         for o, obstacle in enumerate(problem.obstacles):
             expansion = obstacle.radius + problem.rod_radius
-            ax.axhline(expansion, color="tab:orange" if o == 0 else "tab:purple", ls=":", lw=1.5,
-                       label=f"expansion radius {obstacle.label(o)} ({expansion * 1000:.0f} mm)")
+            ax.axhline(
+                expansion,
+                color="tab:orange" if o == 0 else "tab:purple",
+                ls=":",
+                lw=1.5,
+                label=f"expansion radius {obstacle.label(o)} ({expansion * 1000:.0f} mm)",
+            )
             for r in range(n_rods):
-                ax.plot(np.arange(1, samples + 1), distances[leg, :, r, o], marker=".", lw=1.2,
-                        label=f"S{curve}: {rods[r]} to {obstacle.label(o)}")
+                ax.plot(np.arange(1, samples + 1), distances[leg, :, r, o], marker=".", lw=1.2, label=f"S{curve}: {rods[r]} to {obstacle.label(o)}")
                 curve += 1
         ax.set_xlabel(f"interpolation point of leg {leg + 1}")
         ax.set_ylabel("distance rod - obstacle point [m]")

@@ -116,7 +116,8 @@ def _random_study(n_scenes: int, workers: int) -> list[dict[str, Any]]:
 
 def run(quick: bool = False, seed: int = 0, workers: int | None = None) -> ExperimentResult:
     """Run experiment 4; ``quick`` uses fewer random scenes; ``workers`` processes (default:
-    the machine's cores)."""
+    the machine's cores).
+    """
     result = ExperimentResult(
         name="exp4",
         title="Experiment 4: how many intermediate points?",
@@ -168,8 +169,14 @@ def run(quick: bool = False, seed: int = 0, workers: int | None = None) -> Exper
                     best_counts[(k, optimizer)][min(ok, key=lambda r: r["fitness"])["intermediate_points"]] += 1
             winners = best_counts[(k, optimizer)]
             rows.append((str(k), OPTIMIZER_LABELS[optimizer], *cells, ", ".join(f"{n} IP: {winners.get(n, 0)}" for n in IP_COUNTS)))
-    header = ("obstacles", "optimiser") + tuple(x for n in IP_COUNTS for x in (f"{n} IP success", f"{n} IP median fitness")) + ("scenes where n IPs were best",)
-    result.tables.append(Table(f"Random study: success rate and median fitness (of successful plans) over {n_scenes} scenes per obstacle count", header, tuple(rows)))
+    header = (
+        ("obstacles", "optimiser")
+        + tuple(x for n in IP_COUNTS for x in (f"{n} IP success", f"{n} IP median fitness"))
+        + ("scenes where n IPs were best",)
+    )
+    result.tables.append(
+        Table(f"Random study: success rate and median fitness (of successful plans) over {n_scenes} scenes per obstacle count", header, tuple(rows))
+    )
     for k in OBSTACLE_COUNTS:
         for optimizer in OPTIMIZERS:
             winners = best_counts[(k, optimizer)]
@@ -184,32 +191,49 @@ def run(quick: bool = False, seed: int = 0, workers: int | None = None) -> Exper
             near = defaultdict(int)
             medians = {}
             for scene in {r["scene"] for r in study if r["obstacles"] == k and r["optimizer"] == optimizer}:
-                ok = {r["intermediate_points"]: r["fitness"] for r in study
-                      if r["obstacles"] == k and r["optimizer"] == optimizer and r["scene"] == scene and r["success"]}
+                ok = {
+                    r["intermediate_points"]: r["fitness"]
+                    for r in study
+                    if r["obstacles"] == k and r["optimizer"] == optimizer and r["scene"] == scene and r["success"]
+                }
                 if ok:
                     best = min(ok.values())
                     for n, f in ok.items():
                         near[n] += f <= best * 1.005
             for n in IP_COUNTS:
-                values = [r["fitness"] for r in study if r["obstacles"] == k and r["optimizer"] == optimizer and r["intermediate_points"] == n and r["success"]]
+                values = [
+                    r["fitness"]
+                    for r in study
+                    if r["obstacles"] == k and r["optimizer"] == optimizer and r["intermediate_points"] == n and r["success"]
+                ]
                 if values:
                     medians[n] = float(np.median(values))
             spread = (max(medians.values()) / min(medians.values()) - 1) * 100 if medians else math.nan
-            solved = {n: sum(r["success"] for r in study if r["obstacles"] == k and r["optimizer"] == optimizer and r["intermediate_points"] == n) for n in IP_COUNTS}
+            solved = {
+                n: sum(r["success"] for r in study if r["obstacles"] == k and r["optimizer"] == optimizer and r["intermediate_points"] == n)
+                for n in IP_COUNTS
+            }
             if solved[1] >= max(solved[n] for n in IP_COUNTS if n > 1):
                 reason = f"one IP already solves {solved[1]} scenes, as many as more IPs do, and more IPs change the fitness by little."
             else:
-                reason = f"more IPs solve more scenes ({', '.join(f'{n} IP: {solved[n]}' for n in IP_COUNTS if n > 0)}), but the fitness changes by little."
+                counts = ", ".join(f"{n} IP: {solved[n]}" for n in IP_COUNTS if n > 0)
+                reason = f"more IPs solve more scenes ({counts}), but the fitness changes by little."
             result.findings.append(
                 f"{k} obstacle{'s' if k > 1 else ''}, {OPTIMIZER_LABELS[optimizer]}: strictly best fitness most often with {top_text} "
                 f"({k} IP{'s' if k > 1 else ''}: {winners.get(k, 0)} of {total} scenes); within 0.5 % of the scene's best: "
                 + ", ".join(f"{n} IP {near.get(n, 0)}/{total}" for n in IP_COUNTS if n > 0)
                 + f"; the median fitness of 1-3 IPs differs by {spread:.1f} %. "
-                + ("The paper's rule (n obstacles, n IPs) holds here." if tops == [k]
-                   else "The paper's rule (n obstacles, n IPs) holds only as a tie." if k in tops
-                   else "The paper's rule (n obstacles, n IPs) does not hold here: " + reason)
+                + (
+                    "The paper's rule (n obstacles, n IPs) holds here."
+                    if tops == [k]
+                    else "The paper's rule (n obstacles, n IPs) holds only as a tie."
+                    if k in tops
+                    else "The paper's rule (n obstacles, n IPs) does not hold here: " + reason
+                )
             )
     times = [r["plan_time_s"] for r in study if r["intermediate_points"] > 0]
     if times:
-        result.findings.append(f"random study plan times: median {np.median(times) * 1000:.0f} ms, p90 {np.percentile(times, 90) * 1000:.0f} ms over {len(times)} plans")
+        result.findings.append(
+            f"random study plan times: median {np.median(times) * 1000:.0f} ms, p90 {np.percentile(times, 90) * 1000:.0f} ms over {len(times)} plans"
+        )
     return result

@@ -40,8 +40,8 @@ def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
             "end-effector path; an IP inside the box spanned by start and goal keeps every joint monotone (so J does not "
             "change) and bends the joint path so that the end effector travels a shorter, straighter curve. The gain is "
             "bounded by how curved the direct end-effector path is."
-            if holds else
-            "Why not: the optimiser found no IP that shortens the end-effector path without adding joint variation; the "
+            if holds
+            else "Why not: the optimiser found no IP that shortens the end-effector path without adding joint variation; the "
             "direct joint-space line is then already (near) optimal for this fitness, and an IP can only match it."
         )
         result.findings.append(

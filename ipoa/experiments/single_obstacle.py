@@ -74,8 +74,10 @@ def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
     result.findings.append(certificate_gap_finding(result.records))
     for case, optimizer, gap, p in tangent:
         verdict = (
-            "nearly tangent to the inflated sphere, as the paper reports" if gap < 0.01
-            else "close to, but not tangent to, the inflated sphere" if gap < 0.03
+            "nearly tangent to the inflated sphere, as the paper reports"
+            if gap < 0.01
+            else "close to, but not tangent to, the inflated sphere"
+            if gap < 0.03
             else "well clear of the inflated sphere: here the paper's tangency is not reproduced"
         )
         result.findings.append(

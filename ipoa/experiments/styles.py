@@ -45,26 +45,46 @@ def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
     result = ExperimentResult(
         name="styles",
         title="Stop at the intermediate points (paper) vs pass through them",
-        assumptions=["scenes of experiments 1 (1 IP) and 2 (2 IPs); 'through': via velocities by the heuristic in ipoa/trajectory.py, "
-                     "accelerations zero at the IPs, uniform time scaling to the limits"],
+        assumptions=[
+            "scenes of experiments 1 (1 IP) and 2 (2 IPs); 'through': via velocities by the heuristic in ipoa/trajectory.py, "
+            "accelerations zero at the IPs, uniform time scaling to the limits"
+        ],
     )
     rows = []
     for label, name, n in (("one obstacle", "paper-one", 1), ("two obstacles", "paper-two", 2)):
         base = experiment_scene(name).to_problem()
         for optimizer in ("ga", "cmaes"):
-            plans = {style: plan(dataclasses.replace(base, style=style), intermediate_points=n, optimizer=optimizer, seed=seed, options=CONVERGED) for style in ("stop", "through")}
+            plans = {
+                style: plan(dataclasses.replace(base, style=style), intermediate_points=n, optimizer=optimizer, seed=seed, options=CONVERGED)
+                for style in ("stop", "through")
+            }
             for style, p in plans.items():
                 peaks = p.trajectory.peaks()
                 record = {
-                    "case": label, "optimizer": optimizer, "style": style, "success": p.success,
-                    "duration_s": p.metrics.duration_s, "joint_variation": p.metrics.joint_variation,
-                    "ee_path_length": p.metrics.ee_path_length, "certified_clearance": p.certificate.min_clearance_lower_bound,
+                    "case": label,
+                    "optimizer": optimizer,
+                    "style": style,
+                    "success": p.success,
+                    "duration_s": p.metrics.duration_s,
+                    "joint_variation": p.metrics.joint_variation,
+                    "ee_path_length": p.metrics.ee_path_length,
+                    "certified_clearance": p.certificate.min_clearance_lower_bound,
                     "peak_velocity_ratio": float((peaks.velocity / base.arm.limits.velocity).max()),
                 }
                 result.records.append(record)
-                rows.append((label, "GA" if optimizer == "ga" else "CMA-ES", style, "yes" if p.success else "no", fmt(record["duration_s"], 2),
-                             fmt(record["joint_variation"]), fmt(record["ee_path_length"]), fmt(record["certified_clearance"] * 1000, 1),
-                             fmt(record["peak_velocity_ratio"], 2)))
+                rows.append(
+                    (
+                        label,
+                        "GA" if optimizer == "ga" else "CMA-ES",
+                        style,
+                        "yes" if p.success else "no",
+                        fmt(record["duration_s"], 2),
+                        fmt(record["joint_variation"]),
+                        fmt(record["ee_path_length"]),
+                        fmt(record["certified_clearance"] * 1000, 1),
+                        fmt(record["peak_velocity_ratio"], 2),
+                    )
+                )
                 result.previews[f"{name}_{optimizer}_{style}"] = p
             stop, through = plans["stop"], plans["through"]
             result.findings.append(
@@ -74,9 +94,11 @@ def run(quick: bool = False, seed: int = 0) -> ExperimentResult:
                 f"{through.metrics.joint_variation:.3f} vs {stop.metrics.joint_variation:.3f} rad; both certified: {stop.success and through.success}"
             )
     result.figures["comparison"] = _figure(result.records)
-    result.tables.append(Table(
-        "Trajectory styles (same optimiser and seed)",
-        ("case", "optimiser", "style", "collision-free", "duration [s]", "joint var. [rad]", "EE path [m]", "certified [mm]", "peak v / limit"),
-        tuple(rows),
-    ))
+    result.tables.append(
+        Table(
+            "Trajectory styles (same optimiser and seed)",
+            ("case", "optimiser", "style", "collision-free", "duration [s]", "joint var. [rad]", "EE path [m]", "certified [mm]", "peak v / limit"),
+            tuple(rows),
+        )
+    )
     return result

@@ -40,8 +40,22 @@ __all__ = ["Scene", "SCENE_FORMAT", "SCENE_KEYS", "load_scene", "scene_from_data
 SCENE_FORMAT = 1
 """The scene format version this module reads and writes."""
 SCENE_KEYS = (
-    "format", "robot", "start", "goal", "obstacles", "rod_radius", "intermediate_points", "optimizer",
-    "options", "seed", "floor", "style", "time_limit", "samples_per_leg", "goal_pose", "search_widening",
+    "format",
+    "robot",
+    "start",
+    "goal",
+    "obstacles",
+    "rod_radius",
+    "intermediate_points",
+    "optimizer",
+    "options",
+    "seed",
+    "floor",
+    "style",
+    "time_limit",
+    "samples_per_leg",
+    "goal_pose",
+    "search_widening",
 )
 """Every key a scene may have."""
 
@@ -103,8 +117,14 @@ class Scene:
     def to_problem(self) -> Problem:
         """The planning problem of this scene (checks start and goal against the scene)."""
         return Problem(
-            self.arm, self.start, self.goal, self.obstacles, self.rod_radius, self.floor,
-            samples_per_leg=self.samples_per_leg, style=self.style,
+            self.arm,
+            self.start,
+            self.goal,
+            self.obstacles,
+            self.rod_radius,
+            self.floor,
+            samples_per_leg=self.samples_per_leg,
+            style=self.style,
         )
 
     def plan(self) -> Plan:
@@ -160,8 +180,12 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
         get_backend(data.get("optimizer", "cmaes"))  # an unknown name is named first
         raise InvalidInputError("options", options, "must be an object of optimiser settings")
     settings = PlanSettings(
-        intermediate_points=data.get("intermediate_points", "auto"), optimizer=data.get("optimizer", "cmaes"), seed=data.get("seed", 0),
-        options=options, time_limit=data.get("time_limit"), search_widening=data.get("search_widening", SEARCH_WIDENING),
+        intermediate_points=data.get("intermediate_points", "auto"),
+        optimizer=data.get("optimizer", "cmaes"),
+        seed=data.get("seed", 0),
+        options=options,
+        time_limit=data.get("time_limit"),
+        search_widening=data.get("search_widening", SEARCH_WIDENING),
     )
     floor = _floor(data.get("floor"))
     style = check_style(data.get("style", "stop"))
@@ -174,8 +198,16 @@ def scene_from_data(data: Any, base_dir: str | Path | None = None, source: str |
     else:
         goal = arm.check_configuration(_joint_list(data["goal"], "goal"), "goal")
     return Scene(
-        arm=arm, start=start, goal=goal, obstacles=obstacles, rod_radius=rod_radius, settings=settings, floor=floor,
-        style=style, samples_per_leg=samples, source=source,
+        arm=arm,
+        start=start,
+        goal=goal,
+        obstacles=obstacles,
+        rod_radius=rod_radius,
+        settings=settings,
+        floor=floor,
+        style=style,
+        samples_per_leg=samples,
+        source=source,
     )
 
 

@@ -44,7 +44,18 @@ try:
 except ImportError:  # the numpy path remains
     numba = None
 
-__all__ = ["BOX", "CYLINDER", "HAVE_NUMBA", "SPHERE", "compute_generation", "compute_interval_bounds", "compute_segment_clearances", "is_cached", "prepare", "warm_up"]
+__all__ = [
+    "BOX",
+    "CYLINDER",
+    "HAVE_NUMBA",
+    "SPHERE",
+    "compute_generation",
+    "compute_interval_bounds",
+    "compute_segment_clearances",
+    "is_cached",
+    "prepare",
+    "warm_up",
+]
 
 HAVE_NUMBA = numba is not None
 """Whether numba could be imported (else the planner takes its numpy path)."""
@@ -69,7 +80,8 @@ def _jit(function: Any = None, inline: str = "never") -> Any:
     """``numba.njit(cache=True)``, or in memory where numba finds no writable cache folder
     (it raises RuntimeError at decoration then); the function itself without numba.
     ``inline="always"`` inlines a small helper into its callers at numba's level, which
-    also drops the reference counting of the arrays it is passed."""
+    also drops the reference counting of the arrays it is passed.
+    """
     if function is None:
         return lambda f: _jit(f, inline)
     if numba is None:
@@ -239,7 +251,9 @@ def _box_distance(a0: float, a1: float, a2: float, d0: float, d1: float, d2: flo
 
 
 @_jit
-def _cylinder_local(ax: float, ay: float, az: float, dx: float, dy: float, dz: float, t: float, R: float, H: float) -> tuple[float, float, float, float, float, float]:
+def _cylinder_local(
+    ax: float, ay: float, az: float, dx: float, dy: float, dz: float, t: float, R: float, H: float
+) -> tuple[float, float, float, float, float, float]:
     x = ax + t * dx
     y = ay + t * dy
     z = az + t * dz
@@ -391,9 +405,12 @@ def _cylinder_distance(ax: float, ay: float, az: float, dx: float, dy: float, dz
 
 
 @_jit(inline="always")
-def _obstacle_distance(kind: int, rotations: np.ndarray, sizes: np.ndarray, centers: np.ndarray, o: int, seg: np.ndarray, b: int, k: int, cap: int) -> float:
+def _obstacle_distance(
+    kind: int, rotations: np.ndarray, sizes: np.ndarray, centers: np.ndarray, o: int, seg: np.ndarray, b: int, k: int, cap: int
+) -> float:
     """Distance from segment ``seg[b, k, cap]`` (a xyz, b xyz) to obstacle ``o``, before the
-    radii [m]. (Indices, not array views: a view costs two reference counts in numba.)"""
+    radii [m]. (Indices, not array views: a view costs two reference counts in numba.)
+    """
     cx, cy, cz = centers[o, 0], centers[o, 1], centers[o, 2]
     ax, ay, az = seg[b, k, cap, 0], seg[b, k, cap, 1], seg[b, k, cap, 2]
     bx, by, bz = seg[b, k, cap, 3], seg[b, k, cap, 4], seg[b, k, cap, 5]
@@ -418,13 +435,23 @@ def _obstacle_distance(kind: int, rotations: np.ndarray, sizes: np.ndarray, cent
 
 @_jit(inline="always")
 def _forward(
-    q: np.ndarray, row_q: int, fk_rotation: np.ndarray, fk_translation: np.ndarray, fk_prismatic: np.ndarray, slot_start: np.ndarray, slot_local: np.ndarray,
-    slots: np.ndarray, record: bool, origins: np.ndarray, axes: np.ndarray,
+    q: np.ndarray,
+    row_q: int,
+    fk_rotation: np.ndarray,
+    fk_translation: np.ndarray,
+    fk_prismatic: np.ndarray,
+    slot_start: np.ndarray,
+    slot_local: np.ndarray,
+    slots: np.ndarray,
+    record: bool,
+    origins: np.ndarray,
+    axes: np.ndarray,
 ) -> None:
     """The chain walk of ``ChainKinematics._compute`` for configuration ``q[row_q]``: every
     distinct point into ``slots (U, 3)``, and if ``record`` each joint's origin and axis
     (up to the depth) into ``origins`` and ``axes`` ``(D, 3)`` [m]. The rotation is kept
-    as its three world-frame columns (nine scalars); zero coefficients are skipped."""
+    as its three world-frame columns (nine scalars); zero coefficients are skipped.
+    """
     depth = fk_rotation.shape[0]
     px = py = pz = 0.0
     xx, xy, xz = 1.0, 0.0, 0.0
@@ -497,11 +524,36 @@ def _threshold(travel: np.ndarray, b: int, k: int, p: int, K: int, safety_margin
 
 @_jit
 def compute_generation(
-    waypoints: np.ndarray, through: bool, taus: np.ndarray, blend: np.ndarray, velocity: np.ndarray, acceleration: np.ndarray, jerk: np.ndarray,
-    fk_rotation: np.ndarray, fk_translation: np.ndarray, fk_prismatic: np.ndarray, slot_start: np.ndarray, slot_local: np.ndarray, point_slot: np.ndarray,
-    radii: np.ndarray, scene_margin: float, kinds: np.ndarray, centers: np.ndarray, rotations: np.ndarray, sizes: np.ndarray, bounding: np.ndarray,
-    floor_capsules: np.ndarray, floor_height: float, self_pairs: np.ndarray,
-    weights: np.ndarray, path_weight: float, collision_weight: float, collision_offset: float, safety_margin: float, density: int, between: bool,
+    waypoints: np.ndarray,
+    through: bool,
+    taus: np.ndarray,
+    blend: np.ndarray,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    jerk: np.ndarray,
+    fk_rotation: np.ndarray,
+    fk_translation: np.ndarray,
+    fk_prismatic: np.ndarray,
+    slot_start: np.ndarray,
+    slot_local: np.ndarray,
+    point_slot: np.ndarray,
+    radii: np.ndarray,
+    scene_margin: float,
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    rotations: np.ndarray,
+    sizes: np.ndarray,
+    bounding: np.ndarray,
+    floor_capsules: np.ndarray,
+    floor_height: float,
+    self_pairs: np.ndarray,
+    weights: np.ndarray,
+    path_weight: float,
+    collision_weight: float,
+    collision_offset: float,
+    safety_margin: float,
+    density: int,
+    between: bool,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The fitness terms of a population, in one call.
 
@@ -629,8 +681,16 @@ def compute_generation(
         if between:
             for k in range(K - 1):
                 for cap in range(C):
-                    dx, dy, dz = seg[b, k + 1, cap, 0] - seg[b, k, cap, 0], seg[b, k + 1, cap, 1] - seg[b, k, cap, 1], seg[b, k + 1, cap, 2] - seg[b, k, cap, 2]
-                    ex, ey, ez = seg[b, k + 1, cap, 3] - seg[b, k, cap, 3], seg[b, k + 1, cap, 4] - seg[b, k, cap, 4], seg[b, k + 1, cap, 5] - seg[b, k, cap, 5]
+                    dx, dy, dz = (
+                        seg[b, k + 1, cap, 0] - seg[b, k, cap, 0],
+                        seg[b, k + 1, cap, 1] - seg[b, k, cap, 1],
+                        seg[b, k + 1, cap, 2] - seg[b, k, cap, 2],
+                    )
+                    ex, ey, ez = (
+                        seg[b, k + 1, cap, 3] - seg[b, k, cap, 3],
+                        seg[b, k + 1, cap, 4] - seg[b, k, cap, 4],
+                        seg[b, k + 1, cap, 5] - seg[b, k, cap, 5],
+                    )
                     step[cap] = math.sqrt(max(dx * dx + dy * dy + dz * dz, ex * ex + ey * ey + ez * ez))
                     rise[cap] = math.sqrt(max(dz * dz, ez * ez))
                 for cap in range(C):
@@ -645,8 +705,25 @@ def compute_generation(
     # 4. Clearances, culled as ClearanceModel.compute(segments, exact_below=...) does.
     exact_below = safety_margin + largest_travel + 1e-9 if between else safety_margin + 1e-9
     if P:
-        _clearances(seg, clear, travel, radii, scene_margin, kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs,
-                    safety_margin, between, exact_below, True)
+        _clearances(
+            seg,
+            clear,
+            travel,
+            radii,
+            scene_margin,
+            kinds,
+            centers,
+            rotations,
+            sizes,
+            bounding,
+            floor_capsules,
+            floor_height,
+            self_pairs,
+            safety_margin,
+            between,
+            exact_below,
+            True,
+        )
     # 5. The penalty.
     for b in range(B):
         if P == 0:
@@ -685,12 +762,27 @@ def compute_generation(
 
 @_jit
 def _clearances(
-    seg: np.ndarray, clear: np.ndarray, travel: np.ndarray, radii: np.ndarray, scene_margin: float, kinds: np.ndarray, centers: np.ndarray,
-    rotations: np.ndarray, sizes: np.ndarray, bounding: np.ndarray, floor_capsules: np.ndarray, floor_height: float, self_pairs: np.ndarray,
-    safety_margin: float, between: bool, exact_below: float, cull: bool,
+    seg: np.ndarray,
+    clear: np.ndarray,
+    travel: np.ndarray,
+    radii: np.ndarray,
+    scene_margin: float,
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    rotations: np.ndarray,
+    sizes: np.ndarray,
+    bounding: np.ndarray,
+    floor_capsules: np.ndarray,
+    floor_height: float,
+    self_pairs: np.ndarray,
+    safety_margin: float,
+    between: bool,
+    exact_below: float,
+    cull: bool,
 ) -> None:
     """Fill ``clear (B, K, P)`` from ``seg (B, K, C, 6)`` as ``ClearanceModel.compute``
-    (with ``exact_below`` if ``cull``, else every value exact)."""
+    (with ``exact_below`` if ``cull``, else every value exact).
+    """
     B, K, C, _ = seg.shape
     O = kinds.shape[0]
     F = floor_capsules.shape[0]
@@ -795,8 +887,18 @@ def _clearances(
                         continue
                 i, j = self_pairs[n, 0], self_pairs[n, 1]
                 d = _segment_segment(
-                    seg[b, k, i, 0], seg[b, k, i, 1], seg[b, k, i, 2], seg[b, k, i, 3], seg[b, k, i, 4], seg[b, k, i, 5],
-                    seg[b, k, j, 0], seg[b, k, j, 1], seg[b, k, j, 2], seg[b, k, j, 3], seg[b, k, j, 4], seg[b, k, j, 5],
+                    seg[b, k, i, 0],
+                    seg[b, k, i, 1],
+                    seg[b, k, i, 2],
+                    seg[b, k, i, 3],
+                    seg[b, k, i, 4],
+                    seg[b, k, i, 5],
+                    seg[b, k, j, 0],
+                    seg[b, k, j, 1],
+                    seg[b, k, j, 2],
+                    seg[b, k, j, 3],
+                    seg[b, k, j, 4],
+                    seg[b, k, j, 5],
                 )
                 clear[b, k, first + n] = d - radii[i] - radii[j]
 
@@ -815,11 +917,30 @@ def _horner(c: np.ndarray, leg: int, j: int, t: float) -> float:
 
 @_jit
 def compute_interval_bounds(
-    coefficients: np.ndarray, turning: np.ndarray, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray,
-    fk_rotation: np.ndarray, fk_translation: np.ndarray, fk_prismatic: np.ndarray, slot_start: np.ndarray, slot_local: np.ndarray, point_slot: np.ndarray,
-    lever: np.ndarray, depends: np.ndarray, pair_capsules: np.ndarray,
-    radii: np.ndarray, scene_margin: float, kinds: np.ndarray, centers: np.ndarray, rotations: np.ndarray, sizes: np.ndarray, bounding: np.ndarray,
-    floor_capsules: np.ndarray, floor_height: float, self_pairs: np.ndarray,
+    coefficients: np.ndarray,
+    turning: np.ndarray,
+    leg: np.ndarray,
+    t0: np.ndarray,
+    t1: np.ndarray,
+    fk_rotation: np.ndarray,
+    fk_translation: np.ndarray,
+    fk_prismatic: np.ndarray,
+    slot_start: np.ndarray,
+    slot_local: np.ndarray,
+    point_slot: np.ndarray,
+    lever: np.ndarray,
+    depends: np.ndarray,
+    pair_capsules: np.ndarray,
+    radii: np.ndarray,
+    scene_margin: float,
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    rotations: np.ndarray,
+    sizes: np.ndarray,
+    bounding: np.ndarray,
+    floor_capsules: np.ndarray,
+    floor_height: float,
+    self_pairs: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``certificate._Bounder.bound`` for ``M`` intervals ``[t0, t1]`` of legs ``leg``.
 
@@ -901,8 +1022,25 @@ def compute_interval_bounds(
             delta_end[e] = total
         for cap in range(C):
             moved[m, cap] = max(delta_end[cap], delta_end[C + cap])
-    _clearances(seg, clear, np.empty((M, 0, P)), radii, scene_margin, kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs,
-                0.0, False, 0.0, False)
+    _clearances(
+        seg,
+        clear,
+        np.empty((M, 0, P)),
+        radii,
+        scene_margin,
+        kinds,
+        centers,
+        rotations,
+        sizes,
+        bounding,
+        floor_capsules,
+        floor_height,
+        self_pairs,
+        0.0,
+        False,
+        0.0,
+        False,
+    )
     midpoint = np.empty((M, P))
     for m in range(M):
         for p in range(P):
@@ -918,28 +1056,58 @@ def compute_interval_bounds(
 
 @_jit
 def compute_segment_clearances(
-    seg: np.ndarray, radii: np.ndarray, scene_margin: float, kinds: np.ndarray, centers: np.ndarray, rotations: np.ndarray, sizes: np.ndarray,
-    bounding: np.ndarray, floor_capsules: np.ndarray, floor_height: float, self_pairs: np.ndarray,
+    seg: np.ndarray,
+    radii: np.ndarray,
+    scene_margin: float,
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    rotations: np.ndarray,
+    sizes: np.ndarray,
+    bounding: np.ndarray,
+    floor_capsules: np.ndarray,
+    floor_height: float,
+    self_pairs: np.ndarray,
 ) -> np.ndarray:
     """Every clearance of ``ClearanceModel.compute(segments)`` (exact, nothing culled) for
     the capsule axes ``seg (N, C, 6)`` (start, end) [m], in the order of the model's pairs:
-    shape ``(N, P)``."""
+    shape ``(N, P)``.
+    """
     N, C = seg.shape[0], seg.shape[1]
     P = C * kinds.shape[0] + floor_capsules.shape[0] + self_pairs.shape[0]
     clear = np.empty((N, 1, P))
-    _clearances(seg.reshape((N, 1, C, 6)), clear, np.empty((N, 0, P)), radii, scene_margin, kinds, centers, rotations, sizes, bounding,
-                floor_capsules, floor_height, self_pairs, 0.0, False, 0.0, False)
+    _clearances(
+        seg.reshape((N, 1, C, 6)),
+        clear,
+        np.empty((N, 0, P)),
+        radii,
+        scene_margin,
+        kinds,
+        centers,
+        rotations,
+        sizes,
+        bounding,
+        floor_capsules,
+        floor_height,
+        self_pairs,
+        0.0,
+        False,
+        0.0,
+        False,
+    )
     return clear.reshape((N, P))
 
 
 def is_cached() -> bool:
     """Whether numba's cache holds the kernels for this source (False without numba, or
     when they are compiled in memory): if not, the first evaluation compiles them, which
-    takes tens of seconds, and a command can say so first ("compiling kernels (once)")."""
+    takes tens of seconds, and a command can say so first ("compiling kernels (once)").
+    """
     if not HAVE_NUMBA:
         return False
     try:
-        return all(bool(kernel._cache._cache_file._load_index()) for kernel in (compute_generation, compute_interval_bounds, compute_segment_clearances))
+        return all(
+            bool(kernel._cache._cache_file._load_index()) for kernel in (compute_generation, compute_interval_bounds, compute_segment_clearances)
+        )
     except AttributeError:  # no cache (compiled in memory), or numba's internals moved
         return False
 
@@ -947,7 +1115,8 @@ def is_cached() -> bool:
 def warm_up() -> float:
     """Compile (or load from numba's cache) the kernels, by calling them on a tiny problem
     (what is compiled depends on the argument types only, which are those of every real
-    call); returns the time it took [s]. A no-op without numba."""
+    call); returns the time it took [s]. A no-op without numba.
+    """
     import time
 
     if not HAVE_NUMBA:
@@ -956,21 +1125,75 @@ def warm_up() -> float:
     waypoints = np.zeros((1, 2, 1))
     empty3 = np.zeros((0, 3))
     compute_generation(
-        waypoints, False, np.array([0.0, 1.0]), np.array([0.0, 1.0]), np.ones(1), np.ones(1), np.ones(1),
-        np.zeros((1, 3, 3)), np.zeros((1, 3)), np.zeros(1, dtype=np.bool_), np.array([0, 0, 1], dtype=np.int64), np.zeros((1, 3)),
-        np.zeros(3, dtype=np.int64), np.ones(1), 0.0, np.zeros(0, dtype=np.int64), empty3, np.zeros((0, 3, 3)), empty3, np.zeros(0),
-        np.zeros(0, dtype=np.int64), 0.0, np.zeros((0, 2), dtype=np.int64), np.ones(1), 1.0, 100.0, 1.0, 0.0, 1, True,
+        waypoints,
+        False,
+        np.array([0.0, 1.0]),
+        np.array([0.0, 1.0]),
+        np.ones(1),
+        np.ones(1),
+        np.ones(1),
+        np.zeros((1, 3, 3)),
+        np.zeros((1, 3)),
+        np.zeros(1, dtype=np.bool_),
+        np.array([0, 0, 1], dtype=np.int64),
+        np.zeros((1, 3)),
+        np.zeros(3, dtype=np.int64),
+        np.ones(1),
+        0.0,
+        np.zeros(0, dtype=np.int64),
+        empty3,
+        np.zeros((0, 3, 3)),
+        empty3,
+        np.zeros(0),
+        np.zeros(0, dtype=np.int64),
+        0.0,
+        np.zeros((0, 2), dtype=np.int64),
+        np.ones(1),
+        1.0,
+        100.0,
+        1.0,
+        0.0,
+        1,
+        True,
     )
     compute_interval_bounds(
-        np.zeros((1, 6, 1)), np.zeros((1, 1, 4)), np.zeros(1, dtype=np.int64), np.zeros(1), np.ones(1),
-        np.zeros((1, 3, 3)), np.zeros((1, 3)), np.zeros(1, dtype=np.bool_), np.array([0, 0, 1], dtype=np.int64), np.zeros((1, 3)),
-        np.zeros(3, dtype=np.int64), np.zeros((2, 1)), np.zeros((2, 1)), np.zeros((0, 2), dtype=np.int64),
-        np.ones(1), 0.0, np.zeros(0, dtype=np.int64), empty3, np.zeros((0, 3, 3)), empty3, np.zeros(0),
-        np.zeros(0, dtype=np.int64), 0.0, np.zeros((0, 2), dtype=np.int64),
+        np.zeros((1, 6, 1)),
+        np.zeros((1, 1, 4)),
+        np.zeros(1, dtype=np.int64),
+        np.zeros(1),
+        np.ones(1),
+        np.zeros((1, 3, 3)),
+        np.zeros((1, 3)),
+        np.zeros(1, dtype=np.bool_),
+        np.array([0, 0, 1], dtype=np.int64),
+        np.zeros((1, 3)),
+        np.zeros(3, dtype=np.int64),
+        np.zeros((2, 1)),
+        np.zeros((2, 1)),
+        np.zeros((0, 2), dtype=np.int64),
+        np.ones(1),
+        0.0,
+        np.zeros(0, dtype=np.int64),
+        empty3,
+        np.zeros((0, 3, 3)),
+        empty3,
+        np.zeros(0),
+        np.zeros(0, dtype=np.int64),
+        0.0,
+        np.zeros((0, 2), dtype=np.int64),
     )
     compute_segment_clearances(
-        np.zeros((1, 1, 6)), np.ones(1), 0.0, np.zeros(0, dtype=np.int64), empty3, np.zeros((0, 3, 3)), empty3, np.zeros(0),
-        np.zeros(0, dtype=np.int64), 0.0, np.zeros((0, 2), dtype=np.int64),
+        np.zeros((1, 1, 6)),
+        np.ones(1),
+        0.0,
+        np.zeros(0, dtype=np.int64),
+        empty3,
+        np.zeros((0, 3, 3)),
+        empty3,
+        np.zeros(0),
+        np.zeros(0, dtype=np.int64),
+        0.0,
+        np.zeros((0, 2), dtype=np.int64),
     )
     return time.perf_counter() - started
 

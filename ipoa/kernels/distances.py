@@ -10,7 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["compute_segment_point_distances", "compute_segment_segment_distances", "compute_segment_box_distances", "compute_paired_segment_box_distances", "compute_segment_cylinder_distances"]
+__all__ = [
+    "compute_segment_point_distances",
+    "compute_segment_segment_distances",
+    "compute_segment_box_distances",
+    "compute_paired_segment_box_distances",
+    "compute_segment_cylinder_distances",
+]
 
 
 def compute_segment_point_distances(a: np.ndarray, b: np.ndarray, p: np.ndarray) -> np.ndarray:
@@ -86,7 +92,8 @@ def _to_frames(a: np.ndarray, b: np.ndarray, centers: np.ndarray, rotations: np.
     """Segment starts and directions in every obstacle's frame.
 
     Args:
-        a, b: Segment ends, shape ``(..., C, 3)``.
+        a: Segment starts, shape ``(..., C, 3)`` [m].
+        b: Segment ends, the same shape [m].
         centers: Frame origins, shape ``(O, 3)``.
         rotations: Frame rotations (columns: the frame's axes in the world), ``(O, 3, 3)``.
 
@@ -139,11 +146,14 @@ def compute_segment_box_distances(a: np.ndarray, b: np.ndarray, centers: np.ndar
     return _box_signed_distance_local(A, D, np.asarray(half_sizes, dtype=float).T)
 
 
-def compute_paired_segment_box_distances(a: np.ndarray, b: np.ndarray, centers: np.ndarray, rotations: np.ndarray, half_sizes: np.ndarray) -> np.ndarray:
+def compute_paired_segment_box_distances(
+    a: np.ndarray, b: np.ndarray, centers: np.ndarray, rotations: np.ndarray, half_sizes: np.ndarray
+) -> np.ndarray:
     """:func:`compute_segment_box_distances` for pairs: segment ``m`` against box ``m``.
 
     Args:
-        a, b: Segment ends, shape ``(M, 3)`` [m].
+        a: Segment starts, shape ``(M, 3)`` [m].
+        b: Segment ends, ``(M, 3)`` [m].
         centers: Box centres, ``(M, 3)`` [m].
         rotations: Box orientations, ``(M, 3, 3)``.
         half_sizes: Half edge lengths, ``(M, 3)`` [m].

@@ -1,5 +1,4 @@
-"""Rotation matrices from axes (scalar code, no ipoa types).
-"""
+"""Rotation matrices from axes (scalar code, no ipoa types)."""
 
 from __future__ import annotations
 

@@ -165,7 +165,7 @@ class Arm:
             raise InvalidInputError("package_dirs", package_dirs, "must be a list of folders")
         dirs = [str(Path(d)) for d in package_dirs]
         if fixed is not None and not isinstance(fixed, Mapping):
-            raise InvalidInputError("fixed", fixed, "must map joint names to values, e.g. {\"elbow_joint\": 0.5}")
+            raise InvalidInputError("fixed", fixed, 'must map joint names to values, e.g. {"elbow_joint": 0.5}')
         try:
             full_model = pin.buildModelFromUrdf(str(urdf_path))
         except Exception as err:  # Pinocchio raises plain RuntimeError/ValueError
@@ -175,7 +175,9 @@ class Arm:
             try:
                 geometry.append(pin.buildGeomFromUrdf(full_model, str(urdf_path), kind, package_dirs=dirs))
             except Exception as err:
-                raise RobotLoadError(f"cannot load the {kind.name.lower()} geometry (meshes not found? package_dirs={dirs}): {err}", str(urdf_path)) from err
+                raise RobotLoadError(
+                    f"cannot load the {kind.name.lower()} geometry (meshes not found? package_dirs={dirs}): {err}", str(urdf_path)
+                ) from err
 
         chain, tip_frame = _find_chain(full_model, tip)
         fixed = dict(fixed or {})
@@ -356,7 +358,8 @@ class Arm:
         if outside.size:
             i = outside[0]
             raise JointLimitError(
-                f"{field}[{i}]", float(array[i]),
+                f"{field}[{i}]",
+                float(array[i]),
                 f"outside the limits [{self.lower[i]:.6g}, {self.upper[i]:.6g}] of joint {self.joint_names[i]!r}",
             )
         array = np.clip(array, self.lower, self.upper)
@@ -420,6 +423,7 @@ def _links_without_collision_geometry(model: pin.Model, visual: pin.GeometryMode
     """Notes naming the links that have visual but no collision geometry: they get no
     capsule, so nothing checks them for collisions.
     """
+
     def links(geometry: pin.GeometryModel) -> set[int]:
         return {link_frame_id(model, g) for g in geometry.geometryObjects}
 
@@ -428,5 +432,3 @@ def _links_without_collision_geometry(model: pin.Model, visual: pin.GeometryMode
         return []
     names = [model.frames[k].name for k in bare]
     return [f"links {names} have visual but no collision geometry: they get no capsule and are not checked for collisions"]
-
-

@@ -62,7 +62,9 @@ def capsules_from_data(data: Any, source: str = "capsules") -> tuple[Capsule, ..
     optional, default 0); ``source`` prefixes the field names in errors.
     """
     if not isinstance(data, (list, tuple)):
-        raise InvalidInputError(source, data, 'must be a list of capsules such as {"name": "tool", "frame": "tool0", "a": [0, 0, 0], "b": [0, 0, 0.1], "radius": 0.02}')
+        raise InvalidInputError(
+            source, data, 'must be a list of capsules such as {"name": "tool", "frame": "tool0", "a": [0, 0, 0], "b": [0, 0, 0.1], "radius": 0.02}'
+        )
     capsules: list[Capsule] = []
     for i, entry in enumerate(data):
         field = f"{source}[{i}]"

@@ -85,9 +85,7 @@ class ChainKinematics:
         for k in range(1, model.njoints):
             joint = model.joints[k]
             if joint.nv != 1:
-                raise InvalidInputError(
-                    f"model.joints[{model.names[k]}]", joint.shortname(), "batched kinematics takes one-DoF joints only"
-                )
+                raise InvalidInputError(f"model.joints[{model.names[k]}]", joint.shortname(), "batched kinematics takes one-DoF joints only")
             if model.parents[k] != k - 1:
                 raise InvalidInputError(f"model.joints[{model.names[k]}]", model.names[model.parents[k]], "the model is not one serial chain")
             jdata = joint.createData()
@@ -131,8 +129,7 @@ class ChainKinematics:
         for slot, (j, x) in enumerate(self._unique):
             self._point_terms[j].append((slot, tuple((float(x[i]), i) for i in range(3) if abs(x[i]) > _ZERO)))
         self._joint_terms = [
-            (_terms(self._R_M[k]), tuple((float(self._t_M[k][i]), i) for i in range(3) if abs(self._t_M[k][i]) > _ZERO))
-            for k in range(self._depth)
+            (_terms(self._R_M[k]), tuple((float(self._t_M[k][i]), i) for i in range(3) if abs(self._t_M[k][i]) > _ZERO)) for k in range(self._depth)
         ]
 
     @property

@@ -1,5 +1,4 @@
-"""Joint kinematic limits: velocity, acceleration and jerk bounds per joint.
-"""
+"""Joint kinematic limits: velocity, acceleration and jerk bounds per joint."""
 
 from __future__ import annotations
 
@@ -44,7 +43,9 @@ class KinematicLimits:
             raise InvalidInputError("limits", (self.velocity.shape, self.acceleration.shape, self.jerk.shape), "one value per joint each")
 
     @classmethod
-    def from_velocity(cls, velocity: np.ndarray, acceleration_ratio: float = DEFAULT_ACCELERATION_RATIO, jerk_ratio: float = DEFAULT_JERK_RATIO) -> KinematicLimits:
+    def from_velocity(
+        cls, velocity: np.ndarray, acceleration_ratio: float = DEFAULT_ACCELERATION_RATIO, jerk_ratio: float = DEFAULT_JERK_RATIO
+    ) -> KinematicLimits:
         """Limits derived from velocity limits alone: ``a = ratio * v``, ``j = ratio * a``."""
         velocity = np.asarray(velocity, dtype=float)
         acceleration = acceleration_ratio * velocity

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Union
+from typing import Any
 
 import coal
 import numpy as np
@@ -192,8 +192,11 @@ class Cylinder(_Base):
     def to_data(self) -> dict[str, Any]:
         """Scene-file form."""
         out: dict[str, Any] = {
-            "type": "cylinder", "center": self.center.tolist(), "radius": self.radius,
-            "length": self.length, "orientation": self.orientation.tolist(),
+            "type": "cylinder",
+            "center": self.center.tolist(),
+            "radius": self.radius,
+            "length": self.length,
+            "orientation": self.orientation.tolist(),
         }
         if self.id:
             out["id"] = self.id
@@ -226,7 +229,7 @@ class Floor:
         return coal.Transform3s()
 
 
-Obstacle = Union[Sphere, Box, Cylinder]
+Obstacle = Sphere | Box | Cylinder
 OBSTACLE_TYPES: dict[str, type] = {"sphere": Sphere, "box": Box, "cylinder": Cylinder}
 _KEYS = {
     "sphere": ("type", "center", "radius", "id"),

@@ -43,7 +43,6 @@ def read_disabled_collisions(srdf: str | Path) -> set[frozenset[str]]:
     return pairs
 
 
-
 def self_collision_pairs(
     model: pin.Model, capsules: tuple[Capsule, ...], srdf: str | Path | None = None
 ) -> tuple[tuple[tuple[int, int], ...], list[str]]:
@@ -109,8 +108,7 @@ def self_collision_pairs(
         for (i, j), gap in zip(candidates, clearance):
             if gap <= 0.0:
                 notes.append(
-                    f"self-collision pair {capsules[i].name!r}-{capsules[j].name!r} overlaps by {-gap * 1000:.1f} mm "
-                    "at the neutral pose; not checked"
+                    f"self-collision pair {capsules[i].name!r}-{capsules[j].name!r} overlaps by {-gap * 1000:.1f} mm at the neutral pose; not checked"
                 )
             else:
                 pairs.append((i, j))

@@ -199,5 +199,3 @@ def check_bounds(lower: np.ndarray, upper: np.ndarray, x0: np.ndarray) -> tuple[
     if not np.all(lower < upper):
         raise InvalidInputError("bounds", (lower, upper), "every lower bound must be below its upper bound")
     return lower, upper, np.clip(x0, lower, upper)
-
-

@@ -69,7 +69,9 @@ class GAOptions:
             if value > high:
                 raise InvalidInputError(f"options.{name}", value, f"must be in [{low:g}, {high:g}]")
             object.__setattr__(self, name, value)
-        object.__setattr__(self, "mutation_scale", check_number(self.mutation_scale, "options.mutation_scale", 0.0, strict=True, unit="fraction of the range"))
+        object.__setattr__(
+            self, "mutation_scale", check_number(self.mutation_scale, "options.mutation_scale", 0.0, strict=True, unit="fraction of the range")
+        )
 
     @property
     def elites(self) -> int:

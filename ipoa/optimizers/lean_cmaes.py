@@ -200,11 +200,7 @@ class LeanStrategy:
         delta_h = 0.0 if h_sigma else p.c_c * (2 - p.c_c)
         w_circ = w.copy()  # the unselected weights scaled by n / ||C^{-1/2} y||^2 = n / ||z||^2
         w_circ[p.mu :] *= n / np.maximum(np.einsum("ij,ij->i", Z[p.mu :], Z[p.mu :]), 1e-300)
-        self.C = (
-            (1 + p.c_1 * delta_h - p.c_1 - p.c_mu * p.weights_sum) * self.C
-            + p.c_1 * np.outer(self.p_c, self.p_c)
-            + p.c_mu * (Y.T * w_circ) @ Y
-        )
+        self.C = (1 + p.c_1 * delta_h - p.c_1 - p.c_mu * p.weights_sum) * self.C + p.c_1 * np.outer(self.p_c, self.p_c) + p.c_mu * (Y.T * w_circ) @ Y
         change = p.c_sigma / p.d_sigma * (norm_p_sigma / p.chi_n - 1)
         self.sigma *= math.exp(min(_MAX_LOG_SIGMA_CHANGE, max(-_MAX_LOG_SIGMA_CHANGE, change)))
         if self.generation % p.eigen_interval == 0:

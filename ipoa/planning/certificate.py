@@ -55,7 +55,8 @@ Branch and bound: each leg starts as ``samples_per_leg - 1`` intervals; every in
 bound is more than ``tolerance`` below the smallest clearance sampled so far is split (into
 2 to 16 pieces, as many as its motion bound suggests are needed), until none is (then the
 certified minimum is within ``tolerance`` of the sampled one), a sample is found in
-collision (then no bound >= 0 can exist), or ``max_intervals`` is reached. The certificate also checks the joint limits over continuous time (exact, from the
+collision (then no bound >= 0 can exist), or ``max_intervals`` is reached. The certificate also
+checks the joint limits over continuous time (exact, from the
 same roots) and the kinematic limits (closed-form peaks).
 """
 
@@ -151,7 +152,8 @@ class Certificate:
 def _turning_points(trajectory: Trajectory) -> np.ndarray:
     """Roots of each leg's joint velocities inside the leg, shape ``(legs, dof, 4)``,
     padded with 0 (a padded entry clips to an interval end and adds nothing). Rest-to-rest
-    legs are monotone in every joint: no roots inside."""
+    legs are monotone in every joint: no roots inside.
+    """
     legs, _, dof = trajectory.coefficients.shape
     out = np.zeros((legs, dof, 4))
     if trajectory.style == "stop":
@@ -171,7 +173,8 @@ def _turning_points(trajectory: Trajectory) -> np.ndarray:
 
 def _evaluate(coefficients: np.ndarray, t: np.ndarray) -> np.ndarray:
     """Joint values of legs with ``coefficients (M, 6, dof)`` at local times ``t (M, K)``,
-    shape ``(M, K, dof)``."""
+    shape ``(M, K, dof)``.
+    """
     c = coefficients[:, None, :, :]
     tt = t[..., None]
     q = c[:, :, 5]
@@ -275,15 +278,18 @@ class _Bounder:
     def _midpoints_and_variation(self, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The configurations at the intervals' midpoints ``(M, dof)`` [rad] and the total
         variation of every joint the bounds use on ``[t0, t1]`` ``(M, v_depth)`` [rad] (exact:
-        the legs are polynomials, split at their velocity roots)."""
+        the legs are polynomials, split at their velocity roots).
+        """
         coefficients = self.trajectory.coefficients[leg]  # (M, 6, dof)
         tm = 0.5 * (t0 + t1)
         q_mid = _evaluate(coefficients, tm[:, None])[:, 0]
         v_depth = self.v_depth
         breaks = np.concatenate(
-            [np.broadcast_to(t0[:, None, None], (len(t0), v_depth, 1)),
-             np.clip(self.turning[leg, :v_depth], t0[:, None, None], t1[:, None, None]),
-             np.broadcast_to(t1[:, None, None], (len(t0), v_depth, 1))],
+            [
+                np.broadcast_to(t0[:, None, None], (len(t0), v_depth, 1)),
+                np.clip(self.turning[leg, :v_depth], t0[:, None, None], t1[:, None, None]),
+                np.broadcast_to(t1[:, None, None], (len(t0), v_depth, 1)),
+            ],
             axis=2,
         )
         breaks.sort(axis=2)
@@ -294,7 +300,8 @@ class _Bounder:
         """Step 4 of the module docstring, in place: for every (interval, pair) element
         whose capsule bound in ``lower`` is below ``exact_below`` and whose pair has an exact
         level, the exact distance at the midpoint goes into ``clearance`` and the larger of
-        the two bounds into ``lower`` (all elements in one batch)."""
+        the two bounds into ``lower`` (all elements in one batch).
+        """
         m, k = np.nonzero((lower < self.exact_below) & self.exact.covered_pairs[None])
         if not len(m):
             return

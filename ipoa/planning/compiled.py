@@ -47,11 +47,21 @@ class KernelData:
         limits = problem.arm.limits
         chain, scene = _pack_chain(problem.arm), _pack_scene(problem.clearance_model)
         arguments = (
-            problem.style == "through", _f64(fitness.taus, -1), _f64(compute_blend(fitness.taus), -1),
-            _f64(limits.velocity, -1), _f64(limits.acceleration, -1), _f64(limits.jerk, -1),
-            *chain, *scene,
-            _f64(problem.joint_weights, -1), float(problem.path_weight), float(problem.collision_weight), float(fitness.collision_offset),
-            float(fitness.safety_margin), int(fitness.collision_density), bool(fitness.between_samples),
+            problem.style == "through",
+            _f64(fitness.taus, -1),
+            _f64(compute_blend(fitness.taus), -1),
+            _f64(limits.velocity, -1),
+            _f64(limits.acceleration, -1),
+            _f64(limits.jerk, -1),
+            *chain,
+            *scene,
+            _f64(problem.joint_weights, -1),
+            float(problem.path_weight),
+            float(problem.collision_weight),
+            float(fitness.collision_offset),
+            float(fitness.safety_margin),
+            int(fitness.collision_density),
+            bool(fitness.between_samples),
         )
         return cls(arguments)
 
@@ -59,7 +69,8 @@ class KernelData:
 def _f64(x: Any, shape: Any) -> np.ndarray:
     """A fresh, writable, C-contiguous float64 copy: a read-only or Fortran-ordered array
     (the arm's frozen limits, a transpose) is another numba type, and would compile a second
-    signature."""
+    signature.
+    """
     return np.array(x, dtype=np.float64, order="C").reshape(shape)
 
 
@@ -70,7 +81,8 @@ def _i64(x: Any, shape: Any) -> np.ndarray:
 
 def _pack_chain(arm: Any) -> tuple:
     """The folded placements and point slots of ``arm.kinematics`` (a ChainKinematics):
-    ``(fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot)``."""
+    ``(fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot)``.
+    """
     kin = arm.kinematics
     depth = kin.depth
     rotation = np.zeros((depth, 3, 3))
@@ -93,13 +105,20 @@ def _pack_chain(arm: Any) -> tuple:
             for coefficient, row in coordinates:
                 local[renumber[slot], row] = coefficient
     point_slot = renumber[np.asarray(kin._unique_index, dtype=np.int64)]
-    return (_f64(rotation, (depth, 3, 3)), _f64(translation, (depth, 3)), np.array(kin.prismatic[:depth], dtype=np.bool_), start, _f64(local, (-1, 3)),
-            _i64(point_slot, -1))
+    return (
+        _f64(rotation, (depth, 3, 3)),
+        _f64(translation, (depth, 3)),
+        np.array(kin.prismatic[:depth], dtype=np.bool_),
+        start,
+        _f64(local, (-1, 3)),
+        _i64(point_slot, -1),
+    )
 
 
 def _pack_scene(model: Any) -> tuple:
     """A ClearanceModel's capsules, obstacles, floor and self pairs: ``(radii, scene_margin,
-    kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs)``."""
+    kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs)``.
+    """
     kinds, sizes, rotations = [], [], []
     for obstacle in model.obstacles:
         name = type(obstacle).__name__
@@ -114,8 +133,15 @@ def _pack_scene(model: Any) -> tuple:
             kinds.append(CYLINDER)
             sizes.append([obstacle.radius, 0.5 * obstacle.length, 0.0])
     return (
-        _f64(model.radii, -1), float(model.margin), _i64(kinds, -1), _f64(model._centers, (-1, 3)), _f64(rotations, (-1, 3, 3)), _f64(sizes, (-1, 3)),
-        _f64(model._bounding, -1), _i64(model._floor_capsules, -1), float(model.floor.height) if model.floor is not None else 0.0,
+        _f64(model.radii, -1),
+        float(model.margin),
+        _i64(kinds, -1),
+        _f64(model._centers, (-1, 3)),
+        _f64(rotations, (-1, 3, 3)),
+        _f64(sizes, (-1, 3)),
+        _f64(model._bounding, -1),
+        _i64(model._floor_capsules, -1),
+        float(model.floor.height) if model.floor is not None else 0.0,
         _i64(model._self_pairs, (-1, 2)),
     )
 
@@ -181,18 +207,22 @@ def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarra
 
     Args:
         bounder: A ``certificate._Bounder``; its packed arguments are kept on it.
-        leg, t0, t1: The intervals ``(M,)``: leg index and leg-local times [s].
+        leg: The intervals' legs ``(M,)``.
+        t0: Their starts, leg-local ``(M,)`` [s].
+        t1: Their ends ``(M,)`` [s].
     """
     data = bounder.__dict__.get("_kernel_arguments")
     if data is None:
         model = bounder.model
         data = (
-            _f64(bounder.trajectory.coefficients, bounder.trajectory.coefficients.shape), _f64(bounder.turning, bounder.turning.shape),
-            _pack_chain(bounder.problem.arm), _f64(bounder.lever, bounder.lever.shape), _f64(bounder.depends, bounder.depends.shape),
-            _i64(model.pair_capsules, (-1, 2)), _pack_scene(model),
+            _f64(bounder.trajectory.coefficients, bounder.trajectory.coefficients.shape),
+            _f64(bounder.turning, bounder.turning.shape),
+            _pack_chain(bounder.problem.arm),
+            _f64(bounder.lever, bounder.lever.shape),
+            _f64(bounder.depends, bounder.depends.shape),
+            _i64(model.pair_capsules, (-1, 2)),
+            _pack_scene(model),
         )
         bounder._kernel_arguments = data
     coefficients, turning, chain, lever, depends, pair_capsules, scene = data
-    return compute_interval_bounds(
-        coefficients, turning, _i64(leg, -1), _f64(t0, -1), _f64(t1, -1), *chain, lever, depends, pair_capsules, *scene
-    )
+    return compute_interval_bounds(coefficients, turning, _i64(leg, -1), _f64(t0, -1), _f64(t1, -1), *chain, lever, depends, pair_capsules, *scene)

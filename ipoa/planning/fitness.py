@@ -94,7 +94,8 @@ def default_backend() -> str:
 def kernels_wanted() -> bool:
     """Whether the compiled kernels are to be used (by the certificate, and by every fitness
     that is not given a back-end): numba is installed and ``IPOA_FITNESS_BACKEND`` is not
-    ``numpy``. Asks without importing numba."""
+    ``numpy``. Asks without importing numba.
+    """
     return default_backend() != "numpy" and importlib.util.find_spec("numba") is not None
 
 
@@ -163,8 +164,15 @@ class Fitness:
     """
 
     def __init__(
-        self, problem: Problem, n_intermediate: int, samples_per_leg: int | None = None, safety_margin: float = 0.0, collision_density: int | None = None,
-        between_samples: bool = True, reference: bool = False, backend: str | None = None,
+        self,
+        problem: Problem,
+        n_intermediate: int,
+        samples_per_leg: int | None = None,
+        safety_margin: float = 0.0,
+        collision_density: int | None = None,
+        between_samples: bool = True,
+        reference: bool = False,
+        backend: str | None = None,
     ) -> None:
         if not isinstance(problem, Problem):
             raise InvalidInputError("problem", problem, "must be an ipoa.Problem")
@@ -275,7 +283,9 @@ class Fitness:
         touching = np.flatnonzero(terms.min_clearance < self.safety_margin + 1e-9)
         if touching.size == 0:
             return terms
-        again = self._evaluate_numpy(np.asarray(intermediate_points, dtype=float).reshape(len(terms.total), self.n_intermediate, self.problem.dof)[touching])
+        again = self._evaluate_numpy(
+            np.asarray(intermediate_points, dtype=float).reshape(len(terms.total), self.n_intermediate, self.problem.dof)[touching]
+        )
         merged = []
         for name in ("total", "joint_variation", "path_length", "penalty", "min_clearance"):
             values = getattr(terms, name).copy()
@@ -309,7 +319,8 @@ class Fitness:
         ones the capsules would penalise) but not so far below that the geometry must be too
         (``ExactModel.refine(deep=False)``), and their neighbours up to two samples away
         (the between-sample secants then compare exact values), all of a batch in one call;
-        unchanged without one."""
+        unchanged without one.
+        """
         exact = self.problem.exact_model
         return clearance if exact is None else exact.refine(q, clearance, self.safety_margin + 1e-9, deep=False, spread=2)
 
@@ -319,7 +330,8 @@ class Fitness:
         steps before and after the sample (plus 1 nm). A clearance at or above it is clear
         of the margin, and so are both between-sample estimates next to it
         (``|c_k - c_{k+1}| <= s_k``, so ``e_k >= m``); as a neighbour in the secants it
-        enters at this threshold."""
+        enters at this threshold.
+        """
         near = np.concatenate([travel[:, :1], np.maximum(travel[:, 1:], travel[:, :-1]), travel[:, -1:]], axis=1)
         return self.safety_margin + near + 1e-9
 
@@ -327,7 +339,8 @@ class Fitness:
         """``s_k`` of every pair: how much its clearance can change from sample ``k`` to
         ``k+1``, shape ``(B, K-1, P)`` [m]. A capsule's travel is the larger of its two end
         points' (every axis point is their convex combination); for the floor, the larger
-        change of height; for a self-collision pair, the sum of both capsules' travels."""
+        change of height; for a self-collision pair, the sum of both capsules' travels.
+        """
         squares = (segments[:, 1:] - segments[:, :-1]) ** 2  # (B, K-1, C, 2, 3)
         lengths = squares[..., 0] + squares[..., 1] + squares[..., 2]
         step = np.sqrt(np.maximum(lengths[..., 0], lengths[..., 1]))
@@ -341,12 +354,18 @@ class Fitness:
         return travel
 
     def _terms(
-        self, q: np.ndarray, tip: np.ndarray, segments: np.ndarray, clearance: np.ndarray, travel: np.ndarray | None = None,
+        self,
+        q: np.ndarray,
+        tip: np.ndarray,
+        segments: np.ndarray,
+        clearance: np.ndarray,
+        travel: np.ndarray | None = None,
         thresholds: np.ndarray | None = None,
     ) -> FitnessTerms:
         """Fitness terms from the samples: ``q (B, K, dof)``, ``tip (B, K, 3)``, capsule
         ``segments (B, K, C, 2, 3)``, ``clearance (B, K, P)``, and optionally the
-        precomputed :meth:`_travel` and :meth:`_exact_below`."""
+        precomputed :meth:`_travel` and :meth:`_exact_below`.
+        """
         p = self.problem
         d = self.collision_density
         B = q.shape[0]
@@ -380,13 +399,15 @@ class Fitness:
         return FitnessTerms(total, joint_variation, path_length, penalty, min_clearance)
 
     def __call__(self, intermediate_points: np.ndarray) -> float | np.ndarray:
+        """The fitness alone: a float for one candidate ``(n, dof)``, else ``(B,)``."""
         single = np.asarray(intermediate_points).ndim == 2
         total = self.evaluate(intermediate_points).total
         return float(total[0]) if single else total
 
     def evaluate_reference(self, intermediate_points: np.ndarray) -> FitnessTerms:
         """The same fitness, one sample at a time with Pinocchio forward kinematics and Coal
-        distances (the straightforward implementation; slow, for checks and benchmarks)."""
+        distances (the straightforward implementation; slow, for checks and benchmarks).
+        """
         p = self.problem
         arm = p.arm
         model, data = arm.model, arm.model.createData()
@@ -403,5 +424,8 @@ class Fitness:
         B, K = q_all.shape[:2]
         C = len(arm.capsules)
         return self._terms(
-            q_all, np.array(tips).reshape(B, K, 3), np.array(segments).reshape(B, K, C, 2, 3), self._exact_step(q_all, np.array(clearances).reshape(B, K, -1))
+            q_all,
+            np.array(tips).reshape(B, K, 3),
+            np.array(segments).reshape(B, K, C, 2, 3),
+            self._exact_step(q_all, np.array(clearances).reshape(B, K, -1)),
         )

@@ -89,7 +89,7 @@ class PoseGoal:
             object.__setattr__(self, "orientation", unit_quaternion(self.orientation, "orientation"))
 
     @classmethod
-    def from_data(cls, data: Any, field: str = "goal_pose") -> "PoseGoal":
+    def from_data(cls, data: Any, field: str = "goal_pose") -> PoseGoal:
         """A pose goal from its scene-file form ``{"position": [x, y, z], "orientation":
         [qx, qy, qz, qw]}`` (``orientation`` optional; ``null`` means none).
 
@@ -136,8 +136,9 @@ class _Attempt:
 class _Solver:
     """Damped least squares for one arm and one pose goal (see :func:`solve_pose`)."""
 
-    def __init__(self, arm: Arm, goal: PoseGoal, tolerance: float, angular_tolerance: float,
-                 max_iterations: int, damping: float, max_step: float) -> None:
+    def __init__(
+        self, arm: Arm, goal: PoseGoal, tolerance: float, angular_tolerance: float, max_iterations: int, damping: float, max_step: float
+    ) -> None:
         self.arm = arm
         self.model = arm.model
         self.data = arm.model.createData()
@@ -160,7 +161,8 @@ class _Solver:
 
     def residual(self, q: np.ndarray) -> tuple[np.ndarray, float, float, np.ndarray | None]:
         """Error vector ``goal - current`` (position [m], then rotation vector [rad] in the
-        world frame), its position and angle norms, and the rotation error matrix."""
+        world frame), its position and angle norms, and the rotation error matrix.
+        """
         pin.forwardKinematics(self.model, self.data, self.configuration(q))
         placement = pin.updateFramePlacement(self.model, self.data, self.frame)
         e_position = self.position - placement.translation
@@ -244,7 +246,8 @@ def _revolute(arm: Arm) -> np.ndarray:
 def _idle_joints(arm: Arm, goal: PoseGoal) -> np.ndarray:
     """Mask of the joints that move neither the tip point nor, for a goal with an
     orientation, the tip frame: those after the tip's joint, and, for a position alone,
-    those whose axis the tip point lies on (the three wrist joints of ipoa6)."""
+    those whose axis the tip point lies on (the three wrist joints of ipoa6).
+    """
     model = arm.model
     moving = model.frames[find_frame_id(model, arm.tip)].parentJoint
     if goal.orientation is None:
@@ -254,7 +257,8 @@ def _idle_joints(arm: Arm, goal: PoseGoal) -> np.ndarray:
 
 def _nearest_equivalent(q: np.ndarray, reference: np.ndarray, arm: Arm, revolute: np.ndarray) -> np.ndarray:
     """``q`` with each revolute joint moved by a whole number of turns, within the limits,
-    to the value nearest ``reference`` (joints with a range over 2 pi have several)."""
+    to the value nearest ``reference`` (joints with a range over 2 pi have several).
+    """
     out = np.array(q)
     turn = 2.0 * math.pi
     for i in np.flatnonzero(revolute):

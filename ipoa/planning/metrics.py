@@ -63,7 +63,8 @@ class MotionMetrics:
 
 def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT_MEASURE_DT) -> MotionMetrics:
     """Measure ``trajectory`` for ``problem`` on a grid of step ``dt`` [s] (the leg ends
-    and the paper's interpolation points are added to the grid)."""
+    and the paper's interpolation points are added to the grid).
+    """
     t, q = trajectory.sample(dt)
     legs = trajectory.leg_samples(problem.samples_per_leg).reshape(-1, problem.dof)
     q_all = np.concatenate([q, legs])

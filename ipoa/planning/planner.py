@@ -59,7 +59,14 @@ class _Attempt:
 
 
 def _attempt(
-    problem: Problem, n: int, optimizer: str, options: Any, rng: np.random.Generator, deadline: Deadline, max_refinements: int, reference: bool,
+    problem: Problem,
+    n: int,
+    optimizer: str,
+    options: Any,
+    rng: np.random.Generator,
+    deadline: Deadline,
+    max_refinements: int,
+    reference: bool,
     box: tuple[np.ndarray, np.ndarray],
 ) -> _Attempt:
     """Optimise ``n`` intermediate points in ``box`` and certify the result, refining if needed."""
@@ -89,6 +96,7 @@ def _attempt(
     spread = None
     margin = 0.0
     while True:
+
         def objective(X: np.ndarray, evaluate: Callable[[np.ndarray], FitnessTerms] = fitness.evaluate) -> np.ndarray:
             return evaluate(to_ips(X)).total  # this round's fitness (a refinement makes a new one)
 
@@ -231,8 +239,14 @@ def plan(
     if not isinstance(problem, Problem):
         raise InvalidInputError("problem", problem, "must be an ipoa.Problem")
     settings = PlanSettings(
-        intermediate_points=intermediate_points, optimizer=optimizer, seed=seed, options=options, time_limit=time_limit,
-        max_intermediate_points=max_intermediate_points, max_refinements=max_refinements, evaluation=evaluation,
+        intermediate_points=intermediate_points,
+        optimizer=optimizer,
+        seed=seed,
+        options=options,
+        time_limit=time_limit,
+        max_intermediate_points=max_intermediate_points,
+        max_refinements=max_refinements,
+        evaluation=evaluation,
         search_widening=search_widening,
     )
     return _plan(problem, settings, started)

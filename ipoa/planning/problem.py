@@ -104,7 +104,11 @@ class Problem:
             label = obstacle.label(i)
             if label in taken:
                 field, what = (f"obstacles[{i}].id", "it") if obstacle.id else (f"obstacles[{i}]", f"its default name {label!r}")
-                raise InvalidInputError(field, label, f"{what} is already the name of {taken[label]}: messages and clearance pairs would be ambiguous (give each obstacle its own id)")
+                raise InvalidInputError(
+                    field,
+                    label,
+                    f"{what} is already the name of {taken[label]}: messages and clearance pairs would be ambiguous (give each obstacle its own id)",
+                )
             taken[label] = f"obstacles[{i}]"
         object.__setattr__(self, "rod_radius", check_number(self.rod_radius, "rod_radius", 0.0))
         if self.floor is not None and not isinstance(self.floor, Floor):
@@ -124,7 +128,9 @@ class Problem:
         if self.exact is not None and not isinstance(self.exact, (bool, np.bool_)):
             raise InvalidInputError("exact", self.exact, "must be True, False or None (the exact level wherever the arm has one)")
         if self.exact and self.exact_model is None:
-            raise InvalidInputError("exact", self.exact, f"arm {arm.name!r} has no collision geometry inside its capsules: its capsules are its model")
+            raise InvalidInputError(
+                "exact", self.exact, f"arm {arm.name!r} has no collision geometry inside its capsules: its capsules are its model"
+            )
         for name in ("start", "goal"):
             self._check_free(name, getattr(self, name))
 
@@ -144,7 +150,8 @@ class Problem:
     @cached_property
     def exact_model(self) -> ExactModel | None:
         """The exact level of this problem's pairs (:mod:`ipoa.collision.exact`), or None when it is
-        off (``exact=False``) or the arm has none (the paper arm)."""
+        off (``exact=False``) or the arm has none (the paper arm).
+        """
         if self.exact is False:
             return None
         return ExactModel.for_model(self.clearance_model)

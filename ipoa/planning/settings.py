@@ -56,7 +56,9 @@ def check_search_widening(value: Any) -> float:
     1 mrad (``math.inf``: the whole joint limits).
     """
     if not is_number(value) or not value >= _MIN_WIDENING:
-        raise InvalidInputError("search_widening", value, f"must be at least {_MIN_WIDENING} rad (math.inf, or any large number, for the whole joint limits)")
+        raise InvalidInputError(
+            "search_widening", value, f"must be at least {_MIN_WIDENING} rad (math.inf, or any large number, for the whole joint limits)"
+        )
     return float(value)
 
 

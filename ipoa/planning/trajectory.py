@@ -58,6 +58,7 @@ def check_style(style: object, field: str = "style") -> str:
         raise UnknownNameError(field, style, STYLES, "trajectory style")
     return style
 
+
 PEAK_VELOCITY = 15.0 / 8.0
 """max ds/dtau of the rest-to-rest quintic blend."""
 PEAK_ACCELERATION = 10.0 * math.sqrt(3.0) / 3.0
@@ -111,7 +112,14 @@ def compute_quintic_coefficients(
     c5 = (12 * h - 6 * (v1 + v0) * safe + (a1 - a0) * safe**2) / (2 * safe**5)
     moving = T > 0
     coefficients = np.stack(
-        np.broadcast_arrays(q0, np.where(moving, v0, 0.0), np.where(moving, a0 / 2, 0.0), np.where(moving, c3, 0.0), np.where(moving, c4, 0.0), np.where(moving, c5, 0.0)),
+        np.broadcast_arrays(
+            q0,
+            np.where(moving, v0, 0.0),
+            np.where(moving, a0 / 2, 0.0),
+            np.where(moving, c3, 0.0),
+            np.where(moving, c4, 0.0),
+            np.where(moving, c5, 0.0),
+        ),
         axis=-2,
     )
     return coefficients
@@ -129,13 +137,13 @@ def _via_velocities(waypoints: np.ndarray, durations: np.ndarray) -> np.ndarray:
     return velocity
 
 
-def compute_boundary_conditions(
-    waypoints: np.ndarray, limits: KinematicLimits, style: str
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def compute_boundary_conditions(waypoints: np.ndarray, limits: KinematicLimits, style: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Leg durations and waypoint velocities and accelerations, before time scaling.
 
     Args:
-        waypoints: Shape ``(..., n_waypoints, dof)``.
+        waypoints: Shape ``(..., n_waypoints, dof)`` [rad].
+        limits: The joint limits the rest-to-rest durations respect.
+        style: ``"stop"`` (rest at every waypoint) or ``"through"``.
 
     Returns:
         ``(durations (..., n_legs), velocities (..., n_waypoints, dof), accelerations (same))``.
@@ -157,8 +165,10 @@ def compute_leg_samples(waypoints: np.ndarray, taus: np.ndarray, limits: Kinemat
     time scaling does not move these samples, so it is not needed here).
 
     Args:
-        waypoints: Shape ``(..., n_waypoints, dof)``: start, IPs, goal.
+        waypoints: Shape ``(..., n_waypoints, dof)``: start, IPs, goal [rad].
         taus: Fractions of a leg in [0, 1], shape ``(S,)``.
+        limits: The joint limits (the pass-through style's velocities depend on them).
+        style: ``"stop"`` or ``"through"``.
 
     Returns:
         Array of shape ``(..., n_legs, S, dof)``.
@@ -321,7 +331,9 @@ class Trajectory:
         if isinstance(dt, bool) or not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise InvalidInputError("dt", dt, "must be a positive number of seconds")
         if self.duration / dt > MAX_SAMPLES:
-            raise InvalidInputError("dt", dt, f"would give {self.duration / dt:.3g} samples of the {self.duration:.3g} s motion (at most {MAX_SAMPLES:g})")
+            raise InvalidInputError(
+                "dt", dt, f"would give {self.duration / dt:.3g} samples of the {self.duration:.3g} s motion (at most {MAX_SAMPLES:g})"
+            )
         n = max(int(math.floor(self.duration / dt + 1e-9)), 0)
         t = np.arange(n + 1) * dt
         if self.duration - t[-1] > 1e-12:

@@ -53,13 +53,33 @@ class BuiltinRobot:
 BUILTIN_ROBOTS: dict[str, BuiltinRobot] = {
     r.name: r
     for r in (
-        BuiltinRobot("ipoa6", "ipoa6.urdf", None, "ipoa", "ee_link", "the paper's arm: zero-offset PUMA-560-type 6R (D-H table in robots/ipoa6.json)"),
-        BuiltinRobot("ur3", "ur_description/urdf/ur3_robot.urdf", "ur_description/srdf/ur3_gripper.srdf", "example-robot-data", "tool0", "Universal Robots UR3"),
-        BuiltinRobot("ur5", "ur_description/urdf/ur5_robot.urdf", "ur_description/srdf/ur5.srdf", "example-robot-data", "tool0", "Universal Robots UR5"),
+        BuiltinRobot(
+            "ipoa6", "ipoa6.urdf", None, "ipoa", "ee_link", "the paper's arm: zero-offset PUMA-560-type 6R (D-H table in robots/ipoa6.json)"
+        ),
+        BuiltinRobot(
+            "ur3", "ur_description/urdf/ur3_robot.urdf", "ur_description/srdf/ur3_gripper.srdf", "example-robot-data", "tool0", "Universal Robots UR3"
+        ),
+        BuiltinRobot(
+            "ur5", "ur_description/urdf/ur5_robot.urdf", "ur_description/srdf/ur5.srdf", "example-robot-data", "tool0", "Universal Robots UR5"
+        ),
         BuiltinRobot("ur10", "ur_description/urdf/ur10_robot.urdf", None, "example-robot-data", "tool0", "Universal Robots UR10"),
-        BuiltinRobot("panda", "panda_description/urdf/panda.urdf", "panda_description/srdf/panda.srdf", "example-robot-data", "panda_hand_tcp", "Franka Emika Panda (fingers held fixed)"),
+        BuiltinRobot(
+            "panda",
+            "panda_description/urdf/panda.urdf",
+            "panda_description/srdf/panda.srdf",
+            "example-robot-data",
+            "panda_hand_tcp",
+            "Franka Emika Panda (fingers held fixed)",
+        ),
         BuiltinRobot("xarm7", "xarm_description/urdf/xarm7.urdf", "xarm_description/srdf/xarm7.srdf", "example-robot-data", None, "UFactory xArm 7"),
-        BuiltinRobot("z1", "z1_description/urdf/z1.urdf", "z1_description/srdf/z1.srdf", "example-robot-data", "gripperStator", "Unitree Z1 (gripper held fixed)"),
+        BuiltinRobot(
+            "z1",
+            "z1_description/urdf/z1.urdf",
+            "z1_description/srdf/z1.srdf",
+            "example-robot-data",
+            "gripperStator",
+            "Unitree Z1 (gripper held fixed)",
+        ),
     )
 }
 
