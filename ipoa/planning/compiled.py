@@ -189,7 +189,7 @@ def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.
             _warned = True
             warnings.warn(MISSING_NUMBA, RuntimeWarning, stacklevel=3)
         return None
-    waypoints = fitness._waypoints(intermediate_points)
+    waypoints = fitness.compute_waypoints(intermediate_points)
     if waypoints.shape[0] == 0:
         empty = np.empty(0)
         return empty, empty, empty, empty, empty

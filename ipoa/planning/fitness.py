@@ -215,7 +215,18 @@ class Fitness:
         """Legs of the motion (intermediate points + 1)."""
         return self.n_intermediate + 1
 
-    def _waypoints(self, intermediate_points: np.ndarray) -> np.ndarray:
+    def compute_waypoints(self, intermediate_points: np.ndarray) -> np.ndarray:
+        """Start, intermediate points and goal of a batch of candidates, checked.
+
+        Args:
+            intermediate_points: Shape ``(B, n, dof)`` or ``(n, dof)`` [rad].
+
+        Returns:
+            Shape ``(B, n + 2, dof)`` [rad].
+
+        Raises:
+            InvalidInputError: Another shape, or values that are not finite.
+        """
         p = self.problem
         ips = np.asarray(intermediate_points, dtype=float)
         if ips.ndim == 2:
@@ -240,7 +251,7 @@ class Fitness:
             the start, then samples ``1..S'-1`` of every leg (sample 0 of a leg is the last
             of the previous one). Every ``d``-th of them is one of the paper's samples.
         """
-        waypoints = self._waypoints(intermediate_points)
+        waypoints = self.compute_waypoints(intermediate_points)
         legs = compute_leg_samples(waypoints, self.taus, self.problem.arm.limits, self.problem.style)
         B = legs.shape[0]
         body = legs[:, :, 1:, :].reshape(B, -1, self.problem.dof)
@@ -297,7 +308,7 @@ class Fitness:
         """:meth:`evaluate` on the batched numpy path."""
         p = self.problem
         if np.ndim(intermediate_points) == 3 and len(intermediate_points) == 0:
-            self._waypoints(intermediate_points)  # checks the shape
+            self.compute_waypoints(intermediate_points)  # checks the shape
             empty = np.empty(0)
             return FitnessTerms(empty, empty, empty, empty, empty)
         q = self.sample_configurations(intermediate_points)
