@@ -38,7 +38,7 @@ from .planning.problem import Problem
 from .planning.result import Plan
 from .planning.trajectory import Trajectory
 
-__all__ = ["draw_plan", "preview_html", "write_html", "show", "notebook_preview", "RecordingWindow"]
+__all__ = ["draw_plan", "preview_html", "write_html", "show", "notebook_preview", "RecordingWindow", "legend_html"]
 
 _OBSTACLE_COLOUR = 0xC0392B
 _EXPANDED_COLOUR = 0xE67E22
@@ -52,21 +52,33 @@ def _swatch(colour: int, text: str) -> str:
     return f'<span style="display:inline-block;width:12px;height:12px;background:#{colour:06x};margin:0 4px 0 10px"></span>{text}'
 
 
-_LEGEND = (
-    '<div style="position:fixed;left:8px;bottom:8px;padding:6px 10px;background:rgba(255,255,255,0.85);'
-    'font:12px sans-serif;border-radius:4px">'
-    + _swatch(_DIRECT_COLOUR, "end effector, direct move")
-    + _swatch(_PLAN_COLOUR, "planned")
-    + _swatch(_IP_COLOUR, "intermediate points")
-    + _swatch(_OBSTACLE_COLOUR, "obstacle")
-    + _swatch(_EXPANDED_COLOUR, "expanded radius")
-    + _swatch(_CAPSULE_COLOUR, "capsules (toggle: Open Controls &rsaquo; Scene &rsaquo; meshcat &rsaquo; capsules)")
-    + "<br>The motion plays once when the scene has loaded; play, pause, reset and the time slider:"
-    + " Open Controls &rsaquo; Animations &rsaquo; default."
-    + ' <b id="ipoa-status"></b>'
-    + "</div>\n"
-)
-"""A legend for the static page (meshcat itself has none)."""
+_GEOMETRY_TEXT = {
+    "capsules": "collisions checked and proven on the capsules",
+    "capsules+meshes": "collisions checked and proven on the capsules, and on the URDF's collision meshes wherever a capsule came close",
+}
+
+
+def legend_html(geometry: str | None = None) -> str:
+    """The legend of the static page (meshcat itself has none); ``geometry`` is what the
+    plan's certificate proved clearance of (``Certificate.geometry``), None for a problem
+    alone (no plan).
+    """
+    said = f"<br>{_GEOMETRY_TEXT.get(geometry, geometry)}." if geometry is not None else ""
+    return (
+        '<div style="position:fixed;left:8px;bottom:8px;padding:6px 10px;background:rgba(255,255,255,0.85);'
+        'font:12px sans-serif;border-radius:4px">'
+        + _swatch(_DIRECT_COLOUR, "end effector, direct move")
+        + _swatch(_PLAN_COLOUR, "planned")
+        + _swatch(_IP_COLOUR, "intermediate points")
+        + _swatch(_OBSTACLE_COLOUR, "obstacle")
+        + _swatch(_EXPANDED_COLOUR, "expanded radius")
+        + _swatch(_CAPSULE_COLOUR, "capsules (toggle: Open Controls &rsaquo; Scene &rsaquo; meshcat &rsaquo; capsules)")
+        + said
+        + "<br>The motion plays once when the scene has loaded; play, pause, reset and the time slider:"
+        + " Open Controls &rsaquo; Animations &rsaquo; default."
+        + ' <b id="ipoa-status"></b>'
+        + "</div>\n"
+    )
 
 
 class RecordingWindow:
@@ -74,9 +86,10 @@ class RecordingWindow:
     renders it as the server's static HTML page, with no server process.
     """
 
-    def __init__(self) -> None:
+    def __init__(self, legend: str | None = None) -> None:
         self.tree = SceneTree()
         self.web_url = None
+        self.legend = legend_html() if legend is None else legend
 
     def send(self, command: Any) -> None:
         """Record a meshcat command (what the server does on ``set_*``/``delete``)."""
@@ -107,7 +120,7 @@ class RecordingWindow:
         """
         from .preview_page import ordered_commands, static_page
 
-        return static_page(ordered_commands(self.tree), legend=_LEGEND)
+        return static_page(ordered_commands(self.tree), legend=self.legend)
 
     # meshcat.Visualizer asks its window for these; a recording has none of them.
     def get_image(self) -> None:  # pragma: no cover - signature only
@@ -335,8 +348,11 @@ def _lowest_point(geometry: pin.GeometryObject, placement: pin.SE3) -> float:
 
 
 def preview_html(plan: Plan | Problem, fps: int = 30, show_capsules: bool | None = None) -> str:
-    """A self-contained HTML page (no network needed) showing the plan in meshcat."""
-    window = RecordingWindow()
+    """A self-contained HTML page (no network needed) showing the plan in meshcat; its
+    legend says what the certificate proved clearance of (the capsules, or the capsules and
+    the URDF's meshes).
+    """
+    window = RecordingWindow(legend_html(plan.certificate.geometry if isinstance(plan, Plan) else None))
     vis = meshcat.Visualizer(window=window)
     draw_plan(vis, plan, fps=fps, show_capsules=show_capsules)
     return window.get_scene()

@@ -5,6 +5,7 @@ from __future__ import annotations
 import base64
 import json
 import re
+from pathlib import Path
 
 import pytest
 import umsgpack
@@ -269,3 +270,18 @@ def test_collision_meshes_are_not_sent():
     they would lie at the origin); the page leaves them out, the capsules stand for them."""
     cs = commands(preview_html(ipoa.Problem("panda", *PANDA)))
     assert not [c["path"] for c in cs if c["path"].startswith("/meshcat/arm/collisions")]
+
+
+def test_the_legend_says_which_geometry_the_certificate_proved(one_obstacle):
+    """The paper arm's plan is proven on its capsules (its rods are its model); a grasp in a
+    shelf is proven on the Panda's meshes where its capsules come close, and its page says so."""
+    from ipoa import viewer
+
+    plan = ipoa.plan(one_obstacle, intermediate_points=1, seed=0)
+    assert plan.certificate.geometry == "capsules"
+    assert "collisions checked and proven on the capsules." in preview_html(plan)
+    assert "proven on" not in preview_html(one_obstacle)  # a problem alone: nothing proven yet
+    shelf = ipoa.load_scene(Path(__file__).parent / "scenes" / "mbm" / "bookshelf_small_panda-09.json").plan()
+    assert shelf.success and shelf.certificate.geometry == "capsules+meshes"
+    assert "on the URDF's collision meshes wherever a capsule came close" in preview_html(shelf)
+    assert viewer.legend_html("capsules+meshes") in preview_html(shelf)
