@@ -116,10 +116,11 @@ def _ur5_problem(seed: int, n_obstacles: int = 2) -> Problem:
             segments, _ = arm.compute_body_points(start + f * (goal - start))
             a, b = segments[rng.integers(2, len(arm.capsules))]
             obstacles.append(Sphere(a + rng.uniform(0.2, 0.8) * (b - a), float(rng.uniform(0.05, 0.15)), f"ball{k + 1}"))
-        try:
-            return Problem(arm, start, goal, obstacles, 0.0, floor=Floor(-0.005))
+        try:  # chosen on the capsules, so the set stays what it was before the exact level
+            Problem(arm, start, goal, obstacles, 0.0, floor=Floor(-0.005), exact=False)
         except IpoaError:
             continue
+        return Problem(arm, start, goal, obstacles, 0.0, floor=Floor(-0.005))
 
 
 def _shelf_problem(seed: int, n_boxes: int = 12) -> Problem:
@@ -147,8 +148,8 @@ def _shelf_problem(seed: int, n_boxes: int = 12) -> Problem:
         segments, _ = arm.compute_body_points(start + 0.5 * (goal - start))
         a, b = segments[rng.integers(3, len(arm.capsules))]
         across = Box(a + 0.5 * (b - a), [0.08, 0.08, 0.08])
-        try:
-            Problem(arm, start, goal, boxes + [across], 0.0, floor=Floor(-0.005))
+        try:  # chosen on the capsules, so the set stays what it was before the exact level
+            Problem(arm, start, goal, boxes + [across], 0.0, floor=Floor(-0.005), exact=False)
         except IpoaError:
             continue
         chosen = [across] if n_boxes == 1 else boxes[: n_boxes - 1] + [across]

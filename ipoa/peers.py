@@ -166,6 +166,7 @@ def _scene(arm: Arm, rng: np.random.Generator, n_spheres: int) -> Problem:
         if len(spheres) < n_spheres:
             continue
         try:
+            Problem(arm, start, goal, spheres, 0.0, floor=floor, exact=False)  # chosen on the capsules, as before the exact level
             return Problem(arm, start, goal, spheres, 0.0, floor=floor)
         except IpoaError:
             continue

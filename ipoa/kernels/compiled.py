@@ -554,7 +554,9 @@ def compute_generation(
     safety_margin: float,
     density: int,
     between: bool,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    pair_looseness: np.ndarray,
+    pair_covered: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The fitness terms of a population, in one call.
 
     Args:
@@ -757,7 +759,25 @@ def compute_generation(
             min_clearance[b] = lowest
             penalty[b] = collision_weight * depth_sum + collision_offset * (1.0 if lowest < safety_margin else 0.0)
         total[b] = joint_variation[b] + path_weight * path_length[b] + penalty[b]
-    return total, joint_variation, path_length, penalty, min_clearance
+    # 6. Which candidates the exact level would change (ExactModel.refine(deep=False) at the
+    # safety margin): one with an element under the margin on a covered pair, and none surely
+    # under it (deeper than the pair's looseness, or on a pair without an exact level).
+    touched = np.zeros(B, dtype=np.bool_)
+    if pair_covered.shape[0] == P:
+        below = safety_margin + 1e-9
+        for b in range(B):
+            needs = False
+            certain = False
+            for k in range(K):
+                for p in range(P):
+                    c = clear[b, k, p]
+                    if c < below:
+                        if c + (pair_looseness[p] if pair_covered[p] else 0.0) < below:
+                            certain = True
+                        elif pair_covered[p]:
+                            needs = True
+            touched[b] = needs and not certain
+    return total, joint_variation, path_length, penalty, min_clearance, touched
 
 
 @_jit
@@ -1155,6 +1175,8 @@ def warm_up() -> float:
         0.0,
         1,
         True,
+        np.zeros(0),
+        np.zeros(0, dtype=np.bool_),
     )
     compute_interval_bounds(
         np.zeros((1, 6, 1)),

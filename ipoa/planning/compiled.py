@@ -62,8 +62,18 @@ class KernelData:
             float(fitness.safety_margin),
             int(fitness.collision_density),
             bool(fitness.between_samples),
+            *_pack_exact(problem.exact_model),
         )
         return cls(arguments)
+
+
+def _pack_exact(exact: Any) -> tuple[np.ndarray, np.ndarray]:
+    """An ExactModel's per-pair looseness [m] and coverage, or two empty arrays without one
+    (then no candidate is marked as one the exact level would change).
+    """
+    if exact is None:
+        return np.zeros(0), np.zeros(0, dtype=np.bool_)
+    return _f64(exact.pair_looseness, -1), np.array(exact.covered_pairs, dtype=np.bool_, order="C").reshape(-1)
 
 
 def _f64(x: Any, shape: Any) -> np.ndarray:
@@ -192,7 +202,7 @@ def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.
     waypoints = fitness.compute_waypoints(intermediate_points)
     if waypoints.shape[0] == 0:
         empty = np.empty(0)
-        return empty, empty, empty, empty, empty
+        return empty, empty, empty, empty, empty, np.zeros(0, dtype=bool)
     data = fitness.__dict__.get("_kernel_data")
     if data is None:
         data = KernelData.from_fitness(fitness)

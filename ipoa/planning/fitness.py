@@ -277,30 +277,27 @@ class Fitness:
 
             terms = evaluate_fitness(self, intermediate_points)  # None: numba is missing
             if terms is not None:
-                return self._with_exact_level(intermediate_points, FitnessTerms(*terms))
+                return self._with_exact_level(intermediate_points, FitnessTerms(*terms[:5]), terms[5])
         return self._evaluate_numpy(intermediate_points)
 
-    def _with_exact_level(self, intermediate_points: np.ndarray, terms: FitnessTerms) -> FitnessTerms:
-        """The compiled terms, with the candidates the exact level could change evaluated
-        again on the numpy path (which applies :meth:`_exact_step`).
+    def _with_exact_level(self, intermediate_points: np.ndarray, terms: FitnessTerms, touched: np.ndarray) -> FitnessTerms:
+        """The compiled terms, with the candidates the exact level changes evaluated again on
+        the numpy path (which applies :meth:`_exact_step`).
 
-        The exact step only changes elements whose capsule clearance is below the safety
-        margin, so a candidate whose smallest clearance (the between-sample estimate
-        included) is at or above it has the same terms either way; the others are the few
-        that touch something.
+        ``touched`` (from the kernel) marks them: a candidate with a sample under the safety
+        margin on a pair that has an exact level, and none surely under it (deeper than the
+        pair's looseness, or on a pair without one), exactly the rows
+        ``ExactModel.refine(deep=False)`` changes. The others have the same terms either way.
         """
-        if self.problem.exact_model is None:
+        if self.problem.exact_model is None or not touched.any():
             return terms
-        touching = np.flatnonzero(terms.min_clearance < self.safety_margin + 1e-9)
-        if touching.size == 0:
-            return terms
-        again = self._evaluate_numpy(
-            np.asarray(intermediate_points, dtype=float).reshape(len(terms.total), self.n_intermediate, self.problem.dof)[touching]
-        )
+        rows = np.flatnonzero(touched)
+        ips = np.asarray(intermediate_points, dtype=float).reshape(len(terms.total), self.n_intermediate, self.problem.dof)
+        again = self._evaluate_numpy(ips[rows])
         merged = []
         for name in ("total", "joint_variation", "path_length", "penalty", "min_clearance"):
             values = getattr(terms, name).copy()
-            values[touching] = getattr(again, name)
+            values[rows] = getattr(again, name)
             merged.append(values)
         return FitnessTerms(*merged)
 
