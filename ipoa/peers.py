@@ -72,7 +72,7 @@ from .collision.clearance import ClearanceModel
 from .errors import IpoaError
 from .model.arm import Arm
 from .model.kinematics import find_frame_id
-from .model.obstacles import Floor, Obstacle, Sphere
+from .model.obstacles import Box, Cylinder, Floor, Obstacle, Sphere
 from .planning.problem import Problem
 from .robots.loading import load_arm
 from .validation import check_integer
@@ -512,6 +512,248 @@ def plan_rrt_connect(
         if dense_step is not None:
             result.ee_path_length = ee_path_length(problem.arm, w, dense_step)
             result.dense = MeshChecker.from_problem(problem).check_path(w, dense_step)
+    return result
+
+
+# --------------------------------------------------------------------------------------
+# roboplan
+# --------------------------------------------------------------------------------------
+
+ROBOPLAN_CHECK_STEP = 0.05
+"""roboplan's own default edge collision-check step (``RRTOptions.collision_check_step_size``
+and ``PathShortcuttingOptions.max_step_size``) [rad, Euclidean in joint space]."""
+ROBOPLAN_MAX_NODES = 10000
+"""Node budget of roboplan's RRT-Connect (its default is 1000); the time limit is the binding
+budget, as for OMPL."""
+_ROBOPLAN_GROUP = "ipoa_chain"  # the joint group the peer plans (the arm's chain joints)
+
+
+def roboplan_available() -> bool:
+    """Whether roboplan's Python bindings (``roboplan.core``, ``roboplan.rrt``) import."""
+    try:
+        import roboplan.core  # noqa: F401
+        import roboplan.rrt  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def roboplan_version() -> str | None:
+    """The installed roboplan distribution's version, or None."""
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version("roboplan")
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+_ROBOPLAN_DESCRIPTIONS: dict[str, Any] = {}  # robot name -> roboplan PinocchioSceneDescription
+
+
+def _roboplan_description(robot: str) -> tuple[Any, str | None]:
+    """roboplan's scene description of a built-in example-robot-data arm (URDF and its
+    meshes, loaded once per process) and its SRDF text."""
+    from roboplan import core
+
+    from .robots.builtin import BUILTIN_ROBOTS, example_robot_data_file, example_robot_data_package_dir
+
+    entry = BUILTIN_ROBOTS.get(robot)
+    if entry is None or entry.source != "example-robot-data":
+        names = ", ".join(n for n, e in BUILTIN_ROBOTS.items() if e.source == "example-robot-data")
+        raise IpoaError(f"the roboplan peer loads the built-in example-robot-data arms ({names}), not {robot!r}")
+    srdf = example_robot_data_file(entry.srdf).read_text() if entry.srdf else None
+    if robot not in _ROBOPLAN_DESCRIPTIONS:
+        urdf = example_robot_data_file(entry.urdf)
+        _ROBOPLAN_DESCRIPTIONS[robot] = core.loadUrdfSceneDescription(str(urdf), [str(example_robot_data_package_dir())])
+    return _ROBOPLAN_DESCRIPTIONS[robot], srdf
+
+
+def build_roboplan_scene(problem: Problem) -> Any:
+    """A ``roboplan.core.Scene`` that checks exactly what :class:`MeshChecker` checks.
+
+    The robot is the same URDF (its collision meshes, through Pinocchio and Coal) and SRDF as
+    ``ipoa.load_arm`` reads for the built-in arm ``problem.arm.source``. Its robot-robot pairs
+    are set to :attr:`MeshChecker.self_link_pairs` alone (every other link pair disabled, so
+    the SRDF's own list does not differ from ipoa's); each sphere is added fixed to the world
+    with its radius grown by the problem's ``rod_radius`` (exactly the checker's security
+    margin for a sphere), boxes and cylinders as they are (only with ``rod_radius == 0``); the
+    floor is the checker's 100 m x 100 m x 50 m box with its top at ``floor.height +
+    rod_radius``, not checked against the base links. Joints off the chain are held at the
+    arm's ``fixed_joints`` values, and the group ``"ipoa_chain"`` holds the chain joints.
+
+    Raises:
+        ImportError: roboplan is not installed.
+        IpoaError: The arm is not a built-in example-robot-data arm, or an obstacle is not a
+            sphere while ``rod_radius > 0``.
+    """
+    from roboplan import core
+
+    arm = problem.arm
+    description, srdf = _roboplan_description(arm.source or arm.name)
+    scene = core.Scene(f"ipoa-{arm.name}", description)
+    if srdf is not None:
+        scene.importSrdf(srdf)  # groups; its disabled pairs are overridden below
+    margin = float(problem.rod_radius)
+    objects = list(arm.collision_model.geometryObjects)
+    links = sorted({_geometry_link(arm.model, obj) for obj in objects})
+    base_links = sorted({_geometry_link(arm.model, obj) for obj in objects if obj.parentJoint == 0})
+    wanted = {frozenset((_capsule_link(arm, i), _capsule_link(arm, j))) for i, j in arm.self_collision_pairs}
+    link_pairs = [(a, b) for k, a in enumerate(links) for b in links[k + 1 :]]
+    scene.setCollisions([p for p in link_pairs if frozenset(p) not in wanted], False)
+    scene.setCollisions([p for p in link_pairs if frozenset(p) in wanted], True)
+    color = np.array([0.8, 0.2, 0.2, 1.0])
+    for k, obstacle in enumerate(problem.obstacles):
+        transform = obstacle.transform
+        pose = np.eye(4)
+        pose[:3, :3] = np.array(transform.getRotation())
+        pose[:3, 3] = np.array(transform.getTranslation())
+        name = f"obstacle:{obstacle.label(k)}"
+        if isinstance(obstacle, Sphere):
+            scene.addSphereGeometry(name, "universe", core.Sphere(float(obstacle.radius) + margin), pose, color)
+        elif margin > 0:
+            raise IpoaError(f"the roboplan peer grows only spheres by rod_radius = {margin} m, and obstacle {obstacle.label(k)!r} is a {type(obstacle).__name__}")
+        elif isinstance(obstacle, Box):
+            scene.addBoxGeometry(name, "universe", core.Box(*(float(s) for s in obstacle.size)), pose, color)
+        elif isinstance(obstacle, Cylinder):
+            scene.addCylinderGeometry(name, "universe", core.Cylinder(float(obstacle.radius), float(obstacle.length)), pose, color)
+        else:
+            raise IpoaError(f"the roboplan peer cannot add a {type(obstacle).__name__} obstacle")
+    if problem.floor is not None:
+        pose = np.eye(4)
+        pose[2, 3] = problem.floor.height + margin - _FLOOR_DEPTH / 2
+        scene.addBoxGeometry("floor", "universe", core.Box(2 * _FLOOR_HALF_EXTENT, 2 * _FLOOR_HALF_EXTENT, _FLOOR_DEPTH), pose, np.array([0.5, 0.5, 0.5, 1.0]))
+        for link in base_links:
+            scene.setCollisions(link, "floor", False)
+    scene.addGroup(_ROBOPLAN_GROUP, list(arm.joint_names))
+    full = np.array(scene.getCurrentJointPositions(), dtype=float)
+    for joint, value in arm.fixed_joints:
+        indices = np.asarray(scene.getJointPositionIndices([joint]), dtype=int)
+        full[indices] = value  # a mimic joint has no index of its own and follows its joint
+    scene.setJointPositions(full)
+    return scene
+
+
+def roboplan_full_positions(scene: Any, q: np.ndarray) -> np.ndarray:
+    """roboplan's full configuration vector for chain joint values ``q`` (the fixed joints at
+    the scene's current values)."""
+    return np.asarray(scene.toFullJointPositions(_ROBOPLAN_GROUP, np.asarray(q, dtype=float)), dtype=float)
+
+
+@dataclass
+class RoboplanResult:
+    """One roboplan run (RRT-Connect, then roboplan's path shortcutting).
+
+    Attributes:
+        success: roboplan returned a path.
+        time_s: Wall time of planning [s]: ``RRT.plan`` and ``PathShortcutter.shortcut``.
+        plan_time_s: Of which ``RRT.plan`` [s].
+        shortcut_time_s: Of which the shortcutting [s].
+        setup_time_s: Building the scene, the planner and the shortcutter [s] (not in
+            ``time_s``; the URDF and its meshes are loaded once per process, before).
+        waypoints: The shortcut path, joint waypoints, shape ``(n, dof)`` (empty on failure).
+        raw_waypoints: Waypoints of the path before shortcutting.
+        ee_path_length: Tip path length of the straight joint-space segments [m] (nan on failure).
+        joint_path_length: Sum over segments of the Euclidean joint-space length [rad].
+        dense: :meth:`MeshChecker.check_path` of the path at ``DENSE_STEP`` (empty on failure).
+        check_step: Edge collision-check step [rad, Euclidean] of the planner and shortcutter.
+        seed: Seed of the planner's and the shortcutter's generators.
+        status: ``"ok"`` or roboplan's error message.
+    """
+
+    success: bool
+    time_s: float
+    plan_time_s: float
+    shortcut_time_s: float
+    setup_time_s: float
+    waypoints: np.ndarray
+    raw_waypoints: int
+    ee_path_length: float
+    joint_path_length: float
+    dense: dict[str, Any] = field(default_factory=dict)
+    check_step: float = ROBOPLAN_CHECK_STEP
+    seed: int = 0
+    status: str = ""
+
+    def to_data(self, waypoints: bool = False) -> dict[str, Any]:
+        """JSON-ready form (the waypoints only if asked)."""
+        data = asdict(self)
+        data["waypoints"] = self.waypoints.tolist() if waypoints else len(self.waypoints)
+        return data
+
+
+def plan_roboplan(
+    problem: Problem,
+    time_limit: float = 5.0,
+    seed: int = 0,
+    check_step: float = ROBOPLAN_CHECK_STEP,
+    max_nodes: int = ROBOPLAN_MAX_NODES,
+    shortcut: bool = True,
+    dense_step: float | None = DENSE_STEP,
+) -> RoboplanResult:
+    """Plan ``problem`` with roboplan's RRT-Connect and shortcutting, on the real collision meshes.
+
+    Set up as a roboplan user would (``RRTOptions(rrt_connect=True)``, ``RRT.plan``, then
+    ``PathShortcutter.shortcut`` with its default options), on :func:`build_roboplan_scene`,
+    whose check is :class:`MeshChecker`'s. The path is the joint waypoints joined by straight
+    joint-space segments (no time parametrisation), like OMPL's.
+
+    Args:
+        problem: The scene (a built-in example-robot-data arm).
+        time_limit: roboplan's ``max_planning_time`` [s] (the shortcutting is not limited).
+        seed: Seed of the RRT's and the shortcutter's random generators.
+        check_step: Edge collision-check step [rad, Euclidean in joint space].
+        max_nodes: roboplan's node budget.
+        shortcut: Shortcut the path (what roboplan users do).
+        dense_step: Check the returned path densely at this joint step [rad], and measure its
+            tip path length; None skips both (not timed either way).
+
+    Raises:
+        ImportError: roboplan is not installed.
+        IpoaError: See :func:`build_roboplan_scene`.
+    """
+    from roboplan import core, rrt
+
+    check_integer(max_nodes, "max_nodes", minimum=1)
+    dof = problem.arm.dof
+    started = time.perf_counter()
+    scene = build_roboplan_scene(problem)
+    options = rrt.RRTOptions(
+        group_name=_ROBOPLAN_GROUP, rrt_connect=True, max_planning_time=float(time_limit), max_nodes=int(max_nodes),
+        collision_check_step_size=float(check_step),
+    )
+    planner = rrt.RRT(scene, options)
+    planner.setRngSeed(int(seed))
+    shortcutter = core.PathShortcutter(scene, core.PathShortcuttingOptions(group_name=_ROBOPLAN_GROUP, max_step_size=float(check_step), seed=int(seed)))
+    names = list(problem.arm.joint_names)
+    start = core.JointConfiguration(names, np.array(problem.start, dtype=float))
+    goal = core.JointConfiguration(names, np.array(problem.goal, dtype=float))
+    setup_time = time.perf_counter() - started
+    waypoints, raw, status = np.empty((0, dof)), 0, "ok"
+    plan_started = time.perf_counter()
+    try:
+        path = planner.plan(start, goal)
+    except RuntimeError as err:  # roboplan raises its planning failures
+        path, status = None, str(err)
+    plan_time = time.perf_counter() - plan_started
+    shortcut_time = 0.0
+    if path is not None:
+        raw = len(path.positions)
+        if shortcut:
+            shortcut_started = time.perf_counter()
+            path = shortcutter.shortcut(path)
+            shortcut_time = time.perf_counter() - shortcut_started
+        waypoints = np.array(path.positions, dtype=float).reshape(-1, dof)
+    result = RoboplanResult(
+        success=path is not None, time_s=plan_time + shortcut_time, plan_time_s=plan_time, shortcut_time_s=shortcut_time,
+        setup_time_s=setup_time, waypoints=waypoints, raw_waypoints=raw, ee_path_length=math.nan, joint_path_length=math.nan,
+        check_step=float(check_step), seed=int(seed), status=status,
+    )
+    if result.success:
+        result.joint_path_length = float(np.linalg.norm(np.diff(waypoints, axis=0), axis=1).sum())
+        if dense_step is not None:
+            result.ee_path_length = ee_path_length(problem.arm, waypoints, dense_step)
+            result.dense = MeshChecker.from_problem(problem).check_path(waypoints, dense_step)
     return result
 
 
