@@ -46,6 +46,13 @@ number is drawn (``ompl.util.RNG.setSeed`` is ignored afterwards, and ignores 0)
 RRT-Connect run is made in a forked child process (``isolate=True``, the default where
 ``os.fork`` exists) that seeds OMPL with ``seed + 1``: a run depends on the scene and the seed
 alone, whatever ran before it. Its time is measured inside the child (not counting the fork).
+
+The second peer (:func:`plan_roboplan`), when roboplan (pip ``roboplan``, a C++ core on
+Pinocchio) imports, is roboplan's RRT-Connect followed by its path shortcutting, with roboplan's
+own collision checking (Pinocchio + Coal on the same URDF and SRDF, loaded by roboplan) given
+exactly the pairs, margin, obstacles and floor of :class:`MeshChecker`
+(:func:`build_roboplan_scene`); its paths are checked by the same dense check. roboplan seeds
+its planner and shortcutter per instance, so it runs in this process.
 """
 
 from __future__ import annotations
@@ -89,6 +96,15 @@ __all__ = [
     "densify",
     "ee_path_length",
     "run_peer_benchmark",
+    "ROBOPLAN",
+    "ROBOPLAN_CHECK_STEP",
+    "ROBOPLAN_MAX_NODES",
+    "RoboplanResult",
+    "build_roboplan_scene",
+    "plan_roboplan",
+    "roboplan_available",
+    "roboplan_full_positions",
+    "roboplan_version",
     "main",
 ]
 
@@ -552,8 +568,9 @@ _ROBOPLAN_DESCRIPTIONS: dict[str, Any] = {}  # robot name -> roboplan PinocchioS
 
 
 def _roboplan_description(robot: str) -> tuple[Any, str | None]:
-    """roboplan's scene description of a built-in example-robot-data arm (URDF and its
-    meshes, loaded once per process) and its SRDF text."""
+    """The scene description roboplan loads for a built-in example-robot-data arm (URDF and
+    its meshes, loaded once per process) and the arm's SRDF text.
+    """
     from roboplan import core
 
     from .robots.builtin import BUILTIN_ROBOTS, example_robot_data_file, example_robot_data_package_dir
@@ -612,7 +629,8 @@ def build_roboplan_scene(problem: Problem) -> Any:
         if isinstance(obstacle, Sphere):
             scene.addSphereGeometry(name, "universe", core.Sphere(float(obstacle.radius) + margin), pose, color)
         elif margin > 0:
-            raise IpoaError(f"the roboplan peer grows only spheres by rod_radius = {margin} m, and obstacle {obstacle.label(k)!r} is a {type(obstacle).__name__}")
+            kind = type(obstacle).__name__
+            raise IpoaError(f"the roboplan peer grows only spheres by rod_radius = {margin} m, and obstacle {obstacle.label(k)!r} is a {kind}")
         elif isinstance(obstacle, Box):
             scene.addBoxGeometry(name, "universe", core.Box(*(float(s) for s in obstacle.size)), pose, color)
         elif isinstance(obstacle, Cylinder):
@@ -622,7 +640,8 @@ def build_roboplan_scene(problem: Problem) -> Any:
     if problem.floor is not None:
         pose = np.eye(4)
         pose[2, 3] = problem.floor.height + margin - _FLOOR_DEPTH / 2
-        scene.addBoxGeometry("floor", "universe", core.Box(2 * _FLOOR_HALF_EXTENT, 2 * _FLOOR_HALF_EXTENT, _FLOOR_DEPTH), pose, np.array([0.5, 0.5, 0.5, 1.0]))
+        box = core.Box(2 * _FLOOR_HALF_EXTENT, 2 * _FLOOR_HALF_EXTENT, _FLOOR_DEPTH)
+        scene.addBoxGeometry("floor", "universe", box, pose, np.array([0.5, 0.5, 0.5, 1.0]))
         for link in base_links:
             scene.setCollisions(link, "floor", False)
     scene.addGroup(_ROBOPLAN_GROUP, list(arm.joint_names))
@@ -635,8 +654,9 @@ def build_roboplan_scene(problem: Problem) -> Any:
 
 
 def roboplan_full_positions(scene: Any, q: np.ndarray) -> np.ndarray:
-    """roboplan's full configuration vector for chain joint values ``q`` (the fixed joints at
-    the scene's current values)."""
+    """The full roboplan configuration vector for chain joint values ``q`` (the fixed joints at
+    the scene's current values).
+    """
     return np.asarray(scene.toFullJointPositions(_ROBOPLAN_GROUP, np.asarray(q, dtype=float)), dtype=float)
 
 
@@ -724,7 +744,8 @@ def plan_roboplan(
     )
     planner = rrt.RRT(scene, options)
     planner.setRngSeed(int(seed))
-    shortcutter = core.PathShortcutter(scene, core.PathShortcuttingOptions(group_name=_ROBOPLAN_GROUP, max_step_size=float(check_step), seed=int(seed)))
+    shortcut_options = core.PathShortcuttingOptions(group_name=_ROBOPLAN_GROUP, max_step_size=float(check_step), seed=int(seed))
+    shortcutter = core.PathShortcutter(scene, shortcut_options)
     names = list(problem.arm.joint_names)
     start = core.JointConfiguration(names, np.array(problem.start, dtype=float))
     goal = core.JointConfiguration(names, np.array(problem.goal, dtype=float))
@@ -798,6 +819,7 @@ def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "p90_s": _nan_stat(times, 90),
         "median_success_s": _nan_stat([r["time_s"] for r in good], 50),
         "median_ee_path_length_m": _nan_stat([r["ee_path_length"] for r in good], 50),
+        "median_joint_path_length_rad": _nan_stat([r.get("joint_path_length", math.nan) for r in good], 50),
         "dense_collision_fraction": (sum(bool(r["dense"].get("collides")) for r in good) / len(good)) if good else None,
         "dense_collisions": sum(bool(r["dense"].get("collides")) for r in good),
     }
@@ -805,6 +827,37 @@ def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
 
 PLANNERS = ("rrt_connect", "ipoa_cmaes", "ipoa_ga")
 """Planner keys of :func:`run_peer_benchmark`'s results."""
+ROBOPLAN = "roboplan"
+"""Planner key of roboplan in :func:`run_peer_benchmark`'s results (when it ran)."""
+
+
+def _per_scene_median(runs: Sequence[dict[str, Any]], key: str) -> float:
+    values = [r[key] for r in runs if r["success"] and r.get(key) is not None and math.isfinite(r[key])]
+    return float(np.median(values)) if values else math.nan
+
+
+def _comparison(record: dict[str, Any], planner: str, peer: str) -> dict[str, Any]:
+    """``planner`` against ``peer`` in one robot's record: the ratio of their median times, and
+    the medians over the scenes both solved of the per-scene ratios of their path lengths (a
+    peer that ran several seeds counts by the median over its successful seeds).
+    """
+    rows = record["planners"]
+    ratios: dict[str, list[float]] = {"ee_path_length": [], "joint_path_length": []}
+    for scene in record["scenes"]:
+        mine, theirs = scene[planner], scene[peer]
+        mine = mine if isinstance(mine, list) else [mine]
+        theirs = theirs if isinstance(theirs, list) else [theirs]
+        for key, values in ratios.items():
+            a, b = _per_scene_median(mine, key), _per_scene_median(theirs, key)
+            if math.isfinite(a) and math.isfinite(b) and b > 0:
+                values.append(a / b)
+    a_s, b_s = rows[planner]["median_s"], rows[peer]["median_s"]
+    return {
+        "median_time_ratio": a_s / b_s if a_s is not None and b_s else None,
+        "scenes_both_solved": len(ratios["ee_path_length"]),
+        "median_ee_path_length_ratio": float(np.median(ratios["ee_path_length"])) if ratios["ee_path_length"] else None,
+        "median_joint_path_length_ratio": float(np.median(ratios["joint_path_length"])) if ratios["joint_path_length"] else None,
+    }
 
 
 def run_peer_benchmark(
@@ -819,8 +872,9 @@ def run_peer_benchmark(
     scene_seed: int = 0,
     dense_step: float = DENSE_STEP,
     ipoa_time_limit: float | None = None,
+    roboplan: bool | None = None,
 ) -> dict[str, Any]:
-    """Run RRT-Connect and ipoa on :func:`peer_scenes` and summarise.
+    """Run RRT-Connect, roboplan and ipoa on :func:`peer_scenes` and summarise.
 
     Every scene is planned by RRT-Connect once per seed of ``rrt_seeds`` and by ipoa
     (``ipoa.plan(problem, intermediate_points="auto", optimizer=..., seed=0)``) once per
@@ -846,14 +900,39 @@ def run_peer_benchmark(
         issue's targets: ``cmaes_median_le_50ms``, ``cmaes_success_among_rrt_solved_ge_95pct``
         and ``every_ipoa_success_mesh_clean``. The per-scene records hold every run. Non-finite
         numbers are None. If ``out`` is given the same dictionary is written there as JSON.
+
+        roboplan (``roboplan``: None runs it when it imports, True requires it, False skips it)
+        plans every scene once per seed of ``rrt_seeds`` with :func:`plan_roboplan` (time limit
+        ``time_limit``); its summary is under ``"roboplan"``, with ``scenes_solved`` and
+        ``scene_success_rate``, and each robot's ``"comparison"`` holds
+        ``"ipoa_<optimizer>_vs_roboplan"`` and ``"ipoa_<optimizer>_vs_rrt_connect"``
+        (:func:`_comparison`: ratio of the median times, medians of the per-scene path-length
+        ratios). ``settings["roboplan"]`` says whether it ran and why not.
+
+    Raises:
+        ImportError: OMPL is missing, or roboplan is missing and ``roboplan`` is True.
     """
     import ompl.base  # noqa: F401 - fail early when OMPL is missing
+
+    use_roboplan = roboplan_available() if roboplan is None else bool(roboplan)
+    if use_roboplan and not roboplan_available():
+        raise ImportError("roboplan was asked for but does not import: pip install roboplan")
+    if use_roboplan:
+        roboplan_settings: dict[str, Any] = {
+            "ran": True, "version": roboplan_version(), "planner": "RRT-Connect, then PathShortcutter", "time_limit_s": float(time_limit),
+            "check_step_rad": ROBOPLAN_CHECK_STEP, "max_nodes": ROBOPLAN_MAX_NODES, "seeds": [int(s) for s in rrt_seeds],
+            "validity_check": "roboplan's own (Pinocchio + Coal on the same URDF meshes), set to MeshChecker's pairs and margin",
+        }
+    else:
+        note = "skipped: not asked for" if roboplan is False else "skipped: roboplan does not import (pip install roboplan)"
+        roboplan_settings = {"ran": False, "note": note}
 
     results: dict[str, Any] = {
         "settings": {
             "n_scenes": int(n_scenes), "scene_seed": int(scene_seed), "rrt_seeds": [int(s) for s in rrt_seeds],
             "optimizers": list(optimizers), "rrt_time_limit_s": float(time_limit), "check_resolution": float(check_resolution),
             "dense_step_rad": float(dense_step), "ipoa_sampling_dt_s": 0.002, "ipoa_time_limit_s": ipoa_time_limit,
+            "roboplan": roboplan_settings,
             "validity_check": (
                 "Pinocchio placement + Coal collide of the URDF collision geometry: every geometry object vs every "
                 "obstacle, every geometry object on a moving joint vs the floor, and every geometry object of link A vs "
@@ -872,6 +951,8 @@ def run_peer_benchmark(
         if scenes:
             # untimed warm-up: imports, cached kinematics, first allocations
             plan_rrt_connect(scenes[0], time_limit=min(time_limit, 1.0), seed=0, check_resolution=check_resolution, dense_step=None)
+            if use_roboplan:
+                plan_roboplan(scenes[0], time_limit=min(time_limit, 1.0), seed=0, dense_step=None)
             from .planning.planner import plan
 
             for optimizer in optimizers:
@@ -888,6 +969,8 @@ def run_peer_benchmark(
                 r = plan_rrt_connect(problem, time_limit=time_limit, seed=seed, check_resolution=check_resolution, dense_step=dense_step)
                 record["longest_valid_segment_rad"] = r.longest_valid_segment
                 scene["rrt_connect"].append(r.to_data())
+            if use_roboplan:
+                scene[ROBOPLAN] = [plan_roboplan(problem, time_limit=time_limit, seed=seed, dense_step=dense_step).to_data() for seed in rrt_seeds]
             for optimizer in optimizers:
                 scene[f"ipoa_{optimizer}"] = _ipoa_run(problem, optimizer, dense_step, ipoa_time_limit)
             record["scenes"].append(scene)
@@ -910,7 +993,16 @@ def run_peer_benchmark(
             summary["success_among_rrt_solved_clean"] = sum(among_clean) / len(among_clean) if among_clean else None
             summary["solved_not_by_rrt"] = int(sum(r["success"] and not ok for r, ok in zip(runs, solved)))
             planners[f"ipoa_{optimizer}"] = summary
+        if use_roboplan:
+            rp = _summary([r for s in record["scenes"] for r in s[ROBOPLAN]])
+            rp_solved = [any(r["success"] for r in s[ROBOPLAN]) for s in record["scenes"]]
+            rp["scenes_solved"] = int(sum(rp_solved))
+            rp["scene_success_rate"] = sum(rp_solved) / len(rp_solved) if rp_solved else None
+            planners[ROBOPLAN] = rp
         record["planners"] = planners
+        if record["scenes"]:
+            peers_run = ["rrt_connect"] + ([ROBOPLAN] if use_roboplan else [])
+            record["comparison"] = {f"ipoa_{o}_vs_{p}": _comparison(record, f"ipoa_{o}", p) for o in optimizers for p in peers_run}
         if "ipoa_cmaes" in planners and planners["ipoa_cmaes"]["runs"]:
             cm = planners["ipoa_cmaes"]
             record["targets"] = {
@@ -952,6 +1044,8 @@ def _scene_line(robot: str, scene: dict[str, Any], optimizers: Sequence[str]) ->
         return f"{r['time_s'] * 1000:.0f}ms{'*' if r['dense'].get('collides') else ''}"
 
     parts = [f"{robot} scene {scene['index']:>2} ({scene['spheres']} spheres): rrt " + " ".join(rrt(r) for r in scene["rrt_connect"])]
+    if ROBOPLAN in scene:
+        parts.append("roboplan " + " ".join(rrt(r) for r in scene[ROBOPLAN]))
     for optimizer in optimizers:
         r = scene[f"ipoa_{optimizer}"]
         state = f"{r['time_s'] * 1000:.0f}ms{'*' if r['dense'].get('collides') else ''}" if r["success"] else f"fail ({r['time_s'] * 1000:.0f}ms)"
@@ -970,22 +1064,31 @@ def _table(results: dict[str, Any]) -> list[str]:
         f"peer benchmark: {s['n_scenes']} scenes per robot (seed {s['scene_seed']}), RRT-Connect seeds {s['rrt_seeds']} "
         f"(time limit {s['rrt_time_limit_s']:g} s, resolution {s['check_resolution'] * 100:g} % of the extent), "
         f"dense mesh check every {s['dense_step_rad']:g} rad; {results['machine']['cpus']} cores, times are wall time of one run",
-        f"{'robot':<6} {'planner':<12} {'runs':>4} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'EE m':>6} {'mesh hit':>9} {'of RRT-solved':>14}",
+        f"{'robot':<6} {'planner':<12} {'runs':>4} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'EE m':>6} {'joint rad':>9} "
+        f"{'mesh hit':>9} {'of RRT-solved':>14}",
     ]
     for robot, record in results["robots"].items():
         for name, row in record["planners"].items():
             among = row.get("success_among_rrt_solved")
-            extra = fmt(among, 100, 0, "%") if name != "rrt_connect" else f"{row['scenes_solved']} scenes"
+            extra = fmt(among, 100, 0, "%") if name not in ("rrt_connect", ROBOPLAN) else f"{row['scenes_solved']} scenes"
             lines.append(
                 f"{robot:<6} {name:<12} {row['runs']:>4} {fmt(row['success_rate'], 100, 0, '%'):>8} {fmt(row['median_s'], 1000, 1):>10} "
                 f"{fmt(row['p90_s'], 1000, 1):>8} {fmt(row['median_ee_path_length_m'], 1, 2):>6} "
+                f"{fmt(row.get('median_joint_path_length_rad'), 1, 2):>9} "
                 f"{fmt(row['dense_collision_fraction'], 100, 1, '%'):>9} {extra:>14}"
             )
         if "longest_valid_segment_rad" in record:
             lines.append(f"{robot:<6} OMPL longest valid segment {record['longest_valid_segment_rad']:.4f} rad (Euclidean, joint space)")
+        for key, c in record.get("comparison", {}).items():
+            lines.append(
+                f"{robot:<6} {key}: time x{fmt(c['median_time_ratio'], 1, 2)}, EE path x{fmt(c['median_ee_path_length_ratio'], 1, 2)}, "
+                f"joint path x{fmt(c['median_joint_path_length_ratio'], 1, 2)} (medians, {c['scenes_both_solved']} scenes both solved)"
+            )
         if "targets" in record:
             lines.append(f"{robot:<6} targets: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in record["targets"].items()))
     lines.append("mesh hit: share of the successful paths that collide with the URDF meshes at the dense resolution")
+    if not s["roboplan"]["ran"]:
+        lines.append(f"roboplan {s['roboplan']['note']}")
     return lines
 
 
@@ -1001,6 +1104,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
     parser.add_argument("--ipoa-time-limit", type=float, default=None, help="time_limit [s] of ipoa.plan (default: none)")
     parser.add_argument("--quiet", action="store_true", help="print nothing")
+    parser.add_argument("--no-roboplan", action="store_true", help="skip the roboplan peer (it runs when roboplan imports)")
     args = parser.parse_args(argv)
     try:
         import ompl.base  # noqa: F401
@@ -1012,6 +1116,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     run_peer_benchmark(
         robots=args.robots, n_scenes=args.scenes, out=args.out, echo=not args.quiet, rrt_seeds=tuple(range(args.rrt_seeds)),
         time_limit=args.time_limit, check_resolution=args.resolution, scene_seed=args.seed, ipoa_time_limit=args.ipoa_time_limit,
+        roboplan=False if args.no_roboplan else None,
     )
     return 0
 
