@@ -82,7 +82,7 @@ from .model.kinematics import find_frame_id
 from .model.obstacles import Box, Cylinder, Floor, Obstacle, Sphere
 from .planning.problem import Problem
 from .robots.loading import load_arm
-from .validation import check_integer
+from .validation import check_integer, check_positive
 
 __all__ = [
     "PEER_ROBOTS",
@@ -731,10 +731,13 @@ def plan_roboplan(
     Raises:
         ImportError: roboplan is not installed.
         IpoaError: See :func:`build_roboplan_scene`.
+        InvalidInputError: ``time_limit`` or ``check_step`` not > 0, ``max_nodes`` not >= 1.
     """
     from roboplan import core, rrt
 
     check_integer(max_nodes, "max_nodes", minimum=1)
+    check_positive(time_limit, "time_limit", "s")  # roboplan reads 0 as no limit
+    check_positive(check_step, "check_step", "rad")
     dof = problem.arm.dof
     started = time.perf_counter()
     scene = build_roboplan_scene(problem)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 
 import coal
 import numpy as np
@@ -153,7 +154,9 @@ def test_peer_benchmark_smoke(tmp_path) -> None:
     assert set(results) == {"settings", "machine", "robots"}
     record = results["robots"]["ur5"]
     assert set(record) >= {"check", "longest_valid_segment_rad", "planners", "scenes"}
-    assert set(record["planners"]) == set(peers.PLANNERS)
+    with_roboplan = peers.roboplan_available()
+    assert set(record["planners"]) == set(peers.PLANNERS) | ({peers.ROBOPLAN} if with_roboplan else set())
+    assert results["settings"]["roboplan"]["ran"] is with_roboplan
     keys = {"runs", "successes", "success_rate", "median_s", "p90_s", "median_success_s", "median_ee_path_length_m", "dense_collision_fraction", "dense_collisions"}
     for name, row in record["planners"].items():
         assert keys <= set(row), name
@@ -165,6 +168,14 @@ def test_peer_benchmark_smoke(tmp_path) -> None:
         # ipoa's certified successes are clean against the real meshes too
         assert record["planners"][name]["dense_collisions"] == 0
     assert len(record["scenes"]) == 2
+    peers_run = ["rrt_connect"] + ([peers.ROBOPLAN] if with_roboplan else [])
+    assert set(record["comparison"]) == {f"ipoa_{o}_vs_{p}" for o in ("cmaes", "ga") for p in peers_run}
+    if with_roboplan:
+        assert {"scenes_solved", "scene_success_rate", "median_joint_path_length_rad"} <= set(record["planners"]["roboplan"])
+        for scene in record["scenes"]:
+            (run,) = scene["roboplan"]
+            assert run["success"] and run["dense"]["samples"] >= run["waypoints"] >= 2
+            assert run["time_s"] == pytest.approx(run["plan_time_s"] + run["shortcut_time_s"])
     assert json.loads(out.read_text())["robots"]["ur5"]["planners"]["rrt_connect"]["runs"] == 2
 
 
@@ -173,3 +184,109 @@ def test_cli_without_scenes(tmp_path, capsys) -> None:
     assert peers.main(["--scenes", "0", "--robots", "panda", "--out", str(out)]) == 0
     assert "peer benchmark" in capsys.readouterr().out
     assert json.loads(out.read_text())["robots"]["panda"]["planners"]["rrt_connect"]["runs"] == 0
+
+
+# --------------------------------------------------------------------------------------
+# roboplan
+# --------------------------------------------------------------------------------------
+
+needs_roboplan = pytest.mark.skipif(not peers.roboplan_available(), reason="roboplan is not installed (pip install roboplan)")
+
+
+def test_roboplan_is_skipped_with_a_note_when_it_does_not_import(monkeypatch, capsys, ur5_scenes: list[ipoa.Problem]) -> None:
+    for name in ("roboplan", "roboplan.core", "roboplan.rrt"):
+        monkeypatch.setitem(sys.modules, name, None)  # import raises ImportError
+    assert not peers.roboplan_available()
+    results = peers.run_peer_benchmark(robots=("ur5",), n_scenes=0)
+    assert results["settings"]["roboplan"] == {"ran": False, "note": "skipped: roboplan does not import (pip install roboplan)"}
+    assert peers.ROBOPLAN not in results["robots"]["ur5"]["planners"]
+    assert "roboplan skipped: roboplan does not import" in capsys.readouterr().out
+    with pytest.raises(ImportError):
+        peers.run_peer_benchmark(robots=("ur5",), n_scenes=0, echo=False, roboplan=True)
+    with pytest.raises(ImportError):
+        peers.plan_roboplan(ur5_scenes[0])
+
+
+@needs_roboplan
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_roboplan_scene_checks_what_the_mesh_checker_checks(robot: str) -> None:
+    from roboplan import core
+
+    problem = peers.peer_scenes(robot, 1)[0]
+    arm = problem.arm
+    context = core.SceneContext(peers.build_roboplan_scene(problem))
+    checker = peers.MeshChecker.from_problem(problem)
+    rng = np.random.default_rng(11)
+    verdicts, kinds = [], set()
+    for q in rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), (150, arm.dof)):
+        full = peers.roboplan_full_positions(context.getScene(), q)
+        assert np.array_equal(full[: arm.dof], q)
+        mine = checker.collides(q)
+        assert context.hasCollisions(full) == mine, q
+        verdicts.append(mine)
+        if mine:
+            kinds |= {p.kind for p in checker.colliding_pairs(q)}
+    assert 0 < sum(verdicts) < len(verdicts)
+    # along the direct move, which crosses the spheres
+    for q in peers.densify(np.stack([problem.start, problem.goal]), 0.02):
+        mine = checker.collides(q)
+        assert context.hasCollisions(peers.roboplan_full_positions(context.getScene(), q)) == mine
+        if mine:
+            kinds |= {p.kind for p in checker.colliding_pairs(q)}
+    assert {"obstacle", "floor", "self"} <= kinds
+
+
+@needs_roboplan
+def test_roboplan_scene_grows_the_spheres_and_floor_by_the_margin() -> None:
+    from roboplan import core
+
+    base = peers.peer_scenes("panda", 1)[0]
+    problem = ipoa.Problem(base.arm, base.start, base.goal, base.obstacles, 0.03, floor=base.floor)
+    context = core.SceneContext(peers.build_roboplan_scene(problem))
+    checker, bare = peers.MeshChecker.from_problem(problem), peers.MeshChecker.from_problem(base)
+    line = peers.densify(np.stack([problem.start, problem.goal]), 0.01)
+    only_with_margin = 0
+    for q in line:
+        mine = checker.collides(q)
+        assert context.hasCollisions(peers.roboplan_full_positions(context.getScene(), q)) == mine
+        only_with_margin += mine and not bare.collides(q)
+    assert only_with_margin > 0  # the margin mattered somewhere on the line
+
+
+@needs_roboplan
+def test_roboplan_refuses_an_arm_it_cannot_load() -> None:
+    problem = ipoa.Problem("ipoa6", start=[-1.2, 0.5, -2.3, 0.3, 0.4, 0.0], goal=[1.2, 0.9, -2.5, -0.3, -0.2, 0.5])
+    with pytest.raises(ipoa.IpoaError, match="example-robot-data"):
+        peers.build_roboplan_scene(problem)
+
+
+@needs_roboplan
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_roboplan_paths_go_from_start_to_goal_clear_of_the_meshes(robot: str, ur5_scenes: list[ipoa.Problem]) -> None:
+    problem = ur5_scenes[0] if robot == "ur5" else peers.peer_scenes(robot, 1)[0]
+    result = peers.plan_roboplan(problem, time_limit=3.0, seed=0)
+    assert result.success, result.status
+    w = result.waypoints
+    assert w.shape[1] == problem.arm.dof and len(w) >= 2
+    assert np.allclose(w[0], problem.start, atol=1e-9) and np.allclose(w[-1], problem.goal, atol=1e-9)
+    checker = peers.MeshChecker.from_problem(problem)
+    assert all(checker.is_valid(q) for q in w)  # roboplan checked these with the same pairs
+    assert result.dense["samples"] >= len(w) and not result.dense["collides"]
+    assert result.joint_path_length == pytest.approx(float(np.linalg.norm(np.diff(w, axis=0), axis=1).sum()))
+    assert result.joint_path_length >= np.linalg.norm(problem.goal - problem.start) - 1e-9
+    assert result.ee_path_length == pytest.approx(peers.ee_path_length(problem.arm, w))
+    assert result.time_s == pytest.approx(result.plan_time_s + result.shortcut_time_s)
+    assert result.raw_waypoints >= len(w)
+    again = peers.plan_roboplan(problem, time_limit=3.0, seed=0)
+    assert np.array_equal(again.waypoints, w)  # seeded per instance
+
+
+@needs_roboplan
+def test_roboplan_failure_is_a_result(ur5_scenes: list[ipoa.Problem]) -> None:
+    result = peers.plan_roboplan(ur5_scenes[0], max_nodes=2)  # the direct move collides: 2 nodes cannot do
+    assert not result.success and result.status and result.waypoints.shape == (0, ur5_scenes[0].arm.dof)
+    assert result.dense == {} and np.isnan(result.ee_path_length)
+    with pytest.raises(ipoa.InvalidInputError):
+        peers.plan_roboplan(ur5_scenes[0], max_nodes=0)
+    with pytest.raises(ipoa.InvalidInputError):
+        peers.plan_roboplan(ur5_scenes[0], time_limit=0.0)
