@@ -1097,7 +1097,7 @@ def _table(results: dict[str, Any]) -> list[str]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m ipoa.peers``: run :func:`run_peer_benchmark` from the command line."""
-    parser = argparse.ArgumentParser(prog="python -m ipoa.peers", description="ipoa against OMPL's RRT-Connect on seeded UR5 and Panda scenes.")
+    parser = argparse.ArgumentParser(prog="python -m ipoa.peers", description="ipoa against OMPL's RRT-Connect and roboplan (when installed) on seeded UR5 and Panda scenes.")
     parser.add_argument("--scenes", type=int, default=20, help="scenes per robot (default 20)")
     parser.add_argument("--out", default=None, help="write the numbers to this JSON file")
     parser.add_argument("--robots", nargs="+", default=list(PEER_ROBOTS), choices=PEER_ROBOTS)
