@@ -907,7 +907,8 @@ def run_peer_benchmark(
         roboplan (``roboplan``: None runs it when it imports, True requires it, False skips it)
         plans every scene once per seed of ``rrt_seeds`` with :func:`plan_roboplan` (time limit
         ``time_limit``); its summary is under ``"roboplan"``, with ``scenes_solved`` and
-        ``scene_success_rate``, and each robot's ``"comparison"`` holds
+        ``scene_success_rate``, ``median_plan_s`` and ``median_shortcut_s`` (its two stages),
+        and each robot's ``"comparison"`` holds
         ``"ipoa_<optimizer>_vs_roboplan"`` and ``"ipoa_<optimizer>_vs_rrt_connect"``
         (:func:`_comparison`: ratio of the median times, medians of the per-scene path-length
         ratios). ``settings["roboplan"]`` says whether it ran and why not.
@@ -1001,6 +1002,9 @@ def run_peer_benchmark(
             rp_solved = [any(r["success"] for r in s[ROBOPLAN]) for s in record["scenes"]]
             rp["scenes_solved"] = int(sum(rp_solved))
             rp["scene_success_rate"] = sum(rp_solved) / len(rp_solved) if rp_solved else None
+            rp_runs = [r for s in record["scenes"] for r in s[ROBOPLAN]]
+            rp["median_plan_s"] = _nan_stat([r["plan_time_s"] for r in rp_runs], 50)  # RRT-Connect alone
+            rp["median_shortcut_s"] = _nan_stat([r["shortcut_time_s"] for r in rp_runs if r["success"]], 50)
             planners[ROBOPLAN] = rp
         record["planners"] = planners
         if record["scenes"]:

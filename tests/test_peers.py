@@ -171,7 +171,8 @@ def test_peer_benchmark_smoke(tmp_path) -> None:
     peers_run = ["rrt_connect"] + ([peers.ROBOPLAN] if with_roboplan else [])
     assert set(record["comparison"]) == {f"ipoa_{o}_vs_{p}" for o in ("cmaes", "ga") for p in peers_run}
     if with_roboplan:
-        assert {"scenes_solved", "scene_success_rate", "median_joint_path_length_rad"} <= set(record["planners"]["roboplan"])
+        roboplan_keys = {"scenes_solved", "scene_success_rate", "median_joint_path_length_rad", "median_plan_s", "median_shortcut_s"}
+        assert roboplan_keys <= set(record["planners"]["roboplan"])
         for scene in record["scenes"]:
             (run,) = scene["roboplan"]
             assert run["success"] and run["dense"]["samples"] >= run["waypoints"] >= 2
