@@ -596,7 +596,8 @@ def build_roboplan_scene(problem: Problem) -> Any:
     with its radius grown by the problem's ``rod_radius`` (exactly the checker's security
     margin for a sphere), boxes and cylinders as they are (only with ``rod_radius == 0``); the
     floor is the checker's 100 m x 100 m x 50 m box with its top at ``floor.height +
-    rod_radius``, not checked against the base links. Joints off the chain are held at the
+    rod_radius``, not checked against the base links; world objects are not checked against
+    each other. Joints off the chain are held at the
     arm's ``fixed_joints`` values, and the group ``"ipoa_chain"`` holds the chain joints.
 
     Raises:
@@ -644,6 +645,12 @@ def build_roboplan_scene(problem: Problem) -> Any:
         scene.addBoxGeometry("floor", "universe", box, pose, np.array([0.5, 0.5, 0.5, 1.0]))
         for link in base_links:
             scene.setCollisions(link, "floor", False)
+    # roboplan also checks world objects against each other (overlapping spheres, a sphere
+    # through the floor); the checker does not, and neither does ipoa
+    world = [f"obstacle:{o.label(k)}" for k, o in enumerate(problem.obstacles)] + (["floor"] if problem.floor is not None else [])
+    world_pairs = [(a, b) for k, a in enumerate(world) for b in world[k + 1 :]]
+    if world_pairs:
+        scene.setCollisions(world_pairs, False)
     scene.addGroup(_ROBOPLAN_GROUP, list(arm.joint_names))
     full = np.array(scene.getCurrentJointPositions(), dtype=float)
     for joint, value in arm.fixed_joints:

@@ -255,6 +255,23 @@ def test_roboplan_scene_grows_the_spheres_and_floor_by_the_margin() -> None:
 
 
 @needs_roboplan
+def test_roboplan_scene_does_not_check_obstacles_against_each_other(ur5_scenes: list[ipoa.Problem]) -> None:
+    from roboplan import core
+
+    base = ur5_scenes[0]
+    # far from the arm: two overlapping spheres, and one through the floor
+    extra = [ipoa.Sphere([3.0, 3.0, 1.0], 0.3, "a"), ipoa.Sphere([3.2, 3.0, 1.0], 0.3, "b"), ipoa.Sphere([-3.0, 3.0, 0.0], 0.2, "c")]
+    problem = ipoa.Problem(base.arm, base.start, base.goal, list(base.obstacles) + extra, 0.0, floor=base.floor)
+    scene = peers.build_roboplan_scene(problem)
+    context = core.SceneContext(scene)
+    checker = peers.MeshChecker.from_problem(problem)
+    for q in (problem.start, problem.goal):
+        assert not checker.collides(q)
+        assert not context.hasCollisions(peers.roboplan_full_positions(scene, q))
+    assert peers.plan_roboplan(problem, time_limit=3.0, seed=0).success
+
+
+@needs_roboplan
 def test_roboplan_refuses_an_arm_it_cannot_load() -> None:
     problem = ipoa.Problem("ipoa6", start=[-1.2, 0.5, -2.3, 0.3, 0.4, 0.0], goal=[1.2, 0.9, -2.5, -0.3, -0.2, 0.5])
     with pytest.raises(ipoa.IpoaError, match="example-robot-data"):
