@@ -46,6 +46,13 @@ number is drawn (``ompl.util.RNG.setSeed`` is ignored afterwards, and ignores 0)
 RRT-Connect run is made in a forked child process (``isolate=True``, the default where
 ``os.fork`` exists) that seeds OMPL with ``seed + 1``: a run depends on the scene and the seed
 alone, whatever ran before it. Its time is measured inside the child (not counting the fork).
+
+The second peer (:func:`plan_roboplan`), when roboplan (pip ``roboplan``, a C++ core on
+Pinocchio) imports, is roboplan's RRT-Connect followed by its path shortcutting, with roboplan's
+own collision checking (Pinocchio + Coal on the same URDF and SRDF, loaded by roboplan) given
+exactly the pairs, margin, obstacles and floor of :class:`MeshChecker`
+(:func:`build_roboplan_scene`); its paths are checked by the same dense check. roboplan seeds
+its planner and shortcutter per instance, so it runs in this process.
 """
 
 from __future__ import annotations
@@ -67,14 +74,15 @@ from typing import Any
 import numpy as np
 
 from .collision.clearance import ClearanceModel
-from .collision.reference import DENSE_STEP, MeshChecker, densify
+from .collision.exact import capsule_link, geometry_link
+from .collision.reference import DENSE_STEP, FLOOR_DEPTH, FLOOR_HALF_EXTENT, MeshChecker, densify
 from .errors import IpoaError
 from .model.arm import Arm
 from .model.kinematics import find_frame_id
-from .model.obstacles import Floor, Sphere
+from .model.obstacles import Box, Cylinder, Floor, Sphere
 from .planning.problem import Problem
 from .robots.loading import load_arm
-from .validation import check_integer
+from .validation import check_integer, check_positive
 
 __all__ = [
     "PEER_ROBOTS",
@@ -86,6 +94,15 @@ __all__ = [
     "ee_path_length",
     "run_peer_benchmark",
     "ompl_available",
+    "ROBOPLAN",
+    "ROBOPLAN_CHECK_STEP",
+    "ROBOPLAN_MAX_NODES",
+    "RoboplanResult",
+    "build_roboplan_scene",
+    "plan_roboplan",
+    "roboplan_available",
+    "roboplan_full_positions",
+    "roboplan_version",
     "main",
 ]
 
@@ -106,11 +123,10 @@ _ROBOT_KEYS = {"ur5": 5, "panda": 7}  # mixed into the scene seeds
 # --------------------------------------------------------------------------------------
 
 
-
-
 def ee_path_length(arm: Arm, waypoints: np.ndarray, step: float = DENSE_STEP) -> float:
     """Length [m] of the tip's path along the joint-space polyline through ``waypoints``,
-    measured on :func:`densify` samples."""
+    measured on :func:`densify` samples.
+    """
     _, tips = arm.compute_body_points(densify(waypoints, step))
     return float(np.linalg.norm(np.diff(tips, axis=0), axis=1).sum())
 
@@ -277,9 +293,19 @@ def _rrt_connect(problem: Problem, time_limit: float, seed: int, check_resolutio
         waypoints = np.array([state[0:dof] for state in path.getStates()], dtype=float)
     elapsed = time.perf_counter() - started
     return RRTResult(
-        success=success, time_s=elapsed, solve_time_s=solve_time, simplify_time_s=simplify_time, waypoints=waypoints,
-        ee_path_length=math.nan, joint_path_length=math.nan, validity_checks=checker.checks,
-        check_resolution=float(check_resolution), longest_valid_segment=longest, seed=int(seed), reproducible=reproducible, status=str(status),
+        success=success,
+        time_s=elapsed,
+        solve_time_s=solve_time,
+        simplify_time_s=simplify_time,
+        waypoints=waypoints,
+        ee_path_length=math.nan,
+        joint_path_length=math.nan,
+        validity_checks=checker.checks,
+        check_resolution=float(check_resolution),
+        longest_valid_segment=longest,
+        seed=int(seed),
+        reproducible=reproducible,
+        status=str(status),
     )
 
 
@@ -358,6 +384,275 @@ def plan_rrt_connect(
 
 
 # --------------------------------------------------------------------------------------
+# roboplan
+# --------------------------------------------------------------------------------------
+
+ROBOPLAN_CHECK_STEP = 0.05
+"""roboplan's own default edge collision-check step (``RRTOptions.collision_check_step_size``
+and ``PathShortcuttingOptions.max_step_size``) [rad, Euclidean in joint space]."""
+ROBOPLAN_MAX_NODES = 10000
+"""Node budget of roboplan's RRT-Connect (its default is 1000); the time limit is the binding
+budget, as for OMPL."""
+_ROBOPLAN_GROUP = "ipoa_chain"  # the joint group the peer plans (the arm's chain joints)
+
+
+def roboplan_available() -> bool:
+    """Whether roboplan's Python bindings (``roboplan.core``, ``roboplan.rrt``) import."""
+    try:
+        import roboplan.core  # noqa: F401
+        import roboplan.rrt  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def roboplan_version() -> str | None:
+    """The installed roboplan distribution's version, or None."""
+    import importlib.metadata
+
+    try:
+        return importlib.metadata.version("roboplan")
+    except importlib.metadata.PackageNotFoundError:
+        return None
+
+
+_ROBOPLAN_DESCRIPTIONS: dict[str, Any] = {}  # robot name -> roboplan PinocchioSceneDescription
+
+
+def _roboplan_description(robot: str) -> tuple[Any, str | None]:
+    """The scene description roboplan loads for a built-in example-robot-data arm (URDF and
+    its meshes, loaded once per process) and the arm's SRDF text.
+    """
+    from roboplan import core
+
+    from .robots.builtin import BUILTIN_ROBOTS, example_robot_data_file, example_robot_data_package_dir
+
+    entry = BUILTIN_ROBOTS.get(robot)
+    if entry is None or entry.source != "example-robot-data":
+        names = ", ".join(n for n, e in BUILTIN_ROBOTS.items() if e.source == "example-robot-data")
+        raise IpoaError(f"the roboplan peer loads the built-in example-robot-data arms ({names}), not {robot!r}")
+    srdf = example_robot_data_file(entry.srdf).read_text() if entry.srdf else None
+    if robot not in _ROBOPLAN_DESCRIPTIONS:
+        urdf = example_robot_data_file(entry.urdf)
+        _ROBOPLAN_DESCRIPTIONS[robot] = core.loadUrdfSceneDescription(str(urdf), [str(example_robot_data_package_dir())])
+    return _ROBOPLAN_DESCRIPTIONS[robot], srdf
+
+
+def build_roboplan_scene(problem: Problem) -> Any:
+    """A ``roboplan.core.Scene`` that checks exactly what :class:`MeshChecker` checks.
+
+    The robot is the same URDF (its collision meshes, through Pinocchio and Coal) and SRDF as
+    ``ipoa.load_arm`` reads for the built-in arm ``problem.arm.source``. Its robot-robot pairs
+    are set to :attr:`MeshChecker.self_link_pairs` alone (every other link pair disabled, so
+    the SRDF's own list does not differ from ipoa's); each sphere is added fixed to the world
+    with its radius grown by the problem's ``rod_radius`` (exactly the checker's security
+    margin for a sphere), boxes and cylinders as they are (only with ``rod_radius == 0``); the
+    floor is the checker's 100 m x 100 m x 50 m box with its top at ``floor.height +
+    rod_radius``, not checked against the base links; world objects are not checked against
+    each other. Joints off the chain are held at the
+    arm's ``fixed_joints`` values, and the group ``"ipoa_chain"`` holds the chain joints.
+
+    Raises:
+        ImportError: roboplan is not installed.
+        IpoaError: The arm is not a built-in example-robot-data arm, or an obstacle is not a
+            sphere while ``rod_radius > 0``.
+    """
+    from roboplan import core
+
+    arm = problem.arm
+    description, srdf = _roboplan_description(arm.source or arm.name)
+    scene = core.Scene(f"ipoa-{arm.name}", description)
+    if srdf is not None:
+        scene.importSrdf(srdf)  # groups; its disabled pairs are overridden below
+    margin = float(problem.rod_radius)
+    objects = list(arm.collision_model.geometryObjects)
+    links = sorted({geometry_link(arm.model, obj) for obj in objects})
+    base_links = sorted({geometry_link(arm.model, obj) for obj in objects if obj.parentJoint == 0})
+    wanted = {frozenset((capsule_link(arm, i), capsule_link(arm, j))) for i, j in arm.self_collision_pairs}
+    link_pairs = [(a, b) for k, a in enumerate(links) for b in links[k + 1 :]]
+    scene.setCollisions([p for p in link_pairs if frozenset(p) not in wanted], False)
+    scene.setCollisions([p for p in link_pairs if frozenset(p) in wanted], True)
+    color = np.array([0.8, 0.2, 0.2, 1.0])
+    for k, obstacle in enumerate(problem.obstacles):
+        transform = obstacle.transform
+        pose = np.eye(4)
+        pose[:3, :3] = np.array(transform.getRotation())
+        pose[:3, 3] = np.array(transform.getTranslation())
+        name = f"obstacle:{obstacle.label(k)}"
+        if isinstance(obstacle, Sphere):
+            scene.addSphereGeometry(name, "universe", core.Sphere(float(obstacle.radius) + margin), pose, color)
+        elif margin > 0:
+            kind = type(obstacle).__name__
+            raise IpoaError(f"the roboplan peer grows only spheres by rod_radius = {margin} m, and obstacle {obstacle.label(k)!r} is a {kind}")
+        elif isinstance(obstacle, Box):
+            scene.addBoxGeometry(name, "universe", core.Box(*(float(s) for s in obstacle.size)), pose, color)
+        elif isinstance(obstacle, Cylinder):
+            scene.addCylinderGeometry(name, "universe", core.Cylinder(float(obstacle.radius), float(obstacle.length)), pose, color)
+        else:
+            raise IpoaError(f"the roboplan peer cannot add a {type(obstacle).__name__} obstacle")
+    if problem.floor is not None:
+        pose = np.eye(4)
+        pose[2, 3] = problem.floor.height + margin - FLOOR_DEPTH / 2
+        box = core.Box(2 * FLOOR_HALF_EXTENT, 2 * FLOOR_HALF_EXTENT, FLOOR_DEPTH)
+        scene.addBoxGeometry("floor", "universe", box, pose, np.array([0.5, 0.5, 0.5, 1.0]))
+        for link in base_links:
+            scene.setCollisions(link, "floor", False)
+    # roboplan also checks world objects against each other (overlapping spheres, a sphere
+    # through the floor); the checker does not, and neither does ipoa
+    world = [f"obstacle:{o.label(k)}" for k, o in enumerate(problem.obstacles)] + (["floor"] if problem.floor is not None else [])
+    world_pairs = [(a, b) for k, a in enumerate(world) for b in world[k + 1 :]]
+    if world_pairs:
+        scene.setCollisions(world_pairs, False)
+    scene.addGroup(_ROBOPLAN_GROUP, list(arm.joint_names))
+    full = np.array(scene.getCurrentJointPositions(), dtype=float)
+    for joint, value in arm.fixed_joints:
+        indices = np.asarray(scene.getJointPositionIndices([joint]), dtype=int)
+        full[indices] = value  # a mimic joint has no index of its own and follows its joint
+    scene.setJointPositions(full)
+    return scene
+
+
+def roboplan_full_positions(scene: Any, q: np.ndarray) -> np.ndarray:
+    """The full roboplan configuration vector for chain joint values ``q`` (the fixed joints at
+    the scene's current values).
+    """
+    return np.asarray(scene.toFullJointPositions(_ROBOPLAN_GROUP, np.asarray(q, dtype=float)), dtype=float)
+
+
+@dataclass
+class RoboplanResult:
+    """One roboplan run (RRT-Connect, then roboplan's path shortcutting).
+
+    Attributes:
+        success: roboplan returned a path.
+        time_s: Wall time of planning [s]: ``RRT.plan`` and ``PathShortcutter.shortcut``.
+        plan_time_s: Of which ``RRT.plan`` [s].
+        shortcut_time_s: Of which the shortcutting [s].
+        setup_time_s: Building the scene, the planner and the shortcutter [s] (not in
+            ``time_s``; the URDF and its meshes are loaded once per process, before).
+        waypoints: The shortcut path, joint waypoints, shape ``(n, dof)`` (empty on failure).
+        raw_waypoints: Waypoints of the path before shortcutting.
+        ee_path_length: Tip path length of the straight joint-space segments [m] (nan on failure).
+        joint_path_length: Sum over segments of the Euclidean joint-space length [rad].
+        dense: :meth:`MeshChecker.check_path` of the path at ``DENSE_STEP`` (empty on failure).
+        check_step: Edge collision-check step [rad, Euclidean] of the planner and shortcutter.
+        seed: Seed of the planner's and the shortcutter's generators.
+        status: ``"ok"`` or roboplan's error message.
+    """
+
+    success: bool
+    time_s: float
+    plan_time_s: float
+    shortcut_time_s: float
+    setup_time_s: float
+    waypoints: np.ndarray
+    raw_waypoints: int
+    ee_path_length: float
+    joint_path_length: float
+    dense: dict[str, Any] = field(default_factory=dict)
+    check_step: float = ROBOPLAN_CHECK_STEP
+    seed: int = 0
+    status: str = ""
+
+    def to_data(self, waypoints: bool = False) -> dict[str, Any]:
+        """JSON-ready form (the waypoints only if asked)."""
+        data = asdict(self)
+        data["waypoints"] = self.waypoints.tolist() if waypoints else len(self.waypoints)
+        return data
+
+
+def plan_roboplan(
+    problem: Problem,
+    time_limit: float = 5.0,
+    seed: int = 0,
+    check_step: float = ROBOPLAN_CHECK_STEP,
+    max_nodes: int = ROBOPLAN_MAX_NODES,
+    shortcut: bool = True,
+    dense_step: float | None = DENSE_STEP,
+) -> RoboplanResult:
+    """Plan ``problem`` with roboplan's RRT-Connect and shortcutting, on the real collision meshes.
+
+    Set up as a roboplan user would (``RRTOptions(rrt_connect=True)``, ``RRT.plan``, then
+    ``PathShortcutter.shortcut`` with its default options), on :func:`build_roboplan_scene`,
+    whose check is :class:`MeshChecker`'s. The path is the joint waypoints joined by straight
+    joint-space segments (no time parametrisation), like OMPL's.
+
+    Args:
+        problem: The scene (a built-in example-robot-data arm).
+        time_limit: roboplan's ``max_planning_time`` [s] (the shortcutting is not limited).
+        seed: Seed of the RRT's and the shortcutter's random generators.
+        check_step: Edge collision-check step [rad, Euclidean in joint space].
+        max_nodes: roboplan's node budget.
+        shortcut: Shortcut the path (what roboplan users do).
+        dense_step: Check the returned path densely at this joint step [rad], and measure its
+            tip path length; None skips both (not timed either way).
+
+    Raises:
+        ImportError: roboplan is not installed.
+        IpoaError: See :func:`build_roboplan_scene`.
+        InvalidInputError: ``time_limit`` or ``check_step`` not > 0, ``max_nodes`` not >= 1.
+    """
+    from roboplan import core, rrt
+
+    check_integer(max_nodes, "max_nodes", minimum=1)
+    check_positive(time_limit, "time_limit", "s")  # roboplan reads 0 as no limit
+    check_positive(check_step, "check_step", "rad")
+    dof = problem.arm.dof
+    started = time.perf_counter()
+    scene = build_roboplan_scene(problem)
+    options = rrt.RRTOptions(
+        group_name=_ROBOPLAN_GROUP,
+        rrt_connect=True,
+        max_planning_time=float(time_limit),
+        max_nodes=int(max_nodes),
+        collision_check_step_size=float(check_step),
+    )
+    planner = rrt.RRT(scene, options)
+    planner.setRngSeed(int(seed))
+    shortcut_options = core.PathShortcuttingOptions(group_name=_ROBOPLAN_GROUP, max_step_size=float(check_step), seed=int(seed))
+    shortcutter = core.PathShortcutter(scene, shortcut_options)
+    names = list(problem.arm.joint_names)
+    start = core.JointConfiguration(names, np.array(problem.start, dtype=float))
+    goal = core.JointConfiguration(names, np.array(problem.goal, dtype=float))
+    setup_time = time.perf_counter() - started
+    waypoints, raw, status = np.empty((0, dof)), 0, "ok"
+    plan_started = time.perf_counter()
+    try:
+        path = planner.plan(start, goal)
+    except RuntimeError as err:  # roboplan raises its planning failures
+        path, status = None, str(err)
+    plan_time = time.perf_counter() - plan_started
+    shortcut_time = 0.0
+    if path is not None:
+        raw = len(path.positions)
+        if shortcut:
+            shortcut_started = time.perf_counter()
+            path = shortcutter.shortcut(path)
+            shortcut_time = time.perf_counter() - shortcut_started
+        waypoints = np.array(path.positions, dtype=float).reshape(-1, dof)
+    result = RoboplanResult(
+        success=path is not None,
+        time_s=plan_time + shortcut_time,
+        plan_time_s=plan_time,
+        shortcut_time_s=shortcut_time,
+        setup_time_s=setup_time,
+        waypoints=waypoints,
+        raw_waypoints=raw,
+        ee_path_length=math.nan,
+        joint_path_length=math.nan,
+        check_step=float(check_step),
+        seed=int(seed),
+        status=status,
+    )
+    if result.success:
+        result.joint_path_length = float(np.linalg.norm(np.diff(waypoints, axis=0), axis=1).sum())
+        if dense_step is not None:
+            result.ee_path_length = ee_path_length(problem.arm, waypoints, dense_step)
+            result.dense = MeshChecker.from_problem(problem).check_path(waypoints, dense_step)
+    return result
+
+
+# --------------------------------------------------------------------------------------
 # the benchmark
 # --------------------------------------------------------------------------------------
 
@@ -369,9 +664,13 @@ def _ipoa_run(problem: Problem, optimizer: str, dense_step: float, time_limit: f
     result = plan(problem, intermediate_points="auto", optimizer=optimizer, seed=0, time_limit=time_limit)
     elapsed = time.perf_counter() - started
     out: dict[str, Any] = {
-        "success": bool(result.success), "time_s": elapsed, "plan_time_s": result.metrics.plan_time_s,
-        "intermediate_points": len(result.intermediate_points), "message": result.message,
-        "ee_path_length": math.nan, "dense": {},
+        "success": bool(result.success),
+        "time_s": elapsed,
+        "plan_time_s": result.metrics.plan_time_s,
+        "intermediate_points": len(result.intermediate_points),
+        "message": result.message,
+        "ee_path_length": math.nan,
+        "dense": {},
     }
     if result.success:
         _, q = result.trajectory.sample(0.002)
@@ -398,6 +697,7 @@ def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "p90_s": _nan_stat(times, 90),
         "median_success_s": _nan_stat([r["time_s"] for r in good], 50),
         "median_ee_path_length_m": _nan_stat([r["ee_path_length"] for r in good], 50),
+        "median_joint_path_length_rad": _nan_stat([r.get("joint_path_length", math.nan) for r in good], 50),
         "dense_collision_fraction": (sum(bool(r["dense"].get("collides")) for r in good) / len(good)) if good else None,
         "dense_collisions": sum(bool(r["dense"].get("collides")) for r in good),
     }
@@ -405,6 +705,37 @@ def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
 
 PLANNERS = ("rrt_connect", "ipoa_cmaes", "ipoa_ga")
 """Planner keys of :func:`run_peer_benchmark`'s results."""
+ROBOPLAN = "roboplan"
+"""Planner key of roboplan in :func:`run_peer_benchmark`'s results (when it ran)."""
+
+
+def _per_scene_median(runs: Sequence[dict[str, Any]], key: str) -> float:
+    values = [r[key] for r in runs if r["success"] and r.get(key) is not None and math.isfinite(r[key])]
+    return float(np.median(values)) if values else math.nan
+
+
+def _comparison(record: dict[str, Any], planner: str, peer: str) -> dict[str, Any]:
+    """``planner`` against ``peer`` in one robot's record: the ratio of their median times, and
+    the medians over the scenes both solved of the per-scene ratios of their path lengths (a
+    peer that ran several seeds counts by the median over its successful seeds).
+    """
+    rows = record["planners"]
+    ratios: dict[str, list[float]] = {"ee_path_length": [], "joint_path_length": []}
+    for scene in record["scenes"]:
+        mine, theirs = scene[planner], scene[peer]
+        mine = mine if isinstance(mine, list) else [mine]
+        theirs = theirs if isinstance(theirs, list) else [theirs]
+        for key, values in ratios.items():
+            a, b = _per_scene_median(mine, key), _per_scene_median(theirs, key)
+            if math.isfinite(a) and math.isfinite(b) and b > 0:
+                values.append(a / b)
+    a_s, b_s = rows[planner]["median_s"], rows[peer]["median_s"]
+    return {
+        "median_time_ratio": a_s / b_s if a_s is not None and b_s else None,
+        "scenes_both_solved": len(ratios["ee_path_length"]),
+        "median_ee_path_length_ratio": float(np.median(ratios["ee_path_length"])) if ratios["ee_path_length"] else None,
+        "median_joint_path_length_ratio": float(np.median(ratios["joint_path_length"])) if ratios["joint_path_length"] else None,
+    }
 
 
 def run_peer_benchmark(
@@ -419,8 +750,9 @@ def run_peer_benchmark(
     scene_seed: int = 0,
     dense_step: float = DENSE_STEP,
     ipoa_time_limit: float | None = None,
+    roboplan: bool | None = None,
 ) -> dict[str, Any]:
-    """Run RRT-Connect and ipoa on :func:`peer_scenes` and summarise.
+    """Run RRT-Connect, roboplan and ipoa on :func:`peer_scenes` and summarise.
 
     Every scene is planned by RRT-Connect once per seed of ``rrt_seeds`` and by ipoa
     (``ipoa.plan(problem, intermediate_points="auto", optimizer=..., seed=0)``) once per
@@ -446,22 +778,63 @@ def run_peer_benchmark(
         issue's targets: ``cmaes_median_le_50ms``, ``cmaes_success_among_rrt_solved_ge_95pct``
         and ``every_ipoa_success_mesh_clean``. The per-scene records hold every run. Non-finite
         numbers are None. If ``out`` is given the same dictionary is written there as JSON.
+
+        roboplan (``roboplan``: None runs it when it imports, True requires it, False skips it)
+        plans every scene once per seed of ``rrt_seeds`` with :func:`plan_roboplan` (time limit
+        ``time_limit``); its summary is under ``"roboplan"``, with ``scenes_solved`` and
+        ``scene_success_rate``, ``median_plan_s`` and ``median_shortcut_s`` (its two stages),
+        and each robot's ``"comparison"`` holds
+        ``"ipoa_<optimizer>_vs_roboplan"`` and ``"ipoa_<optimizer>_vs_rrt_connect"``
+        (:func:`_comparison`: ratio of the median times, medians of the per-scene path-length
+        ratios). ``settings["roboplan"]`` says whether it ran and why not.
+
+    Raises:
+        ImportError: OMPL is missing, or roboplan is missing and ``roboplan`` is True.
     """
     import ompl.base  # noqa: F401 - fail early when OMPL is missing
 
+    use_roboplan = roboplan_available() if roboplan is None else bool(roboplan)
+    if use_roboplan and not roboplan_available():
+        raise ImportError("roboplan was asked for but does not import: pip install roboplan")
+    if use_roboplan:
+        roboplan_settings: dict[str, Any] = {
+            "ran": True,
+            "version": roboplan_version(),
+            "planner": "RRT-Connect, then PathShortcutter",
+            "time_limit_s": float(time_limit),
+            "check_step_rad": ROBOPLAN_CHECK_STEP,
+            "max_nodes": ROBOPLAN_MAX_NODES,
+            "seeds": [int(s) for s in rrt_seeds],
+            "validity_check": "roboplan's own (Pinocchio + Coal on the same URDF meshes), set to MeshChecker's pairs and margin",
+        }
+    else:
+        note = "skipped: not asked for" if roboplan is False else "skipped: roboplan does not import (pip install roboplan)"
+        roboplan_settings = {"ran": False, "note": note}
+
     results: dict[str, Any] = {
         "settings": {
-            "n_scenes": int(n_scenes), "scene_seed": int(scene_seed), "rrt_seeds": [int(s) for s in rrt_seeds],
-            "optimizers": list(optimizers), "rrt_time_limit_s": float(time_limit), "check_resolution": float(check_resolution),
-            "dense_step_rad": float(dense_step), "ipoa_sampling_dt_s": 0.002, "ipoa_time_limit_s": ipoa_time_limit,
+            "n_scenes": int(n_scenes),
+            "scene_seed": int(scene_seed),
+            "rrt_seeds": [int(s) for s in rrt_seeds],
+            "optimizers": list(optimizers),
+            "rrt_time_limit_s": float(time_limit),
+            "check_resolution": float(check_resolution),
+            "dense_step_rad": float(dense_step),
+            "ipoa_sampling_dt_s": 0.002,
+            "ipoa_time_limit_s": ipoa_time_limit,
+            "roboplan": roboplan_settings,
             "validity_check": (
                 "Pinocchio placement + Coal collide of the URDF collision geometry: every geometry object vs every "
                 "obstacle, every geometry object on a moving joint vs the floor, and every geometry object of link A vs "
                 "every one of link B for ipoa's self-collision link pairs; joint limits by the state space"
             ),
         },
-        "machine": {"platform": platform.platform(), "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
-                    "python": platform.python_version()},
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(),
+            "python": platform.python_version(),
+        },
         "robots": {},
     }
     lines: list[str] = []
@@ -472,6 +845,8 @@ def run_peer_benchmark(
         if scenes:
             # untimed warm-up: imports, cached kinematics, first allocations
             plan_rrt_connect(scenes[0], time_limit=min(time_limit, 1.0), seed=0, check_resolution=check_resolution, dense_step=None)
+            if use_roboplan:
+                plan_roboplan(scenes[0], time_limit=min(time_limit, 1.0), seed=0, dense_step=None)
             from .planning.planner import plan
 
             for optimizer in optimizers:
@@ -480,14 +855,19 @@ def run_peer_benchmark(
             record["check"] = checker.describe()
         for i, problem in enumerate(scenes):
             scene: dict[str, Any] = {
-                "index": i, "spheres": len(problem.obstacles),
-                "start": problem.start.tolist(), "goal": problem.goal.tolist(),
-                "obstacles": [o.to_data() for o in problem.obstacles], "rrt_connect": [],
+                "index": i,
+                "spheres": len(problem.obstacles),
+                "start": problem.start.tolist(),
+                "goal": problem.goal.tolist(),
+                "obstacles": [o.to_data() for o in problem.obstacles],
+                "rrt_connect": [],
             }
             for seed in rrt_seeds:
                 r = plan_rrt_connect(problem, time_limit=time_limit, seed=seed, check_resolution=check_resolution, dense_step=dense_step)
                 record["longest_valid_segment_rad"] = r.longest_valid_segment
                 scene["rrt_connect"].append(r.to_data())
+            if use_roboplan:
+                scene[ROBOPLAN] = [plan_roboplan(problem, time_limit=time_limit, seed=seed, dense_step=dense_step).to_data() for seed in rrt_seeds]
             for optimizer in optimizers:
                 scene[f"ipoa_{optimizer}"] = _ipoa_run(problem, optimizer, dense_step, ipoa_time_limit)
             record["scenes"].append(scene)
@@ -510,7 +890,19 @@ def run_peer_benchmark(
             summary["success_among_rrt_solved_clean"] = sum(among_clean) / len(among_clean) if among_clean else None
             summary["solved_not_by_rrt"] = int(sum(r["success"] and not ok for r, ok in zip(runs, solved)))
             planners[f"ipoa_{optimizer}"] = summary
+        if use_roboplan:
+            rp = _summary([r for s in record["scenes"] for r in s[ROBOPLAN]])
+            rp_solved = [any(r["success"] for r in s[ROBOPLAN]) for s in record["scenes"]]
+            rp["scenes_solved"] = int(sum(rp_solved))
+            rp["scene_success_rate"] = sum(rp_solved) / len(rp_solved) if rp_solved else None
+            rp_runs = [r for s in record["scenes"] for r in s[ROBOPLAN]]
+            rp["median_plan_s"] = _nan_stat([r["plan_time_s"] for r in rp_runs], 50)  # RRT-Connect alone
+            rp["median_shortcut_s"] = _nan_stat([r["shortcut_time_s"] for r in rp_runs if r["success"]], 50)
+            planners[ROBOPLAN] = rp
         record["planners"] = planners
+        if record["scenes"]:
+            peers_run = ["rrt_connect"] + ([ROBOPLAN] if use_roboplan else [])
+            record["comparison"] = {f"ipoa_{o}_vs_{p}": _comparison(record, f"ipoa_{o}", p) for o in optimizers for p in peers_run}
         if "ipoa_cmaes" in planners and planners["ipoa_cmaes"]["runs"]:
             cm = planners["ipoa_cmaes"]
             record["targets"] = {
@@ -552,6 +944,8 @@ def _scene_line(robot: str, scene: dict[str, Any], optimizers: Sequence[str]) ->
         return f"{r['time_s'] * 1000:.0f}ms{'*' if r['dense'].get('collides') else ''}"
 
     parts = [f"{robot} scene {scene['index']:>2} ({scene['spheres']} spheres): rrt " + " ".join(rrt(r) for r in scene["rrt_connect"])]
+    if ROBOPLAN in scene:
+        parts.append("roboplan " + " ".join(rrt(r) for r in scene[ROBOPLAN]))
     for optimizer in optimizers:
         r = scene[f"ipoa_{optimizer}"]
         state = f"{r['time_s'] * 1000:.0f}ms{'*' if r['dense'].get('collides') else ''}" if r["success"] else f"fail ({r['time_s'] * 1000:.0f}ms)"
@@ -570,22 +964,31 @@ def _table(results: dict[str, Any]) -> list[str]:
         f"peer benchmark: {s['n_scenes']} scenes per robot (seed {s['scene_seed']}), RRT-Connect seeds {s['rrt_seeds']} "
         f"(time limit {s['rrt_time_limit_s']:g} s, resolution {s['check_resolution'] * 100:g} % of the extent), "
         f"dense mesh check every {s['dense_step_rad']:g} rad; {results['machine']['cpus']} cores, times are wall time of one run",
-        f"{'robot':<6} {'planner':<12} {'runs':>4} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'EE m':>6} {'mesh hit':>9} {'of RRT-solved':>14}",
+        f"{'robot':<6} {'planner':<12} {'runs':>4} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'EE m':>6} {'joint rad':>9} "
+        f"{'mesh hit':>9} {'of RRT-solved':>14}",
     ]
     for robot, record in results["robots"].items():
         for name, row in record["planners"].items():
             among = row.get("success_among_rrt_solved")
-            extra = fmt(among, 100, 0, "%") if name != "rrt_connect" else f"{row['scenes_solved']} scenes"
+            extra = fmt(among, 100, 0, "%") if name not in ("rrt_connect", ROBOPLAN) else f"{row['scenes_solved']} scenes"
             lines.append(
                 f"{robot:<6} {name:<12} {row['runs']:>4} {fmt(row['success_rate'], 100, 0, '%'):>8} {fmt(row['median_s'], 1000, 1):>10} "
                 f"{fmt(row['p90_s'], 1000, 1):>8} {fmt(row['median_ee_path_length_m'], 1, 2):>6} "
+                f"{fmt(row.get('median_joint_path_length_rad'), 1, 2):>9} "
                 f"{fmt(row['dense_collision_fraction'], 100, 1, '%'):>9} {extra:>14}"
             )
         if "longest_valid_segment_rad" in record:
             lines.append(f"{robot:<6} OMPL longest valid segment {record['longest_valid_segment_rad']:.4f} rad (Euclidean, joint space)")
+        for key, c in record.get("comparison", {}).items():
+            lines.append(
+                f"{robot:<6} {key}: time x{fmt(c['median_time_ratio'], 1, 2)}, EE path x{fmt(c['median_ee_path_length_ratio'], 1, 2)}, "
+                f"joint path x{fmt(c['median_joint_path_length_ratio'], 1, 2)} (medians, {c['scenes_both_solved']} scenes both solved)"
+            )
         if "targets" in record:
             lines.append(f"{robot:<6} targets: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in record["targets"].items()))
     lines.append("mesh hit: share of the successful paths that collide with the URDF meshes at the dense resolution")
+    if not s["roboplan"]["ran"]:
+        lines.append(f"roboplan {s['roboplan']['note']}")
     return lines
 
 
@@ -603,7 +1006,9 @@ def ompl_available() -> bool:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m ipoa.peers``: run :func:`run_peer_benchmark` from the command line."""
-    parser = argparse.ArgumentParser(prog="python -m ipoa.peers", description="ipoa against OMPL's RRT-Connect on seeded UR5 and Panda scenes.")
+    parser = argparse.ArgumentParser(
+        prog="python -m ipoa.peers", description="ipoa against OMPL's RRT-Connect and roboplan (when installed) on seeded UR5 and Panda scenes."
+    )
     parser.add_argument("--scenes", type=int, default=20, help="scenes per robot (default 20)")
     parser.add_argument("--out", default=None, help="write the numbers to this JSON file")
     parser.add_argument("--robots", nargs="+", default=list(PEER_ROBOTS), choices=PEER_ROBOTS)
@@ -613,6 +1018,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="scene seed (default 0)")
     parser.add_argument("--ipoa-time-limit", type=float, default=None, help="time_limit [s] of ipoa.plan (default: none)")
     parser.add_argument("--quiet", action="store_true", help="print nothing")
+    parser.add_argument("--no-roboplan", action="store_true", help="skip the roboplan peer (it runs when roboplan imports)")
     args = parser.parse_args(argv)
     if not ompl_available():
         print(OMPL_MISSING, file=sys.stderr)
@@ -620,8 +1026,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.scenes < 0 or args.rrt_seeds < 1 or not args.time_limit > 0 or not args.resolution > 0:
         parser.error("--scenes >= 0, --rrt-seeds >= 1, --time-limit > 0 and --resolution > 0 please")
     run_peer_benchmark(
-        robots=args.robots, n_scenes=args.scenes, out=args.out, echo=not args.quiet, rrt_seeds=tuple(range(args.rrt_seeds)),
-        time_limit=args.time_limit, check_resolution=args.resolution, scene_seed=args.seed, ipoa_time_limit=args.ipoa_time_limit,
+        robots=args.robots,
+        n_scenes=args.scenes,
+        out=args.out,
+        echo=not args.quiet,
+        rrt_seeds=tuple(range(args.rrt_seeds)),
+        time_limit=args.time_limit,
+        check_resolution=args.resolution,
+        scene_seed=args.seed,
+        ipoa_time_limit=args.ipoa_time_limit,
+        roboplan=False if args.no_roboplan else None,
     )
     return 0
 

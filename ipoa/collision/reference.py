@@ -24,25 +24,25 @@ from ..model.arm import Arm
 from ..model.obstacles import Floor, Obstacle
 from .exact import capsule_link, geometry_link
 
-__all__ = ["DENSE_STEP", "MeshChecker", "PairInfo", "compute_mesh_clearance", "densify", "floor_box"]
+__all__ = ["DENSE_STEP", "FLOOR_DEPTH", "FLOOR_HALF_EXTENT", "MeshChecker", "PairInfo", "compute_mesh_clearance", "densify", "floor_box"]
 
 
 DENSE_STEP = 0.002
 """Largest joint change between two samples of the dense check [rad]."""
 
 
-_FLOOR_HALF_EXTENT = 50.0  # [m] half the side of the box that stands for the floor
+FLOOR_HALF_EXTENT = 50.0  # [m] half the side of the box that stands for the floor
 
 
-_FLOOR_DEPTH = 50.0  # [m]
+FLOOR_DEPTH = 50.0  # [m]
 
 
 def floor_box(floor: Floor) -> tuple[coal.Box, coal.Transform3s]:
     """The box that stands for the floor ``z <= floor.height`` in the reference checks: 100 m
     x 100 m x 50 m, its top face at the floor's height (see the module docstring).
     """
-    box = coal.Box(2 * _FLOOR_HALF_EXTENT, 2 * _FLOOR_HALF_EXTENT, _FLOOR_DEPTH)
-    return box, coal.Transform3s(np.eye(3), np.array([0.0, 0.0, floor.height - _FLOOR_DEPTH / 2]))
+    box = coal.Box(2 * FLOOR_HALF_EXTENT, 2 * FLOOR_HALF_EXTENT, FLOOR_DEPTH)
+    return box, coal.Transform3s(np.eye(3), np.array([0.0, 0.0, floor.height - FLOOR_DEPTH / 2]))
 
 
 @dataclass(frozen=True)
