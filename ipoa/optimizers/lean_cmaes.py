@@ -232,32 +232,10 @@ def minimize_lean_cmaes(
     offset: float = math.inf,
 ) -> OptimizeResult:
     """Minimise ``objective`` in the box ``[lower, upper]`` with ipoa's own CMA-ES, from ``x0``
-    (the ``"cmaes"`` back-end, through :func:`~ipoa.optimizers.cmaes.run_cmaes`).
+    (the ``"cmaes"`` back-end; the arguments and the result are
+    :func:`~ipoa.optimizers.cmaes.run_cmaes`'s).
 
-    The same arguments, options, start points, restarts, stall rule and stop reasons as
-    the ``"pycma"`` back-end; only the search (:class:`LeanStrategy` instead of ``cma``'s)
-    differs.
-
-    Args:
-        objective: Batch objective, ``(B, n) -> (B,)``; called once per generation with the
-            whole population.
-        lower: Lower bounds, shape ``(n,)``.
-        upper: Upper bounds.
-        x0: Start point ``(n,)`` or several ``(k, n)``: the search starts from the best of
-            them and the initial samples.
-        seed: Seed or generator; the same seed gives the same result bit for bit.
-        options: :class:`~ipoa.optimizers.cmaes.CMAESOptions` or a mapping of its fields.
-        deadline: Optional wall-clock limit.
-        spread: If given, search locally: start from ``x0`` alone with this step size
-            (fraction of the range) instead of ``sigma0`` and the initial samples (and
-            without restarts).
-        offset: Values at or above it carry that constant; the stall rule leaves it out
-            (see :class:`~ipoa.optimizers.base.StallDetector`).
-
-    Returns:
-        The best point evaluated (inside the box), its value, the evaluations used, the
-        history (one entry for each run's start points, then one per generation) and why
-        the last run stopped (``"stall"``, ``"max_generations"``, ``"time_limit"`` or
-        ``"converged"``: the largest standard deviation below ``x_tolerance``).
+    The same options, start points, restarts, stall rule and stop reasons as the ``"pycma"``
+    back-end; only the search (:class:`LeanStrategy` instead of ``cma``'s) differs.
     """
     return run_cmaes("cmaes", LeanStrategy, objective, lower, upper, x0, seed, options, deadline, spread, offset)
