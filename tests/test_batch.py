@@ -258,7 +258,7 @@ def test_unsolved_scenes_exit_3_and_a_time_limit_is_honoured(tmp_path, capsys):
     folder = tmp_path / "scenes"
     folder.mkdir()
     (folder / "direct.json").write_text(json.dumps(dict(two, intermediate_points=0)))  # the direct move collides
-    (folder / "hurried.json").write_text(json.dumps(dict(two, intermediate_points="auto", time_limit=0.001)))  # stops after the direct move
+    (folder / "hurried.json").write_text(json.dumps(dict(two, intermediate_points="auto", time_limit=1e-6)))  # spent by the direct move alone
     (folder / "easy.json").write_text((SCENES / "paper-arm-one-1.json").read_text())
     code = main(["batch", str(folder), "-o", str(tmp_path / "out"), "--workers", "2", "--quiet"])
     assert code == 3
@@ -268,7 +268,7 @@ def test_unsolved_scenes_exit_3_and_a_time_limit_is_honoured(tmp_path, capsys):
     assert hurried["success"] is False and "time limit reached" in hurried["message"]
     assert json.loads((tmp_path / "out" / "easy.json").read_text())["success"] is True
     # a default budget for the scenes that set none
-    report = plan_many([folder / "direct.json"], None, workers=1, time_limit=0.001)
+    report = plan_many([folder / "direct.json"], None, workers=1, time_limit=1e-6)
     assert report.exit_code == 3 and report.results["direct"]["success"] is False
 
 
