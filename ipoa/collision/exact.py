@@ -42,6 +42,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..kernels.distances import compute_segment_point_distances
+from ..kernels.fitting import fibonacci_sphere
 from ..model.arm import Arm
 from ..model.capsule_fit import geometry_points
 from ..model.kinematics import ChainKinematics, PointSpec, find_frame_id
@@ -64,15 +65,6 @@ EXACT_SLACK = 1e-7
 subtracted by the certificate from every exact distance."""
 _GJK_TOLERANCE = 1e-10
 _RINGS, _RING_POINTS, _CAP_POINTS = 16, 24, 120  # samples of a capsule's surface (ExactGeometry.looseness)
-
-
-def _fibonacci_directions(count: int) -> np.ndarray:
-    """``count`` nearly evenly spread unit vectors (a Fibonacci lattice)."""
-    k = np.arange(count) + 0.5
-    z = 1.0 - 2.0 * k / count
-    phi = math.pi * (3.0 - math.sqrt(5.0)) * k
-    r = np.sqrt(1.0 - z * z)
-    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
 def geometry_link(model: pin.Model, obj: pin.GeometryObject) -> str:
@@ -257,7 +249,7 @@ class ExactGeometry:
             phi = 2 * np.pi * np.arange(_RING_POINTS) / _RING_POINTS
             ring = r * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
             side = (capsule.a + np.linspace(0.0, 1.0, _RINGS)[:, None, None] * axis + ring[None]).reshape(-1, 3)
-            directions = _fibonacci_directions(_CAP_POINTS)
+            directions = fibonacci_sphere(_CAP_POINTS)
             caps = np.concatenate([capsule.a + r * directions[directions @ u <= 0], capsule.b + r * directions[directions @ u >= 0]])
             spacing = max(math.hypot(0.5 * length / (_RINGS - 1), r * math.pi / _RING_POINTS), r * math.sqrt(4 * math.pi / _CAP_POINTS))
             poses = [coal.Transform3s(part.rotation, part.translation) for part in self.parts[c]]

@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 
-__all__ = ["RADIUS_MARGIN", "fit_capsule"]
+__all__ = ["RADIUS_MARGIN", "fibonacci_sphere", "fit_capsule"]
 
 RADIUS_MARGIN = 1e-6
 """Added to every fitted radius [m] so that containment survives rounding."""
@@ -25,7 +25,7 @@ RADIUS_MARGIN = 1e-6
 _SEARCH_POINTS = 5000  # above this many balls, the direction search uses extreme ones only
 
 
-def _fibonacci_sphere(count: int) -> np.ndarray:
+def fibonacci_sphere(count: int) -> np.ndarray:
     """``count`` nearly evenly spread unit vectors (a Fibonacci lattice)."""
     k = np.arange(count) + 0.5
     z = 1.0 - 2.0 * k / count
@@ -34,7 +34,7 @@ def _fibonacci_sphere(count: int) -> np.ndarray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
-_SUPPORT_DIRECTIONS = _fibonacci_sphere(600)
+_SUPPORT_DIRECTIONS = fibonacci_sphere(600)
 
 
 _MAX_EVALUATIONS = 160  # direction evaluations of the pattern search, per link
