@@ -216,6 +216,16 @@ class _Session:
         self.server.server_close()
 
 
+def _stop(browser: subprocess.Popen) -> None:
+    """End a Chromium started in its own session, and its children: politely, then not."""
+    os.killpg(browser.pid, signal.SIGTERM)
+    try:
+        browser.wait(20)
+    except subprocess.TimeoutExpired:
+        os.killpg(browser.pid, signal.SIGKILL)
+        browser.wait()
+
+
 def run_pages(problems: dict[str, ipoa.Problem]) -> dict[str, dict]:
     """Load every problem's preview page in one headless Chromium session; each page's report
     by arm name (plus ``page_bytes``)."""
@@ -248,12 +258,7 @@ def run_pages(problems: dict[str, ipoa.Problem]) -> dict[str, dict]:
             try:
                 finished = session.finished.wait(SESSION_TIMEOUT)
             finally:
-                os.killpg(browser.pid, signal.SIGTERM)
-                try:
-                    browser.wait(20)
-                except subprocess.TimeoutExpired:
-                    os.killpg(browser.pid, signal.SIGKILL)
-                    browser.wait()
+                _stop(browser)
                 session.close()
         if not finished:
             missing = [names[i] for i in range(len(names)) if i not in session.results]
@@ -442,12 +447,7 @@ def test_the_live_viewer_shows_one_arm_at_the_start_and_at_the_goal(problems):
                 port = int(port_file.read_text().split()[0])
                 report = _cdp(port, vis.url(), LIVE_HOOK % {"config": json.dumps(config)}, SESSION_TIMEOUT)
             finally:
-                os.killpg(browser.pid, signal.SIGTERM)
-                try:
-                    browser.wait(20)
-                except subprocess.TimeoutExpired:
-                    os.killpg(browser.pid, signal.SIGKILL)
-                    browser.wait()
+                _stop(browser)
     finally:
         proc = getattr(vis.window, "server_proc", None)
         if proc is not None:
