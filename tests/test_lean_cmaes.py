@@ -73,7 +73,10 @@ def test_every_evaluated_point_and_the_result_lie_in_the_box(seed):
         seen.append(X.copy())
         return (((X - target) / (upper - lower)) ** 2).sum(axis=1)
 
-    result = minimize_lean_cmaes(objective, lower, upper, np.array([0.0, 4.0, 10.1, 0.0]), seed, dict(TIGHT, sigma0=1.0, initial_samples=16))
+    # A step size as wide as the box first shrinks for up to ~35 generations without a new
+    # best (cma's search does the same on these seeds), so the stall window is 60, not 30.
+    options = dict(TIGHT, sigma0=1.0, initial_samples=16, stall_generations=60)
+    result = minimize_lean_cmaes(objective, lower, upper, np.array([0.0, 4.0, 10.1, 0.0]), seed, options)
     X = np.concatenate(seen)
     assert np.all(X >= lower) and np.all(X <= upper)
     assert np.all(result.x >= lower) and np.all(result.x <= upper)
@@ -119,9 +122,9 @@ def test_covariance_stays_symmetric_positive_definite_and_b_d_diagonalise_it():
     np.testing.assert_allclose((es.B * es.D**2) @ es.B.T, es.C, atol=1e-12 * np.max(np.abs(es.C)))
 
 
-@pytest.mark.parametrize("n", [2, 6, 12, 21])
-def test_population_and_recombination_weights_are_cmas_defaults(n):
-    """Population size, parents, positive weights and mu_eff as ``cma`` sets them."""
+@pytest.mark.parametrize("n", [2, 3, 6, 12, 21])
+def test_population_weights_and_learning_rates_are_cmas_defaults(n):
+    """Population size, parents, all the weights, mu_eff and the learning rates as ``cma`` sets them."""
     import warnings
 
     import cma
@@ -131,8 +134,16 @@ def test_population_and_recombination_weights_are_cmas_defaults(n):
         es = cma.CMAEvolutionStrategy(np.zeros(n), 0.1, {"verbose": -9, "seed": 1})
     p = strategy_parameters(n)
     assert p.population_size == es.popsize and p.mu == es.sp.weights.mu
-    np.testing.assert_allclose(p.weights[: p.mu], np.asarray(es.sp.weights)[: p.mu], rtol=1e-12)
+    np.testing.assert_allclose(p.weights, np.asarray(es.sp.weights), rtol=1e-12)  # the negative ones too
     assert math.isclose(p.mu_eff, es.sp.weights.mueff, rel_tol=1e-12)
+    for ours, theirs in (
+        (p.c_sigma, es.adapt_sigma.cs),
+        (p.d_sigma, es.adapt_sigma.damps),
+        (p.c_c, es.sp.cc),
+        (p.c_1, es.sp.c1),
+        (p.c_mu, es.sp.cmu),
+    ):
+        assert math.isclose(ours, theirs, rel_tol=1e-12)
     assert math.isclose(p.weights[: p.mu].sum(), 1.0) and np.all(p.weights[p.mu :] <= 0)
     # The negative weights keep C positive definite (the tutorial's alpha_posdef bound).
     assert -p.weights[p.mu :].sum() * p.c_mu <= 1 - p.c_1 - p.c_mu + 1e-12

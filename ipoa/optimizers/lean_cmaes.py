@@ -1,14 +1,15 @@
 """ipoa's own CMA-ES: the standard (mu/mu_w, lambda) algorithm on whole-population arrays.
 
 The algorithm is the one of N. Hansen, *The CMA Evolution Strategy: A Tutorial*
-(arXiv:1604.00772, 2016), with that tutorial's default parameters (its Table 1):
+(arXiv:1604.00772, 2016), with that tutorial's default parameters (its Table 1) except two
+learning rates, which are ``cma``'s (see :func:`strategy_parameters`):
 
 - sampling ``y_k = B D z_k``, ``x_k = m + sigma y_k`` with ``z_k ~ N(0, I)``, the whole
   population in one ``(lambda, n)`` array and evaluated in one call of the batch objective;
 - weighted recombination of the best ``mu = lambda // 2`` (weights ``ln((lambda + 1) / 2)
   - ln i``), learning rate ``c_m = 1`` for the mean;
-- cumulative step-size adaptation (CSA) of ``sigma`` with the tutorial's ``c_sigma`` and
-  damping ``d_sigma`` (the change of ``ln sigma`` per generation capped at 1, as ``cma``
+- cumulative step-size adaptation (CSA) of ``sigma`` with ``cma``'s ``c_sigma`` and the
+  tutorial's damping ``d_sigma`` (the change of ``ln sigma`` per generation capped at 1, as ``cma``
   does);
 - the rank-one update (evolution path ``p_c`` with the ``h_sigma`` stall of its update) and
   the rank-mu update of ``C``, *active*: the worst ``lambda - mu`` candidates get negative
@@ -106,9 +107,18 @@ def default_population_size(dimension: int) -> int:
 
 @functools.lru_cache(maxsize=64)
 def strategy_parameters(dimension: int, population_size: int | None = None) -> StrategyParameters:
-    """The default strategy parameters (Hansen's tutorial, Table 1) for ``dimension``
-    variables and ``population_size`` candidates per generation (default
-    :func:`default_population_size`).
+    """The default strategy parameters for ``dimension`` variables and ``population_size``
+    candidates per generation (default :func:`default_population_size`).
+
+    They are Hansen's tutorial's (Table 1) but for two learning rates, taken from ``cma``
+    (3.x, ``options_parameters.py`` and ``sigma_adaptation.py``): the step-size path's
+    ``c_sigma = min(1/2, (mu_eff + 2) / (n + mu_eff + 3))`` (the tutorial has ``+ 5`` and
+    no cap) and the rank-mu
+    rate ``c_mu``, whose numerator ``mu_eff - 2 + 1 / mu_eff`` ``cma`` raises by 0.25. Both
+    are a little larger, so the search adapts faster. On the benchmark's UR5 two-sphere
+    scenes (12 scenes x 6 seeds, the 60 plans both back-ends certified) the tutorial's rates
+    gave a mean fitness 1.6 % above ``cma``'s, these 0.2 %; on the other cases both were
+    within 1 %.
     """
     n = dimension
     lam = default_population_size(n) if population_size is None else population_size
@@ -116,12 +126,12 @@ def strategy_parameters(dimension: int, population_size: int | None = None) -> S
     raw = math.log((lam + 1) / 2) - np.log(np.arange(1, lam + 1))
     positive, negative = raw[:mu], raw[mu:]
     mu_eff = float(positive.sum() ** 2 / (positive**2).sum())
-    c_sigma = (mu_eff + 2) / (n + mu_eff + 5)
+    c_sigma = min(0.5, (mu_eff + 2) / (n + mu_eff + 3))  # cma's (tutorial: + 5, no cap)
     d_sigma = 1 + 2 * max(0.0, math.sqrt((mu_eff - 1) / (n + 1)) - 1) + c_sigma
     c_c = (4 + mu_eff / n) / (n + 4 + 2 * mu_eff / n)
     alpha_cov = 2.0
     c_1 = alpha_cov / ((n + 1.3) ** 2 + mu_eff)
-    c_mu = min(1 - c_1, alpha_cov * (mu_eff - 2 + 1 / mu_eff) / ((n + 2) ** 2 + alpha_cov * mu_eff / 2))
+    c_mu = min(1 - c_1, alpha_cov * (0.25 + mu_eff - 2 + 1 / mu_eff) / ((n + 2) ** 2 + alpha_cov * mu_eff / 2))  # cma's 0.25
     weights = np.empty(lam)
     weights[:mu] = positive / positive.sum()
     if len(negative) and negative.sum() < 0:
