@@ -115,10 +115,9 @@ def strategy_parameters(dimension: int, population_size: int | None = None) -> S
     ``c_sigma = min(1/2, (mu_eff + 2) / (n + mu_eff + 3))`` (the tutorial has ``+ 5`` and
     no cap) and the rank-mu
     rate ``c_mu``, whose numerator ``mu_eff - 2 + 1 / mu_eff`` ``cma`` raises by 0.25. Both
-    are a little larger, so the search adapts faster. On the benchmark's UR5 two-sphere
-    scenes (12 scenes x 6 seeds, the 60 plans both back-ends certified) the tutorial's rates
-    gave a mean fitness 1.6 % above ``cma``'s, these 0.2 %; on the other cases both were
-    within 1 %.
+    are a little larger, so the search adapts faster: with the tutorial's, plans on the
+    benchmark's UR5 two-sphere scenes ended in worse local optima more often than with
+    ``cma`` (the README's Performance section has the comparison).
     """
     n = dimension
     lam = default_population_size(n) if population_size is None else population_size
