@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -28,6 +28,7 @@ from .fitness import Fitness, FitnessTerms
 from .metrics import PLAN_MEASURE_DT, measure_motion
 from .problem import Problem
 from .result import Plan, PlanMetrics
+from .rrt import find_path, path_starts
 from .settings import DEFAULT_MAX_INTERMEDIATE_POINTS, SEARCH_WIDENING, PlanSettings
 from .trajectory import Trajectory
 
@@ -41,6 +42,7 @@ AUTO_IMPROVEMENT = 1e-3
 """Relative fitness gain an intermediate point must bring over a collision-free direct move."""
 _REFINEMENT_MARGIN = 1e-3  # [m] added to the shortfall when the margin is raised
 _REFINEMENT_SPREAD = 0.03  # local search width of a refinement round (fraction of the range)
+_SEED_SPREAD = 0.03  # local search width around a path's corners (fraction of the range)
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +58,7 @@ class _Attempt:
     evaluations: int
     generations: int
     refinements: int
+    seeded: bool = False  # a local search around an RRT-Connect path's corners
 
 
 def _attempt(
@@ -68,8 +71,14 @@ def _attempt(
     max_refinements: int,
     reference: bool,
     box: tuple[np.ndarray, np.ndarray],
+    seed_ips: np.ndarray | None = None,
 ) -> _Attempt:
-    """Optimise ``n`` intermediate points in ``box`` and certify the result, refining if needed."""
+    """Optimise ``n`` intermediate points in ``box`` and certify the result, refining if needed.
+
+    With ``seed_ips`` (shape ``(n, dof)``, from :func:`~ipoa.planning.rrt.find_path`) the
+    search is local around them (step size :data:`_SEED_SPREAD`) instead of global from the
+    straight line and :func:`free_starts`.
+    """
     arm = problem.arm
     if n == 0:
         trajectory = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), arm.limits, problem.style)
@@ -88,12 +97,16 @@ def _attempt(
         return ips
 
     minimize = get_optimizer(optimizer)
-    x = np.concatenate([base_ips[:, active].ravel()[None], free_starts(problem, n, active, rng, box)])
+    if seed_ips is None:
+        x = np.concatenate([base_ips[:, active].ravel()[None], free_starts(problem, n, active, rng, box)])
+        spread = None
+    else:
+        x = np.clip(seed_ips[:, active].ravel(), lower, upper)[None]
+        spread = _SEED_SPREAD
     fitness = Fitness(problem, n, reference=reference)
     histories = []
     evaluations = generations = 0
     refinements = 0
-    spread = None
     margin = 0.0
     while True:
 
@@ -124,7 +137,25 @@ def _attempt(
         fitness = Fitness(problem, n, safety_margin=margin, collision_density=problem.collision_density * 2**refinements, reference=reference)
         spread = _REFINEMENT_SPREAD
     value = float(Fitness(problem, n, between_samples=False).evaluate(ips).total[0])
-    return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements)
+    return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements, seed_ips is not None)
+
+
+def _seeded_attempts(
+    problem: Problem, s: PlanSettings, rng: np.random.Generator, deadline: Deadline, box: tuple[np.ndarray, np.ndarray]
+) -> Iterator[_Attempt]:
+    """Attempts seeded by an RRT-Connect path (:mod:`ipoa.planning.rrt`, within its node
+    budget and the deadline), for 2 up to ``max_intermediate_points`` intermediate points,
+    each a local search around the path's corners; nothing when no path is found.
+    """
+    path = find_path(problem, rng, box, deadline)
+    if path is None:
+        return
+    for n in range(min(2, s.max_intermediate_points), s.max_intermediate_points + 1):
+        if deadline.expired():
+            return
+        yield _attempt(
+            problem, n, s.optimizer, s.options, rng, deadline, s.max_refinements, s.evaluation == "reference", box, path_starts(problem, path, n)
+        )
 
 
 def search_box(problem: Problem, widening: float = SEARCH_WIDENING) -> tuple[np.ndarray, np.ndarray]:
@@ -210,8 +241,12 @@ def plan(
               from different random starts per count, ``AUTO_TRIES``) until a certified
               collision-free plan is found or ``max_intermediate_points`` is reached; the
               first success is returned (more points cost time and rarely lower the
-              fitness: see the paper's Tables 2 and 3). When none succeeds, the attempt
-              that collides least deeply is returned.
+              fitness: see the paper's Tables 2 and 3);
+            - when none succeeds (a narrow passage, such as a grasp inside a cage), a
+              path from RRT-Connect (:mod:`ipoa.planning.rrt`, up to its node budget
+              ``MAX_NODES``) seeds local searches with 2 up to ``max_intermediate_points``
+              points at its corners. When none succeeds, the attempt that collides least
+              deeply is returned.
         optimizer: ``"cmaes"`` or ``"ga"``. It searches the intermediate points in the
             :func:`search_box` (see ``search_widening``).
         seed: Seed (or generator) for the optimiser; the same seed gives the same plan,
@@ -299,6 +334,13 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
                     chosen = attempt
                 if attempt.certificate.valid:
                     break
+            if not chosen.certificate.valid and not deadline.expired():
+                for attempt in _seeded_attempts(problem, s, rng, deadline, box):
+                    attempts.append(attempt)
+                    if _better(attempt, chosen):
+                        chosen = attempt
+                    if attempt.certificate.valid:
+                        break
     else:
         chosen = run(n_spec)
         attempts.append(chosen)
@@ -336,7 +378,7 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
 
 def _message(attempt: _Attempt, success: bool, deadline: Deadline, pairs: Sequence[ClearancePair], clearances: np.ndarray) -> str:
     c = attempt.certificate
-    points = f"{attempt.n} intermediate point{'s' if attempt.n != 1 else ''}"
+    points = f"{attempt.n} intermediate point{'s' if attempt.n != 1 else ''}" + (" seeded by an RRT-Connect path" if attempt.seeded else "")
     if success and math.isinf(c.min_clearance_lower_bound):
         return f"collision-free with {points}: the scene has nothing to collide with (no obstacle, floor or self-collision pair)"
     if success:
