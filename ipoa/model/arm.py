@@ -29,7 +29,7 @@ import pinocchio as pin
 
 from ..errors import InvalidInputError, JointLimitError, RobotLoadError, UnknownNameError
 from ..validation import check_number, frozen_array
-from .capsule_fit import fit_link_capsules, link_frame_id
+from .capsule_fit import fit_link_capsules
 from .capsules import Capsule, check_unique_names
 from .kinematics import ChainKinematics, PointSpec, find_frame_id
 from .limits import DEFAULT_ACCELERATION_RATIO, DEFAULT_JERK_RATIO, KinematicLimits
@@ -54,7 +54,9 @@ class Arm:
         tip: Frame whose origin is the end-effector point (its path length is minimised).
         capsules: Collision bodies of the links.
         self_collision_pairs: Index pairs into ``capsules`` checked against each other.
-        visual_model: Visual geometry of the chain (for the viewer), or None.
+        visual: Visual geometry of the chain (for the viewer), a loader that builds it, or
+            None; read it as :attr:`visual_model`, which loads it on first use (a URDF's
+            visual meshes take most of its loading time and planning never needs them).
         collision_model: Collision geometry of the chain (meshes as in the URDF), or None.
         fixed_joints: Locked joints and the value each is held at.
         source: Where the arm came from (a path or a built-in name).
@@ -71,7 +73,7 @@ class Arm:
     tip: str
     capsules: tuple[Capsule, ...]
     self_collision_pairs: tuple[tuple[int, int], ...] = ()
-    visual_model: pin.GeometryModel | None = None
+    visual: pin.GeometryModel | VisualLoader | None = field(default=None, repr=False)
     collision_model: pin.GeometryModel | None = None
     fixed_joints: tuple[tuple[str, float], ...] = ()
     source: str = ""
@@ -104,6 +106,11 @@ class Arm:
         for i, j in self.self_collision_pairs:
             if not (0 <= i < len(self.capsules) and 0 <= j < len(self.capsules) and i != j):
                 raise InvalidInputError("self_collision_pairs", (i, j), "indices into capsules, two different ones")
+
+    @cached_property
+    def visual_model(self) -> pin.GeometryModel | None:
+        """Visual geometry of the chain (for the viewer), or None; loaded on first use."""
+        return self.visual() if isinstance(self.visual, VisualLoader) else self.visual
 
     # ----------------------------------------------------------------------------------
     # construction
@@ -170,14 +177,10 @@ class Arm:
             full_model = pin.buildModelFromUrdf(str(urdf_path))
         except Exception as err:  # Pinocchio raises plain RuntimeError/ValueError
             raise RobotLoadError(f"not a readable URDF: {err}", str(urdf_path)) from err
-        geometry = []
-        for kind in (pin.GeometryType.VISUAL, pin.GeometryType.COLLISION):
-            try:
-                geometry.append(pin.buildGeomFromUrdf(full_model, str(urdf_path), kind, package_dirs=dirs))
-            except Exception as err:
-                raise RobotLoadError(
-                    f"cannot load the {kind.name.lower()} geometry (meshes not found? package_dirs={dirs}): {err}", str(urdf_path)
-                ) from err
+        try:
+            collision = pin.buildGeomFromUrdf(full_model, str(urdf_path), pin.GeometryType.COLLISION, package_dirs=dirs)
+        except Exception as err:
+            raise RobotLoadError(f"cannot load the collision geometry (meshes not found? package_dirs={dirs}): {err}", str(urdf_path)) from err
 
         chain, tip_frame = _find_chain(full_model, tip)
         fixed = dict(fixed or {})
@@ -207,9 +210,10 @@ class Arm:
             locked.append(j)
             held.append((joint_name, value))
         if locked:
-            model, geometry = pin.buildReducedModel(full_model, geometry, locked, q_ref)
+            model, (collision,) = pin.buildReducedModel(full_model, [collision], locked, q_ref)
         else:
             model = full_model
+        visual = VisualLoader(str(urdf_path), tuple(dirs), full_model, tuple(locked), q_ref)
         notes = [f"joint {n!r} is held fixed at {v:.6g}" for n, v in held]
         lower, upper = [], []
         for j in range(1, model.njoints):
@@ -234,8 +238,8 @@ class Arm:
         pairs: tuple[tuple[int, int], ...] = ()
         fitted = capsules is None
         if fitted:
-            capsules = fit_link_capsules(model, geometry[1])
-            notes.extend(_links_without_collision_geometry(model, geometry[0], geometry[1]))
+            capsules = fit_link_capsules(model, collision)
+            notes.extend(_links_without_collision_geometry(model, urdf_path))
         capsules = _capsule_tuple(capsules) + _capsule_tuple(extra_capsules)
         if not capsules and fitted:
             raise RobotLoadError(
@@ -257,8 +261,8 @@ class Arm:
             tip=tip_frame,
             capsules=tuple(capsules),
             self_collision_pairs=pairs,
-            visual_model=geometry[0],
-            collision_model=geometry[1],
+            visual=visual,
+            collision_model=collision,
             fixed_joints=tuple(held),
             source=str(urdf_path),
             notes=tuple(notes),
@@ -419,16 +423,50 @@ def _find_chain(model: pin.Model, tip: str | None) -> tuple[set[int], str]:
     return chain, tip
 
 
-def _links_without_collision_geometry(model: pin.Model, visual: pin.GeometryModel, collision: pin.GeometryModel) -> list[str]:
-    """Notes naming the links that have visual but no collision geometry: they get no
-    capsule, so nothing checks them for collisions.
+def _links_without_collision_geometry(model: pin.Model, urdf_path: Path) -> list[str]:
+    """Notes naming the links of ``model`` that have visual but no collision geometry in the
+    URDF: they get no capsule, so nothing checks them for collisions.
     """
+    import xml.etree.ElementTree as ET
 
-    def links(geometry: pin.GeometryModel) -> set[int]:
-        return {link_frame_id(model, g) for g in geometry.geometryObjects}
-
-    bare = sorted(links(visual) - links(collision))
+    frames = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
+    bare = [
+        link.get("name")
+        for link in ET.parse(urdf_path).getroot().iter("link")
+        if link.find("visual") is not None and link.find("collision") is None and link.get("name") in frames
+    ]
     if not bare:
         return []
-    names = [model.frames[k].name for k in bare]
-    return [f"links {names} have visual but no collision geometry: they get no capsule and are not checked for collisions"]
+    return [f"links {bare} have visual but no collision geometry: they get no capsule and are not checked for collisions"]
+
+
+@dataclass(frozen=True, eq=False)
+class VisualLoader:
+    """Builds an arm's visual geometry when :attr:`Arm.visual_model` is first read: the URDF's
+    visual meshes, on the full model, reduced with the arm's locked joints.
+
+    Attributes:
+        urdf: The URDF file.
+        package_dirs: Folders its ``package://`` paths are resolved in.
+        full_model: The URDF's whole Pinocchio model.
+        locked: Joints (ids in ``full_model``) locked to make the arm.
+        q_reference: The configuration of ``full_model`` they are locked at.
+    """
+
+    urdf: str
+    package_dirs: tuple[str, ...]
+    full_model: pin.Model
+    locked: tuple[int, ...]
+    q_reference: np.ndarray
+
+    def __call__(self) -> pin.GeometryModel:
+        """The visual geometry of the arm's chain."""
+        try:
+            visual = pin.buildGeomFromUrdf(self.full_model, self.urdf, pin.GeometryType.VISUAL, package_dirs=list(self.package_dirs))
+        except Exception as err:
+            raise RobotLoadError(
+                f"cannot load the visual geometry (meshes not found? package_dirs={list(self.package_dirs)}): {err}", self.urdf
+            ) from err
+        if self.locked:
+            _, (visual,) = pin.buildReducedModel(self.full_model, [visual], list(self.locked), self.q_reference)
+        return visual
