@@ -31,7 +31,9 @@ distance over the two links' geometry objects.
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import os
 import time
 import weakref
 from dataclasses import dataclass
@@ -41,6 +43,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from ..errors import InvalidInputError
 from ..kernels.distances import compute_segment_point_distances
 from ..kernels.fitting import fibonacci_sphere
 from ..model.arm import Arm
@@ -64,6 +67,7 @@ EXACT_SLACK = 1e-7
 """Rounding allowance [m] of Coal's convex distances (GJK at a relative tolerance of 1e-10),
 subtracted by the certificate from every exact distance."""
 _GJK_TOLERANCE = 1e-10
+_BACKENDS = ("auto", "compiled", "coal")
 _RINGS, _RING_POINTS, _CAP_POINTS = 16, 24, 120  # samples of a capsule's surface (ExactGeometry.looseness)
 
 
@@ -311,6 +315,11 @@ class ExactModel:
     Args:
         model: The clearance model whose pairs (and margin, obstacles, floor) to use.
         geometry: The arm's :class:`ExactGeometry` (default: the cached one).
+        backend: ``"compiled"``: GJK in one numba call per batch
+            (:func:`ipoa.kernels.convex.compute_closest`), with Coal for the elements whose
+            cores overlap where no cheap exact depth is known; ``"coal"``: Coal for every
+            element (the reference); ``"auto"`` (default): compiled when numba imports and
+            ``IPOA_FITNESS_BACKEND`` is not ``numpy``.
 
     Attributes:
         covered_pairs: Mask over ``model.pairs``: pairs with at least one covered capsule
@@ -319,7 +328,15 @@ class ExactModel:
         seconds: Time spent computing them [s].
     """
 
-    def __init__(self, model: ClearanceModel, geometry: ExactGeometry | None = None) -> None:
+    def __init__(self, model: ClearanceModel, geometry: ExactGeometry | None = None, backend: str = "auto") -> None:
+        if backend not in _BACKENDS:
+            raise InvalidInputError("backend", backend, f"expected one of {', '.join(_BACKENDS)}")
+        have_numba = importlib.util.find_spec("numba") is not None
+        if backend == "compiled" and not have_numba:
+            raise InvalidInputError("backend", backend, "needs numba, which cannot be imported (pip install numba, or use backend='coal')")
+        if backend == "auto":
+            backend = "compiled" if os.environ.get("IPOA_FITNESS_BACKEND", "auto") != "numpy" and have_numba else "coal"
+        self.backend = backend
         self.model = model
         self.geometry = ExactGeometry.for_arm(model.arm) if geometry is None else geometry
         covered = self.geometry.covered
@@ -377,7 +394,97 @@ class ExactModel:
     def _closest(self, q: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Signed distances (before the margin) of elements ``(q[m], pairs[m])``, and for
         each the nearest part of the first body and of the second (-1: the obstacle or
-        floor itself).
+        floor itself); by the back-end's path (:meth:`_closest_compiled` or
+        :meth:`_closest_coal`).
+        """
+        if self.backend == "compiled":
+            return self._closest_compiled(q, pairs)
+        return self._closest_coal(q, pairs)
+
+    @cached_property
+    def _kernel_arguments(self) -> tuple:
+        """What :func:`ipoa.kernels.convex.compute_closest` needs besides ``q`` and the pairs,
+        packed once: the capsule frames' chain, the parts, the shape tables (parts, then
+        obstacles), the obstacles' poses and the pairs' rows.
+        """
+        from ..kernels import convex
+
+        g, model = self.geometry, self.model
+        shapes = list(g.part_shapes) + [o.to_coal() for o in model.obstacles]
+        kind, size, sweep, vertex_start, plane_start, vertices, planes, adjacency = [], [], [], [0], [0], [], [], []
+        for shape in shapes:
+            k, dims, radius, points, faces, edges = _core(shape, convex)
+            kind.append(k)
+            size.append(dims)
+            sweep.append(radius + shape.getSweptSphereRadius())
+            vertices.append(points)
+            planes.append(faces)
+            adjacency += [[vertex_start[-1] + u for u in near] for near in edges]
+            vertex_start.append(vertex_start[-1] + len(points))
+            plane_start.append(plane_start[-1] + len(faces))
+        neighbor_start = np.cumsum([0] + [len(near) for near in adjacency])
+        obstacle_pose = [np.concatenate([np.asarray(o.transform.getRotation()).reshape(9), o.transform.getTranslation()]) for o in model.obstacles]
+        O = len(model.obstacles)
+        f64, i64 = _f64, _i64
+        return (
+            *g._kinematics.packed(),
+            i64(g.part_capsule),
+            f64(g.part_rotation, (-1, 3, 3)),
+            f64(g.part_translation, (-1, 3)),
+            f64(g.part_centre, (-1, 3)),
+            f64(g.part_radius, -1),
+            i64(kind),
+            f64(size, (-1, 3)),
+            f64(sweep, -1),
+            i64(vertex_start),
+            f64(np.concatenate(vertices), (-1, 3)),
+            i64(neighbor_start),
+            i64([u for near in adjacency for u in near]),
+            i64(plane_start),
+            f64(np.concatenate(planes), (-1, 4)),
+            f64(obstacle_pose, (-1, 12)),
+            i64(self._kind),
+            i64([k % O if O else 0 for k in range(len(model.pairs))]),
+            f64(self._other_centre, (-1, 3)),
+            f64(self._other_radius, -1),
+            i64(self._row_start),
+            i64(self._row_a),
+            i64(self._row_b),
+            float(self._floor_height),
+        )
+
+    def _closest_compiled(self, q: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_closest` by GJK in one compiled call; the rows it leaves to the reference
+        (overlapping cores without a cheap exact depth) are finished with Coal here.
+        """
+        from ..kernels.convex import compute_closest
+
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        best, nearest, flag_element, flag_row, flags = compute_closest(q, np.ascontiguousarray(pairs, dtype=np.int64), *self._kernel_arguments)
+        if flags:
+            elements, rows = flag_element[:flags], flag_row[:flags]
+            configurations, which = np.unique(q[elements], axis=0, return_inverse=True)
+            rotation, translation, _ = self.geometry.part_placements(configurations)
+            for m, r, u in zip(elements.tolist(), rows.tolist(), which.reshape(-1).tolist()):
+                d = self._coal_row(rotation[u], translation[u], int(self._row_a[r]), int(self._row_b[r]), int(pairs[m]))
+                if d < best[m]:
+                    best[m] = d
+                    nearest[m] = r
+        return best, self._row_a[nearest], self._row_b[nearest]
+
+    def _coal_row(self, rotation: np.ndarray, translation: np.ndarray, a: int, b: int, k: int) -> float:
+        """Coal's signed distance of candidate row ``(a, b)`` of pair ``k``, the parts placed
+        by ``rotation (n_parts, 3, 3)`` and ``translation (n_parts, 3)`` [m].
+        """
+        shapes, request = self.geometry.part_shapes, self._request
+        first = coal.Transform3s(rotation[a], translation[a])
+        if b >= 0:
+            return coal.distance(shapes[a], first, shapes[b], coal.Transform3s(rotation[b], translation[b]), request, coal.DistanceResult())
+        target = self._targets[k]
+        return coal.distance(shapes[a], first, target[1], target[2], request, coal.DistanceResult())
+
+    def _closest_coal(self, q: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_closest` with Coal, row by row (the reference).
 
         Every element is a few candidate rows (a part of its link against the obstacle,
         the floor, or a part of the other link), each with a lower bound from enclosing
@@ -564,3 +671,42 @@ class ExactModel:
             "elements": self.elements,
             "seconds": self.seconds,
         }
+
+
+def _f64(x: object, shape: object) -> np.ndarray:
+    """A fresh C-contiguous float64 copy (one numba signature)."""
+    return np.array(x, dtype=np.float64, order="C").reshape(shape)
+
+
+def _i64(x: object, shape: object = -1) -> np.ndarray:
+    """As :func:`_f64`, int64."""
+    return np.array(x, dtype=np.int64, order="C").reshape(shape)
+
+
+def _core(shape: coal.CollisionGeometry, convex: object) -> tuple[int, list[float], float, np.ndarray, np.ndarray, list[list[int]]]:
+    """A Coal shape as a core of :mod:`ipoa.kernels.convex`: ``(kind, size, radius,
+    vertices (V, 3), face planes (F, 4), each vertex's edge neighbours)``, the planes
+    ``n . x + o <= 0`` inside (Coal's ``Convex.normals`` and ``offsets``), the edges those of
+    its triangles. Shapes without a support function there (cones, ellipsoids, ...) are
+    ``REFERENCE``: Coal computes their distances.
+    """
+    none3, none4 = np.zeros((0, 3)), np.zeros((0, 4))
+    if isinstance(shape, coal.ConvexBase):
+        points = np.array(shape.points(), dtype=float).reshape(-1, 3)
+        faces = np.hstack([np.array(shape.normals(), dtype=float).reshape(-1, 3), np.array(shape.offsets(), dtype=float).reshape(-1, 1)])
+        near: list[set[int]] = [set() for _ in range(len(points))]
+        for f in range(shape.num_polygons):
+            triangle = shape.polygons(f)
+            corners = [int(triangle[i]) for i in range(3)]
+            for i in range(3):
+                near[corners[i]].update(corners[j] for j in range(3) if j != i)
+        return convex.HULL, [0.0, 0.0, 0.0], 0.0, points, faces, [sorted(n) for n in near]
+    if isinstance(shape, coal.Sphere):
+        return convex.POINT, [0.0, 0.0, 0.0], float(shape.radius), none3, none4, []
+    if isinstance(shape, coal.Capsule):
+        return convex.SEGMENT, [float(shape.halfLength), 0.0, 0.0], float(shape.radius), none3, none4, []
+    if isinstance(shape, coal.Box):
+        return convex.BOX, [float(x) for x in shape.halfSide], 0.0, none3, none4, []
+    if isinstance(shape, coal.Cylinder):
+        return convex.CYLINDER, [float(shape.radius), float(shape.halfLength), 0.0], 0.0, none3, none4, []
+    return convex.REFERENCE, [0.0, 0.0, 0.0], 0.0, none3, none4, []

@@ -164,6 +164,44 @@ class ChainKinematics:
         """Mask of prismatic joints."""
         return np.array(self._prismatic, dtype=bool)
 
+    def packed(self) -> tuple[np.ndarray, ...]:
+        """The folded placements and point slots as the compiled kernels' chain walk reads
+        them: ``(fk_rotation (D, 3, 3), fk_translation (D, 3), fk_prismatic (D,),
+        slot_start (D + 2,), slot_local (U, 3), point_slot (n_points,))``, with ``D`` the
+        depth: the distinct points in joint order (``slot_start[k]`` to ``slot_start[k + 1]``
+        ride on joint ``k``), and each point's slot. Fresh C-contiguous float64 / int64 /
+        bool arrays (one numba signature).
+        """
+        depth = self._depth
+        rotation = np.zeros((depth, 3, 3))
+        translation = np.zeros((depth, 3))
+        for k, (rotation_terms, translation_terms) in enumerate(self._joint_terms):
+            for j, terms in enumerate(rotation_terms):
+                for coefficient, row in terms:
+                    rotation[k, row, j] = coefficient
+            for coefficient, row in translation_terms:
+                translation[k, row] = coefficient
+        # Slots in joint order (the kernels walk them joint by joint); the points' slots follow.
+        order = [slot for terms in self._point_terms for slot, _ in terms]
+        renumber = np.empty(len(order), dtype=np.int64)
+        renumber[order] = np.arange(len(order))
+        local = np.zeros((len(order), 3))
+        start = np.zeros(depth + 2, dtype=np.int64)
+        for k, terms in enumerate(self._point_terms):
+            start[k + 1] = start[k] + len(terms)
+            for slot, coordinates in terms:
+                for coefficient, row in coordinates:
+                    local[renumber[slot], row] = coefficient
+        point_slot = renumber[np.asarray(self._unique_index, dtype=np.int64)]
+        return (
+            rotation,
+            translation,
+            np.array(self._prismatic[:depth], dtype=np.bool_),
+            start,
+            local.reshape(-1, 3),
+            np.ascontiguousarray(point_slot, dtype=np.int64),
+        )
+
     def compute_points(self, q: np.ndarray) -> np.ndarray:
         """World positions of the points for configurations ``q``.
 

@@ -91,38 +91,10 @@ def _i64(x: Any, shape: Any) -> np.ndarray:
 
 def _pack_chain(arm: Any) -> tuple:
     """The folded placements and point slots of ``arm.kinematics`` (a ChainKinematics):
-    ``(fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot)``.
+    ``(fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot)``
+    (:meth:`~ipoa.model.kinematics.ChainKinematics.packed`).
     """
-    kin = arm.kinematics
-    depth = kin.depth
-    rotation = np.zeros((depth, 3, 3))
-    translation = np.zeros((depth, 3))
-    for k, (rotation_terms, translation_terms) in enumerate(kin._joint_terms):
-        for j, terms in enumerate(rotation_terms):
-            for coefficient, row in terms:
-                rotation[k, row, j] = coefficient
-        for coefficient, row in translation_terms:
-            translation[k, row] = coefficient
-    # Slots in joint order (numba walks them joint by joint); the points' slots follow.
-    order = [slot for terms in kin._point_terms for slot, _ in terms]
-    renumber = np.empty(len(order), dtype=np.int64)
-    renumber[order] = np.arange(len(order))
-    local = np.zeros((len(order), 3))
-    start = np.zeros(depth + 2, dtype=np.int64)
-    for k, terms in enumerate(kin._point_terms):
-        start[k + 1] = start[k] + len(terms)
-        for slot, coordinates in terms:
-            for coefficient, row in coordinates:
-                local[renumber[slot], row] = coefficient
-    point_slot = renumber[np.asarray(kin._unique_index, dtype=np.int64)]
-    return (
-        _f64(rotation, (depth, 3, 3)),
-        _f64(translation, (depth, 3)),
-        np.array(kin.prismatic[:depth], dtype=np.bool_),
-        start,
-        _f64(local, (-1, 3)),
-        _i64(point_slot, -1),
-    )
+    return arm.kinematics.packed()
 
 
 def _pack_scene(model: Any) -> tuple:
