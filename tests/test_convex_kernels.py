@@ -16,7 +16,7 @@ import pytest
 
 import ipoa
 from ipoa.collision.clearance import ClearanceModel
-from ipoa.collision.exact import EXACT_SLACK, ExactGeometry, ExactModel, _core
+from ipoa.collision.exact import EXACT_SLACK, ExactGeometry, ExactModel, _shape_tables
 from ipoa.errors import InvalidInputError
 
 convex = pytest.importorskip("ipoa.kernels.convex")
@@ -24,13 +24,12 @@ if not convex.HAVE_NUMBA:
     pytest.skip("numba is not installed: the exact level runs on Coal", allow_module_level=True)
 
 SEPARATED = 1e-9
-"""[m] Compiled against Coal for separated shapes: Coal stops GJK at a relative tolerance of
-1e-10 (its distances are within about 1e-10 of a metre-sized one), ours at 1e-12, or at a
-stall whose bounds are within 1e-10 (else the element goes to Coal); 100x under EXACT_SLACK."""
+"""[m] Compiled against Coal for separated shapes: both stop GJK at a relative tolerance of
+1e-10 (ours returns the support-plane separation, a lower bound within 1e-10 |v| of |v|,
+or within 1e-10 m at a stall, else the element goes to Coal); 100x under EXACT_SLACK."""
 CURVED = 1e-8
 """[m] The same for pairs with a cylinder: near contact Coal's GJK on a curved core stops
-early (seen 2e-9 off at 3e-5 m); ours returns |v| within 1e-12 of the best support-plane
-separation, or that separation within 1e-10 of |v| (the two bracket the distance)."""
+early (seen 2e-9 off at 3e-5 m)."""
 OVERLAP = 1e-6
 """[m] Exact depths (a point in a hull) against Coal's EPA, which stops at its own tolerance."""
 
@@ -93,29 +92,7 @@ def _shapes(rng: np.random.Generator) -> list[coal.CollisionGeometry]:
 
 def _tables(shapes: list) -> tuple:
     """The shape tables of compute_shape_distance, packed as the exact level packs them."""
-    kind, size, sweep, vertex_start, plane_start, vertices, planes, adjacency = [], [], [], [0], [0], [], [], []
-    for shape in shapes:
-        k, dims, radius, points, faces, edges = _core(shape, convex)
-        kind.append(k)
-        size.append(dims)
-        sweep.append(radius)
-        vertices.append(points)
-        planes.append(faces)
-        adjacency += [[vertex_start[-1] + u for u in near] for near in edges]
-        vertex_start.append(vertex_start[-1] + len(points))
-        plane_start.append(plane_start[-1] + len(faces))
-    neighbor_start = np.cumsum([0] + [len(near) for near in adjacency]).astype(np.int64)
-    return (
-        np.array(kind, dtype=np.int64),
-        np.array(size, dtype=float).reshape(-1, 3),
-        np.array(sweep, dtype=float),
-        np.array(vertex_start, dtype=np.int64),
-        np.concatenate(vertices).reshape(-1, 3),
-        neighbor_start,
-        np.array([u for near in adjacency for u in near], dtype=np.int64),
-        np.array(plane_start, dtype=np.int64),
-        np.concatenate(planes).reshape(-1, 4),
-    )
+    return _shape_tables(shapes)
 
 
 def test_every_pair_of_cores_agrees_with_coal_or_is_left_to_it(rng):

@@ -268,6 +268,22 @@ class ExactGeometry:
         out.setflags(write=False)
         return out
 
+    @cached_property
+    def kernel_parts(self) -> tuple[tuple, tuple, tuple]:
+        """The parts packed for :func:`ipoa.kernels.convex.compute_closest`, once per arm:
+        the capsule frames' chain walk (:meth:`ChainKinematics.packed`), the parts'
+        ``(capsule, rotation, translation, centre, radius)`` and their shape tables
+        (:func:`_shape_tables`).
+        """
+        parts = (
+            _i64(self.part_capsule),
+            _f64(self.part_rotation, (-1, 3, 3)),
+            _f64(self.part_translation, (-1, 3)),
+            _f64(self.part_centre, (-1, 3)),
+            _f64(self.part_radius, -1),
+        )
+        return self._kinematics.packed(), parts, _shape_tables(self.part_shapes)
+
     @property
     def any_covered(self) -> bool:
         """Whether any capsule has an exact level (False for the paper arm)."""
@@ -404,52 +420,38 @@ class ExactModel:
     @cached_property
     def _kernel_arguments(self) -> tuple:
         """What :func:`ipoa.kernels.convex.compute_closest` needs besides ``q`` and the pairs,
-        packed once: the capsule frames' chain, the parts, the shape tables (parts, then
-        obstacles), the obstacles' poses and the pairs' rows.
+        packed once: the arm's part tables (:attr:`ExactGeometry.kernel_parts`) with this
+        model's obstacles appended as shapes, the obstacles' poses and the pairs' rows.
         """
-        from ..kernels import convex
-
         g, model = self.geometry, self.model
-        shapes = list(g.part_shapes) + [o.to_coal() for o in model.obstacles]
-        kind, size, sweep, vertex_start, plane_start, vertices, planes, adjacency = [], [], [], [0], [0], [], [], []
-        for shape in shapes:
-            k, dims, radius, points, faces, edges = _core(shape, convex)
-            kind.append(k)
-            size.append(dims)
-            sweep.append(radius + shape.getSweptSphereRadius())
-            vertices.append(points)
-            planes.append(faces)
-            adjacency += [[vertex_start[-1] + u for u in near] for near in edges]
-            vertex_start.append(vertex_start[-1] + len(points))
-            plane_start.append(plane_start[-1] + len(faces))
-        neighbor_start = np.cumsum([0] + [len(near) for near in adjacency])
+        chain, parts, tables = g.kernel_parts
+        # Obstacles are spheres, boxes and cylinders: no vertices, planes or neighbours to renumber.
+        obstacles = _shape_tables([o.to_coal() for o in model.obstacles], vertex_offset=len(tables[4]), plane_offset=len(tables[8]))
+        kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes = (
+            np.concatenate([x, y[1:] if k in (3, 5, 7) else y]) for k, (x, y) in enumerate(zip(tables, obstacles))
+        )
         obstacle_pose = [np.concatenate([np.asarray(o.transform.getRotation()).reshape(9), o.transform.getTranslation()]) for o in model.obstacles]
         O = len(model.obstacles)
-        f64, i64 = _f64, _i64
         return (
-            *g._kinematics.packed(),
-            i64(g.part_capsule),
-            f64(g.part_rotation, (-1, 3, 3)),
-            f64(g.part_translation, (-1, 3)),
-            f64(g.part_centre, (-1, 3)),
-            f64(g.part_radius, -1),
-            i64(kind),
-            f64(size, (-1, 3)),
-            f64(sweep, -1),
-            i64(vertex_start),
-            f64(np.concatenate(vertices), (-1, 3)),
-            i64(neighbor_start),
-            i64([u for near in adjacency for u in near]),
-            i64(plane_start),
-            f64(np.concatenate(planes), (-1, 4)),
-            f64(obstacle_pose, (-1, 12)),
-            i64(self._kind),
-            i64([k % O if O else 0 for k in range(len(model.pairs))]),
-            f64(self._other_centre, (-1, 3)),
-            f64(self._other_radius, -1),
-            i64(self._row_start),
-            i64(self._row_a),
-            i64(self._row_b),
+            *chain,
+            *parts,
+            _i64(kind),
+            _f64(size, (-1, 3)),
+            _f64(sweep, -1),
+            _i64(vertex_start),
+            _f64(vertices, (-1, 3)),
+            _i64(neighbor_start),
+            _i64(neighbors),
+            _i64(plane_start),
+            _f64(planes, (-1, 4)),
+            _f64(obstacle_pose, (-1, 12)),
+            _i64(self._kind),
+            _i64([k % O if O else 0 for k in range(len(model.pairs))]),
+            _f64(self._other_centre, (-1, 3)),
+            _f64(self._other_radius, -1),
+            _i64(self._row_start),
+            _i64(self._row_a),
+            _i64(self._row_b),
             float(self._floor_height),
         )
 
@@ -681,6 +683,48 @@ def _f64(x: object, shape: object) -> np.ndarray:
 def _i64(x: object, shape: object = -1) -> np.ndarray:
     """As :func:`_f64`, int64."""
     return np.array(x, dtype=np.int64, order="C").reshape(shape)
+
+
+def _shape_tables(shapes: list, vertex_offset: int = 0, plane_offset: int = 0) -> tuple:
+    """Coal shapes as the shape tables of :func:`ipoa.kernels.convex.compute_closest`:
+    ``(kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start,
+    planes)``, the starts counted from ``vertex_offset`` and ``plane_offset`` (for tables
+    appended to others; the neighbours are global vertex indices).
+    """
+    from ..kernels import convex
+
+    kind, size, sweep, vertex_start, plane_start, vertices, planes, adjacency = (
+        [],
+        [],
+        [],
+        [vertex_offset],
+        [plane_offset],
+        [np.zeros((0, 3))],
+        [np.zeros((0, 4))],
+        [],
+    )
+    for shape in shapes:
+        k, dims, radius, points, faces, edges = _core(shape, convex)
+        kind.append(k)
+        size.append(dims)
+        sweep.append(radius + shape.getSweptSphereRadius())
+        vertices.append(points)
+        planes.append(faces)
+        adjacency += [[vertex_start[-1] + u for u in near] for near in edges]
+        vertex_start.append(vertex_start[-1] + len(points))
+        plane_start.append(plane_start[-1] + len(faces))
+    neighbor_start = np.cumsum([0] + [len(near) for near in adjacency])
+    return (
+        _i64(kind),
+        _f64(size, (-1, 3)),
+        _f64(sweep, -1),
+        _i64(vertex_start),
+        _f64(np.concatenate(vertices), (-1, 3)),
+        _i64(neighbor_start),
+        _i64([u for near in adjacency for u in near]),
+        _i64(plane_start),
+        _f64(np.concatenate(planes), (-1, 4)),
+    )
 
 
 def _core(shape: coal.CollisionGeometry, convex: object) -> tuple[int, list[float], float, np.ndarray, np.ndarray, list[list[int]]]:

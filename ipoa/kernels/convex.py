@@ -18,7 +18,8 @@ row, then the translation). :func:`_gjk` is the distance of two placed cores by 
 (Gilbert-Johnson-Keerthi, with the closest-feature sub-algorithm of Ericson's "Real-Time
 Collision Detection", 5.1.5 and 5.1.6; a hull's support found by climbing its edges),
 stopped when ``|v|`` is within ``_GJK_RELATIVE * |v|`` of the best support-plane
-separation ``v . w / |v|`` seen (a lower bound on the distance). When rounding stalls it
+separation ``v . w / |v|`` seen, a lower bound on the distance, which is returned (Coal's
+``gjk_tolerance`` of the exact level is the same 1e-10). When rounding stalls it
 first (a near-flat simplex, against a curved core), that lower bound is returned if it is
 within ``_GJK_STALL`` of ``|v|``, else the element is left to the caller; a simplex that
 seems to hold the origin while a separating plane is known counts as such a stall.
@@ -45,7 +46,7 @@ __all__ = ["BOX", "CYLINDER", "HAVE_NUMBA", "HULL", "POINT", "REFERENCE", "SEGME
 POINT, SEGMENT, BOX, CYLINDER, HULL, REFERENCE = 0, 1, 2, 3, 4, 5
 """Core kinds, as the packed shape tables code them."""
 
-_GJK_RELATIVE = 1e-12  # |v| exceeds the cores' distance by at most this fraction of it at the stop
+_GJK_RELATIVE = 1e-10  # at the stop, |v| and the lower bound returned are this fraction of |v| apart
 _GJK_ITERATIONS = 128  # a polytope pair converges in far fewer; curved cores stop on the gap
 _TOUCH = 1e-12  # [m] cores closer than this count as touching: their depth needs the reference
 _GJK_STALL = 1e-10  # [m] a stalled iteration whose bounds are further apart needs the reference
@@ -308,7 +309,7 @@ def _gjk(
         if vw > 0.0:
             lower = max(lower, vw / norm)
         if norm - lower <= _GJK_RELATIVE * norm:
-            return norm, norm, False
+            return lower, norm, False
         W[n, 0], W[n, 1], W[n, 2] = wx, wy, wz
         n += 1
         x, y, z, n = _reduce(W, n)
