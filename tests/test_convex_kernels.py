@@ -167,8 +167,8 @@ def test_the_compiled_nearest_part_search_equals_the_coal_loop(robot, rng):
     # The named parts: Coal's distance of that row is the distance returned.
     rotation, translation, _ = fast.geometry.part_placements(qq)
     for m in rng.choice(len(pp), 300, replace=False):
-        row_rotation, row_translation = rotation[m], translation[m]
-        d = fast._coal_row(row_rotation, row_translation, int(a_fast[m]), int(b_fast[m]), int(pp[m]))
+        a, b = int(a_fast[m]), int(b_fast[m])
+        d = fast._coal_row(rotation[m, a], translation[m, a], rotation[m, max(b, 0)], translation[m, max(b, 0)], a, b, int(pp[m]))
         assert abs(d - d_fast[m]) <= (SEPARATED if d > 1e-6 else OVERLAP), (m, kinds[m], d, d_fast[m])
         if kinds[m] == "self":
             assert b_fast[m] >= 0 and fast.geometry.part_capsule[b_fast[m]] == model.pair_capsules[pp[m], 1]

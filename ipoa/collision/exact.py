@@ -462,26 +462,28 @@ class ExactModel:
         from ..kernels.convex import compute_closest
 
         q = np.ascontiguousarray(q, dtype=np.float64)
-        best, nearest, flag_element, flag_row, flags = compute_closest(q, np.ascontiguousarray(pairs, dtype=np.int64), *self._kernel_arguments)
-        if flags:
-            elements, rows = flag_element[:flags], flag_row[:flags]
-            configurations, which = np.unique(q[elements], axis=0, return_inverse=True)
-            rotation, translation, _ = self.geometry.part_placements(configurations)
-            for m, r, u in zip(elements.tolist(), rows.tolist(), which.reshape(-1).tolist()):
-                d = self._coal_row(rotation[u], translation[u], int(self._row_a[r]), int(self._row_b[r]), int(pairs[m]))
-                if d < best[m]:
-                    best[m] = d
-                    nearest[m] = r
+        best, nearest, flag_element, flag_row, flag_pose, flags = compute_closest(
+            q, np.ascontiguousarray(pairs, dtype=np.int64), *self._kernel_arguments
+        )
+        for m, r, pose in zip(flag_element[:flags].tolist(), flag_row[:flags].tolist(), flag_pose[:flags]):
+            d = self._coal_row(
+                pose[:9].reshape(3, 3), pose[9:12], pose[12:21].reshape(3, 3), pose[21:], int(self._row_a[r]), int(self._row_b[r]), int(pairs[m])
+            )
+            if d < best[m]:
+                best[m] = d
+                nearest[m] = r
         return best, self._row_a[nearest], self._row_b[nearest]
 
-    def _coal_row(self, rotation: np.ndarray, translation: np.ndarray, a: int, b: int, k: int) -> float:
-        """Coal's signed distance of candidate row ``(a, b)`` of pair ``k``, the parts placed
-        by ``rotation (n_parts, 3, 3)`` and ``translation (n_parts, 3)`` [m].
+    def _coal_row(
+        self, rotation: np.ndarray, translation: np.ndarray, other_rotation: np.ndarray, other_translation: np.ndarray, a: int, b: int, k: int
+    ) -> float:
+        """Coal's signed distance of candidate row ``(a, b)`` of pair ``k``: part ``a`` placed
+        by ``rotation`` and ``translation`` [m], part ``b`` (if not -1) by the other pair.
         """
         shapes, request = self.geometry.part_shapes, self._request
-        first = coal.Transform3s(rotation[a], translation[a])
+        first = coal.Transform3s(rotation, translation)
         if b >= 0:
-            return coal.distance(shapes[a], first, shapes[b], coal.Transform3s(rotation[b], translation[b]), request, coal.DistanceResult())
+            return coal.distance(shapes[a], first, shapes[b], coal.Transform3s(other_rotation, other_translation), request, coal.DistanceResult())
         target = self._targets[k]
         return coal.distance(shapes[a], first, target[1], target[2], request, coal.DistanceResult())
 

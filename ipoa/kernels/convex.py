@@ -471,7 +471,7 @@ def compute_closest(
     row_a: np.ndarray,
     row_b: np.ndarray,
     floor_height: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
     """``ExactModel._closest``: the signed distances (before the margin) of elements
     ``(q[m], pairs[m])`` [m], the rows that give them, and the rows left to the reference.
 
@@ -521,9 +521,11 @@ def compute_closest(
         floor_height: The floor's height [m].
 
     Returns:
-        ``(best, nearest, flag_element, flag_row, flags)``: per element its smallest
-        distance over the rows computed (``inf`` when none was) and that row (-1 if none);
-        rows ``flag_row[:flags]`` of elements ``flag_element[:flags]`` need the reference.
+        ``(best, nearest, flag_element, flag_row, flag_pose, flags)``: per element its
+        smallest distance over the rows computed (``inf`` when none was) and that row (-1 if
+        none); rows ``flag_row[:flags]`` of elements ``flag_element[:flags]`` need the
+        reference, their parts placed by ``flag_pose[:flags]`` (the first part's twelve
+        numbers, then the second's, zeros for an obstacle or the floor).
     """
     M = len(pairs)
     P = len(part_capsule)
@@ -545,6 +547,7 @@ def compute_closest(
         total += row_start[pairs[m] + 1] - row_start[pairs[m]]
     flag_element = np.empty(total, dtype=np.int64)
     flag_row = np.empty(total, dtype=np.int64)
+    flag_pose = np.empty((total, 24))
     best = np.full(M, math.inf)
     nearest = np.full(M, -1, dtype=np.int64)
     for o in range(len(obstacle_pose)):
@@ -627,12 +630,15 @@ def compute_closest(
             if refer:
                 flag_element[flags] = m
                 flag_row[flags] = r
+                for e in range(12):
+                    flag_pose[flags, e] = pose[a, e]
+                    flag_pose[flags, 12 + e] = pose[b, e] if b >= 0 else 0.0
                 flags += 1
                 skip_at = min(skip_at, d)
             elif d < best[m]:
                 best[m] = d
                 nearest[m] = r
-    return best, nearest, flag_element, flag_row, flags
+    return best, nearest, flag_element, flag_row, flag_pose, flags
 
 
 def warm_up() -> float:
