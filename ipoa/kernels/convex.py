@@ -41,7 +41,19 @@ import numpy as np
 
 from .compiled import HAVE_NUMBA, _forward, _jit
 
-__all__ = ["BOX", "CYLINDER", "HAVE_NUMBA", "HULL", "POINT", "REFERENCE", "SEGMENT", "compute_closest", "compute_shape_distance", "warm_up"]
+__all__ = [
+    "BOX",
+    "CYLINDER",
+    "HAVE_NUMBA",
+    "HULL",
+    "POINT",
+    "REFERENCE",
+    "SEGMENT",
+    "compute_closest",
+    "compute_shape_distance",
+    "is_cached",
+    "warm_up",
+]
 
 POINT, SEGMENT, BOX, CYLINDER, HULL, REFERENCE = 0, 1, 2, 3, 4, 5
 """Core kinds, as the packed shape tables code them."""
@@ -639,6 +651,18 @@ def compute_closest(
                 best[m] = d
                 nearest[m] = r
     return best, nearest, flag_element, flag_row, flag_pose, flags
+
+
+def is_cached() -> bool:
+    """Whether numba's cache holds :func:`compute_closest` and :func:`compute_shape_distance`
+    for this source (False without numba, or when they are compiled in memory).
+    """
+    if not HAVE_NUMBA:
+        return False
+    try:
+        return all(bool(kernel._cache._cache_file._load_index()) for kernel in (compute_closest, compute_shape_distance))
+    except AttributeError:  # no cache (compiled in memory), or numba's internals moved
+        return False
 
 
 def warm_up() -> float:

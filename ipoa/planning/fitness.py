@@ -102,17 +102,25 @@ def kernels_wanted() -> bool:
 def prepare_kernels(notify: Callable[[str], None] | None = None) -> float:
     """Have the compiled kernels ready before planning (see
     :func:`ipoa.kernels.compiled.prepare`: loaded from numba's cache, or compiled once with
-    ``notify`` told first); nothing when the numpy back-end is chosen or numba is missing,
-    so that numba is not imported for nothing.
+    ``notify`` told first; the exact level's, :mod:`ipoa.kernels.convex`, compiled here when
+    numba's cache lacks them, else loaded when an arm with an exact level first needs them);
+    nothing when the numpy back-end is chosen or numba is missing, so that numba is not
+    imported for nothing.
 
     Returns:
         The time it took [s].
     """
     if not kernels_wanted():
         return 0.0
+    from ..kernels import convex
     from ..kernels.compiled import prepare  # imports numba (a few hundred ms): only here
 
-    return prepare(notify)
+    seconds = prepare(notify)
+    if not convex.is_cached():  # the exact level's kernels: compiled here once, else loaded on first use
+        if notify is not None:
+            notify("compiling the exact level's kernels (once)")
+        seconds += convex.warm_up()
+    return seconds
 
 
 @dataclass(frozen=True, eq=False)
