@@ -5,7 +5,9 @@ every vertex of each link's collision geometry, so a capsule's clearance is a lo
 the clearance of the geometry inside it; the closed forms of :mod:`ipoa.clearance` compute
 it fast, for whole populations. Where that bound is small (a grasp, a shelf, a box: the hand
 within millimetres of an object), this module gives the distance of the link's collision
-geometry itself, with Coal:
+geometry itself, by GJK compiled (:mod:`ipoa.kernels.convex`, one numba call a batch) with
+Coal where the shapes overlap and no cheap exact depth is known, or by Coal alone (the
+reference, and the path without numba; ``ExactModel(backend=...)``):
 
 - meshes as their convex hulls (``coal.Convex``, built once per arm): a hull encloses its
   mesh, so its distance is a lower bound on the mesh's (equal for convex meshes, such as the
