@@ -442,3 +442,22 @@ def test_compiled_paths_equal_numpy_on_a_chain_with_a_prismatic_joint(monkeypatc
             bounds[backend] = bounder.bound(leg, t0, t1)
         for computed, expected in zip(bounds["compiled"], bounds["numpy"]):
             np.testing.assert_allclose(computed, expected, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_candidates_the_exact_level_changes_get_the_numpy_terms(name: str) -> None:
+    """The candidates the kernel marks as touched by the exact level (their samples under the
+    safety margin, none surely so) are finished from the kernel's own clearances, refined on
+    the link geometry: the same terms as the numpy path, which refines its own (peer scenes:
+    spheres across the move and a floor; candidates scattered about the straight line)."""
+    from ipoa.peers import peer_scenes
+
+    touched = 0
+    for k, problem in enumerate(peer_scenes(name, 2)):
+        assert problem.exact_model is not None
+        X = problem.straight_line_points(1) + np.random.default_rng(k).normal(0.0, 0.6, (48, 1, problem.dof))
+        X = np.clip(X, problem.arm.lower, problem.arm.upper)
+        for margin in (0.0, 0.02):
+            _assert_same_terms(problem, 1, X, safety_margin=margin)
+            touched += int(compiled_path.evaluate_fitness(Fitness(problem, 1, backend="compiled", safety_margin=margin), X)[5].sum())
+    assert touched > 0

@@ -581,7 +581,11 @@ def compute_generation(
             between: The fitness's settings.
 
     Returns:
-        ``(total, joint_variation, path_length, penalty, min_clearance)``, each ``(B,)``.
+        ``(total, joint_variation, path_length, penalty, min_clearance, touched)``, each
+        ``(B,)`` (``touched``: the candidates the exact level would change, see step 6),
+        then the clearances ``(B, K, P)`` [m] (culled ones are lower bounds at or above
+        their threshold) and the travels ``(B, K - 1, P)`` [m] (when ``between``) the
+        terms were computed from.
     """
     B, W, dof = waypoints.shape
     L = W - 1
@@ -777,7 +781,7 @@ def compute_generation(
                         elif pair_covered[p]:
                             needs = True
             touched[b] = needs and not certain
-    return total, joint_variation, path_length, penalty, min_clearance, touched
+    return total, joint_variation, path_length, penalty, min_clearance, touched, clear, travel
 
 
 @_jit

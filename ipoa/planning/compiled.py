@@ -156,8 +156,10 @@ def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.
         intermediate_points: Shape ``(B, n, dof)`` or ``(n, dof)`` [rad].
 
     Returns:
-        ``(total, joint_variation, path_length, penalty, min_clearance)``, each ``(B,)``;
-        None when numba is missing and the back-end is ``auto`` (warned once per process).
+        ``(total, joint_variation, path_length, penalty, min_clearance, touched, clearance,
+        travel)``: the terms and ``touched`` each ``(B,)``, the clearances and travels they
+        came from (:func:`~ipoa.kernels.compiled.compute_generation`); None when numba is
+        missing and the back-end is ``auto`` (warned once per process).
 
     Raises:
         InvalidInputError: The back-end is ``compiled`` and numba is missing, or the
@@ -174,7 +176,7 @@ def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.
     waypoints = fitness.compute_waypoints(intermediate_points)
     if waypoints.shape[0] == 0:
         empty = np.empty(0)
-        return empty, empty, empty, empty, empty, np.zeros(0, dtype=bool)
+        return empty, empty, empty, empty, empty, np.zeros(0, dtype=bool), np.empty((0, 0, 0)), np.empty((0, 0, 0))
     data = fitness.__dict__.get("_kernel_data")
     if data is None:
         data = KernelData.from_fitness(fitness)

@@ -285,29 +285,39 @@ class Fitness:
 
             terms = evaluate_fitness(self, intermediate_points)  # None: numba is missing
             if terms is not None:
-                return self._with_exact_level(intermediate_points, FitnessTerms(*terms[:5]), terms[5])
+                return self._with_exact_level(intermediate_points, FitnessTerms(*terms[:5]), *terms[5:])
         return self._evaluate_numpy(intermediate_points)
 
-    def _with_exact_level(self, intermediate_points: np.ndarray, terms: FitnessTerms, touched: np.ndarray) -> FitnessTerms:
-        """The compiled terms, with the candidates the exact level changes evaluated again on
-        the numpy path (which applies :meth:`_exact_step`).
+    def _with_exact_level(
+        self, intermediate_points: np.ndarray, terms: FitnessTerms, touched: np.ndarray, clearance: np.ndarray, travel: np.ndarray
+    ) -> FitnessTerms:
+        """The compiled terms, with the exact level applied to the candidates it changes.
 
         ``touched`` (from the kernel) marks them: a candidate with a sample under the safety
         margin on a pair that has an exact level, and none surely under it (deeper than the
         pair's looseness, or on a pair without one), exactly the rows
         ``ExactModel.refine(deep=False)`` changes. The others have the same terms either way.
+        For those, :meth:`_exact_step` refines the kernel's own clearances (and travels) at
+        their samples, and the penalty and smallest clearance are computed again from them
+        (:meth:`_penalty`, as on the numpy path); their joint variation and path length are
+        the kernel's.
         """
         if self.problem.exact_model is None or not touched.any():
             return terms
         rows = np.flatnonzero(touched)
         ips = np.asarray(intermediate_points, dtype=float).reshape(len(terms.total), self.n_intermediate, self.problem.dof)
-        again = self._evaluate_numpy(ips[rows])
-        merged = []
-        for name in ("total", "joint_variation", "path_length", "penalty", "min_clearance"):
-            values = getattr(terms, name).copy()
-            values[rows] = getattr(again, name)
-            merged.append(values)
-        return FitnessTerms(*merged)
+        q = self.sample_configurations(ips[rows])
+        refined = self._exact_step(q, clearance[rows])
+        if self.between_samples:
+            moved = travel[rows]
+            penalty, min_clearance = self._penalty(refined, moved, self._exact_below(moved))
+        else:
+            penalty, min_clearance = self._penalty(refined)
+        merged = {name: getattr(terms, name).copy() for name in ("total", "joint_variation", "path_length", "penalty", "min_clearance")}
+        merged["penalty"][rows] = penalty
+        merged["min_clearance"][rows] = min_clearance
+        merged["total"][rows] = terms.joint_variation[rows] + self.problem.path_weight * terms.path_length[rows] + penalty
+        return FitnessTerms(**merged)
 
     def _evaluate_numpy(self, intermediate_points: np.ndarray) -> FitnessTerms:
         """:meth:`evaluate` on the batched numpy path."""
@@ -384,35 +394,44 @@ class Fitness:
         """
         p = self.problem
         d = self.collision_density
-        B = q.shape[0]
         paper_q, paper_tip = q[:, ::d], tip[:, ::d]  # the paper's samples
         joint_variation = np.abs(paper_q[:, 1:] - paper_q[:, :-1]).sum(axis=1) @ p.joint_weights
         step = paper_tip[:, 1:] - paper_tip[:, :-1]
         path_length = np.sqrt(step[..., 0] ** 2 + step[..., 1] ** 2 + step[..., 2] ** 2).sum(axis=1)
-        if clearance.shape[-1]:
-            m = self.safety_margin
-            depth = np.maximum(m - clearance, 0.0).reshape(B, -1).sum(axis=1)
-            min_clearance = clearance.reshape(B, -1).min(axis=1)
-            if self.between_samples:
-                if travel is None:
-                    travel = self._travel(segments)
-                if thresholds is None:
-                    thresholds = self._exact_below(travel)
-                between = 0.5 * (clearance[:, :-1] + clearance[:, 1:] - travel)
-                if clearance.shape[1] > 2:
-                    # The secants through the neighbouring samples, extended into the step:
-                    # from samples k-1, k into step k, and from k+2, k+1 into step k.
-                    inner, capped = clearance[:, 1:-1], np.minimum(clearance, thresholds)
-                    np.maximum(between[:, 1:], inner + np.minimum(inner - capped[:, :-2], 0.0), out=between[:, 1:])
-                    np.maximum(between[:, :-1], inner + np.minimum(inner - capped[:, 2:], 0.0), out=between[:, :-1])
-                depth = depth + np.maximum(m - between, 0.0).reshape(B, -1).sum(axis=1)
-                min_clearance = np.minimum(min_clearance, between.reshape(B, -1).min(axis=1))
-            penalty = p.collision_weight * depth + self.collision_offset * (min_clearance < m)
-        else:
-            min_clearance = np.full(B, np.inf)
-            penalty = np.zeros(B)
+        if self.between_samples and clearance.shape[-1] and travel is None:
+            travel = self._travel(segments)
+        penalty, min_clearance = self._penalty(clearance, travel, thresholds)
         total = joint_variation + p.path_weight * path_length + penalty
         return FitnessTerms(total, joint_variation, path_length, penalty, min_clearance)
+
+    def _penalty(
+        self, clearance: np.ndarray, travel: np.ndarray | None = None, thresholds: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The collision penalty and the smallest clearance (samples and, with
+        ``between_samples``, the between-sample estimates) of each candidate, from its
+        ``clearance (B, K, P)`` and :meth:`_travel` ``(B, K - 1, P)`` [m] (needed with
+        ``between_samples``; ``thresholds`` default to :meth:`_exact_below` of it).
+        """
+        B = clearance.shape[0]
+        if not clearance.shape[-1]:
+            return np.zeros(B), np.full(B, np.inf)
+        m = self.safety_margin
+        depth = np.maximum(m - clearance, 0.0).reshape(B, -1).sum(axis=1)
+        min_clearance = clearance.reshape(B, -1).min(axis=1)
+        if self.between_samples:
+            if thresholds is None:
+                thresholds = self._exact_below(travel)
+            between = 0.5 * (clearance[:, :-1] + clearance[:, 1:] - travel)
+            if clearance.shape[1] > 2:
+                # The secants through the neighbouring samples, extended into the step:
+                # from samples k-1, k into step k, and from k+2, k+1 into step k.
+                inner, capped = clearance[:, 1:-1], np.minimum(clearance, thresholds)
+                np.maximum(between[:, 1:], inner + np.minimum(inner - capped[:, :-2], 0.0), out=between[:, 1:])
+                np.maximum(between[:, :-1], inner + np.minimum(inner - capped[:, 2:], 0.0), out=between[:, :-1])
+            depth = depth + np.maximum(m - between, 0.0).reshape(B, -1).sum(axis=1)
+            min_clearance = np.minimum(min_clearance, between.reshape(B, -1).min(axis=1))
+        penalty = self.problem.collision_weight * depth + self.collision_offset * (min_clearance < m)
+        return penalty, min_clearance
 
     def __call__(self, intermediate_points: np.ndarray) -> float | np.ndarray:
         """The fitness alone: a float for one candidate ``(n, dof)``, else ``(B,)``."""
