@@ -38,6 +38,8 @@ def _arms() -> dict[str, ipoa.Arm]:
     return {
         "ur5": ipoa.load_arm("ur5"),
         "panda": ipoa.load_arm({"name": "panda", "fixed": {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}}),
+        "xarm7": ipoa.load_arm("xarm7"),
+        "z1": ipoa.load_arm("z1"),
     }
 
 
@@ -145,7 +147,7 @@ def _unit(rng: np.random.Generator) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-@pytest.mark.parametrize("robot", ["ur5", "panda"])
+@pytest.mark.parametrize("robot", ["ur5", "panda", "xarm7", "z1"])
 def test_the_compiled_nearest_part_search_equals_the_coal_loop(robot, rng):
     """ExactModel._closest compiled against Coal, on random poses among spheres, boxes and
     cylinders, the floor and the self pairs: the same distances (separated within SEPARATED,

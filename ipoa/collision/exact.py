@@ -748,7 +748,11 @@ def _core(shape: coal.CollisionGeometry, convex: object) -> tuple[int, list[floa
             corners = [int(triangle[i]) for i in range(3)]
             for i in range(3):
                 near[corners[i]].update(corners[j] for j in range(3) if j != i)
-        return convex.HULL, [0.0, 0.0, 0.0], 0.0, points, faces, [sorted(n) for n in near]
+        # Only the triangles' corners (a point on none is not a vertex of the hull, and an
+        # edge climb could not leave it), renumbered.
+        keep = [v for v in range(len(points)) if near[v]]
+        index = {v: i for i, v in enumerate(keep)}
+        return convex.HULL, [0.0, 0.0, 0.0], 0.0, points[keep].reshape(-1, 3), faces, [sorted(index[u] for u in near[v]) for v in keep]
     if isinstance(shape, coal.Sphere):
         return convex.POINT, [0.0, 0.0, 0.0], float(shape.radius), none3, none4, []
     if isinstance(shape, coal.Capsule):
