@@ -66,8 +66,8 @@ __all__ = [
 ENCLOSURE_TOLERANCE = 1e-9
 """How far [m] a vertex may stick out of its capsule and still count as inside (rounding)."""
 EXACT_SLACK = 1e-7
-"""Rounding allowance [m] of Coal's convex distances (GJK at a relative tolerance of 1e-10),
-subtracted by the certificate from every exact distance."""
+"""Rounding allowance [m] of the convex distances (GJK at a relative tolerance of 1e-10,
+compiled or Coal's; Coal's EPA depths), subtracted by the certificate from every exact distance."""
 _GJK_TOLERANCE = 1e-10
 _BACKENDS = ("auto", "compiled", "coal")
 _RINGS, _RING_POINTS, _CAP_POINTS = 16, 24, 120  # samples of a capsule's surface (ExactGeometry.looseness)
@@ -340,6 +340,7 @@ class ExactModel:
             ``IPOA_FITNESS_BACKEND`` is not ``numpy``.
 
     Attributes:
+        backend: The back-end in use, ``"compiled"`` or ``"coal"``.
         covered_pairs: Mask over ``model.pairs``: pairs with at least one covered capsule
             (the others are exactly their capsule clearance already).
         elements: How many (configuration, pair) elements were computed so far.
