@@ -5,7 +5,9 @@ every vertex of each link's collision geometry, so a capsule's clearance is a lo
 the clearance of the geometry inside it; the closed forms of :mod:`ipoa.clearance` compute
 it fast, for whole populations. Where that bound is small (a grasp, a shelf, a box: the hand
 within millimetres of an object), this module gives the distance of the link's collision
-geometry itself, with Coal:
+geometry itself, by GJK compiled (:mod:`ipoa.kernels.convex`, one numba call a batch) with
+Coal where the shapes overlap and no cheap exact depth is known, or by Coal alone (the
+reference, and the path without numba; ``ExactModel(backend=...)``):
 
 - meshes as their convex hulls (``coal.Convex``, built once per arm): a hull encloses its
   mesh, so its distance is a lower bound on the mesh's (equal for convex meshes, such as the
@@ -31,7 +33,9 @@ distance over the two links' geometry objects.
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import os
 import time
 import weakref
 from dataclasses import dataclass
@@ -41,6 +45,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from ..errors import InvalidInputError
 from ..kernels.distances import compute_segment_point_distances
 from ..kernels.fitting import fibonacci_sphere
 from ..model.arm import Arm
@@ -61,9 +66,10 @@ __all__ = [
 ENCLOSURE_TOLERANCE = 1e-9
 """How far [m] a vertex may stick out of its capsule and still count as inside (rounding)."""
 EXACT_SLACK = 1e-7
-"""Rounding allowance [m] of Coal's convex distances (GJK at a relative tolerance of 1e-10),
-subtracted by the certificate from every exact distance."""
+"""Rounding allowance [m] of the convex distances (GJK at a relative tolerance of 1e-10,
+compiled or Coal's; Coal's EPA depths), subtracted by the certificate from every exact distance."""
 _GJK_TOLERANCE = 1e-10
+_BACKENDS = ("auto", "compiled", "coal")
 _RINGS, _RING_POINTS, _CAP_POINTS = 16, 24, 120  # samples of a capsule's surface (ExactGeometry.looseness)
 
 
@@ -264,6 +270,22 @@ class ExactGeometry:
         out.setflags(write=False)
         return out
 
+    @cached_property
+    def kernel_parts(self) -> tuple[tuple, tuple, tuple]:
+        """The parts packed for :func:`ipoa.kernels.convex.compute_closest`, once per arm:
+        the capsule frames' chain walk (:meth:`ChainKinematics.packed`), the parts'
+        ``(capsule, rotation, translation, centre, radius)`` and their shape tables
+        (:func:`_shape_tables`).
+        """
+        parts = (
+            _i64(self.part_capsule),
+            _f64(self.part_rotation, (-1, 3, 3)),
+            _f64(self.part_translation, (-1, 3)),
+            _f64(self.part_centre, (-1, 3)),
+            _f64(self.part_radius, -1),
+        )
+        return self._kinematics.packed(), parts, _shape_tables(self.part_shapes)
+
     @property
     def any_covered(self) -> bool:
         """Whether any capsule has an exact level (False for the paper arm)."""
@@ -311,15 +333,29 @@ class ExactModel:
     Args:
         model: The clearance model whose pairs (and margin, obstacles, floor) to use.
         geometry: The arm's :class:`ExactGeometry` (default: the cached one).
+        backend: ``"compiled"``: GJK in one numba call per batch
+            (:func:`ipoa.kernels.convex.compute_closest`), with Coal for the elements whose
+            cores overlap where no cheap exact depth is known; ``"coal"``: Coal for every
+            element (the reference); ``"auto"`` (default): compiled when numba imports and
+            ``IPOA_FITNESS_BACKEND`` is not ``numpy``.
 
     Attributes:
+        backend: The back-end in use, ``"compiled"`` or ``"coal"``.
         covered_pairs: Mask over ``model.pairs``: pairs with at least one covered capsule
             (the others are exactly their capsule clearance already).
         elements: How many (configuration, pair) elements were computed so far.
         seconds: Time spent computing them [s].
     """
 
-    def __init__(self, model: ClearanceModel, geometry: ExactGeometry | None = None) -> None:
+    def __init__(self, model: ClearanceModel, geometry: ExactGeometry | None = None, backend: str = "auto") -> None:
+        if backend not in _BACKENDS:
+            raise InvalidInputError("backend", backend, f"expected one of {', '.join(_BACKENDS)}")
+        have_numba = importlib.util.find_spec("numba") is not None
+        if backend == "compiled" and not have_numba:
+            raise InvalidInputError("backend", backend, "needs numba, which cannot be imported (pip install numba, or use backend='coal')")
+        if backend == "auto":
+            backend = "compiled" if os.environ.get("IPOA_FITNESS_BACKEND", "auto") != "numpy" and have_numba else "coal"
+        self.backend = backend
         self.model = model
         self.geometry = ExactGeometry.for_arm(model.arm) if geometry is None else geometry
         covered = self.geometry.covered
@@ -377,7 +413,85 @@ class ExactModel:
     def _closest(self, q: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Signed distances (before the margin) of elements ``(q[m], pairs[m])``, and for
         each the nearest part of the first body and of the second (-1: the obstacle or
-        floor itself).
+        floor itself); by the back-end's path (:meth:`_closest_compiled` or
+        :meth:`_closest_coal`).
+        """
+        if self.backend == "compiled":
+            return self._closest_compiled(q, pairs)
+        return self._closest_coal(q, pairs)
+
+    @cached_property
+    def _kernel_arguments(self) -> tuple:
+        """What :func:`ipoa.kernels.convex.compute_closest` needs besides ``q`` and the pairs,
+        packed once: the arm's part tables (:attr:`ExactGeometry.kernel_parts`) with this
+        model's obstacles appended as shapes, the obstacles' poses and the pairs' rows.
+        """
+        g, model = self.geometry, self.model
+        chain, parts, tables = g.kernel_parts
+        # Obstacles are spheres, boxes and cylinders: no vertices, planes or neighbours to renumber.
+        obstacles = _shape_tables([o.to_coal() for o in model.obstacles], vertex_offset=len(tables[4]), plane_offset=len(tables[8]))
+        kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes = (
+            np.concatenate([x, y[1:] if k in (3, 5, 7) else y]) for k, (x, y) in enumerate(zip(tables, obstacles))
+        )
+        obstacle_pose = [np.concatenate([np.asarray(o.transform.getRotation()).reshape(9), o.transform.getTranslation()]) for o in model.obstacles]
+        O = len(model.obstacles)
+        return (
+            *chain,
+            *parts,
+            _i64(kind),
+            _f64(size, (-1, 3)),
+            _f64(sweep, -1),
+            _i64(vertex_start),
+            _f64(vertices, (-1, 3)),
+            _i64(neighbor_start),
+            _i64(neighbors),
+            _i64(plane_start),
+            _f64(planes, (-1, 4)),
+            _f64(obstacle_pose, (-1, 12)),
+            _i64(self._kind),
+            _i64([k % O if O else 0 for k in range(len(model.pairs))]),
+            _f64(self._other_centre, (-1, 3)),
+            _f64(self._other_radius, -1),
+            _i64(self._row_start),
+            _i64(self._row_a),
+            _i64(self._row_b),
+            float(self._floor_height),
+        )
+
+    def _closest_compiled(self, q: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_closest` by GJK in one compiled call; the rows it leaves to the reference
+        (overlapping cores without a cheap exact depth) are finished with Coal here.
+        """
+        from ..kernels.convex import compute_closest
+
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        best, nearest, flag_element, flag_row, flag_pose, flags = compute_closest(
+            q, np.ascontiguousarray(pairs, dtype=np.int64), *self._kernel_arguments
+        )
+        for m, r, pose in zip(flag_element[:flags].tolist(), flag_row[:flags].tolist(), flag_pose[:flags]):
+            d = self._coal_row(
+                pose[:9].reshape(3, 3), pose[9:12], pose[12:21].reshape(3, 3), pose[21:], int(self._row_a[r]), int(self._row_b[r]), int(pairs[m])
+            )
+            if d < best[m]:
+                best[m] = d
+                nearest[m] = r
+        return best, self._row_a[nearest], self._row_b[nearest]
+
+    def _coal_row(
+        self, rotation: np.ndarray, translation: np.ndarray, other_rotation: np.ndarray, other_translation: np.ndarray, a: int, b: int, k: int
+    ) -> float:
+        """Coal's signed distance of candidate row ``(a, b)`` of pair ``k``: part ``a`` placed
+        by ``rotation`` and ``translation`` [m], part ``b`` (if not -1) by the other pair.
+        """
+        shapes, request = self.geometry.part_shapes, self._request
+        first = coal.Transform3s(rotation, translation)
+        if b >= 0:
+            return coal.distance(shapes[a], first, shapes[b], coal.Transform3s(other_rotation, other_translation), request, coal.DistanceResult())
+        target = self._targets[k]
+        return coal.distance(shapes[a], first, target[1], target[2], request, coal.DistanceResult())
+
+    def _closest_coal(self, q: np.ndarray, pairs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`_closest` with Coal, row by row (the reference).
 
         Every element is a few candidate rows (a part of its link against the obstacle,
         the floor, or a part of the other link), each with a lower bound from enclosing
@@ -564,3 +678,88 @@ class ExactModel:
             "elements": self.elements,
             "seconds": self.seconds,
         }
+
+
+def _f64(x: object, shape: object) -> np.ndarray:
+    """A fresh C-contiguous float64 copy (one numba signature)."""
+    return np.array(x, dtype=np.float64, order="C").reshape(shape)
+
+
+def _i64(x: object, shape: object = -1) -> np.ndarray:
+    """As :func:`_f64`, int64."""
+    return np.array(x, dtype=np.int64, order="C").reshape(shape)
+
+
+def _shape_tables(shapes: list, vertex_offset: int = 0, plane_offset: int = 0) -> tuple:
+    """Coal shapes as the shape tables of :func:`ipoa.kernels.convex.compute_closest`:
+    ``(kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start,
+    planes)``, the starts counted from ``vertex_offset`` and ``plane_offset`` (for tables
+    appended to others; the neighbours are global vertex indices).
+    """
+    from ..kernels import convex
+
+    kind, size, sweep, vertex_start, plane_start, vertices, planes, adjacency = (
+        [],
+        [],
+        [],
+        [vertex_offset],
+        [plane_offset],
+        [np.zeros((0, 3))],
+        [np.zeros((0, 4))],
+        [],
+    )
+    for shape in shapes:
+        k, dims, radius, points, faces, edges = _core(shape, convex)
+        kind.append(k)
+        size.append(dims)
+        sweep.append(radius + shape.getSweptSphereRadius())
+        vertices.append(points)
+        planes.append(faces)
+        adjacency += [[vertex_start[-1] + u for u in near] for near in edges]
+        vertex_start.append(vertex_start[-1] + len(points))
+        plane_start.append(plane_start[-1] + len(faces))
+    neighbor_start = np.cumsum([0] + [len(near) for near in adjacency])
+    return (
+        _i64(kind),
+        _f64(size, (-1, 3)),
+        _f64(sweep, -1),
+        _i64(vertex_start),
+        _f64(np.concatenate(vertices), (-1, 3)),
+        _i64(neighbor_start),
+        _i64([u for near in adjacency for u in near]),
+        _i64(plane_start),
+        _f64(np.concatenate(planes), (-1, 4)),
+    )
+
+
+def _core(shape: coal.CollisionGeometry, convex: object) -> tuple[int, list[float], float, np.ndarray, np.ndarray, list[list[int]]]:
+    """A Coal shape as a core of :mod:`ipoa.kernels.convex`: ``(kind, size, radius,
+    vertices (V, 3), face planes (F, 4), each vertex's edge neighbours)``, the planes
+    ``n . x + o <= 0`` inside (Coal's ``Convex.normals`` and ``offsets``), the edges those of
+    its triangles. Shapes without a support function there (cones, ellipsoids, ...) are
+    ``REFERENCE``: Coal computes their distances.
+    """
+    none3, none4 = np.zeros((0, 3)), np.zeros((0, 4))
+    if isinstance(shape, coal.ConvexBase):
+        points = np.array(shape.points(), dtype=float).reshape(-1, 3)
+        faces = np.hstack([np.array(shape.normals(), dtype=float).reshape(-1, 3), np.array(shape.offsets(), dtype=float).reshape(-1, 1)])
+        near: list[set[int]] = [set() for _ in range(len(points))]
+        for f in range(shape.num_polygons):
+            triangle = shape.polygons(f)
+            corners = [int(triangle[i]) for i in range(3)]
+            for i in range(3):
+                near[corners[i]].update(corners[j] for j in range(3) if j != i)
+        # Only the triangles' corners (a point on none is not a vertex of the hull, and an
+        # edge climb could not leave it), renumbered.
+        keep = [v for v in range(len(points)) if near[v]]
+        index = {v: i for i, v in enumerate(keep)}
+        return convex.HULL, [0.0, 0.0, 0.0], 0.0, points[keep].reshape(-1, 3), faces, [sorted(index[u] for u in near[v]) for v in keep]
+    if isinstance(shape, coal.Sphere):
+        return convex.POINT, [0.0, 0.0, 0.0], float(shape.radius), none3, none4, []
+    if isinstance(shape, coal.Capsule):
+        return convex.SEGMENT, [float(shape.halfLength), 0.0, 0.0], float(shape.radius), none3, none4, []
+    if isinstance(shape, coal.Box):
+        return convex.BOX, [float(x) for x in shape.halfSide], 0.0, none3, none4, []
+    if isinstance(shape, coal.Cylinder):
+        return convex.CYLINDER, [float(shape.radius), float(shape.halfLength), 0.0], 0.0, none3, none4, []
+    return convex.REFERENCE, [0.0, 0.0, 0.0], 0.0, none3, none4, []
