@@ -165,6 +165,7 @@ def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
     assert len(compiled.compute_generation.signatures) == 1
     assert len(compiled.compute_interval_bounds.signatures) == 1
     assert len(compiled.compute_segment_clearances.signatures) == 1
+    assert len(compiled.compute_body_points.signatures) == 1
 
 
 @pytest.mark.parametrize("name", ipoa.builtin_robot_names())
@@ -180,6 +181,22 @@ def test_segment_clearances_equal_the_clearance_model(name) -> None:
     assert got.shape == expected.shape and expected.shape[1] > 10
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
     assert np.any(expected < 0) and np.any(expected > 0)
+
+
+@pytest.mark.parametrize("name", ipoa.builtin_robot_names())
+def test_body_points_equal_the_arms_numpy_kinematics(name) -> None:
+    """The metrics' and start points' forward kinematics on the compiled path: every
+    capsule's axis and the tip, as ``Arm.compute_body_points``."""
+    arm = load_arm(name)
+    rng = np.random.default_rng(2)
+    q = rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), (300, arm.dof))
+    expected_segments, expected_tip = arm.compute_body_points(q)
+    segments, tip = compiled_path.body_points(arm, q)
+    assert segments.shape == expected_segments.shape == (300, len(arm.capsules), 2, 3)
+    np.testing.assert_allclose(segments, expected_segments, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tip, expected_tip, rtol=0, atol=1e-12)
+    assert compiled_path.packed_chain(arm) is compiled_path.packed_chain(arm)  # packed once
+    assert compiled_path.body_points(arm, q[:0])[0].shape == (0, len(arm.capsules), 2, 3)
 
 
 def test_backend_is_checked_and_read_from_the_environment(one_obstacle, monkeypatch) -> None:
@@ -441,4 +458,7 @@ def test_compiled_paths_equal_numpy_on_a_chain_with_a_prismatic_joint(monkeypatc
             monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
             bounds[backend] = bounder.bound(leg, t0, t1)
         for computed, expected in zip(bounds["compiled"], bounds["numpy"]):
+            np.testing.assert_allclose(computed, expected, rtol=0, atol=1e-12)
+        q = np.clip(problem.straight_line_points(40) + rng.normal(0.0, 0.3, (40, problem.dof)), arm.lower, arm.upper)
+        for computed, expected in zip(compiled_path.body_points(arm, q), arm.compute_body_points(q)):
             np.testing.assert_allclose(computed, expected, rtol=0, atol=1e-12)

@@ -235,3 +235,42 @@ def test_a_scene_with_nothing_to_collide_with_says_so(arm, one_obstacle):
     plan = ipoa.plan(ipoa.Problem(arm, one_obstacle.start, one_obstacle.goal), seed=0)
     assert plan.success and "nothing to collide with" in plan.message and "inf" not in plan.message
     assert plan.to_result()["metrics"]["min_clearance"] is None  # JSON has no infinity
+
+
+def _free_starts_one_draw_at_a_time(problem, n, active, rng, box):
+    """The start points as drawn before they were batched: ``rng.choice`` per start."""
+    arm = problem.arm
+    pool = rng.uniform(*box, (128, arm.dof))
+    pool[:, ~active] = problem.start[~active]
+    clearance = problem.clearance_model.compute(arm.compute_body_points(pool)[0])
+    free = pool[clearance.min(axis=-1) > 0]
+    direction = problem.goal - problem.start
+    starts = []
+    for _ in range(16):
+        chosen = free[rng.choice(len(free), n, replace=False)]
+        order = np.argsort((chosen - problem.start) @ direction / float(direction @ direction))
+        starts.append(chosen[order][:, active].ravel())
+    return np.array(starts)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3])
+@pytest.mark.parametrize("backend", ["numpy", "auto"])
+def test_free_starts_are_those_drawn_one_at_a_time(one_obstacle, monkeypatch, n, backend):
+    """Same generator, same start points (and the same state after them) as one
+    ``rng.choice`` per start, on the numpy and the compiled clearances: free configurations
+    ordered along the move."""
+    from ipoa.planning.planner import free_starts, search_box
+
+    monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
+    problem, active = one_obstacle, one_obstacle.arm.active_joints
+    box = search_box(problem)
+    rng, reference_rng = np.random.default_rng(n), np.random.default_rng(n)
+    starts = free_starts(problem, n, active, rng, box)
+    np.testing.assert_array_equal(starts, _free_starts_one_draw_at_a_time(problem, n, active, reference_rng, box))
+    assert rng.random() == reference_rng.random()
+    assert starts.shape == (16, n * int(active.sum()))
+    points = np.broadcast_to(problem.start, (16, n, problem.dof)).copy()
+    points[:, :, active] = starts.reshape(16, n, -1)
+    assert problem.clearance_model.compute(problem.arm.compute_body_points(points)[0]).min() > 0
+    along = (points - problem.start) @ (problem.goal - problem.start)
+    assert np.all(np.diff(along, axis=1) >= 0)

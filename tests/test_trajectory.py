@@ -114,6 +114,23 @@ def test_sampling_starts_and_ends_exactly(arm, rng):
 
 
 @pytest.mark.parametrize("style", ["stop", "through"])
+@pytest.mark.parametrize("n_intermediate", [0, 1, 3])
+def test_sampled_positions_are_the_evaluated_ones_bit_for_bit(arm, rng, style, n_intermediate):
+    """``sample`` evaluates positions leg by leg: the same bits as ``evaluate`` at its times
+    (leg ends, a zero-length leg and the last instant included)."""
+    w = random_waypoints(arm, rng, n_intermediate)
+    if n_intermediate == 3:
+        w[2] = w[1]  # a leg that does not move
+    traj = Trajectory.from_waypoints(w, arm.limits, style)
+    for dt in (0.003, traj.durations[0] / 7):
+        t, q = traj.sample(dt)
+        expected = traj.evaluate(t)[0]
+        expected[0], expected[-1] = w[0], w[-1]
+        np.testing.assert_array_equal(q, expected)
+        assert q.flags.c_contiguous and q.flags.writeable
+
+
+@pytest.mark.parametrize("style", ["stop", "through"])
 def test_batched_leg_samples_match_the_trajectory(arm, rng, style):
     w = random_waypoints(arm, rng, 2)
     traj = Trajectory.from_waypoints(w, arm.limits, style)

@@ -49,6 +49,7 @@ __all__ = [
     "CYLINDER",
     "HAVE_NUMBA",
     "SPHERE",
+    "compute_body_points",
     "compute_generation",
     "compute_interval_bounds",
     "compute_segment_clearances",
@@ -1117,6 +1118,38 @@ def compute_segment_clearances(
     return clear.reshape((N, P))
 
 
+@_jit
+def compute_body_points(
+    q: np.ndarray,
+    fk_rotation: np.ndarray,
+    fk_translation: np.ndarray,
+    fk_prismatic: np.ndarray,
+    slot_start: np.ndarray,
+    slot_local: np.ndarray,
+    point_slot: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``Arm.compute_body_points`` of the configurations ``q (N, dof)`` [rad or m] by the
+    chain walk of :func:`compute_generation` (the packed chain as there; ``point_slot``
+    ``(2C + 1,)``): the capsule axes ``(N, C, 6)`` (start, end) and the tip ``(N, 3)`` [m].
+    """
+    N = q.shape[0]
+    C = (point_slot.shape[0] - 1) // 2
+    seg = np.empty((N, C, 6))
+    tip = np.empty((N, 3))
+    slots = np.empty((slot_local.shape[0], 3))
+    st = point_slot[2 * C]
+    for k in range(N):
+        _forward(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
+        for cap in range(C):
+            sa, sb = point_slot[cap], point_slot[C + cap]
+            for i in range(3):
+                seg[k, cap, i] = slots[sa, i]
+                seg[k, cap, 3 + i] = slots[sb, i]
+        for i in range(3):
+            tip[k, i] = slots[st, i]
+    return seg, tip
+
+
 def is_cached() -> bool:
     """Whether numba's cache holds the kernels for this source (False without numba, or
     when they are compiled in memory): if not, the first evaluation compiles them, which
@@ -1126,7 +1159,8 @@ def is_cached() -> bool:
         return False
     try:
         return all(
-            bool(kernel._cache._cache_file._load_index()) for kernel in (compute_generation, compute_interval_bounds, compute_segment_clearances)
+            bool(kernel._cache._cache_file._load_index())
+            for kernel in (compute_generation, compute_interval_bounds, compute_segment_clearances, compute_body_points)
         )
     except AttributeError:  # no cache (compiled in memory), or numba's internals moved
         return False
@@ -1216,6 +1250,15 @@ def warm_up() -> float:
         np.zeros(0, dtype=np.int64),
         0.0,
         np.zeros((0, 2), dtype=np.int64),
+    )
+    compute_body_points(
+        np.zeros((1, 1)),
+        np.zeros((1, 3, 3)),
+        np.zeros((1, 3)),
+        np.zeros(1, dtype=np.bool_),
+        np.array([0, 0, 1], dtype=np.int64),
+        np.zeros((1, 3)),
+        np.zeros(3, dtype=np.int64),
     )
     return time.perf_counter() - started
 

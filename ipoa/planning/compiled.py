@@ -10,16 +10,26 @@ its numpy path; the certificate takes its own unless
 from __future__ import annotations
 
 import warnings
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from ..errors import InvalidInputError
-from ..kernels.compiled import BOX, CYLINDER, HAVE_NUMBA, SPHERE, compute_generation, compute_interval_bounds, compute_segment_clearances
+from ..kernels.compiled import (
+    BOX,
+    CYLINDER,
+    HAVE_NUMBA,
+    SPHERE,
+    compute_body_points,
+    compute_generation,
+    compute_interval_bounds,
+    compute_segment_clearances,
+)
 from .trajectory import compute_blend
 
-__all__ = ["KernelData", "MISSING_NUMBA", "bound_intervals", "evaluate_fitness", "segment_clearances"]
+__all__ = ["KernelData", "MISSING_NUMBA", "body_points", "bound_intervals", "evaluate_fitness", "segment_clearances"]
 
 
 MISSING_NUMBA = "numba is not installed: the fitness runs on its numpy path and the planner runs slower (pip install numba)"
@@ -27,6 +37,27 @@ MISSING_NUMBA = "numba is not installed: the fitness runs on its numpy path and 
 
 
 _warned = False
+
+_chains: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Arm -> its packed chain
+_scenes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # ClearanceModel -> its packed scene
+
+
+def packed_chain(arm: Any) -> tuple:
+    """:func:`_pack_chain` of ``arm``, packed once per arm (an Arm is frozen: every fitness,
+    certificate and measurement of its plans shares the arrays, which no kernel writes).
+    """
+    chain = _chains.get(arm)
+    if chain is None:
+        chain = _chains[arm] = _pack_chain(arm)
+    return chain
+
+
+def packed_scene(model: Any) -> tuple:
+    """:func:`_pack_scene` of a ClearanceModel, packed once per model (as :func:`packed_chain`)."""
+    scene = _scenes.get(model)
+    if scene is None:
+        scene = _scenes[model] = _pack_scene(model)
+    return scene
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,7 +76,7 @@ class KernelData:
         """Pack an :class:`ipoa.Fitness` (its problem's arm, clearance model and settings)."""
         problem = fitness.problem
         limits = problem.arm.limits
-        chain, scene = _pack_chain(problem.arm), _pack_scene(problem.clearance_model)
+        chain, scene = packed_chain(problem.arm), packed_scene(problem.clearance_model)
         arguments = (
             problem.style == "through",
             _f64(fitness.taus, -1),
@@ -160,20 +191,33 @@ def segment_clearances(model: Any, segments: np.ndarray) -> np.ndarray:
     """``ClearanceModel.compute(segments)`` (exact, nothing culled) on the compiled path.
 
     Args:
-        model: A :class:`~ipoa.collision.clearance.ClearanceModel`; its packed arrays are
-            kept on it.
+        model: A :class:`~ipoa.collision.clearance.ClearanceModel` (packed once, see
+            :func:`packed_scene`).
         segments: Capsule axes, shape ``(..., n_capsules, 2, 3)`` [m].
 
     Returns:
         Shape ``(..., n_pairs)`` [m].
     """
-    scene = model.__dict__.get("_kernel_scene")
-    if scene is None:
-        scene = model._kernel_scene = _pack_scene(model)
+    scene = packed_scene(model)
     segments = np.asarray(segments, dtype=float)
     batch, C = segments.shape[:-3], segments.shape[-3]
     clear = compute_segment_clearances(_f64(segments, (-1, C, 6)), *scene)
     return clear.reshape(*batch, clear.shape[-1])
+
+
+def body_points(arm: Any, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``arm.compute_body_points(q)`` on the compiled path (the same numbers: the kernel
+    walks the chain in the numpy code's order of operations).
+
+    Args:
+        arm: An :class:`~ipoa.model.arm.Arm` (its chain packed once, see :func:`packed_chain`).
+        q: Joint values, shape ``(N, dof)`` [rad or m].
+
+    Returns:
+        ``(segments (N, n_capsules, 2, 3), tip (N, 3))`` [m].
+    """
+    seg, tip = compute_body_points(_f64(q, (-1, arm.dof)), *packed_chain(arm))
+    return seg.reshape(seg.shape[0], seg.shape[1], 2, 3), tip
 
 
 def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.ndarray, ...] | None:
@@ -227,11 +271,11 @@ def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarra
         data = (
             _f64(bounder.trajectory.coefficients, bounder.trajectory.coefficients.shape),
             _f64(bounder.turning, bounder.turning.shape),
-            _pack_chain(bounder.problem.arm),
+            packed_chain(bounder.problem.arm),
             _f64(bounder.lever, bounder.lever.shape),
             _f64(bounder.depends, bounder.depends.shape),
             _i64(model.pair_capsules, (-1, 2)),
-            _pack_scene(model),
+            packed_scene(model),
         )
         bounder._kernel_arguments = data
     coefficients, turning, chain, lever, depends, pair_capsules, scene = data

@@ -68,15 +68,16 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     t, q = trajectory.sample(dt)
     legs = trajectory.leg_samples(problem.samples_per_leg).reshape(-1, problem.dof)
     q_all = np.concatenate([q, legs])
-    segments, tips = problem.arm.compute_body_points(q_all)
-    tip = tips[: len(q)]
     model = problem.clearance_model
     if kernels_wanted():  # the same numbers (to rounding) from numba
-        from .compiled import segment_clearances  # imports numba, so only here
+        from .compiled import body_points, segment_clearances  # imports numba, so only here
 
+        segments, tips = body_points(problem.arm, q_all)
         clearance = segment_clearances(model, segments)
     else:
+        segments, tips = problem.arm.compute_body_points(q_all)
         clearance = model.compute(segments)
+    tip = tips[: len(q)]
     if problem.exact_model is not None:  # the link geometry itself where the capsules overlap (collision.exact)
         clearance = problem.exact_model.refine_minimum(q_all, clearance)
     pair = clearance.min(axis=0) if clearance.shape[-1] else np.empty(0)

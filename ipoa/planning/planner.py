@@ -24,7 +24,7 @@ from ..errors import InvalidInputError
 from ..optimizers import Deadline, History, get_optimizer
 from ..validation import make_rng
 from .certificate import Certificate, certify
-from .fitness import Fitness, FitnessTerms
+from .fitness import Fitness, FitnessTerms, kernels_wanted
 from .metrics import PLAN_MEASURE_DT, measure_motion
 from .problem import Problem
 from .result import Plan, PlanMetrics
@@ -156,18 +156,25 @@ def free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Gen
     arm = problem.arm
     pool = rng.uniform(*box, (8 * _FREE_STARTS, arm.dof))
     pool[:, ~active] = problem.start[~active]
-    clearance = problem.clearance_model.compute(arm.compute_body_points(pool)[0])
-    free = pool[clearance.min(axis=-1) > 0] if clearance.shape[-1] else pool
+    model = problem.clearance_model
+    if not model.n_pairs:
+        free = pool
+    elif kernels_wanted():  # the same clearances (to rounding) from numba
+        from .compiled import body_points, segment_clearances  # imports numba, so only here
+
+        free = pool[segment_clearances(model, body_points(arm, pool)[0]).min(axis=-1) > 0]
+    else:
+        free = pool[model.compute(arm.compute_body_points(pool)[0]).min(axis=-1) > 0]
     if len(free) < n:
         return np.empty((0, n * int(active.sum())))
+    if n == 1:  # rng.choice(k, 1, replace=False) is rng.integers(k): the same draw, cheaper
+        return free[[int(rng.integers(len(free))) for _ in range(_FREE_STARTS)]][:, active]
     direction = problem.goal - problem.start
     scale = float(direction @ direction) or 1.0
-    starts = []
-    for _ in range(_FREE_STARTS):
-        chosen = free[rng.choice(len(free), n, replace=False)]
-        order = np.argsort((chosen - problem.start) @ direction / scale)
-        starts.append(chosen[order][:, active].ravel())
-    return np.array(starts)
+    chosen = free[np.array([rng.choice(len(free), n, replace=False) for _ in range(_FREE_STARTS)])]  # (16, n, dof)
+    along = ((chosen - problem.start) @ direction) / scale  # where each point lies along the move
+    order = np.argsort(along, axis=1)
+    return np.take_along_axis(chosen, order[:, :, None], axis=1)[:, :, active].reshape(_FREE_STARTS, -1)
 
 
 def _better(a: _Attempt, b: _Attempt) -> bool:

@@ -322,6 +322,28 @@ class Trajectory:
             return q[0], qd[0], qdd[0]
         return q, qd, qdd
 
+    def _positions(self, t: np.ndarray) -> np.ndarray:
+        """The positions of :meth:`evaluate` (the same bits) at times ``t`` [s], sorted and
+        within the motion, shape ``t.shape + (dof,)``: each leg's run of times in one
+        Horner evaluation, without the velocities and accelerations, joint by joint along
+        the times (long inner loops: numpy is slow on rows of ``dof`` values).
+        """
+        starts = self.leg_start_times
+        leg = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, self.n_legs - 1)
+        ends = np.searchsorted(leg, np.arange(1, self.n_legs + 1), side="left")  # leg is sorted with t
+        q = np.empty((self.dof, len(t)))
+        begin = 0
+        for k, end in enumerate(ends):
+            if end > begin:
+                local = t[begin:end] - starts[k]
+                c = self.coefficients[k][:, :, None]  # (6, dof, 1)
+                value = c[5] * local + c[4]
+                for i in (3, 2, 1, 0):
+                    value = value * local + c[i]
+                q[:, begin:end] = value
+            begin = end
+        return q.T.copy()
+
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Samples every ``dt`` seconds; first is the start and last the goal exactly.
 
@@ -340,7 +362,7 @@ class Trajectory:
             t = np.append(t, self.duration)
         else:
             t[-1] = self.duration
-        q = self.evaluate(t)[0]
+        q = self._positions(t)
         q[0] = self.waypoints[0]
         q[-1] = self.waypoints[-1]
         return t, q
