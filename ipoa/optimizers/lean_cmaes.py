@@ -165,13 +165,19 @@ class LeanStrategy:
         self.p_c = np.zeros(n)
         self.generation = 0
         self._Z = np.empty((0, n))
+        # Per-run constants of tell (the same numbers it would compute every generation).
+        p = self.parameters
+        self._positive_weights = p.weights[: p.mu]
+        self._sigma_path_rate = math.sqrt(p.c_sigma * (2 - p.c_sigma) * p.mu_eff)
+        self._c_path_rate = math.sqrt(p.c_c * (2 - p.c_c) * p.mu_eff)
+        self._h_sigma_threshold = (1.4 + 2 / (n + 1)) * p.chi_n
 
     @property
     def max_std(self) -> float:
         """Largest standard deviation of the search distribution along a coordinate
         (normalised coordinates).
         """
-        return self.sigma * float(np.sqrt(np.max(np.diag(self.C))))
+        return self.sigma * math.sqrt(float(self.C.diagonal().max()))
 
     def ask(self) -> np.ndarray:
         """A new population, shape ``(lambda, n)``: ``m + sigma B D z`` for standard normal ``z``."""
@@ -182,25 +188,28 @@ class LeanStrategy:
     def tell(self, values: np.ndarray) -> None:
         """Update the state from the values (lower is better) of the last population asked."""
         p = self.parameters
-        n = p.dimension
+        n, mu = p.dimension, p.mu
         Z = self._Z[np.argsort(values, kind="stable")]
         Y = (Z * self.D) @ self.B.T  # steps y = B D z, best first
-        w = p.weights
-        y_w = w[: p.mu] @ Y[: p.mu]
-        z_w = w[: p.mu] @ Z[: p.mu]
+        w = self._positive_weights
+        y_w = w @ Y[:mu]
+        z_w = w @ Z[:mu]
         self.mean = self.mean + self.sigma * y_w  # c_m = 1
         self.generation += 1
         # Step-size path and CSA; C^{-1/2} y_w = B z_w.
-        self.p_sigma = (1 - p.c_sigma) * self.p_sigma + math.sqrt(p.c_sigma * (2 - p.c_sigma) * p.mu_eff) * (self.B @ z_w)
+        self.p_sigma = (1 - p.c_sigma) * self.p_sigma + self._sigma_path_rate * (self.B @ z_w)
         norm_p_sigma = math.sqrt(float(self.p_sigma @ self.p_sigma))
         correction = math.sqrt(1 - (1 - p.c_sigma) ** (2 * self.generation))
-        h_sigma = norm_p_sigma / correction < (1.4 + 2 / (n + 1)) * p.chi_n
+        h_sigma = norm_p_sigma / correction < self._h_sigma_threshold
         # Rank-one path, then C with the rank-one and the active rank-mu updates.
-        self.p_c = (1 - p.c_c) * self.p_c + (math.sqrt(p.c_c * (2 - p.c_c) * p.mu_eff) if h_sigma else 0.0) * y_w
+        self.p_c = (1 - p.c_c) * self.p_c + (self._c_path_rate if h_sigma else 0.0) * y_w
         delta_h = 0.0 if h_sigma else p.c_c * (2 - p.c_c)
-        w_circ = w.copy()  # the unselected weights scaled by n / ||C^{-1/2} y||^2 = n / ||z||^2
-        w_circ[p.mu :] *= n / np.maximum(np.einsum("ij,ij->i", Z[p.mu :], Z[p.mu :]), 1e-300)
-        self.C = (1 + p.c_1 * delta_h - p.c_1 - p.c_mu * p.weights_sum) * self.C + p.c_1 * np.outer(self.p_c, self.p_c) + p.c_mu * (Y.T * w_circ) @ Y
+        w_circ = p.weights.copy()  # the unselected weights scaled by n / ||C^{-1/2} y||^2 = n / ||z||^2
+        unselected = Z[mu:]
+        w_circ[mu:] *= n / np.maximum(np.einsum("ij,ij->i", unselected, unselected), 1e-300)
+        p_c = self.p_c
+        rank_one = p.c_1 * (p_c[:, None] * p_c)  # the outer product p_c p_c^T
+        self.C = (1 + p.c_1 * delta_h - p.c_1 - p.c_mu * p.weights_sum) * self.C + rank_one + p.c_mu * (Y.T * w_circ) @ Y
         change = p.c_sigma / p.d_sigma * (norm_p_sigma / p.chi_n - 1)
         self.sigma *= math.exp(min(_MAX_LOG_SIGMA_CHANGE, max(-_MAX_LOG_SIGMA_CHANGE, change)))
         if self.generation % p.eigen_interval == 0:

@@ -59,6 +59,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import weakref
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -66,6 +67,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidInputError, UnknownNameError
+from ..model.arm import Arm
 from ..model.kinematics import find_frame_id
 from ..validation import check_integer, check_number
 from .problem import Problem, check_samples_per_leg
@@ -113,6 +115,23 @@ def prepare_kernels(notify: Callable[[str], None] | None = None) -> float:
     from ..kernels.compiled import prepare  # imports numba (a few hundred ms): only here
 
     return prepare(notify)
+
+
+_reaches: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Arm -> _reach(arm)
+
+
+def _reach(arm: Arm) -> float:
+    """The length of ``arm``'s chain to the tip [m]: every joint's offset, the tip's from its
+    joint and the prismatic joints' travel (computed once per arm, which is frozen).
+    """
+    reach = _reaches.get(arm)
+    if reach is None:
+        kin = arm.kinematics
+        span = arm.upper - arm.lower
+        reach = _reaches[arm] = float(
+            kin.joint_offsets.sum() + kin.point_offsets[-1] + np.sum(np.where(kin.prismatic, np.abs(span[: len(kin.prismatic)]), 0.0))
+        )
+    return reach
 
 
 @dataclass(frozen=True, eq=False)
@@ -204,9 +223,8 @@ class Fitness:
         """
         p = self.problem
         arm = p.arm
-        kin = arm.kinematics
         span = arm.upper - arm.lower
-        reach = float(kin.joint_offsets.sum() + kin.point_offsets[-1] + np.sum(np.where(kin.prismatic, np.abs(span[: len(kin.prismatic)]), 0.0)))
+        reach = _reach(arm)
         legs = self.n_intermediate + 1
         return float(legs * (span @ p.joint_weights + p.path_weight * reach * span.sum()) + 1.0)
 

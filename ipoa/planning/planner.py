@@ -82,9 +82,16 @@ def _attempt(
     lower = np.tile(box_lower[active], n)
     upper = np.tile(box_upper[active], n)
 
+    k = int(active.sum())
+    prefix = bool(active[:k].all())  # the active joints lead (as Arm.active_joints makes them): a slice
+
     def to_ips(X: np.ndarray) -> np.ndarray:
-        ips = np.broadcast_to(base_ips, (X.shape[0], n, problem.dof)).copy()
-        ips[:, :, active] = X.reshape(X.shape[0], n, -1)
+        ips = np.empty((X.shape[0], n, problem.dof))
+        ips[:] = base_ips
+        if prefix:
+            ips[:, :, :k] = X.reshape(X.shape[0], n, k)
+        else:
+            ips[:, :, active] = X.reshape(X.shape[0], n, k)
         return ips
 
     minimize = get_optimizer(optimizer)
