@@ -166,6 +166,7 @@ def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
     assert len(compiled.compute_interval_bounds.signatures) == 1
     assert len(compiled.compute_segment_clearances.signatures) == 1
     assert len(compiled.compute_body_points.signatures) == 1
+    assert len(compiled.compute_positions.signatures) == 1
 
 
 @pytest.mark.parametrize("name", ipoa.builtin_robot_names())
@@ -197,6 +198,25 @@ def test_body_points_equal_the_arms_numpy_kinematics(name) -> None:
     np.testing.assert_allclose(tip, expected_tip, rtol=0, atol=1e-12)
     assert compiled_path.packed_chain(arm) is compiled_path.packed_chain(arm)  # packed once
     assert compiled_path.body_points(arm, q[:0])[0].shape == (0, len(arm.capsules), 2, 3)
+
+
+@pytest.mark.parametrize("style", ["stop", "through"])
+@pytest.mark.parametrize("name", ["ipoa6", "ur5"])
+def test_motion_samples_are_the_trajectorys_own_bit_for_bit(name, style) -> None:
+    """The metrics' grid and the paper's samples in one kernel call: the same bits as
+    ``Trajectory.sample`` and ``Trajectory.leg_samples`` (a leg that does not move included)."""
+    from ipoa.planning.trajectory import Trajectory
+
+    arm = load_arm(name)
+    rng = np.random.default_rng(4)
+    waypoints = rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), (4, arm.dof))
+    waypoints[2] = waypoints[1]
+    trajectory = Trajectory.from_waypoints(waypoints, arm.limits, style)
+    for dt in (2.5e-3, 0.01):
+        q, n_grid = compiled_path.motion_samples(trajectory, dt, 25)
+        t, grid = trajectory.sample(dt)
+        assert n_grid == len(t)
+        np.testing.assert_array_equal(q, np.concatenate([grid, trajectory.leg_samples(25).reshape(-1, arm.dof)]))
 
 
 def test_backend_is_checked_and_read_from_the_environment(one_obstacle, monkeypatch) -> None:

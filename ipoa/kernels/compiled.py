@@ -52,6 +52,7 @@ __all__ = [
     "compute_body_points",
     "compute_generation",
     "compute_interval_bounds",
+    "compute_positions",
     "compute_segment_clearances",
     "is_cached",
     "prepare",
@@ -1150,6 +1151,25 @@ def compute_body_points(
     return seg, tip
 
 
+@_jit
+def compute_positions(coefficients: np.ndarray, leg: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """Positions of piecewise quintics at leg-local times: sample ``i`` is leg ``leg[i]``
+    ``(N,)`` at time ``local[i]`` [s], by Horner's rule as ``Trajectory.evaluate`` (the same
+    operations, so the same bits); ``coefficients (L, 6, dof)``. Returns ``(N, dof)``.
+    """
+    N, dof = leg.shape[0], coefficients.shape[2]
+    q = np.empty((N, dof))
+    for i in range(N):
+        k, x = leg[i], local[i]
+        for j in range(dof):
+            value = coefficients[k, 5, j] * x + coefficients[k, 4, j]
+            value = value * x + coefficients[k, 3, j]
+            value = value * x + coefficients[k, 2, j]
+            value = value * x + coefficients[k, 1, j]
+            q[i, j] = value * x + coefficients[k, 0, j]
+    return q
+
+
 def is_cached() -> bool:
     """Whether numba's cache holds the kernels for this source (False without numba, or
     when they are compiled in memory): if not, the first evaluation compiles them, which
@@ -1160,7 +1180,7 @@ def is_cached() -> bool:
     try:
         return all(
             bool(kernel._cache._cache_file._load_index())
-            for kernel in (compute_generation, compute_interval_bounds, compute_segment_clearances, compute_body_points)
+            for kernel in (compute_generation, compute_interval_bounds, compute_segment_clearances, compute_body_points, compute_positions)
         )
     except AttributeError:  # no cache (compiled in memory), or numba's internals moved
         return False
@@ -1260,6 +1280,7 @@ def warm_up() -> float:
         np.zeros((1, 3)),
         np.zeros(3, dtype=np.int64),
     )
+    compute_positions(np.zeros((1, 6, 1)), np.zeros(1, dtype=np.int64), np.zeros(1))
     return time.perf_counter() - started
 
 

@@ -277,13 +277,14 @@ def run_cmaes(
             values, ranked = evaluate(Y)
             evaluations += len(Y)
             es.tell(ranked)
-            k = int(np.argmin(values))
-            run_best.append(min(run_best[-1], float(values[k])))
-            if values[k] < best_f:
-                best_f = float(values[k])
+            k = int(values.argmin())
+            value = float(values[k])
+            run_best.append(min(run_best[-1], value))
+            if value < best_f:
+                best_f = value
                 best_x = lower + np.clip(Y[k], 0.0, 1.0) * span
             best.append(best_f)
-            mean.append(float(values.mean()))
+            mean.append(float(np.add.reduce(values)) / len(values))  # values.mean(), without its wrappers
             evals.append(evaluations)
             if es.max_std < opts.x_tolerance:
                 stop_reason = "converged"

@@ -189,7 +189,7 @@ class LeanStrategy:
         """Update the state from the values (lower is better) of the last population asked."""
         p = self.parameters
         n, mu = p.dimension, p.mu
-        Z = self._Z[np.argsort(values, kind="stable")]
+        Z = self._Z[values.argsort(kind="stable")]
         Y = (Z * self.D) @ self.B.T  # steps y = B D z, best first
         w = self._positive_weights
         y_w = w @ Y[:mu]

@@ -25,11 +25,12 @@ from ..kernels.compiled import (
     compute_body_points,
     compute_generation,
     compute_interval_bounds,
+    compute_positions,
     compute_segment_clearances,
 )
 from .trajectory import compute_blend
 
-__all__ = ["KernelData", "MISSING_NUMBA", "body_points", "bound_intervals", "evaluate_fitness", "segment_clearances"]
+__all__ = ["KernelData", "MISSING_NUMBA", "body_points", "bound_intervals", "evaluate_fitness", "motion_samples", "segment_clearances"]
 
 
 MISSING_NUMBA = "numba is not installed: the fitness runs on its numpy path and the planner runs slower (pip install numba)"
@@ -218,6 +219,24 @@ def body_points(arm: Any, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """
     seg, tip = compute_body_points(_f64(q, (-1, arm.dof)), *packed_chain(arm))
     return seg.reshape(seg.shape[0], seg.shape[1], 2, 3), tip
+
+
+def motion_samples(trajectory: Any, dt: float, samples_per_leg: int) -> tuple[np.ndarray, int]:
+    """``trajectory.sample(dt)``'s positions followed by ``trajectory.leg_samples(samples_per_leg)``'s,
+    in one kernel call (the same bits: Horner's rule in the same order), and the length of
+    the grid: ``(q (N + L S, dof), N)`` [rad].
+    """
+    t = trajectory.sample_times(dt)
+    starts = trajectory.leg_start_times
+    L = trajectory.n_legs
+    grid_leg = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, L - 1)
+    taus = np.linspace(0.0, 1.0, samples_per_leg)
+    leg = np.concatenate([grid_leg, np.repeat(np.arange(L), samples_per_leg)])
+    local = np.concatenate([t - starts[grid_leg], (trajectory.durations[:, None] * taus).ravel()])
+    q = compute_positions(_f64(trajectory.coefficients, trajectory.coefficients.shape), leg, local)
+    q[0] = trajectory.waypoints[0]
+    q[len(t) - 1] = trajectory.waypoints[-1]
+    return q, len(t)
 
 
 def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.ndarray, ...] | None:

@@ -65,19 +65,20 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     """Measure ``trajectory`` for ``problem`` on a grid of step ``dt`` [s] (the leg ends
     and the paper's interpolation points are added to the grid).
     """
-    t, q = trajectory.sample(dt)
-    legs = trajectory.leg_samples(problem.samples_per_leg).reshape(-1, problem.dof)
-    q_all = np.concatenate([q, legs])
     model = problem.clearance_model
     if kernels_wanted():  # the same numbers (to rounding) from numba
-        from .compiled import body_points, segment_clearances  # imports numba, so only here
+        from .compiled import body_points, motion_samples, segment_clearances  # imports numba, so only here
 
+        q_all, n_grid = motion_samples(trajectory, dt, problem.samples_per_leg)
         segments, tips = body_points(problem.arm, q_all)
         clearance = segment_clearances(model, segments)
     else:
+        _, q = trajectory.sample(dt)
+        n_grid = len(q)
+        q_all = np.concatenate([q, trajectory.leg_samples(problem.samples_per_leg).reshape(-1, problem.dof)])
         segments, tips = problem.arm.compute_body_points(q_all)
         clearance = model.compute(segments)
-    tip = tips[: len(q)]
+    q, tip = q_all[:n_grid], tips[:n_grid]
     if problem.exact_model is not None:  # the link geometry itself where the capsules overlap (collision.exact)
         clearance = problem.exact_model.refine_minimum(q_all, clearance)
     pair = clearance.min(axis=0) if clearance.shape[-1] else np.empty(0)

@@ -350,6 +350,19 @@ class Trajectory:
         Returns:
             ``(t, q)`` with shapes ``(N,)`` and ``(N, dof)``.
         """
+        t = self.sample_times(dt)
+        q = self._positions(t)
+        q[0] = self.waypoints[0]
+        q[-1] = self.waypoints[-1]
+        return t, q
+
+    def sample_times(self, dt: float) -> np.ndarray:
+        """The times of :meth:`sample`: every ``dt`` seconds from 0, and the end [s].
+
+        Raises:
+            InvalidInputError: ``dt`` is not a positive number, or would give more than
+                ``MAX_SAMPLES`` samples.
+        """
         if isinstance(dt, bool) or not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise InvalidInputError("dt", dt, "must be a positive number of seconds")
         if self.duration / dt > MAX_SAMPLES:
@@ -362,10 +375,7 @@ class Trajectory:
             t = np.append(t, self.duration)
         else:
             t[-1] = self.duration
-        q = self._positions(t)
-        q[0] = self.waypoints[0]
-        q[-1] = self.waypoints[-1]
-        return t, q
+        return t
 
     def leg_samples(self, samples_per_leg: int) -> np.ndarray:
         """The paper's interpolation points: ``samples_per_leg`` evenly timed points per leg
