@@ -63,12 +63,14 @@ same roots) and the kinematic limits (closed-form peaks).
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..collision.exact import EXACT_SLACK
 from ..errors import InvalidInputError
+from ..model.arm import Arm
 from ..validation import check_integer, check_positive
 from .fitness import kernels_wanted
 from .problem import Problem
@@ -192,6 +194,44 @@ def _evaluate_per_joint(coefficients: np.ndarray, t: np.ndarray) -> np.ndarray:
     return q
 
 
+_levers: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Arm -> _arm_levers(arm)
+
+
+def _arm_levers(arm: Arm) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What the motion bounds need of the arm alone, computed once per arm (it is frozen):
+    ``(point_joint (2C,), depends (2C, depth), prismatic (depth,), lever (2C, depth))``.
+
+    End points ``0..C-1`` are the capsules' a, ``C..2C-1`` their b (the arm's point order);
+    ``point_joint[e]`` is the joint end point ``e`` is rigid in, ``depends[e, j]`` whether
+    it moves with joint ``j`` (0-based), and ``lever[e, j]`` how far one unit of joint
+    ``j``'s motion can move it: ``G[e, j]`` (a bound on ``|x_e - o_j|`` over all
+    configurations) for a revolute joint, 1 for a prismatic one, 0 for joints that do not
+    move it.
+    """
+    levers = _levers.get(arm)
+    if levers is None:
+        kin = arm.kinematics
+        depth = kin.depth
+        C = len(arm.capsules)
+        point_joint = kin.point_joints[: 2 * C]
+        depends = np.arange(depth)[None, :] < point_joint[:, None]
+        offsets = kin.joint_offsets[:depth]
+        travel = np.where(kin.prismatic[:depth], np.maximum(np.abs(arm.lower[:depth]), np.abs(arm.upper[:depth])), 0.0)
+        link = offsets + travel
+        G = np.zeros((2 * C, depth))
+        local = kin.point_offsets[: 2 * C]
+        for e in range(2 * C):
+            m = point_joint[e]
+            for i in range(m):
+                G[e, i] = link[i + 1 : m].sum() + local[e]
+        prismatic = kin.prismatic[:depth]
+        lever = np.where(prismatic[None, :], 1.0, G) * depends
+        for array in (point_joint, depends, prismatic, lever):
+            array.setflags(write=False)
+        levers = _levers[arm] = (point_joint, depends, prismatic, lever)
+    return levers
+
+
 class _Bounder:
     """Everything about the problem and trajectory that does not change between intervals."""
 
@@ -203,34 +243,14 @@ class _Bounder:
         kin = arm.kinematics
         self.kin = kin
         self.depth = kin.depth
-        C = len(arm.capsules)
-        self.n_capsules = C
-        # End points 0..C-1 are the capsules' a, C..2C-1 their b (the arm's point order).
-        point_joint = kin.point_joints[: 2 * C]
-        self.point_joint = point_joint
-        depth = self.depth
-        # depends[e, j]: end point e moves with joint j (0-based).
-        self.depends = np.arange(depth)[None, :] < point_joint[:, None]
-        # G[e, i]: bound on |x_e - o_i| over all configurations, for joints i < joint(e).
-        offsets = kin.joint_offsets[:depth]
-        travel = np.where(kin.prismatic[:depth], np.maximum(np.abs(arm.lower[:depth]), np.abs(arm.upper[:depth])), 0.0)
-        link = offsets + travel
-        G = np.zeros((2 * C, depth))
-        local = kin.point_offsets[: 2 * C]
-        for e in range(2 * C):
-            m = point_joint[e]
-            for i in range(m):
-                G[e, i] = link[i + 1 : m].sum() + local[e]
-        self.prismatic = kin.prismatic[:depth]
-        # How far one unit of joint i's motion can move end point e: G for a revolute
-        # joint, 1 for a prismatic one; zero for joints that do not move e.
-        self.lever = np.where(self.prismatic[None, :], 1.0, G) * self.depends
+        self.n_capsules = len(arm.capsules)
+        self.point_joint, self.depends, self.prismatic, self.lever = _arm_levers(arm)
         self.turning = _turning_points(trajectory)
         # The exact level: which revolute joints turn each capsule's link, and how far
         # (per radian) its geometry lies from the capsule's axis.
         self.exact = problem.exact_model
         self.exact_below = float(exact_below)
-        self.v_depth = depth
+        self.v_depth = depth = self.depth
         if self.exact is not None:
             geometry = self.exact.geometry
             self.v_depth = max(depth, int(geometry.frame_joints.max()))
@@ -394,35 +414,45 @@ def _certify_tracked(
     T = trajectory.durations[leg]
     t0, t1 = fractions * T / n0, (fractions + 1) * T / n0
     done_leg, done_t0, done_t1, done_lb, done_pair = [], [], [], [], []
+    done = 0  # intervals kept so far
     sampled_min = math.inf
     complete = True
     while len(leg):
         lb, clearance = bounder.bound(leg, t0, t1)
         sampled_min = min(sampled_min, float(clearance.min()))
-        pair_idx = np.argmin(lb, axis=1)
-        interval_lb = lb[np.arange(len(leg)), pair_idx]
-        total = len(leg) + sum(len(x) for x in done_leg)
+        rows = np.arange(len(leg))
+        pair_idx = lb.argmin(axis=1)
+        interval_lb = lb[rows, pair_idx]
         target = sampled_min - tolerance
         refine = interval_lb < target
         if sampled_min < 0:  # a sample collides: no non-negative bound exists, stop here
             refine[:] = False
-        # Pieces per refined interval: the motion bound shrinks about linearly with the
-        # width, so aim each piece's bound at the room between its clearance and the target.
-        motion = clearance[np.arange(len(leg)), pair_idx] - interval_lb
-        room = np.maximum(clearance[np.arange(len(leg)), pair_idx] - target, 1e-12)
-        pieces = np.where(refine, np.clip(np.ceil(1.5 * motion / room), 2, 16), 0).astype(int)
-        if total + int(pieces.sum()) - int(refine.sum()) > max_intervals:
-            complete = not refine.any()
-            refine[:] = False
-            pieces[:] = 0
+        n_refine = int(np.count_nonzero(refine))
+        if n_refine:
+            # Pieces per refined interval: the motion bound shrinks about linearly with the
+            # width, so aim each piece's bound at the room between its clearance and the target.
+            interval_clearance = clearance[rows, pair_idx][refine]
+            motion = interval_clearance - interval_lb[refine]
+            room = np.maximum(interval_clearance - target, 1e-12)
+            counts = np.clip(np.ceil(1.5 * motion / room), 2, 16).astype(int)
+            if done + len(leg) + int(counts.sum()) - n_refine > max_intervals:
+                complete = False
+                n_refine = 0
+        if not n_refine:  # every interval is kept: this round is the last
+            done_leg.append(leg)
+            done_t0.append(t0)
+            done_t1.append(t1)
+            done_lb.append(interval_lb)
+            done_pair.append(pair_idx)
+            break
         keep = ~refine
         done_leg.append(leg[keep])
         done_t0.append(t0[keep])
         done_t1.append(t1[keep])
         done_lb.append(interval_lb[keep])
         done_pair.append(pair_idx[keep])
-        counts = pieces[refine]
-        parent = np.repeat(np.arange(int(refine.sum())), counts)  # index of each piece's interval
+        done += len(done_leg[-1])
+        parent = np.repeat(np.arange(n_refine), counts)  # index of each piece's interval
         index = np.arange(len(parent)) - np.repeat(np.cumsum(counts) - counts, counts)  # piece number within it
         lo, hi = t0[refine][parent], t1[refine][parent]
         leg = leg[refine][parent]
