@@ -367,13 +367,15 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
     a start batch and of a population of the default size (candidates drawn around the
     straight line, not the plan's own), the CMA-ES ask/tell for one generation (on a
     trivial objective of the same dimension: its cost does not depend on ours), creating
-    the optimiser, drawing the collision-free start points, the certificate and
-    the metrics of the plan's motion. Their sum, weighted by the counts, against the whole
-    plan's time shows what the rest costs (set-up, Python glue, and the timing noise of
-    both). A refinement round (rare) counts as one more optimiser and certificate and its
-    generations as ordinary ones; its denser collision checks, its one-candidate start and
-    a second, finer certificate (when the first falls short by less than its tolerance)
-    are left in the rest.
+    the optimiser, drawing the collision-free start points, creating the fitness, making
+    the trajectory through the optimum, the certificate, the paper's fitness of the plan
+    (a fitness without the between-sample estimates, created and evaluated at the plan's
+    points) and the metrics of the plan's motion. Their sum, weighted by the counts,
+    against the whole plan's time shows what the rest costs (set-up, Python glue, and the
+    timing noise of both). A refinement round (rare) counts as one more optimiser, fitness,
+    trajectory and certificate and its generations as ordinary ones; its denser collision
+    checks, its one-candidate start and a second, finer certificate (when the first falls
+    short by less than its tolerance) are left in the rest.
 
     Returns:
         ``{"plan_s", "sum_s", "generations", "parts": [{"name", "call_s", "calls"}, ...]}``
@@ -383,6 +385,7 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
     from .planning.certificate import certify
     from .planning.metrics import PLAN_MEASURE_DT, measure_motion
     from .planning.planner import free_starts, search_box
+    from .planning.trajectory import Trajectory
 
     check_integer(n, "n (intermediate points to optimise)", minimum=1)
     result = plan(problem, intermediate_points=n, optimizer="cmaes", seed=0)
@@ -402,6 +405,10 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
         return LeanStrategy(np.full(dimension, 0.5), 0.2, None, rng)
 
     es = make_es()
+    waypoints = result.trajectory.waypoints
+
+    def paper_fitness() -> float:
+        return float(Fitness(problem, n, between_samples=False).evaluate(result.intermediate_points).total[0])
 
     def generation() -> None:
         Y = es.ask()
@@ -413,7 +420,10 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
         ("CMA-ES ask + tell, one generation", _time(generation, repeat), generations),
         ("CMA-ES optimiser created", _time(make_es, repeat), runs),
         ("collision-free start points", _time(lambda: free_starts(problem, n, active, rng, box), repeat), 1),
+        ("fitness created", _time(lambda: Fitness(problem, n), repeat), runs),
+        ("trajectory through the optimum", _time(lambda: Trajectory.from_waypoints(waypoints, problem.arm.limits, problem.style), repeat), runs),
         ("certificate", _time(lambda: certify(problem, result.trajectory), repeat), runs),
+        ("paper fitness of the plan (created, one candidate)", _time(paper_fitness, repeat), 1),
         ("metrics of the motion", _time(lambda: measure_motion(problem, result.trajectory, dt=PLAN_MEASURE_DT), repeat), 1),
     ]
     # The plan measured whole (its first run above warmed the caches).

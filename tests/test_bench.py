@@ -26,7 +26,10 @@ def test_time_budget_counts_the_plans_generations_and_times_every_part(one_obsta
         "CMA-ES ask + tell, one generation",
         "CMA-ES optimiser created",
         "collision-free start points",
+        "fitness created",
+        "trajectory through the optimum",
         "certificate",
+        "paper fitness of the plan",
         "metrics of the motion",
     }
     start = next(p["name"] for p in budget["parts"] if p["name"].startswith("fitness, start batch"))
@@ -35,7 +38,8 @@ def test_time_budget_counts_the_plans_generations_and_times_every_part(one_obsta
     assert result.metrics.evaluations == starts + population * budget["generations"]
     assert f"({population} candidates)" in next(p["name"] for p in budget["parts"] if p["name"].startswith("fitness, one generation"))
     assert parts["fitness, one generation"]["calls"] == parts["CMA-ES ask + tell, one generation"]["calls"] == budget["generations"] > 0
-    assert parts["CMA-ES optimiser created"]["calls"] == parts["certificate"]["calls"] == 1
+    for name in ("CMA-ES optimiser created", "fitness created", "trajectory through the optimum", "certificate", "paper fitness of the plan"):
+        assert parts[name]["calls"] == 1
     for part in budget["parts"]:
         assert part["call_s"] > 0 and math.isfinite(part["call_s"]) and part["calls"] >= 1
     assert math.isclose(budget["sum_s"], sum(p["call_s"] * p["calls"] for p in budget["parts"]))
