@@ -89,10 +89,11 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
         far = ClearanceModel(problem.arm, near, model.margin, cull_unreachable=False)
         overall = min(overall, float(far.compute(segments)[..., : far.n_obstacle_pairs].min()))
     arm = problem.arm
-    within = bool(np.all(q_all >= arm.lower - 1e-9) and np.all(q_all <= arm.upper + 1e-9))
+    within = bool((q_all.min(axis=0) >= arm.lower - 1e-9).all() and (q_all.max(axis=0) <= arm.upper + 1e-9).all()) if len(q_all) else True
+    step = tip[1:] - tip[:-1]
     return MotionMetrics(
-        joint_variation=float(np.abs(np.diff(q, axis=0)).sum()),
-        ee_path_length=float(np.linalg.norm(np.diff(tip, axis=0), axis=1).sum()),
+        joint_variation=float(np.abs(q[1:] - q[:-1]).sum()),
+        ee_path_length=float(np.sqrt(np.add.reduce(step * step, axis=1)).sum()),  # np.linalg.norm(step, axis=1), the same bits
         min_clearance=overall,
         pair_clearances=MappingProxyType({str(p): float(c) for p, c in zip(problem.clearance_model.pairs, pair)}),
         duration=trajectory.duration,

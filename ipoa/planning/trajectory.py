@@ -365,16 +365,15 @@ class Trajectory:
         """
         if isinstance(dt, bool) or not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
             raise InvalidInputError("dt", dt, "must be a positive number of seconds")
-        if self.duration / dt > MAX_SAMPLES:
-            raise InvalidInputError(
-                "dt", dt, f"would give {self.duration / dt:.3g} samples of the {self.duration:.3g} s motion (at most {MAX_SAMPLES:g})"
-            )
-        n = max(int(math.floor(self.duration / dt + 1e-9)), 0)
+        duration = self.duration
+        if duration / dt > MAX_SAMPLES:
+            raise InvalidInputError("dt", dt, f"would give {duration / dt:.3g} samples of the {duration:.3g} s motion (at most {MAX_SAMPLES:g})")
+        n = max(int(math.floor(duration / dt + 1e-9)), 0)
         t = np.arange(n + 1) * dt
-        if self.duration - t[-1] > 1e-12:
-            t = np.append(t, self.duration)
+        if duration - t[-1] > 1e-12:
+            t = np.append(t, duration)
         else:
-            t[-1] = self.duration
+            t[-1] = duration
         return t
 
     def leg_samples(self, samples_per_leg: int) -> np.ndarray:
