@@ -219,6 +219,34 @@ def test_motion_samples_are_the_trajectorys_own_bit_for_bit(name, style) -> None
         np.testing.assert_array_equal(q, np.concatenate([grid, trajectory.leg_samples(25).reshape(-1, arm.dof)]))
 
 
+@pytest.mark.parametrize("name", ["ipoa6", "ur5"])
+def test_motion_metrics_are_those_of_the_numpy_path(name, monkeypatch) -> None:
+    """A plan's metrics measured with the kernels (samples, kinematics, clearances) and
+    with numpy: the same joint variation, path length and limits, bit for bit, and the
+    same clearances to rounding."""
+    from ipoa.planning.metrics import PLAN_MEASURE_DT, measure_motion
+    from ipoa.planning.trajectory import Trajectory
+
+    problem = _scene(name, 6, copies=2, rod_radius=0.01)
+    ips = problem.straight_line_points(2) + np.random.default_rng(8).normal(0.0, 0.3, (2, problem.dof))
+    waypoints = np.vstack([problem.start, np.clip(ips, problem.arm.lower, problem.arm.upper), problem.goal])
+    trajectory = Trajectory.from_waypoints(waypoints, problem.arm.limits, problem.style)
+    measured = {}
+    for backend in ("numpy", "compiled"):
+        monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
+        measured[backend] = measure_motion(problem, trajectory, dt=PLAN_MEASURE_DT)
+    a, b = measured["numpy"], measured["compiled"]
+    assert (a.joint_variation, a.ee_path_length, a.within_joint_limits, a.duration) == (
+        b.joint_variation,
+        b.ee_path_length,
+        b.within_joint_limits,
+        b.duration,
+    )
+    assert list(a.pair_clearances) == list(b.pair_clearances) and len(a.pair_clearances) > 5
+    np.testing.assert_allclose(list(b.pair_clearances.values()), list(a.pair_clearances.values()), rtol=0, atol=1e-12)
+    assert b.min_clearance == pytest.approx(a.min_clearance, abs=1e-12)
+
+
 def test_backend_is_checked_and_read_from_the_environment(one_obstacle, monkeypatch) -> None:
     with pytest.raises(UnknownNameError, match="backend"):
         Fitness(one_obstacle, 1, backend="fast")

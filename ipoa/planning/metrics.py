@@ -81,7 +81,9 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     q, tip = q_all[:n_grid], tips[:n_grid]
     if problem.exact_model is not None:  # the link geometry itself where the capsules overlap (collision.exact)
         clearance = problem.exact_model.refine_minimum(q_all, clearance)
-    pair = clearance.min(axis=0) if clearance.shape[-1] else np.empty(0)
+    # Each pair's minimum over the samples, along contiguous rows (numpy is slow reducing
+    # the first axis of a narrow array); a minimum is exact in any order.
+    pair = np.ascontiguousarray(clearance.T).min(axis=1) if clearance.shape[-1] else np.empty(0)
     overall = float(pair.min()) if pair.size else float("inf")
     # Obstacles out of reach are not tracked; measure those whose bound could still be lowest.
     near = [o for o, (_, bound) in zip(model.unreachable_obstacles, model.unreachable) if bound < overall]
@@ -89,11 +91,13 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
         far = ClearanceModel(problem.arm, near, model.margin, cull_unreachable=False)
         overall = min(overall, float(far.compute(segments)[..., : far.n_obstacle_pairs].min()))
     arm = problem.arm
-    within = bool((q_all.min(axis=0) >= arm.lower - 1e-9).all() and (q_all.max(axis=0) <= arm.upper + 1e-9).all()) if len(q_all) else True
-    step = tip[1:] - tip[:-1]
+    by_joint = np.ascontiguousarray(q_all.T)
+    within = bool((by_joint.min(axis=1) >= arm.lower - 1e-9).all() and (by_joint.max(axis=1) <= arm.upper + 1e-9).all()) if len(q_all) else True
+    square = (tip[1:] - tip[:-1]) ** 2
     return MotionMetrics(
         joint_variation=float(np.abs(q[1:] - q[:-1]).sum()),
-        ee_path_length=float(np.sqrt(np.add.reduce(step * step, axis=1)).sum()),  # np.linalg.norm(step, axis=1), the same bits
+        # np.linalg.norm(step, axis=1): numpy sums three numbers in order (and slowly, row by row)
+        ee_path_length=float(np.sqrt((square[:, 0] + square[:, 1]) + square[:, 2]).sum()),
         min_clearance=overall,
         pair_clearances=MappingProxyType({str(p): float(c) for p, c in zip(problem.clearance_model.pairs, pair)}),
         duration=trajectory.duration,

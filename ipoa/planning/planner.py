@@ -169,9 +169,11 @@ def free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Gen
     elif kernels_wanted():  # the same clearances (to rounding) from numba
         from .compiled import body_points, segment_clearances  # imports numba, so only here
 
-        free = pool[segment_clearances(model, body_points(arm, pool)[0]).min(axis=-1) > 0]
+        clearance = segment_clearances(model, body_points(arm, pool)[0])
     else:
-        free = pool[model.compute(arm.compute_body_points(pool)[0]).min(axis=-1) > 0]
+        clearance = model.compute(arm.compute_body_points(pool)[0])
+    if model.n_pairs:  # each sample's smallest clearance, pair by pair over the samples (numpy is slow on short rows)
+        free = pool[np.ascontiguousarray(clearance.T).min(axis=0) > 0]
     if len(free) < n:
         return np.empty((0, n * int(active.sum())))
     if n == 1:  # rng.choice(k, 1, replace=False) is rng.integers(k): the same draw, cheaper
