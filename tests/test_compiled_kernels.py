@@ -165,6 +165,8 @@ def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
     assert len(compiled.compute_generation.signatures) == 1
     assert len(compiled.compute_interval_bounds.signatures) == 1
     assert len(compiled.compute_segment_clearances.signatures) == 1
+    assert len(compiled.compute_body_points.signatures) == 1
+    assert len(compiled.compute_positions.signatures) == 1
 
 
 @pytest.mark.parametrize("name", ipoa.builtin_robot_names())
@@ -180,6 +182,69 @@ def test_segment_clearances_equal_the_clearance_model(name) -> None:
     assert got.shape == expected.shape and expected.shape[1] > 10
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
     assert np.any(expected < 0) and np.any(expected > 0)
+
+
+@pytest.mark.parametrize("name", ipoa.builtin_robot_names())
+def test_body_points_equal_the_arms_numpy_kinematics(name) -> None:
+    """The metrics' and start points' forward kinematics on the compiled path: every
+    capsule's axis and the tip, as ``Arm.compute_body_points``."""
+    arm = load_arm(name)
+    rng = np.random.default_rng(2)
+    q = rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), (300, arm.dof))
+    expected_segments, expected_tip = arm.compute_body_points(q)
+    segments, tip = compiled_path.body_points(arm, q)
+    assert segments.shape == expected_segments.shape == (300, len(arm.capsules), 2, 3)
+    np.testing.assert_allclose(segments, expected_segments, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(tip, expected_tip, rtol=0, atol=1e-12)
+    assert compiled_path.packed_chain(arm) is compiled_path.packed_chain(arm)  # packed once
+    assert compiled_path.body_points(arm, q[:0])[0].shape == (0, len(arm.capsules), 2, 3)
+
+
+@pytest.mark.parametrize("style", ["stop", "through"])
+@pytest.mark.parametrize("name", ["ipoa6", "ur5"])
+def test_motion_samples_are_the_trajectorys_own_bit_for_bit(name, style) -> None:
+    """The metrics' grid and the paper's samples in one kernel call: the same bits as
+    ``Trajectory.sample`` and ``Trajectory.leg_samples`` (a leg that does not move included)."""
+    from ipoa.planning.trajectory import Trajectory
+
+    arm = load_arm(name)
+    rng = np.random.default_rng(4)
+    waypoints = rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), (4, arm.dof))
+    waypoints[2] = waypoints[1]
+    trajectory = Trajectory.from_waypoints(waypoints, arm.limits, style)
+    for dt in (2.5e-3, 0.01):
+        q, n_grid = compiled_path.motion_samples(trajectory, dt, 25)
+        t, grid = trajectory.sample(dt)
+        assert n_grid == len(t)
+        np.testing.assert_array_equal(q, np.concatenate([grid, trajectory.leg_samples(25).reshape(-1, arm.dof)]))
+
+
+@pytest.mark.parametrize("name", ["ipoa6", "ur5"])
+def test_motion_metrics_are_those_of_the_numpy_path(name, monkeypatch) -> None:
+    """A plan's metrics measured with the kernels (samples, kinematics, clearances) and
+    with numpy: the same joint variation, path length and limits, bit for bit, and the
+    same clearances to rounding."""
+    from ipoa.planning.metrics import PLAN_MEASURE_DT, measure_motion
+    from ipoa.planning.trajectory import Trajectory
+
+    problem = _scene(name, 6, copies=2, rod_radius=0.01)
+    ips = problem.straight_line_points(2) + np.random.default_rng(8).normal(0.0, 0.3, (2, problem.dof))
+    waypoints = np.vstack([problem.start, np.clip(ips, problem.arm.lower, problem.arm.upper), problem.goal])
+    trajectory = Trajectory.from_waypoints(waypoints, problem.arm.limits, problem.style)
+    measured = {}
+    for backend in ("numpy", "compiled"):
+        monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
+        measured[backend] = measure_motion(problem, trajectory, dt=PLAN_MEASURE_DT)
+    a, b = measured["numpy"], measured["compiled"]
+    assert (a.joint_variation, a.ee_path_length, a.within_joint_limits, a.duration) == (
+        b.joint_variation,
+        b.ee_path_length,
+        b.within_joint_limits,
+        b.duration,
+    )
+    assert list(a.pair_clearances) == list(b.pair_clearances) and len(a.pair_clearances) > 5
+    np.testing.assert_allclose(list(b.pair_clearances.values()), list(a.pair_clearances.values()), rtol=0, atol=1e-12)
+    assert b.min_clearance == pytest.approx(a.min_clearance, abs=1e-12)
 
 
 def test_backend_is_checked_and_read_from_the_environment(one_obstacle, monkeypatch) -> None:
@@ -441,6 +506,9 @@ def test_compiled_paths_equal_numpy_on_a_chain_with_a_prismatic_joint(monkeypatc
             monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
             bounds[backend] = bounder.bound(leg, t0, t1)
         for computed, expected in zip(bounds["compiled"], bounds["numpy"]):
+            np.testing.assert_allclose(computed, expected, rtol=0, atol=1e-12)
+        q = np.clip(problem.straight_line_points(40) + rng.normal(0.0, 0.3, (40, problem.dof)), arm.lower, arm.upper)
+        for computed, expected in zip(compiled_path.body_points(arm, q), arm.compute_body_points(q)):
             np.testing.assert_allclose(computed, expected, rtol=0, atol=1e-12)
 
 

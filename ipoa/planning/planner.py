@@ -24,7 +24,7 @@ from ..errors import InvalidInputError
 from ..optimizers import Deadline, History, get_optimizer
 from ..validation import make_rng
 from .certificate import Certificate, certify
-from .fitness import Fitness, FitnessTerms
+from .fitness import Fitness, FitnessTerms, kernels_wanted
 from .metrics import PLAN_MEASURE_DT, measure_motion
 from .problem import Problem
 from .result import Plan, PlanMetrics
@@ -91,9 +91,16 @@ def _attempt(
     lower = np.tile(box_lower[active], n)
     upper = np.tile(box_upper[active], n)
 
+    k = int(active.sum())
+    prefix = bool(active[:k].all())  # the active joints lead (as Arm.active_joints makes them): a slice
+
     def to_ips(X: np.ndarray) -> np.ndarray:
-        ips = np.broadcast_to(base_ips, (X.shape[0], n, problem.dof)).copy()
-        ips[:, :, active] = X.reshape(X.shape[0], n, -1)
+        ips = np.empty((X.shape[0], n, problem.dof))
+        ips[:] = base_ips
+        if prefix:
+            ips[:, :, :k] = X.reshape(X.shape[0], n, k)
+        else:
+            ips[:, :, active] = X.reshape(X.shape[0], n, k)
         return ips
 
     minimize = get_optimizer(optimizer)
@@ -187,18 +194,27 @@ def free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Gen
     arm = problem.arm
     pool = rng.uniform(*box, (8 * _FREE_STARTS, arm.dof))
     pool[:, ~active] = problem.start[~active]
-    clearance = problem.clearance_model.compute(arm.compute_body_points(pool)[0])
-    free = pool[clearance.min(axis=-1) > 0] if clearance.shape[-1] else pool
+    model = problem.clearance_model
+    if not model.n_pairs:
+        free = pool
+    elif kernels_wanted():  # the same clearances (to rounding) from numba
+        from .compiled import body_points, segment_clearances  # imports numba, so only here
+
+        clearance = segment_clearances(model, body_points(arm, pool)[0])
+    else:
+        clearance = model.compute(arm.compute_body_points(pool)[0])
+    if model.n_pairs:  # each sample's smallest clearance, pair by pair over the samples (numpy is slow on short rows)
+        free = pool[np.ascontiguousarray(clearance.T).min(axis=0) > 0]
     if len(free) < n:
         return np.empty((0, n * int(active.sum())))
+    if n == 1:  # rng.choice(k, 1, replace=False) is rng.integers(k): the same draw, cheaper
+        return free[[int(rng.integers(len(free))) for _ in range(_FREE_STARTS)]][:, active]
     direction = problem.goal - problem.start
     scale = float(direction @ direction) or 1.0
-    starts = []
-    for _ in range(_FREE_STARTS):
-        chosen = free[rng.choice(len(free), n, replace=False)]
-        order = np.argsort((chosen - problem.start) @ direction / scale)
-        starts.append(chosen[order][:, active].ravel())
-    return np.array(starts)
+    chosen = free[np.array([rng.choice(len(free), n, replace=False) for _ in range(_FREE_STARTS)])]  # (16, n, dof)
+    along = ((chosen - problem.start) @ direction) / scale  # where each point lies along the move
+    order = np.argsort(along, axis=1)
+    return np.take_along_axis(chosen, order[:, :, None], axis=1)[:, :, active].reshape(_FREE_STARTS, -1)
 
 
 def _better(a: _Attempt, b: _Attempt) -> bool:

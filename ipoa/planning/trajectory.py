@@ -322,28 +322,59 @@ class Trajectory:
             return q[0], qd[0], qdd[0]
         return q, qd, qdd
 
+    def _positions(self, t: np.ndarray) -> np.ndarray:
+        """The positions of :meth:`evaluate` (the same bits) at times ``t`` [s], sorted and
+        within the motion, shape ``t.shape + (dof,)``: each leg's run of times in one
+        Horner evaluation, without the velocities and accelerations, joint by joint along
+        the times (long inner loops: numpy is slow on rows of ``dof`` values).
+        """
+        starts = self.leg_start_times
+        leg = np.clip(np.searchsorted(starts, t, side="right") - 1, 0, self.n_legs - 1)
+        ends = np.searchsorted(leg, np.arange(1, self.n_legs + 1), side="left")  # leg is sorted with t
+        q = np.empty((self.dof, len(t)))
+        begin = 0
+        for k, end in enumerate(ends):
+            if end > begin:
+                local = t[begin:end] - starts[k]
+                c = self.coefficients[k][:, :, None]  # (6, dof, 1)
+                value = c[5] * local + c[4]
+                for i in (3, 2, 1, 0):
+                    value = value * local + c[i]
+                q[:, begin:end] = value
+            begin = end
+        return q.T.copy()
+
     def sample(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Samples every ``dt`` seconds; first is the start and last the goal exactly.
 
         Returns:
             ``(t, q)`` with shapes ``(N,)`` and ``(N, dof)``.
         """
-        if isinstance(dt, bool) or not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-            raise InvalidInputError("dt", dt, "must be a positive number of seconds")
-        if self.duration / dt > MAX_SAMPLES:
-            raise InvalidInputError(
-                "dt", dt, f"would give {self.duration / dt:.3g} samples of the {self.duration:.3g} s motion (at most {MAX_SAMPLES:g})"
-            )
-        n = max(int(math.floor(self.duration / dt + 1e-9)), 0)
-        t = np.arange(n + 1) * dt
-        if self.duration - t[-1] > 1e-12:
-            t = np.append(t, self.duration)
-        else:
-            t[-1] = self.duration
-        q = self.evaluate(t)[0]
+        t = self.sample_times(dt)
+        q = self._positions(t)
         q[0] = self.waypoints[0]
         q[-1] = self.waypoints[-1]
         return t, q
+
+    def sample_times(self, dt: float) -> np.ndarray:
+        """The times of :meth:`sample`: every ``dt`` seconds from 0, and the end [s].
+
+        Raises:
+            InvalidInputError: ``dt`` is not a positive number, or would give more than
+                ``MAX_SAMPLES`` samples.
+        """
+        if isinstance(dt, bool) or not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+            raise InvalidInputError("dt", dt, "must be a positive number of seconds")
+        duration = self.duration
+        if duration / dt > MAX_SAMPLES:
+            raise InvalidInputError("dt", dt, f"would give {duration / dt:.3g} samples of the {duration:.3g} s motion (at most {MAX_SAMPLES:g})")
+        n = max(int(math.floor(duration / dt + 1e-9)), 0)
+        t = np.arange(n + 1) * dt
+        if duration - t[-1] > 1e-12:
+            t = np.append(t, duration)
+        else:
+            t[-1] = duration
+        return t
 
     def leg_samples(self, samples_per_leg: int) -> np.ndarray:
         """The paper's interpolation points: ``samples_per_leg`` evenly timed points per leg
