@@ -101,6 +101,27 @@ def kernels_wanted() -> bool:
     return default_backend() != "numpy" and importlib.util.find_spec("numba") is not None
 
 
+def compute_configuration_clearances(problem: Problem, q: np.ndarray, exact_below: float | None = None) -> np.ndarray:
+    """Clearances of every pair of ``problem`` at configurations ``q (M, dof)``, shape
+    ``(M, n_pairs)`` [m]: the capsules' (on the compiled path when the kernels are wanted,
+    the same numbers to rounding), with the exact level wherever they are under
+    ``exact_below`` [m] (None: the capsules alone).
+    """
+    arm, model = problem.arm, problem.clearance_model
+    if not model.n_pairs:
+        return np.zeros((len(q), 0))
+    if kernels_wanted():
+        from .compiled import body_points, segment_clearances  # imports numba, so only here
+
+        clearance = segment_clearances(model, body_points(arm, q)[0])
+    else:
+        clearance = model.compute(arm.compute_body_points(q)[0])
+    exact = problem.exact_model
+    if exact_below is not None and exact is not None:
+        clearance = exact.refine(q, clearance, exact_below)
+    return clearance
+
+
 def prepare_kernels(notify: Callable[[str], None] | None = None) -> float:
     """Have the compiled kernels ready before planning (see
     :func:`ipoa.kernels.compiled.prepare`: loaded from numba's cache, or compiled once with

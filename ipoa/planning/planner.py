@@ -24,7 +24,7 @@ from ..errors import InvalidInputError
 from ..optimizers import Deadline, History, get_optimizer
 from ..validation import make_rng
 from .certificate import Certificate, certify
-from .fitness import Fitness, FitnessTerms, kernels_wanted
+from .fitness import Fitness, FitnessTerms, compute_configuration_clearances
 from .metrics import PLAN_MEASURE_DT, measure_motion
 from .problem import Problem
 from .result import Plan, PlanMetrics
@@ -194,16 +194,10 @@ def free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Gen
     arm = problem.arm
     pool = rng.uniform(*box, (8 * _FREE_STARTS, arm.dof))
     pool[:, ~active] = problem.start[~active]
-    model = problem.clearance_model
-    if not model.n_pairs:
+    if not problem.clearance_model.n_pairs:
         free = pool
-    elif kernels_wanted():  # the same clearances (to rounding) from numba
-        from .compiled import body_points, segment_clearances  # imports numba, so only here
-
-        clearance = segment_clearances(model, body_points(arm, pool)[0])
-    else:
-        clearance = model.compute(arm.compute_body_points(pool)[0])
-    if model.n_pairs:  # each sample's smallest clearance, pair by pair over the samples (numpy is slow on short rows)
+    else:  # each sample's smallest clearance, pair by pair over the samples (numpy is slow on short rows)
+        clearance = compute_configuration_clearances(problem, pool)
         free = pool[np.ascontiguousarray(clearance.T).min(axis=0) > 0]
     if len(free) < n:
         return np.empty((0, n * int(active.sum())))

@@ -23,6 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..optimizers.base import Deadline
+from .fitness import compute_configuration_clearances
 from .problem import Problem
 
 __all__ = ["CHECK_STEP", "EXTEND_STEP", "MAX_NODES", "find_path", "path_starts"]
@@ -40,13 +41,8 @@ def _clear(problem: Problem, q: np.ndarray) -> np.ndarray:
     """Whether each configuration of ``q (M, dof)`` is clear: capsules, refined by the exact
     level where they overlap.
     """
-    values = problem.clearance_model.compute(problem.arm.compute_body_points(q)[0])
-    if values.shape[-1] == 0:
-        return np.ones(len(q), dtype=bool)
-    exact = problem.exact_model
-    if exact is not None:
-        values = exact.refine(q, values, 0.0)
-    return values.min(axis=-1) > 0
+    clearance = compute_configuration_clearances(problem, q, exact_below=0.0)
+    return np.ascontiguousarray(clearance.T).min(axis=0) > 0 if clearance.shape[1] else np.ones(len(q), dtype=bool)
 
 
 def _free_prefix(problem: Problem, a: np.ndarray, b: np.ndarray) -> float:
