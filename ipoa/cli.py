@@ -128,6 +128,7 @@ def _parser() -> argparse.ArgumentParser:
 def _plan(args: argparse.Namespace) -> int:
     from .io.scene import load_scene, write_result
     from .planning.fitness import prepare_kernels
+    from .planning.planner import plan_with
     from .validation import check_output_path
 
     for path, option in ((args.output, "--output"), (args.html, "--html")):
@@ -137,8 +138,9 @@ def _plan(args: argparse.Namespace) -> int:
             except IpoaError as err:
                 raise _as_option(err, option) from None
     scene = load_scene(args.scene)
-    prepare_kernels(notify=lambda message: print(f"ipoa: {message}", file=sys.stderr, flush=True))
-    plan = scene.plan()
+    problem = scene.to_problem()  # what scene.plan() plans; numba is loaded only if this problem takes the kernels
+    prepare_kernels(notify=lambda message: print(f"ipoa: {message}", file=sys.stderr, flush=True), problem=problem)
+    plan = plan_with(problem, scene.settings)
     try:
         text = write_result(plan, args.output, dt=args.dt)
     except IpoaError as err:

@@ -42,7 +42,7 @@ def run_demo(out_dir: str | Path = "ipoa-demo", echo: bool = True) -> bool:
     scene = load_scene(source)
     shutil.copyfile(source, out / "scene.json")
     problem = scene.to_problem()
-    prepare_kernels(notify=lambda message: print(message, flush=True) if echo else None)
+    prepare_kernels(notify=lambda message: print(message, flush=True) if echo else None, problem=problem)
     direct = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), problem.arm.limits, problem.style)
     direct_metrics = measure_motion(problem, direct)
     plans: dict[str, Plan] = {}

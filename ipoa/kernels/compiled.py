@@ -29,11 +29,19 @@ numba is imported when this module is, which :class:`ipoa.Fitness` does on its f
 evaluation (``import ipoa`` does not pay for it), through :mod:`ipoa.planning.compiled`,
 which packs a fitness into these kernels' arrays. Arrays in, arrays out: nothing here knows
 an ipoa type.
+
+What a process pays for the kernels, loaded from the cache (2-core x86_64, numba 0.68):
+importing numba 0.19 s, numba setting up its CPU target on the first call (its typing and
+lowering registries) 0.15 s, loading the three kernels 0.04 s in all (no type inference: a
+cached signature is looked up by the arguments' types), and, without
+:func:`_defer_scipy_blas`, 0.2 s more for ``scipy.linalg``.
 """
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -43,6 +51,48 @@ try:
     import numba
 except ImportError:  # the numpy path remains
     numba = None
+
+
+def _defer_scipy_blas() -> None:
+    """Set up numba's array implementations without importing ``scipy.linalg`` (0.2 s).
+
+    numba's CPU target imports ``numba.np.arraymath`` when it is first used (even to load a
+    cached kernel), and that module imports ``scipy.linalg.cython_blas`` at once, only to
+    set ``_HAVE_BLAS``: whether ``np.correlate`` and ``np.convolve`` may call ``np.dot``.
+    No kernel here uses BLAS. So the module is imported here with numba's BLAS check
+    answering "no", under numba's compiler lock (nothing of numba compiles meanwhile; the
+    real check is put back at once), and the flag is then set to what the check would
+    have said when SciPy is installed: numba code that needs BLAS (``np.dot``, ``np.linalg``,
+    ``np.correlate``) still gets it, and imports SciPy when it is compiled, as before.
+    Nothing is done when the module or ``scipy.linalg`` is imported already, or when numba
+    lays itself out otherwise (then numba imports SciPy as usual).
+    """
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.np import linalg
+
+    check = getattr(linalg, "ensure_blas", None)
+    if check is None:
+        return
+
+    def no_blas() -> None:
+        raise ImportError("deferred by ipoa")
+
+    with global_compiler_lock:
+        linalg.ensure_blas = no_blas
+        try:
+            from numba.np import arraymath
+        finally:
+            linalg.ensure_blas = check
+        if getattr(arraymath, "ensure_blas", None) is no_blas:
+            arraymath.ensure_blas = check
+        if hasattr(arraymath, "_HAVE_BLAS"):
+            arraymath._HAVE_BLAS = "scipy" in sys.modules or importlib.util.find_spec("scipy") is not None
+
+
+if numba is not None:
+    _defer_scipy_blas()
 
 __all__ = [
     "BOX",

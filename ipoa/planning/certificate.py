@@ -240,7 +240,7 @@ class _Bounder:
 
     def bound(self, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-interval lower bounds and midpoint clearances, both of shape ``(M, n_pairs)``."""
-        if kernels_wanted():
+        if kernels_wanted(self.problem):
             from .compiled import bound_intervals  # the same numbers from numba; imports numba, so only here
 
             lower, clearance = bound_intervals(self, leg, t0, t1)

@@ -49,8 +49,8 @@ With ``collision_density = d > 1`` the clearances are taken at ``d`` times as ma
 ``S`` paper samples. The planner uses this to refine a plan that failed certification.
 
 :meth:`Fitness.evaluate` does all this for a whole population at once, in one call of the
-compiled kernels of :mod:`ipoa.kernels.compiled` when numba is installed, else with numpy
-(the two agree to rounding; ``Fitness(..., backend=...)`` chooses);
+compiled kernels of :mod:`ipoa.kernels.compiled` or with numpy (the two agree to rounding;
+``Fitness(..., backend=...)`` chooses, and ``"auto"`` follows :func:`kernels_pay_off`);
 :meth:`Fitness.evaluate_reference` does the same one sample at a time with Pinocchio and
 Coal, as a check and as the baseline the benchmark compares against.
 """
@@ -71,10 +71,45 @@ from ..validation import check_integer, check_number
 from .problem import Problem, check_samples_per_leg
 from .trajectory import compute_leg_samples
 
-__all__ = ["Fitness", "FitnessTerms", "default_backend", "kernels_wanted", "prepare_kernels"]
+__all__ = ["Fitness", "FitnessTerms", "KERNEL_WORK", "default_backend", "kernel_work", "kernels_pay_off", "kernels_wanted", "prepare_kernels"]
 
 
 _BACKENDS = ("auto", "compiled", "numpy")
+
+KERNEL_WORK = 400
+"""The :func:`kernel_work` above which ``backend="auto"`` takes the compiled kernels.
+
+A process pays about 0.4 s to import numba and load the kernels from its cache (2-core
+x86_64: import 0.19 s, numba's set-up 0.15 s, the three kernels 0.04 s), and a plan saves
+with them what numpy would spend more. Measured per plan (in one warm process, CMA-ES / GA):
+the paper arm with 1 sphere (work 98) saves 11 / 26 ms, with 2 spheres and 2 IPs (196)
+13 / 78 ms, with 4 spheres and 3 IPs (392) 40 / 356 ms; with 8 (784) 51 / 995 ms; the UR5
+benchmark scenes (1,470 to 5,782: 30 to 118 pairs, the exact level) 76-152 ms / 0.1-1.1 s.
+At or below 400 a one-shot ``ipoa plan`` is faster on numpy (whole process: 0.35 s against
+0.75 s on the paper's scene), and a script planning many such problems loses at most tens
+of milliseconds a plan (CMA-ES); above it the kernels are kept, for the API, ``ipoa batch``
+and the URDF arms, where they save the most.
+"""
+
+
+def kernel_work(problem: Problem) -> int:
+    """How much collision work one candidate of ``problem`` costs, the measure
+    ``backend="auto"`` decides by: the collision samples of a motion through one
+    intermediate point (``2 (S - 1) d + 1``, with the problem's samples per leg ``S`` and
+    collision density ``d``) times the pairs the clearance model tracks (capsule-obstacle,
+    floor and self pairs).
+    """
+    samples = 2 * (problem.samples_per_leg - 1) * problem.collision_density + 1
+    return samples * problem.clearance_model.n_pairs
+
+
+def kernels_pay_off(problem: Problem) -> bool:
+    """Whether ``backend="auto"`` takes the compiled kernels for ``problem``: its
+    :func:`kernel_work` is above :data:`KERNEL_WORK`. A function of the problem alone, so a
+    problem gets the same back-end in every process (and the same seed the same plan), whatever
+    ran before; ``IPOA_FITNESS_BACKEND`` (or ``Fitness(backend=...)``) overrides it.
+    """
+    return kernel_work(problem) > KERNEL_WORK
 
 
 def _check_backend(backend: object) -> str:
@@ -91,24 +126,33 @@ def default_backend() -> str:
     return _check_backend(os.environ.get("IPOA_FITNESS_BACKEND", "auto"))
 
 
-def kernels_wanted() -> bool:
-    """Whether the compiled kernels are to be used (by the certificate, and by every fitness
-    that is not given a back-end): numba is installed and ``IPOA_FITNESS_BACKEND`` is not
-    ``numpy``. Asks without importing numba.
+def _takes_kernels(problem: Problem, backend: str) -> bool:
+    """Whether a checked back-end name sends ``problem`` to the compiled kernels."""
+    return backend == "compiled" or (backend == "auto" and kernels_pay_off(problem))
+
+
+def kernels_wanted(problem: Problem) -> bool:
+    """Whether the compiled kernels are to be used for ``problem`` (by the certificate, the
+    metrics, and every fitness that is not given a back-end): numba is installed and
+    ``IPOA_FITNESS_BACKEND`` is ``compiled``, or ``auto`` (the default) and
+    :func:`kernels_pay_off`. Asks without importing numba.
     """
-    return default_backend() != "numpy" and importlib.util.find_spec("numba") is not None
+    return _takes_kernels(problem, default_backend()) and importlib.util.find_spec("numba") is not None
 
 
-def prepare_kernels(notify: Callable[[str], None] | None = None) -> float:
+def prepare_kernels(notify: Callable[[str], None] | None = None, problem: Problem | None = None) -> float:
     """Have the compiled kernels ready before planning (see
     :func:`ipoa.kernels.compiled.prepare`: loaded from numba's cache, or compiled once with
-    ``notify`` told first); nothing when the numpy back-end is chosen or numba is missing,
-    so that numba is not imported for nothing.
+    ``notify`` told first); nothing when the numpy back-end is chosen, when numba is
+    missing, or when ``problem`` is given and does not take the kernels
+    (:func:`kernels_wanted`), so that numba is not imported for nothing.
 
     Returns:
         The time it took [s].
     """
-    if not kernels_wanted():
+    if default_backend() == "numpy" or importlib.util.find_spec("numba") is None:
+        return 0.0
+    if problem is not None and not kernels_wanted(problem):
         return 0.0
     from ..kernels.compiled import prepare  # imports numba (a few hundred ms): only here
 
@@ -155,9 +199,11 @@ class Fitness:
             there the two measure penetration differently, see :mod:`ipoa.collision.clearance`).
         backend: How :meth:`evaluate` runs: ``"compiled"`` (numba kernels, one call per
             batch, :mod:`ipoa.kernels.compiled`), ``"numpy"`` (batched numpy), or
-            ``"auto"``: compiled when numba imports, else numpy with one warning. Default:
-            the environment variable ``IPOA_FITNESS_BACKEND``, else ``"auto"``. Both give
-            the same terms to rounding (tests hold them to 1e-12).
+            ``"auto"``: numpy where the kernels would not pay for their load
+            (:func:`kernels_pay_off`: the problem's collision work, whatever the process
+            did before), else compiled when numba imports, else numpy with one warning.
+            Default: the environment variable ``IPOA_FITNESS_BACKEND``, else ``"auto"``.
+            Both give the same terms to rounding (tests hold them to 1e-12).
 
     Call it on an array of intermediate points, ``(n, dof)`` for one candidate (returns a
     float) or ``(B, n, dof)`` for a batch (returns ``(B,)``).
@@ -194,6 +240,7 @@ class Fitness:
         self._self_pairs = np.flatnonzero(model.pair_capsules[:, 1] >= 0)
         self.collision_offset = problem.collision_offset if problem.collision_offset is not None else self._largest_objective()
         self.backend = default_backend() if backend is None else _check_backend(backend)
+        self.uses_kernels = _takes_kernels(problem, self.backend)  # for "auto": the problem's work decides
 
     def _largest_objective(self) -> float:
         """An upper bound on ``J + w_L L`` for any motion through ``n`` intermediate points.
@@ -272,7 +319,7 @@ class Fitness:
         """
         if self.reference:
             return self.evaluate_reference(intermediate_points)
-        if self.backend != "numpy":
+        if self.uses_kernels:
             from .compiled import evaluate_fitness  # imports numba: on the first evaluation, not with ipoa
 
             terms = evaluate_fitness(self, intermediate_points)  # None: numba is missing

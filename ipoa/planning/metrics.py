@@ -71,7 +71,7 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     segments, tips = problem.arm.compute_body_points(q_all)
     tip = tips[: len(q)]
     model = problem.clearance_model
-    if kernels_wanted():  # the same numbers (to rounding) from numba
+    if kernels_wanted(problem):  # the same numbers (to rounding) from numba
         from .compiled import segment_clearances  # imports numba, so only here
 
         clearance = segment_clearances(model, segments)
