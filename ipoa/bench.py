@@ -332,8 +332,10 @@ def run_benchmark(out: str | Path = "benchmark.json", quick: bool = False, echo:
         "",
         "start-up, whole processes (medians): "
         f"import pinocchio, coal {startup['pin_coal_import_s']:.2f} s; import ipoa {startup['ipoa_import_s']:.2f} s ({r['ipoa_import_s']:.2f}x); "
-        f"ipoa plan (paper scene) {startup['plan_s']:.2f} s ({r['plan_s']:.2f}x), with the numpy fitness {startup['plan_numpy_s']:.2f} s "
-        f"({r['plan_numpy_s']:.2f}x)",
+        f"ipoa plan, paper scene {startup['plan_s']:.2f} s ({r['plan_s']:.2f}x; "
+        f"numpy {r['plan_numpy_s']:.2f}x, compiled {r['plan_compiled_s']:.2f}x), "
+        f"demo scene (GA) {startup['plan_demo_s']:.2f} s ({r['plan_demo_s']:.2f}x), "
+        f"UR5 scene {startup['plan_ur5_s']:.2f} s ({r['plan_ur5_s']:.2f}x; numpy {r['plan_ur5_numpy_s']:.2f}x)",
     ]
     Path(out).write_text(json.dumps(results, indent=2))
     lines.append(f"wrote {out}")
@@ -560,16 +562,21 @@ def measure_compile_time() -> dict[str, float]:
     return out
 
 
-def measure_startup(repeat: int = 5) -> dict[str, Any]:
+def measure_startup(repeat: int = 7) -> dict[str, Any]:
     """What a command-line user waits for, each a whole process, timed side by side
-    (interleaved rounds, medians) [s]: importing Pinocchio and Coal (the reference), importing
-    ipoa, and ``ipoa plan`` on the paper's one-obstacle scene (its imports, the kernels'
-    load from numba's cache, the plan and the result file), with the compiled and with the
-    numpy fitness.
+    (interleaved rounds after one untimed round, medians) [s]: importing Pinocchio and Coal
+    (the reference), importing ipoa, and ``ipoa plan`` (its imports, numba and the kernels'
+    load from its cache where the problem takes them, the plan and the result file) on the
+    paper's one-obstacle scene (the first ``paper-1obs-1ip`` benchmark scene, CMA-ES, seed 0,
+    as ``ipoa bench --write-scenes`` writes it) with the default back-end, with
+    ``IPOA_FITNESS_BACKEND=numpy`` and with ``compiled``, on the demo scene (the same case
+    with the GA), and on the first UR5 benchmark scene (``ur5-2obs-auto``) with the default
+    back-end and with numpy.
 
     Returns:
-        ``{"pin_coal_import_s", "ipoa_import_s", "plan_s", "plan_numpy_s", "ratios"}``, the
-        ratios to the Pinocchio + Coal import.
+        ``{"pin_coal_import_s", "ipoa_import_s", "plan_s", "plan_numpy_s",
+        "plan_compiled_s", "plan_demo_s", "plan_ur5_s", "plan_ur5_numpy_s", "ratios",
+        "repeat"}``, the ratios to the Pinocchio + Coal import.
     """
     import subprocess
     import sys
@@ -577,25 +584,40 @@ def measure_startup(repeat: int = 5) -> dict[str, Any]:
 
     from .demo import demo_scene_path
 
+    cases = {case.name: case for case in benchmark_cases(1)}
     with tempfile.TemporaryDirectory() as folder:
+        scenes = {}
+        for name in ("paper-1obs-1ip", "ur5-2obs-auto"):
+            case = cases[name]
+            scenes[name] = Path(folder) / f"{name}-00-cmaes-s0.json"
+            scenes[name].write_text(json.dumps(scene_data(case.problems[0], case.intermediate_points)))
         result = str(Path(folder) / "result.json")
-        plan_command = [sys.executable, "-m", "ipoa", "plan", str(demo_scene_path()), "-o", result]
+
+        def plan_command(scene: Path | str) -> list[str]:
+            return [sys.executable, "-m", "ipoa", "plan", str(scene), "-o", result]
+
         commands = {
             "pin_coal_import_s": ([sys.executable, "-c", "import pinocchio, coal"], {}),
             "ipoa_import_s": ([sys.executable, "-c", "import ipoa"], {}),
-            "plan_s": (plan_command, {}),
-            "plan_numpy_s": (plan_command, {"IPOA_FITNESS_BACKEND": "numpy"}),
+            "plan_s": (plan_command(scenes["paper-1obs-1ip"]), {}),
+            "plan_numpy_s": (plan_command(scenes["paper-1obs-1ip"]), {"IPOA_FITNESS_BACKEND": "numpy"}),
+            "plan_compiled_s": (plan_command(scenes["paper-1obs-1ip"]), {"IPOA_FITNESS_BACKEND": "compiled"}),
+            "plan_demo_s": (plan_command(demo_scene_path()), {}),
+            "plan_ur5_s": (plan_command(scenes["ur5-2obs-auto"]), {}),
+            "plan_ur5_numpy_s": (plan_command(scenes["ur5-2obs-auto"]), {"IPOA_FITNESS_BACKEND": "numpy"}),
         }
+        environment = {key: value for key, value in os.environ.items() if key != "IPOA_FITNESS_BACKEND"}
         for command, extra in commands.values():  # a first run: the kernels compiled (or loaded), bytecode written
-            subprocess.run(command, check=True, capture_output=True, env={**os.environ, **extra})
+            subprocess.run(command, check=True, capture_output=True, env={**environment, **extra})
         times: dict[str, list[float]] = {key: [] for key in commands}
         for _ in range(repeat):
             for key, (command, extra) in commands.items():
                 started = time.perf_counter()
-                subprocess.run(command, check=True, capture_output=True, env={**os.environ, **extra})
+                subprocess.run(command, check=True, capture_output=True, env={**environment, **extra})
                 times[key].append(time.perf_counter() - started)
     out: dict[str, Any] = {key: float(np.median(values)) for key, values in times.items()}
     out["ratios"] = {key: out[key] / out["pin_coal_import_s"] for key in commands if key != "pin_coal_import_s"}
+    out["repeat"] = repeat
     return out
 
 

@@ -65,6 +65,9 @@ def test_quick_benchmark_runs_end_to_end_and_batching_changes_no_result(tmp_path
     equal = results["equal_settings"]
     assert equal["relative_difference"] < 1e-9 and equal["same_intermediate_points"] and equal["batched_success"] == equal["reference_success"]
     assert results["time_budget"]["generations"] > 0
+    startup = results["startup"]
+    assert set(startup["ratios"]) == {"ipoa_import_s", "plan_s", "plan_numpy_s", "plan_compiled_s", "plan_demo_s", "plan_ur5_s", "plan_ur5_numpy_s"}
+    assert startup["repeat"] == 3 and all(startup[key] > 0 for key in startup["ratios"])
     printed = capsys.readouterr().out
     assert "where a median plan's time goes" in printed and "rest (set-up, glue, timing noise)" in printed
 

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -195,34 +196,53 @@ def test_backend_is_checked_and_read_from_the_environment(one_obstacle, monkeypa
     assert Fitness(one_obstacle, 1).backend == "auto"
 
 
+def _ur5_problem() -> Problem:
+    from ipoa.peers import peer_scenes
+
+    return peer_scenes("ur5", 1)[0]  # a sphere across the direct move, a floor, self pairs: "auto" takes the kernels
+
+
 def test_without_numba_the_numpy_path_runs_after_one_warning(one_obstacle, monkeypatch) -> None:
+    """Where "auto" takes the kernels (the UR5) and numba is missing: numpy, after one
+    warning; where it takes numpy anyway (the paper's scene), no warning."""
     monkeypatch.setattr(compiled_path, "HAVE_NUMBA", False)
     monkeypatch.setattr(compiled_path, "_warned", False)
+    monkeypatch.delenv("IPOA_FITNESS_BACKEND", raising=False)
     x = one_obstacle.straight_line_points(1)
-    expected = Fitness(one_obstacle, 1, backend="numpy")(x)
-    fitness = Fitness(one_obstacle, 1)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        values = [fitness(x), fitness(x), Fitness(one_obstacle, 2)(np.zeros((2, one_obstacle.dof)))]
+        assert Fitness(one_obstacle, 1)(x) == Fitness(one_obstacle, 1, backend="numpy")(x)
+    assert caught == []
+    ur5 = _ur5_problem()
+    x = ur5.straight_line_points(1)
+    expected = Fitness(ur5, 1, backend="numpy")(x)
+    fitness = Fitness(ur5, 1)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        values = [fitness(x), fitness(x), Fitness(ur5, 2)(ur5.straight_line_points(2))]
     assert values[0] == values[1] == expected
     assert [str(w.message) for w in caught] == [compiled_path.MISSING_NUMBA]
     assert "slower" in compiled_path.MISSING_NUMBA
     with pytest.raises(InvalidInputError, match="numba"):
-        Fitness(one_obstacle, 1, backend="compiled")(x)
+        Fitness(one_obstacle, 1, backend="compiled")(one_obstacle.straight_line_points(1))
 
 
 def test_without_numba_importable_ipoa_plans_on_numpy_with_one_warning(tmp_path: Path) -> None:
-    """A real interpreter where ``import numba`` fails: the planner still plans."""
+    """A real interpreter where ``import numba`` fails: the planner still plans, the paper's
+    scene without a word (it takes numpy anyway), the UR5 after one warning."""
     script = (
         "import sys, warnings; sys.modules['numba'] = None\n"
         "import ipoa\n"
         "from pathlib import Path\n"
+        "from ipoa.peers import peer_scenes\n"
         "problem = ipoa.load_scene(Path(ipoa.__file__).parent / 'scenes' / 'paper-one.json').to_problem()\n"
         "with warnings.catch_warnings(record=True) as caught:\n"
         "    warnings.simplefilter('always')\n"
         "    result = ipoa.plan(problem, intermediate_points=1, seed=0)\n"
+        "    paper_warnings = sum('numba' in str(w.message) for w in caught)\n"
+        "    ur5 = ipoa.plan(peer_scenes('ur5', 1)[0], intermediate_points=1, seed=0)\n"
         "numba_warnings = [w for w in caught if 'numba' in str(w.message)]\n"
-        "print(result.success, len(numba_warnings))\n"
+        "print(result.success, paper_warnings, type(ur5).__name__, len(numba_warnings))\n"
     )
     out = subprocess.run(
         [sys.executable, "-c", script],
@@ -234,7 +254,63 @@ def test_without_numba_importable_ipoa_plans_on_numpy_with_one_warning(tmp_path:
         env={**__import__("os").environ, "PYTHONPATH": str(Path(ipoa.__file__).parent.parent)},
     )
     assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["True", "1"]
+    assert out.stdout.split() == ["True", "0", "Plan", "1"]
+
+
+def test_a_fresh_ipoa_plan_of_the_paper_scene_loads_no_numba_and_plans_as_the_kernels_do(tmp_path: Path, monkeypatch) -> None:
+    """``ipoa plan`` on the paper's one-obstacle benchmark scene, in a new interpreter with
+    the default back-end: numba is never imported (nor SciPy's linear algebra), and the
+    result file is the one the compiled kernels give, but for the plan time."""
+    from ipoa.bench import benchmark_cases, scene_data
+    from ipoa.io.scene import load_scene, write_result
+    from ipoa.planning.planner import plan_with
+
+    case = next(case for case in benchmark_cases(1) if case.name == "paper-1obs-1ip")
+    scene_path = tmp_path / "paper-1obs-1ip-00-cmaes-s0.json"
+    scene_path.write_text(__import__("json").dumps(scene_data(case.problems[0], case.intermediate_points)))
+    script = (
+        "import sys\n"
+        "from ipoa.cli import main\n"
+        f"code = main(['plan', {str(scene_path)!r}, '-o', {str(tmp_path / 'fresh.json')!r}])\n"
+        "print(code, 'numba' in sys.modules, 'scipy.linalg' in sys.modules)\n"
+    )
+    env = {**__import__("os").environ, "PYTHONPATH": str(Path(ipoa.__file__).parent.parent)}
+    env.pop("IPOA_FITNESS_BACKEND", None)
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env, check=False)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["0", "False", "False"]
+    monkeypatch.setenv("IPOA_FITNESS_BACKEND", "compiled")
+    scene = load_scene(scene_path)
+    write_result(plan_with(scene.to_problem(), scene.settings), tmp_path / "compiled.json")
+
+    def untimed(path: Path) -> Any:
+        data = __import__("json").loads(path.read_text())
+        data["metrics"].pop("plan_time_s")
+        return data
+
+    fresh, kernels = untimed(tmp_path / "fresh.json"), untimed(tmp_path / "compiled.json")
+    assert fresh["success"] and fresh == kernels
+
+
+def test_loading_the_kernels_imports_no_scipy_linalg_and_blas_still_compiles(tmp_path: Path) -> None:
+    """The kernels' first use sets up numba's CPU target without ``scipy.linalg`` (0.2 s);
+    numba code that needs BLAS still compiles, and imports it then."""
+    pytest.importorskip("scipy")
+    script = (
+        "import sys, numpy as np, numba\n"
+        "from ipoa.kernels import compiled\n"
+        "compiled.warm_up()\n"
+        "before = 'scipy.linalg' in sys.modules\n"
+        "dot = numba.njit(lambda a, b: np.dot(a, b))\n"
+        "correlate = numba.njit(lambda a, b: np.correlate(a, b))\n"
+        "a, b = np.arange(4.0), np.array([0.5, -1.0, 2.0, 3.0])\n"
+        "same = dot(a, b) == np.dot(a, b) and np.allclose(correlate(a, b), np.correlate(a, b), rtol=1e-15)\n"
+        "print(before, same, 'scipy.linalg' in sys.modules)\n"
+    )
+    env = {**__import__("os").environ, "PYTHONPATH": str(Path(ipoa.__file__).parent.parent)}
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env, check=False)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "True", "True"]
 
 
 def test_plans_with_the_compiled_path_are_those_of_the_numpy_path(monkeypatch) -> None:

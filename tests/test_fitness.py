@@ -183,3 +183,54 @@ def test_fitness_arguments_are_checked(one_obstacle):
     for bad in (0, 2.7, "5"):
         with pytest.raises(ipoa.InvalidInputError, match=r"^samples_per_leg: "):
             ipoa.Fitness(one_obstacle, 1, samples_per_leg=bad)
+
+
+def _ur5_problem() -> ipoa.Problem:
+    from ipoa.peers import peer_scenes
+
+    return peer_scenes("ur5", 1)[0]  # a sphere across the direct move, a floor, self pairs, the exact level
+
+
+def test_auto_takes_the_kernels_where_the_collision_work_pays_for_their_load(one_obstacle, monkeypatch):
+    """``backend="auto"``: numpy for the paper's one-sphere scene (98 pair checks a
+    candidate), the kernels for a UR5 scene and for the paper scene checked at 5x the
+    samples; for every fitness of a plan alike (a refinement's denser one too), and the same
+    after the kernels were loaded in this process."""
+    import importlib.util
+
+    from ipoa.planning.fitness import KERNEL_WORK, kernel_work, kernels_pay_off, kernels_wanted, prepare_kernels
+
+    monkeypatch.delenv("IPOA_FITNESS_BACKEND", raising=False)
+    ur5 = _ur5_problem()
+    dense = dataclasses.replace(one_obstacle, collision_density=5)
+    assert kernel_work(one_obstacle) == 98 <= KERNEL_WORK
+    assert kernel_work(dense) == 482 > KERNEL_WORK
+    assert kernel_work(ur5) == 1470 > KERNEL_WORK  # 30 pairs: 8 capsule-sphere, 6 floor, 16 self
+    have_numba = importlib.util.find_spec("numba") is not None
+    for loaded in (False, True):
+        if loaded:
+            prepare_kernels()
+        for problem, expected in ((one_obstacle, False), (dense, True), (ur5, True)):
+            assert kernels_pay_off(problem) is expected
+            assert Fitness(problem, 1).backend == "auto"
+            assert Fitness(problem, 1).uses_kernels is expected
+            assert Fitness(problem, 2, collision_density=8, safety_margin=0.01).uses_kernels is expected
+            assert kernels_wanted(problem) is (expected and have_numba)
+
+
+def test_the_environment_and_the_argument_override_the_rule(one_obstacle, monkeypatch):
+    import importlib.util
+
+    from ipoa.planning.fitness import kernels_wanted, prepare_kernels
+
+    ur5 = _ur5_problem()
+    monkeypatch.setenv("IPOA_FITNESS_BACKEND", "numpy")
+    assert not Fitness(ur5, 1).uses_kernels and not kernels_wanted(ur5)
+    assert prepare_kernels(problem=ur5) == 0.0 and prepare_kernels() == 0.0
+    if importlib.util.find_spec("numba") is not None:
+        assert Fitness(ur5, 1, backend="compiled").uses_kernels  # the argument before the environment
+        monkeypatch.setenv("IPOA_FITNESS_BACKEND", "compiled")
+        assert Fitness(one_obstacle, 1).uses_kernels and kernels_wanted(one_obstacle)
+    assert not Fitness(one_obstacle, 1, backend="numpy").uses_kernels
+    monkeypatch.setenv("IPOA_FITNESS_BACKEND", "auto")
+    assert not Fitness(one_obstacle, 1).uses_kernels and Fitness(ur5, 1).uses_kernels
