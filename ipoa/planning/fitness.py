@@ -203,7 +203,8 @@ class Fitness:
             (:func:`kernels_pay_off`: the problem's collision work, whatever the process
             did before), else compiled when numba imports, else numpy with one warning.
             Default: the environment variable ``IPOA_FITNESS_BACKEND``, else ``"auto"``.
-            Both give the same terms to rounding (tests hold them to 1e-12).
+            Both give the same terms to rounding (tests hold them to 1e-12). The fitness
+            keeps the name as ``backend``, and which path it takes as ``uses_kernels``.
 
     Call it on an array of intermediate points, ``(n, dof)`` for one candidate (returns a
     float) or ``(B, n, dof)`` for a batch (returns ``(B,)``).
