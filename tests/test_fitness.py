@@ -226,7 +226,7 @@ def test_the_environment_and_the_argument_override_the_rule(one_obstacle, monkey
     ur5 = _ur5_problem()
     monkeypatch.setenv("IPOA_FITNESS_BACKEND", "numpy")
     assert not Fitness(ur5, 1).uses_kernels and not kernels_wanted(ur5)
-    assert prepare_kernels(problem=ur5) == 0.0 and prepare_kernels() == 0.0
+    assert prepare_kernels(problem=ur5) == 0.0 and prepare_kernels() == 0.0 and not kernels_wanted()
     if importlib.util.find_spec("numba") is not None:
         assert Fitness(ur5, 1, backend="compiled").uses_kernels  # the argument before the environment
         monkeypatch.setenv("IPOA_FITNESS_BACKEND", "compiled")
@@ -234,3 +234,4 @@ def test_the_environment_and_the_argument_override_the_rule(one_obstacle, monkey
     assert not Fitness(one_obstacle, 1, backend="numpy").uses_kernels
     monkeypatch.setenv("IPOA_FITNESS_BACKEND", "auto")
     assert not Fitness(one_obstacle, 1).uses_kernels and Fitness(ur5, 1).uses_kernels
+    assert kernels_wanted() is (importlib.util.find_spec("numba") is not None)  # no problem: they may be used

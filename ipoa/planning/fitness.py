@@ -131,13 +131,16 @@ def _takes_kernels(problem: Problem, backend: str) -> bool:
     return backend == "compiled" or (backend == "auto" and kernels_pay_off(problem))
 
 
-def kernels_wanted(problem: Problem) -> bool:
+def kernels_wanted(problem: Problem | None = None) -> bool:
     """Whether the compiled kernels are to be used for ``problem`` (by the certificate, the
     metrics, and every fitness that is not given a back-end): numba is installed and
     ``IPOA_FITNESS_BACKEND`` is ``compiled``, or ``auto`` (the default) and
-    :func:`kernels_pay_off`. Asks without importing numba.
+    :func:`kernels_pay_off`; without a problem, whether they may be used at all (numba is
+    installed and the variable is not ``numpy``). Asks without importing numba.
     """
-    return _takes_kernels(problem, default_backend()) and importlib.util.find_spec("numba") is not None
+    backend = default_backend()
+    wanted = backend != "numpy" if problem is None else _takes_kernels(problem, backend)
+    return wanted and importlib.util.find_spec("numba") is not None
 
 
 def prepare_kernels(notify: Callable[[str], None] | None = None, problem: Problem | None = None) -> float:
@@ -150,9 +153,7 @@ def prepare_kernels(notify: Callable[[str], None] | None = None, problem: Proble
     Returns:
         The time it took [s].
     """
-    if default_backend() == "numpy" or importlib.util.find_spec("numba") is None:
-        return 0.0
-    if problem is not None and not kernels_wanted(problem):
+    if not kernels_wanted(problem):
         return 0.0
     from ..kernels.compiled import prepare  # imports numba (a few hundred ms): only here
 
