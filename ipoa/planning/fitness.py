@@ -86,7 +86,7 @@ the paper arm with 1 sphere (work 98) saves 11 / 26 ms, with 2 spheres and 2 IPs
 13 / 78 ms, with 4 spheres and 3 IPs (392) 40 / 356 ms; with 8 (784) 51 / 995 ms; the UR5
 benchmark scenes (1,470 to 5,782: 30 to 118 pairs, the exact level) 76-152 ms / 0.1-1.1 s.
 At or below 400 a one-shot ``ipoa plan`` is faster on numpy (the whole process on the
-paper's scene: 1.65x the import of Pinocchio and Coal, against 3.85x with the kernels), and a
+paper's scene: 1.39x the import of Pinocchio and Coal, against 3.84x with the kernels), and a
 script planning many such problems loses tens of milliseconds a plan (CMA-ES); above it
 the kernels are kept, for the API, ``ipoa batch`` and the URDF arms, where they save the
 most (a one-shot UR5 plan would still be faster on numpy). The README's Performance section
