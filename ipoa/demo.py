@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .io.scene import load_scene, write_result
-from .planning.fitness import prepare_kernels
+from .planning.fitness import one_shot, prepare_kernels
 from .planning.metrics import measure_motion
 from .planning.planner import plan
 from .planning.result import Plan
@@ -42,13 +42,14 @@ def run_demo(out_dir: str | Path = "ipoa-demo", echo: bool = True) -> bool:
     scene = load_scene(source)
     shutil.copyfile(source, out / "scene.json")
     problem = scene.to_problem()
-    prepare_kernels(notify=lambda message: print(message, flush=True) if echo else None)
-    direct = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), problem.arm.limits, problem.style)
-    direct_metrics = measure_motion(problem, direct)
     plans: dict[str, Plan] = {}
-    for optimizer in ("ga", "cmaes"):
-        plans[optimizer] = plan(problem, intermediate_points=scene.intermediate_points, optimizer=optimizer, seed=scene.seed)
-        write_result(plans[optimizer], out / f"result-{optimizer}.json")
+    with one_shot():  # a process that plans one scene: numba is loaded only if its work pays for it
+        prepare_kernels(notify=lambda message: print(message, flush=True) if echo else None, problem=problem)
+        direct = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), problem.arm.limits, problem.style)
+        direct_metrics = measure_motion(problem, direct)
+        for optimizer in ("ga", "cmaes"):
+            plans[optimizer] = plan(problem, intermediate_points=scene.intermediate_points, optimizer=optimizer, seed=scene.seed)
+            write_result(plans[optimizer], out / f"result-{optimizer}.json")
     from .viewer import write_html
 
     for optimizer, p in plans.items():

@@ -183,3 +183,66 @@ def test_fitness_arguments_are_checked(one_obstacle):
     for bad in (0, 2.7, "5"):
         with pytest.raises(ipoa.InvalidInputError, match=r"^samples_per_leg: "):
             ipoa.Fitness(one_obstacle, 1, samples_per_leg=bad)
+
+
+def _ur5_problem() -> ipoa.Problem:
+    from ipoa.peers import peer_scenes
+
+    return peer_scenes("ur5", 1)[0]  # a sphere across the direct move, a floor, self pairs, the exact level
+
+
+def test_auto_takes_the_kernels_except_for_small_problems_planned_once(one_obstacle, monkeypatch):
+    """``backend="auto"`` takes the kernels for every problem in the API; in a process that
+    plans once (``one_shot``, as ``ipoa plan`` is) only where the work pays for their load:
+    not for the paper's one-sphere scene (98 pair checks a candidate), but for a UR5 scene
+    and for the paper scene checked at 5x the samples, and for every problem once the kernels
+    are loaded; every fitness of a plan alike (a refinement's denser one too)."""
+    import importlib.util
+    import sys
+
+    from ipoa.planning.fitness import KERNEL_WORK, kernel_work, kernels_pay_off, kernels_wanted, one_shot
+
+    monkeypatch.delenv("IPOA_FITNESS_BACKEND", raising=False)
+    ur5 = _ur5_problem()
+    dense = dataclasses.replace(one_obstacle, collision_density=5)
+    assert kernel_work(one_obstacle) == 98 <= KERNEL_WORK
+    assert kernel_work(dense) == 482 > KERNEL_WORK
+    assert kernel_work(ur5) == 1470 > KERNEL_WORK  # 30 pairs: 8 capsule-sphere, 6 floor, 16 self
+    have_numba = importlib.util.find_spec("numba") is not None
+
+    def check(*takes_kernels: bool) -> None:
+        for problem, takes in zip((one_obstacle, dense, ur5), takes_kernels):
+            assert Fitness(problem, 1).backend == "auto"
+            assert Fitness(problem, 1).uses_kernels is takes
+            assert Fitness(problem, 2, collision_density=8, safety_margin=0.01).uses_kernels is takes
+            assert kernels_wanted(problem) is (takes and have_numba)
+
+    check(True, True, True)
+    monkeypatch.delitem(sys.modules, "ipoa.kernels.compiled", raising=False)  # as in a fresh process
+    assert [kernels_pay_off(p) for p in (one_obstacle, dense, ur5)] == [False, True, True]
+    with one_shot():
+        check(False, True, True)
+        monkeypatch.setitem(sys.modules, "ipoa.kernels.compiled", sys.modules["ipoa"])  # loaded: nothing left to pay
+        assert kernels_pay_off(one_obstacle)
+        check(True, True, True)
+    monkeypatch.delitem(sys.modules, "ipoa.kernels.compiled")
+    check(True, True, True)  # the scope ends with the block
+
+
+def test_the_environment_and_the_argument_override_the_rule(one_obstacle, monkeypatch):
+    import importlib.util
+
+    from ipoa.planning.fitness import kernels_wanted, prepare_kernels
+
+    ur5 = _ur5_problem()
+    monkeypatch.setenv("IPOA_FITNESS_BACKEND", "numpy")
+    assert not Fitness(ur5, 1).uses_kernels and not kernels_wanted(ur5)
+    assert prepare_kernels(problem=ur5) == 0.0 and prepare_kernels() == 0.0 and not kernels_wanted()
+    if importlib.util.find_spec("numba") is not None:
+        assert Fitness(ur5, 1, backend="compiled").uses_kernels  # the argument before the environment
+        monkeypatch.setenv("IPOA_FITNESS_BACKEND", "compiled")
+        assert Fitness(one_obstacle, 1).uses_kernels and kernels_wanted(one_obstacle)
+    assert not Fitness(one_obstacle, 1, backend="numpy").uses_kernels
+    monkeypatch.setenv("IPOA_FITNESS_BACKEND", "auto")
+    assert Fitness(one_obstacle, 1).uses_kernels and Fitness(ur5, 1).uses_kernels
+    assert kernels_wanted() is (importlib.util.find_spec("numba") is not None)  # no problem: they may be used

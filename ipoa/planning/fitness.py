@@ -49,18 +49,20 @@ With ``collision_density = d > 1`` the clearances are taken at ``d`` times as ma
 ``S`` paper samples. The planner uses this to refine a plan that failed certification.
 
 :meth:`Fitness.evaluate` does all this for a whole population at once, in one call of the
-compiled kernels of :mod:`ipoa.kernels.compiled` when numba is installed, else with numpy
-(the two agree to rounding; ``Fitness(..., backend=...)`` chooses);
+compiled kernels of :mod:`ipoa.kernels.compiled` or with numpy (the two agree to rounding;
+``Fitness(..., backend=...)`` chooses, and ``"auto"`` follows :func:`kernels_pay_off`);
 :meth:`Fitness.evaluate_reference` does the same one sample at a time with Pinocchio and
 Coal, as a check and as the baseline the benchmark compares against.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import os
+import sys
 import weakref
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -73,10 +75,68 @@ from ..validation import check_integer, check_number
 from .problem import Problem, check_samples_per_leg
 from .trajectory import compute_leg_samples
 
-__all__ = ["Fitness", "FitnessTerms", "default_backend", "kernels_wanted", "prepare_kernels"]
+__all__ = [
+    "Fitness",
+    "FitnessTerms",
+    "KERNEL_WORK",
+    "default_backend",
+    "kernel_work",
+    "kernels_pay_off",
+    "kernels_wanted",
+    "one_shot",
+    "prepare_kernels",
+]
 
 
 _BACKENDS = ("auto", "compiled", "numpy")
+
+KERNEL_WORK = 400
+"""The :func:`kernel_work` above which ``backend="auto"`` takes the compiled kernels in a
+process that plans once (:func:`one_shot`: ``ipoa plan``, ``ipoa demo``); elsewhere
+``"auto"`` takes them whenever numba imports.
+
+Importing numba and loading the kernels costs a process a few tenths of a second; at or
+below this work (the paper arm with up to four spheres) one plan saves less than that, above
+it (the paper arm checked densely, every URDF arm) the kernels are kept. The README's
+Performance section has the measurements behind it.
+"""
+
+
+def kernel_work(problem: Problem) -> int:
+    """How much collision work one candidate of ``problem`` costs, the measure
+    ``backend="auto"`` decides by: the collision samples of a motion through one
+    intermediate point (``2 (S - 1) d + 1``, with the problem's samples per leg ``S`` and
+    collision density ``d``) times the pairs the clearance model tracks (capsule-obstacle,
+    floor and self pairs).
+    """
+    samples = 2 * (problem.samples_per_leg - 1) * problem.collision_density + 1
+    return samples * problem.clearance_model.n_pairs
+
+
+def kernels_pay_off(problem: Problem) -> bool:
+    """Whether the compiled kernels pay for their load on ``problem`` in a process that plans it
+    once: its :func:`kernel_work` is above :data:`KERNEL_WORK`, or they are loaded already.
+    """
+    return kernel_work(problem) > KERNEL_WORK or "ipoa.kernels.compiled" in sys.modules
+
+
+_one_shot = False  # inside one_shot(): "auto" asks kernels_pay_off
+
+
+@contextlib.contextmanager
+def one_shot() -> Iterator[None]:
+    """A scope for a process that plans once (``ipoa plan``, ``ipoa demo``): in it,
+    ``backend="auto"`` takes the compiled kernels only where :func:`kernels_pay_off`, so that a
+    small problem does not pay about 0.4 s for numba's import and the kernels' load (the two
+    paths give the same terms to rounding, and the same plans on every scene checked: see the
+    tests). Outside it (the API, ``ipoa batch``), ``"auto"`` takes them whenever numba imports.
+    """
+    global _one_shot
+    previous, _one_shot = _one_shot, True
+    try:
+        yield
+    finally:
+        _one_shot = previous
 
 
 def _check_backend(backend: object) -> str:
@@ -93,12 +153,21 @@ def default_backend() -> str:
     return _check_backend(os.environ.get("IPOA_FITNESS_BACKEND", "auto"))
 
 
-def kernels_wanted() -> bool:
-    """Whether the compiled kernels are to be used (by the certificate, and by every fitness
-    that is not given a back-end): numba is installed and ``IPOA_FITNESS_BACKEND`` is not
-    ``numpy``. Asks without importing numba.
+def _takes_kernels(problem: Problem, backend: str) -> bool:
+    """Whether a checked back-end name sends ``problem`` to the compiled kernels."""
+    return backend == "compiled" or (backend == "auto" and (not _one_shot or kernels_pay_off(problem)))
+
+
+def kernels_wanted(problem: Problem | None = None) -> bool:
+    """Whether the compiled kernels are to be used for ``problem`` (by the certificate, the
+    metrics, and every fitness that is not given a back-end): numba is installed and
+    ``IPOA_FITNESS_BACKEND`` is ``compiled``, or ``auto`` (the default) and
+    :func:`kernels_pay_off`; without a problem, whether they may be used at all (numba is
+    installed and the variable is not ``numpy``). Asks without importing numba.
     """
-    return default_backend() != "numpy" and importlib.util.find_spec("numba") is not None
+    backend = default_backend()
+    wanted = backend != "numpy" if problem is None else _takes_kernels(problem, backend)
+    return wanted and importlib.util.find_spec("numba") is not None
 
 
 def compute_configuration_clearances(problem: Problem, q: np.ndarray, exact_below: float | None = None) -> np.ndarray:
@@ -110,7 +179,7 @@ def compute_configuration_clearances(problem: Problem, q: np.ndarray, exact_belo
     arm, model = problem.arm, problem.clearance_model
     if not model.n_pairs:
         return np.zeros((len(q), 0))
-    if kernels_wanted():
+    if kernels_wanted(problem):
         from .compiled import body_points, segment_clearances  # imports numba, so only here
 
         clearance = segment_clearances(model, body_points(arm, q)[0])
@@ -122,18 +191,19 @@ def compute_configuration_clearances(problem: Problem, q: np.ndarray, exact_belo
     return clearance
 
 
-def prepare_kernels(notify: Callable[[str], None] | None = None) -> float:
+def prepare_kernels(notify: Callable[[str], None] | None = None, problem: Problem | None = None) -> float:
     """Have the compiled kernels ready before planning (see
     :func:`ipoa.kernels.compiled.prepare`: loaded from numba's cache, or compiled once with
     ``notify`` told first; the exact level's, :mod:`ipoa.kernels.convex`, compiled here when
     numba's cache lacks them, else loaded when an arm with an exact level first needs them);
-    nothing when the numpy back-end is chosen or numba is missing, so that numba is not
+    nothing when the numpy back-end is chosen, when numba is missing, or when ``problem`` is
+    given and does not take the kernels (:func:`kernels_wanted`), so that numba is not
     imported for nothing.
 
     Returns:
         The time it took [s].
     """
-    if not kernels_wanted():
+    if not kernels_wanted(problem):
         return 0.0
     from ..kernels import convex
     from ..kernels.compiled import prepare  # imports numba (a few hundred ms): only here
@@ -203,9 +273,12 @@ class Fitness:
             there the two measure penetration differently, see :mod:`ipoa.collision.clearance`).
         backend: How :meth:`evaluate` runs: ``"compiled"`` (numba kernels, one call per
             batch, :mod:`ipoa.kernels.compiled`), ``"numpy"`` (batched numpy), or
-            ``"auto"``: compiled when numba imports, else numpy with one warning. Default:
-            the environment variable ``IPOA_FITNESS_BACKEND``, else ``"auto"``. Both give
-            the same terms to rounding (tests hold them to 1e-12).
+            ``"auto"``: numpy where the kernels would not pay for their load
+            (:func:`kernels_pay_off`: the problem's collision work, whatever the process
+            did before), else compiled when numba imports, else numpy with one warning.
+            Default: the environment variable ``IPOA_FITNESS_BACKEND``, else ``"auto"``.
+            Both give the same terms to rounding (tests hold them to 1e-12). The fitness
+            keeps the name as ``backend``, and which path it takes as ``uses_kernels``.
 
     Call it on an array of intermediate points, ``(n, dof)`` for one candidate (returns a
     float) or ``(B, n, dof)`` for a batch (returns ``(B,)``).
@@ -242,6 +315,7 @@ class Fitness:
         self._self_pairs = np.flatnonzero(model.pair_capsules[:, 1] >= 0)
         self.collision_offset = problem.collision_offset if problem.collision_offset is not None else self._largest_objective()
         self.backend = default_backend() if backend is None else _check_backend(backend)
+        self.uses_kernels = _takes_kernels(problem, self.backend)  # for "auto": the problem's work decides
 
     def _largest_objective(self) -> float:
         """An upper bound on ``J + w_L L`` for any motion through ``n`` intermediate points.
@@ -319,7 +393,7 @@ class Fitness:
         """
         if self.reference:
             return self.evaluate_reference(intermediate_points)
-        if self.backend != "numpy":
+        if self.uses_kernels:
             from .compiled import evaluate_fitness  # imports numba: on the first evaluation, not with ipoa
 
             terms = evaluate_fitness(self, intermediate_points)  # None: numba is missing

@@ -66,7 +66,7 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     and the paper's interpolation points are added to the grid).
     """
     model = problem.clearance_model
-    if kernels_wanted():  # the same numbers (to rounding) from numba
+    if kernels_wanted(problem):  # the same numbers (to rounding) from numba
         from .compiled import body_points, motion_samples, segment_clearances  # imports numba, so only here
 
         q_all, n_grid = motion_samples(trajectory, dt, problem.samples_per_leg)
