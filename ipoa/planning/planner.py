@@ -150,19 +150,21 @@ def _attempt(
 def _seeded_attempts(
     problem: Problem, s: PlanSettings, rng: np.random.Generator, deadline: Deadline, box: tuple[np.ndarray, np.ndarray]
 ) -> Iterator[_Attempt]:
-    """Attempts seeded by an RRT-Connect path (:mod:`ipoa.planning.rrt`, within its node
+    """Attempts seeded by RRT-Connect paths (:mod:`ipoa.planning.rrt`, each within its node
     budget and the deadline), for 2 up to ``max_intermediate_points`` intermediate points,
-    each a local search around the path's corners; nothing when no path is found.
+    each a local search around the path's corners; up to ``AUTO_TRIES`` paths, fewer when a
+    search finds none.
     """
-    path = find_path(problem, rng, box, deadline)
-    if path is None:
-        return
-    for n in range(min(2, s.max_intermediate_points), s.max_intermediate_points + 1):
-        if deadline.expired():
+    for _ in range(AUTO_TRIES):
+        path = find_path(problem, rng, box, deadline)
+        if path is None:
             return
-        yield _attempt(
-            problem, n, s.optimizer, s.options, rng, deadline, s.max_refinements, s.evaluation == "reference", box, path_starts(problem, path, n)
-        )
+        for n in range(min(2, s.max_intermediate_points), s.max_intermediate_points + 1):
+            if deadline.expired():
+                return
+            yield _attempt(
+                problem, n, s.optimizer, s.options, rng, deadline, s.max_refinements, s.evaluation == "reference", box, path_starts(problem, path, n)
+            )
 
 
 def search_box(problem: Problem, widening: float = SEARCH_WIDENING) -> tuple[np.ndarray, np.ndarray]:
@@ -255,8 +257,8 @@ def plan(
             - when none succeeds (a narrow passage, such as a grasp inside a cage), a
               path from RRT-Connect (:mod:`ipoa.planning.rrt`, up to its node budget
               ``MAX_NODES``) seeds local searches with 2 up to ``max_intermediate_points``
-              points at its corners. When none succeeds, the attempt that collides least
-              deeply is returned.
+              points at its corners, and then a second path does (``AUTO_TRIES``). When
+              none succeeds, the attempt that collides least deeply is returned.
         optimizer: ``"cmaes"`` or ``"ga"``. It searches the intermediate points in the
             :func:`search_box` (see ``search_widening``).
         seed: Seed (or generator) for the optimiser; the same seed gives the same plan,
