@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -427,8 +428,6 @@ def _links_without_collision_geometry(model: pin.Model, urdf_path: Path) -> list
     """Notes naming the links of ``model`` that have visual but no collision geometry in the
     URDF: they get no capsule, so nothing checks them for collisions.
     """
-    import xml.etree.ElementTree as ET
-
     frames = {f.name for f in model.frames if f.type == pin.FrameType.BODY}
     bare = [
         link.get("name")

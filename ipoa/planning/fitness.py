@@ -50,7 +50,8 @@ With ``collision_density = d > 1`` the clearances are taken at ``d`` times as ma
 
 :meth:`Fitness.evaluate` does all this for a whole population at once, in one call of the
 compiled kernels of :mod:`ipoa.kernels.compiled` or with numpy (the two agree to rounding;
-``Fitness(..., backend=...)`` chooses, and ``"auto"`` follows :func:`kernels_pay_off`);
+``Fitness(..., backend=...)`` chooses; ``"auto"`` takes the kernels, but in a process that
+plans once, :func:`one_shot`, only where :func:`kernels_pay_off`);
 :meth:`Fitness.evaluate_reference` does the same one sample at a time with Pinocchio and
 Coal, as a check and as the baseline the benchmark compares against.
 """
@@ -161,9 +162,10 @@ def _takes_kernels(problem: Problem, backend: str) -> bool:
 def kernels_wanted(problem: Problem | None = None) -> bool:
     """Whether the compiled kernels are to be used for ``problem`` (by the certificate, the
     metrics, and every fitness that is not given a back-end): numba is installed and
-    ``IPOA_FITNESS_BACKEND`` is ``compiled``, or ``auto`` (the default) and
-    :func:`kernels_pay_off`; without a problem, whether they may be used at all (numba is
-    installed and the variable is not ``numpy``). Asks without importing numba.
+    ``IPOA_FITNESS_BACKEND`` is ``compiled``, or ``auto`` (the default), inside
+    :func:`one_shot` only where :func:`kernels_pay_off`; without a problem, whether they may
+    be used at all (numba is installed and the variable is not ``numpy``). Asks without
+    importing numba.
     """
     backend = default_backend()
     wanted = backend != "numpy" if problem is None else _takes_kernels(problem, backend)
@@ -273,11 +275,11 @@ class Fitness:
             there the two measure penetration differently, see :mod:`ipoa.collision.clearance`).
         backend: How :meth:`evaluate` runs: ``"compiled"`` (numba kernels, one call per
             batch, :mod:`ipoa.kernels.compiled`), ``"numpy"`` (batched numpy), or
-            ``"auto"``: numpy where the kernels would not pay for their load
-            (:func:`kernels_pay_off`: the problem's collision work, whatever the process
-            did before), else compiled when numba imports, else numpy with one warning.
-            Default: the environment variable ``IPOA_FITNESS_BACKEND``, else ``"auto"``.
-            Both give the same terms to rounding (tests hold them to 1e-12). The fitness
+            ``"auto"``: compiled when numba imports, else numpy with one warning; inside
+            :func:`one_shot` (a process that plans once) numpy where the kernels would not
+            pay for their load (:func:`kernels_pay_off`). Default: the environment
+            variable ``IPOA_FITNESS_BACKEND``, else ``"auto"``. Both give the same terms to
+            rounding (tests hold them to 1e-12). The fitness
             keeps the name as ``backend``, and which path it takes as ``uses_kernels``.
 
     Call it on an array of intermediate points, ``(n, dof)`` for one candidate (returns a

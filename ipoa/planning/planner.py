@@ -155,6 +155,8 @@ def _seeded_attempts(
     each a local search around the path's corners; up to ``AUTO_TRIES`` paths, fewer when a
     search finds none.
     """
+    if s.max_intermediate_points < 1:
+        return
     for _ in range(AUTO_TRIES):
         path = find_path(problem, rng, box, deadline)
         if path is None:

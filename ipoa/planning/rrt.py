@@ -9,7 +9,8 @@ planning", ICRA 2000) grows a tree from the start and one from the goal and join
 
 :func:`find_path` runs it with the problem's own collision model (capsules, and the exact
 level where the problem has one) checked at samples :data:`CHECK_STEP` apart along every
-edge, then shortens the path by random shortcuts. Its corners become the intermediate points
+edge, then takes out corners: string pulling from both ends (on to the farthest vertex in
+clear line of sight), then random shortcuts. Its corners become the intermediate points
 of a start point of the optimiser (:func:`path_starts`), which smooths the polyline into
 quintic legs; the plan is certified like any other. The path is a heuristic: its edges are
 checked at samples only, which is what the certificate is for.
@@ -101,7 +102,8 @@ def find_path(
     not meet within ``max_nodes`` nodes (or before ``deadline``).
 
     Random samples are drawn uniformly in ``box`` (lower, upper [rad]; the search box of the
-    plan), the inactive joints held on the straight line's start value.
+    plan), the inactive joints (:attr:`ipoa.Arm.active_joints`: they move no capsule) at the
+    start's values; the planner keeps them on the straight line whatever the path says.
     """
     arm = problem.arm
     active = arm.active_joints
