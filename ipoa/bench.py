@@ -745,11 +745,15 @@ def generation_overhead(dimension: int, population_size: int | None = None, repe
     }
 
 
-def run_cmaes_backends_benchmark(out: str | Path = "benchmark-cmaes-backends.json", quick: bool = False, echo: bool = True) -> dict[str, Any]:
+def run_cmaes_backends_benchmark(
+    out: str | Path = "benchmark-cmaes-backends.json", quick: bool = False, echo: bool = True, seeds: int | None = None
+) -> dict[str, Any]:
     """The two CMA-ES back-ends (:data:`CMAES_BACKENDS`) side by side on the benchmark cases.
 
     Every scene and seed is planned with one back-end right after the other, so both see
-    the same machine load (12 scenes x seeds 0-1 per case; quick: 4 scenes, seed 0). Per
+    the same machine load (12 scenes x seeds 0-1 per case; quick: 4 scenes, seed 0; ``seeds``:
+    that many seeds from 0 instead, for fitness ratios that a few plans ending in other local
+    optima do not sway: 2 seeds are too few to tell 1 % from 2 % on the UR5 scenes). Per
     case and back-end: success rate, median and p90 plan time, median fitness (over every
     plan); then ipoa's own over ``cma``'s: the ratio of the median times, and the fitness
     ratio, the mean over the plans both certify divided by ``cma``'s mean over the same
@@ -758,11 +762,14 @@ def run_cmaes_backends_benchmark(out: str | Path = "benchmark-cmaes-backends.jso
     numbers to ``out`` (JSON) and prints the table.
     """
     cases = benchmark_cases(4 if quick else 12)
-    seeds = (0,) if quick else (0, 1)
+    if seeds is not None:
+        check_integer(seeds, "seeds", minimum=1)
+    seed_values = tuple(range(seeds)) if seeds is not None else (0,) if quick else (0, 1)
     reference, lean = CMAES_BACKENDS
-    results: dict[str, Any] = {"backends": list(CMAES_BACKENDS), "cases": {}, "overhead": {}}
+    results: dict[str, Any] = {"backends": list(CMAES_BACKENDS), "seeds": list(seed_values), "cases": {}, "overhead": {}}
     lines = [
-        f"CMA-ES back-ends side by side ({'quick' if quick else 'full'}): {reference!r} (the cma package) and {lean!r} (ipoa's own), one process",
+        f"CMA-ES back-ends side by side ({'quick' if quick else 'full'}, seeds 0-{seed_values[-1]}): {reference!r} (the cma package) "
+        f"and {lean!r} (ipoa's own), one process",
         "",
         f"{'case':<16} {'back-end':<10} {'plans':>5} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'median fitness':>15} "
         f"{'x time':>7} {'x fitness':>10}",
@@ -770,7 +777,7 @@ def run_cmaes_backends_benchmark(out: str | Path = "benchmark-cmaes-backends.jso
     for case in cases:
         plans: dict[str, list[Any]] = {name: [] for name in CMAES_BACKENDS}
         for problem in case.problems:
-            for seed in seeds:
+            for seed in seed_values:
                 for name in CMAES_BACKENDS:
                     plans[name].append(plan(problem, intermediate_points=case.intermediate_points, optimizer=name, seed=seed))
         rows: dict[str, Any] = {}

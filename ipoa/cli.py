@@ -122,6 +122,12 @@ def _parser() -> argparse.ArgumentParser:
         help="also plan the cases with both CMA-ES back-ends (cma's and ipoa's own) side by side, and time one generation of each; "
         "writes OUT-cmaes-backends.json",
     )
+    b.add_argument(
+        "--cmaes-seeds",
+        type=int,
+        metavar="N",
+        help="seeds per scene for --cmaes-backends (default 2, quick 1); 6 tell a 1 %% fitness difference on the UR5 scenes",
+    )
     return parser
 
 
@@ -237,7 +243,7 @@ def _bench(args: argparse.Namespace) -> int:
     if args.cmaes_backends:
         from .bench import run_cmaes_backends_benchmark
 
-        run_cmaes_backends_benchmark(out.with_name(out.stem + "-cmaes-backends.json"), quick=args.quick)
+        run_cmaes_backends_benchmark(out.with_name(out.stem + "-cmaes-backends.json"), quick=args.quick, seeds=args.cmaes_seeds)
     if args.mbm is not None:
         from .bench import run_mbm_benchmark
 

@@ -296,9 +296,13 @@ def test_backends_benchmark_plans_every_scene_with_both_and_computes_its_ratios(
     both = [(a.metrics.fitness, b.metrics.fitness) for a, b in zip(plans["pycma"], plans["cmaes"]) if a.success and b.success]
     assert lean["plans_both_certified"] == len(both) == 2
     assert math.isclose(lean["fitness_ratio"], np.mean([b for _, b in both]) / np.mean([a for a, _ in both]))
-    assert set(results["overhead"]) == {"6", "12", "18"}
+    assert set(results["overhead"]) == {"6", "12", "18"} and results["seeds"] == [0]
     printed = capsys.readouterr().out
     assert case.name in printed and "one generation's optimiser overhead" in printed
+    twice = run_cmaes_backends_benchmark(tmp_path / "two.json", quick=True, echo=False, seeds=2)
+    assert twice["seeds"] == [0, 1] and twice["cases"][case.name]["cmaes"]["plans"] == 4
+    with pytest.raises(ipoa.InvalidInputError, match="^seeds"):
+        run_cmaes_backends_benchmark(tmp_path / "bad.json", quick=True, echo=False, seeds=0)
 
 
 def test_cli_bench_flag_runs_the_backends_benchmark_beside_the_main_one(tmp_path, monkeypatch):
@@ -307,9 +311,12 @@ def test_cli_bench_flag_runs_the_backends_benchmark_beside_the_main_one(tmp_path
 
     calls = []
     monkeypatch.setattr(ipoa.bench, "run_benchmark", lambda out, quick: calls.append(("main", out, quick)))
-    monkeypatch.setattr(ipoa.bench, "run_cmaes_backends_benchmark", lambda out, quick: calls.append(("backends", out, quick)))
+    monkeypatch.setattr(ipoa.bench, "run_cmaes_backends_benchmark", lambda out, quick, seeds: calls.append(("backends", out, quick, seeds)))
     assert main(["bench", "--quick", "--cmaes-backends", "--out", str(tmp_path / "b.json")]) == 0
-    assert calls == [("main", tmp_path / "b.json", True), ("backends", tmp_path / "b-cmaes-backends.json", True)]
+    assert calls == [("main", tmp_path / "b.json", True), ("backends", tmp_path / "b-cmaes-backends.json", True, None)]
+    calls.clear()
+    assert main(["bench", "--cmaes-backends", "--cmaes-seeds", "6", "--out", str(tmp_path / "b.json")]) == 0
+    assert calls[1] == ("backends", tmp_path / "b-cmaes-backends.json", False, 6)
     calls.clear()
     assert main(["bench", "--out", str(tmp_path / "b.json")]) == 0
     assert calls == [("main", tmp_path / "b.json", False)]
