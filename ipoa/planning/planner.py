@@ -148,25 +148,28 @@ def _attempt(
 
 
 def _seeded_attempts(
-    problem: Problem, s: PlanSettings, rng: np.random.Generator, deadline: Deadline, box: tuple[np.ndarray, np.ndarray]
+    problem: Problem,
+    max_intermediate_points: int,
+    rng: np.random.Generator,
+    deadline: Deadline,
+    box: tuple[np.ndarray, np.ndarray],
+    run: Callable[[int, np.ndarray], _Attempt],
 ) -> Iterator[_Attempt]:
     """Attempts seeded by RRT-Connect paths (:mod:`ipoa.planning.rrt`, each within its node
-    budget and the deadline), for 2 up to ``max_intermediate_points`` intermediate points,
-    each a local search around the path's corners; up to ``AUTO_TRIES`` paths, fewer when a
-    search finds none.
+    budget and the deadline): ``run(n, seed_ips)`` for 2 up to ``max_intermediate_points``
+    intermediate points, each a local search around the path's corners; up to ``AUTO_TRIES``
+    paths, fewer when a search finds none.
     """
-    if s.max_intermediate_points < 1:
+    if max_intermediate_points < 1:
         return
     for _ in range(AUTO_TRIES):
         path = find_path(problem, rng, box, deadline)
         if path is None:
             return
-        for n in range(min(2, s.max_intermediate_points), s.max_intermediate_points + 1):
+        for n in range(min(2, max_intermediate_points), max_intermediate_points + 1):
             if deadline.expired():
                 return
-            yield _attempt(
-                problem, n, s.optimizer, s.options, rng, deadline, s.max_refinements, s.evaluation == "reference", box, path_starts(problem, path, n)
-            )
+            yield run(n, path_starts(problem, path, n))
 
 
 def search_box(problem: Problem, widening: float = SEARCH_WIDENING) -> tuple[np.ndarray, np.ndarray]:
@@ -320,8 +323,16 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
 
     box = search_box(problem, s.search_widening)
 
-    def run(n: int) -> _Attempt:
-        return _attempt(problem, n, optimizer, s.options, rng, deadline, s.max_refinements, s.evaluation == "reference", box)
+    def run(n: int, seed_ips: np.ndarray | None = None) -> _Attempt:
+        return _attempt(problem, n, optimizer, s.options, rng, deadline, s.max_refinements, s.evaluation == "reference", box, seed_ips)
+
+    def after_a_failed_direct_move() -> Iterator[_Attempt]:
+        for n in [k for k in range(1, max_intermediate_points + 1) for _ in range(AUTO_TRIES)]:
+            if deadline.expired():
+                return
+            yield run(n)
+        if not deadline.expired():  # reached only when none of them was certified
+            yield from _seeded_attempts(problem, max_intermediate_points, rng, deadline, box, run)
 
     attempts: list[_Attempt] = []
     if n_spec == "auto":
@@ -339,22 +350,12 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
                 chosen = direct
         else:
             chosen = direct
-            for n in [k for k in range(1, max_intermediate_points + 1) for _ in range(AUTO_TRIES)]:
-                if deadline.expired():
-                    break
-                attempt = run(n)
+            for attempt in after_a_failed_direct_move():
                 attempts.append(attempt)
                 if _better(attempt, chosen):
                     chosen = attempt
                 if attempt.certificate.valid:
                     break
-            if not chosen.certificate.valid and not deadline.expired():
-                for attempt in _seeded_attempts(problem, s, rng, deadline, box):
-                    attempts.append(attempt)
-                    if _better(attempt, chosen):
-                        chosen = attempt
-                    if attempt.certificate.valid:
-                        break
     else:
         chosen = run(n_spec)
         attempts.append(chosen)
