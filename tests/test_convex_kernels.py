@@ -13,11 +13,13 @@ from __future__ import annotations
 import coal
 import numpy as np
 import pytest
+from test_exact import _mixed_obstacles
 
 import ipoa
 from ipoa.collision.clearance import ClearanceModel
 from ipoa.collision.exact import EXACT_SLACK, ExactGeometry, ExactModel, _shape_tables
 from ipoa.errors import InvalidInputError
+from ipoa.model.obstacles import quaternion_to_matrix
 
 convex = pytest.importorskip("ipoa.kernels.convex")
 if not convex.HAVE_NUMBA:
@@ -44,33 +46,6 @@ def _arms() -> dict[str, ipoa.Arm]:
 
 
 ARMS = _arms()
-
-
-def _quaternion_matrix(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-def _obstacles(rng: np.random.Generator, n: int = 12) -> list:
-    """Spheres, boxes and cylinders within reach of a UR5 or a Panda, some large (overlaps)."""
-    out = []
-    for k in range(n):
-        center = rng.uniform([-0.6, -0.6, 0.0], [0.6, 0.6, 0.8])
-        q = rng.normal(size=4)
-        q /= np.linalg.norm(q)
-        if k % 3 == 0:
-            out.append(ipoa.Sphere(center, rng.uniform(0.02, 0.25)))
-        elif k % 3 == 1:
-            out.append(ipoa.Box(center, rng.uniform(0.02, 0.3, 3), q))
-        else:
-            out.append(ipoa.Cylinder(center, rng.uniform(0.02, 0.15), rng.uniform(0.05, 0.4), q))
-    return out
 
 
 def _random_q(arm: ipoa.Arm, rng: np.random.Generator, n: int) -> np.ndarray:
@@ -112,7 +87,7 @@ def test_every_pair_of_cores_agrees_with_coal_or_is_left_to_it(rng):
             for b in range(len(shapes)):
                 for _ in range(6):
                     scale = rng.choice([0.05, 0.2, 0.6])
-                    Ra, Rb = _quaternion_matrix(_unit(rng)), _quaternion_matrix(_unit(rng))
+                    Ra, Rb = quaternion_to_matrix(_unit(rng)), quaternion_to_matrix(_unit(rng))
                     ta, tb = rng.normal(size=3) * 0.1, rng.normal(size=3) * scale
                     pose = np.zeros((2, 12))
                     pose[0, :9], pose[0, 9:] = Ra.reshape(9), ta
@@ -130,7 +105,7 @@ def test_every_pair_of_cores_agrees_with_coal_or_is_left_to_it(rng):
                         assert abs(d - ref) <= OVERLAP, (a, b, ref, d)
         if trial == 0:  # the floor: the lowest point of each shape
             for a in range(len(shapes)):
-                Ra = _quaternion_matrix(_unit(rng))
+                Ra = quaternion_to_matrix(_unit(rng))
                 ta = rng.normal(size=3) * 0.1
                 pose = np.zeros((2, 12))
                 pose[0, :9], pose[0, 9:], pose[1, 11] = Ra.reshape(9), ta, 0.02
@@ -154,7 +129,7 @@ def test_the_compiled_nearest_part_search_equals_the_coal_loop(robot, rng):
     overlaps within OVERLAP, or the same, when Coal computed them), and the parts it names
     are at that distance (Coal on them says so)."""
     arm = ARMS[robot]
-    model = ClearanceModel(arm, _obstacles(rng), floor=ipoa.Floor(0.1))
+    model = ClearanceModel(arm, _mixed_obstacles(rng, 12, large=True), floor=ipoa.Floor(0.1))
     fast, ref = ExactModel(model, backend="compiled"), ExactModel(model, backend="coal")
     q = _random_q(arm, rng, 60)
     pairs = np.flatnonzero(fast.covered_pairs)

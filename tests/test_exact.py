@@ -46,19 +46,23 @@ def _panda() -> ipoa.Arm:
     return ipoa.load_arm({"name": "panda", "fixed": {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}})
 
 
-def _mixed_obstacles(rng: np.random.Generator, n: int = 9) -> list:
-    """Spheres, boxes and cylinders within reach of a UR5 or a Panda."""
+def _mixed_obstacles(rng: np.random.Generator, n: int = 9, large: bool = False) -> list:
+    """Spheres, boxes and cylinders within reach of a UR5 or a Panda (``large``: up to 25 cm
+    spheres, 30 cm boxes and 15 cm cylinders, so that many overlap the arm)."""
+    sphere, box, cylinder, length = (
+        ((0.02, 0.25), (0.02, 0.3), (0.02, 0.15), (0.05, 0.4)) if large else ((0.02, 0.08), (0.02, 0.2), (0.02, 0.06), (0.05, 0.3))
+    )
     out = []
     for k in range(n):
         center = rng.uniform([-0.6, -0.6, 0.0], [0.6, 0.6, 0.8])
         q = rng.normal(size=4)
         q /= np.linalg.norm(q)
         if k % 3 == 0:
-            out.append(ipoa.Sphere(center, rng.uniform(0.02, 0.08)))
+            out.append(ipoa.Sphere(center, rng.uniform(*sphere)))
         elif k % 3 == 1:
-            out.append(ipoa.Box(center, rng.uniform(0.02, 0.2, 3), q))
+            out.append(ipoa.Box(center, rng.uniform(*box, 3), q))
         else:
-            out.append(ipoa.Cylinder(center, rng.uniform(0.02, 0.06), rng.uniform(0.05, 0.3), q))
+            out.append(ipoa.Cylinder(center, rng.uniform(*cylinder), rng.uniform(*length), q))
     return out
 
 
