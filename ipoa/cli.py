@@ -44,6 +44,16 @@ def _positive_seconds(text: str) -> float:
     return value
 
 
+def _positive_count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number (got {text!r})") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be 1 or more (got {text!r})")
+    return value
+
+
 def _as_option(err: IpoaError, option: str) -> IpoaError:
     """An error about a file argument (field ``path``), or about ``dt``, renamed after the
     command-line option that gave it.
@@ -124,7 +134,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     b.add_argument(
         "--cmaes-seeds",
-        type=int,
+        type=_positive_count,
         metavar="N",
         help="seeds per scene for --cmaes-backends (default 2, quick 1); 6 tell a 1 %% fitness difference on the UR5 scenes",
     )

@@ -318,5 +318,9 @@ def test_cli_bench_flag_runs_the_backends_benchmark_beside_the_main_one(tmp_path
     assert main(["bench", "--cmaes-backends", "--cmaes-seeds", "6", "--out", str(tmp_path / "b.json")]) == 0
     assert calls[1] == ("backends", tmp_path / "b-cmaes-backends.json", False, 6)
     calls.clear()
+    for bad in ("0", "two"):  # refused before anything runs, as the CLI's other bad options are
+        with pytest.raises(SystemExit) as stop:
+            main(["bench", "--cmaes-backends", "--cmaes-seeds", bad, "--out", str(tmp_path / "b.json")])
+        assert stop.value.code == 2 and calls == []
     assert main(["bench", "--out", str(tmp_path / "b.json")]) == 0
     assert calls == [("main", tmp_path / "b.json", False)]
