@@ -105,6 +105,27 @@ def test_between_sample_estimate_by_hand(one_obstacle):
     assert into.min_clearance[0] == pytest.approx(-0.085, abs=1e-12)
 
 
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+@pytest.mark.parametrize("robot", ["ipoa6", "ur5"])
+def test_waypoints_give_the_terms_of_their_intermediate_points(robot, backend, one_obstacle, rng):
+    """``evaluate_waypoints`` (the optimiser's objective, unchecked) is ``evaluate`` of the
+    waypoints' intermediate points, bit for bit, on both back-ends (the UR5 with its exact level)."""
+    if robot == "ipoa6":
+        p = one_obstacle
+    else:
+        arm = ipoa.load_arm(robot)
+        start, goal = np.array([0.8, -1.3, 1.8, -1.7, -1.6, 0.0]), np.array([-1.2, -1.6, 1.8, -1.7, -1.6, 0.0])
+        middle = arm.compute_body_points(0.5 * (start + goal))[1]
+        p = ipoa.Problem(arm, start, goal, [ipoa.Sphere(middle - [0.0, 0.0, 0.15], 0.08)], floor=ipoa.Floor(-0.005))
+    for n, margin in ((1, 0.0), (2, 0.01)):
+        fitness = Fitness(p, n, safety_margin=margin, backend=backend)
+        ips = p.straight_line_points(n) + rng.normal(0.0, 0.4, (9, n, p.dof))
+        waypoints = np.concatenate([np.broadcast_to(p.start, (9, 1, p.dof)), ips, np.broadcast_to(p.goal, (9, 1, p.dof))], axis=1)
+        by_points, by_waypoints = fitness.evaluate(ips), fitness.evaluate_waypoints(waypoints)
+        for field in dataclasses.fields(by_points):
+            assert getattr(by_waypoints, field.name).tobytes() == getattr(by_points, field.name).tobytes(), field.name
+
+
 def test_single_candidate_call_and_shapes(one_obstacle):
     p = one_obstacle
     fitness = Fitness(p, 1)

@@ -15,6 +15,9 @@ from ipoa.planning.trajectory import (
     Trajectory,
     compute_blend,
     compute_leg_samples,
+    compute_boundary_conditions,
+    compute_quintic_coefficients,
+    compute_rest_to_rest_coefficients,
     compute_rest_to_rest_duration,
 )
 
@@ -32,6 +35,26 @@ def test_stop_style_boundary_conditions(arm, rng, n_ips):
         np.testing.assert_allclose(q, w[k], atol=1e-12, rtol=0)
         np.testing.assert_allclose(qd, 0.0, atol=1e-12)
         np.testing.assert_allclose(qdd, 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("robot", ["ipoa6", "ur5"])
+def test_stop_style_coefficients_are_the_general_formulas_bit_for_bit(robot, rng):
+    """The stop style's folded coefficients against the general quintic with zero
+    velocities and accelerations, byte for byte (signs of zeros included), on legs that
+    move every joint, legs where some joints stay, and legs that do not move at all."""
+    arm = ipoa.load_arm(robot)
+    for trial in range(60):
+        w = random_waypoints(arm, rng, int(rng.integers(0, 4)))
+        if trial % 3 == 0:
+            w[:, trial % arm.dof] = w[0, trial % arm.dof]  # a joint that never moves
+        if trial % 4 == 0:
+            w[1] = w[0]  # a leg that does not move
+        durations, v, a = compute_boundary_conditions(w, arm.limits, "stop")
+        general = compute_quintic_coefficients(w[:-1], w[1:], v[:-1], v[1:], a[:-1], a[1:], durations)
+        folded = compute_rest_to_rest_coefficients(w[:-1], w[1:] - w[:-1], durations)
+        assert folded.tobytes() == general.tobytes()
+        traj = Trajectory.from_waypoints(w, arm.limits, "stop")
+        assert traj.coefficients.tobytes() == general.tobytes() and traj.durations.tobytes() == durations.tobytes()
 
 
 @pytest.mark.parametrize("style", ["stop", "through"])

@@ -9,6 +9,7 @@ paper's Figures 4 and 8).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -102,6 +103,14 @@ class Optimizer(Protocol):
 T = TypeVar("T")
 
 
+@functools.cache
+def _defaults(cls: type[T]) -> T:
+    """``cls()``, made and checked once: an options class is a frozen dataclass, so one
+    instance serves every call that gives no options.
+    """
+    return cls()
+
+
 def parse_options(cls: type[T], options: Mapping[str, Any] | None, optimizer: str) -> T:
     """Build the options dataclass ``cls`` from a mapping, naming unknown or bad keys.
 
@@ -110,7 +119,7 @@ def parse_options(cls: type[T], options: Mapping[str, Any] | None, optimizer: st
         InvalidInputError: A value of the wrong type.
     """
     if options is None:
-        return cls()
+        return _defaults(cls)
     if isinstance(options, cls):
         return options
     if not isinstance(options, Mapping):
@@ -196,6 +205,6 @@ def check_bounds(lower: np.ndarray, upper: np.ndarray, x0: np.ndarray) -> tuple[
         x0 = x0[None]
     if lower.ndim != 1 or lower.shape != upper.shape or x0.ndim != 2 or x0.shape[1:] != lower.shape or len(x0) == 0:
         raise InvalidInputError("x0", x0.shape, f"bounds must have shape {lower.shape} and start points ({lower.shape[0]},) or (k, {lower.shape[0]})")
-    if not np.all(lower < upper):
+    if not (lower < upper).all():
         raise InvalidInputError("bounds", (lower, upper), "every lower bound must be below its upper bound")
-    return lower, upper, np.clip(x0, lower, upper)
+    return lower, upper, x0.clip(lower, upper)

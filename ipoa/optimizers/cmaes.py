@@ -237,9 +237,12 @@ def run_cmaes(
     sigma0 = float(spread) if local else opts.sigma0
 
     def evaluate(Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        inside = np.clip(Y, 0.0, 1.0)
+        inside = Y.clip(0.0, 1.0)
         values = np.asarray(objective(lower + inside * span), dtype=float)
-        return values, values + _BOUNDARY_WEIGHT * ((Y - inside) ** 2).sum(axis=1)
+        outside = Y - inside
+        if not outside.any():  # the whole population inside the box: no penalty (adding 0 changes no value)
+            return values, values
+        return values, values + _BOUNDARY_WEIGHT * (outside**2).sum(axis=1)
 
     best_x, best_f = x0[0].copy(), np.inf
     best: list[float] = []
@@ -282,7 +285,7 @@ def run_cmaes(
             run_best.append(min(run_best[-1], value))
             if value < best_f:
                 best_f = value
-                best_x = lower + np.clip(Y[k], 0.0, 1.0) * span
+                best_x = lower + Y[k].clip(0.0, 1.0) * span
             best.append(best_f)
             mean.append(float(np.add.reduce(values)) / len(values))  # values.mean(), without its wrappers
             evals.append(evaluations)

@@ -180,6 +180,13 @@ class LeanStrategy:
         self._sigma_path_rate = math.sqrt(p.c_sigma * (2 - p.c_sigma) * p.mu_eff)
         self._c_path_rate = math.sqrt(p.c_c * (2 - p.c_c) * p.mu_eff)
         self._h_sigma_threshold = (1.4 + 2 / (n + 1)) * p.chi_n
+        # The factor C keeps before the rank-one and rank-mu terms, with h_sigma set and stalled.
+        self._c_decay = {
+            True: 1 + p.c_1 * 0.0 - p.c_1 - p.c_mu * p.weights_sum,
+            False: 1 + p.c_1 * (p.c_c * (2 - p.c_c)) - p.c_1 - p.c_mu * p.weights_sum,
+        }
+        self._sigma_rate = p.c_sigma / p.d_sigma
+        self._BT = self.B.T  # B^T, the view ask and tell multiply by
 
     @property
     def max_std(self) -> float:
@@ -192,14 +199,14 @@ class LeanStrategy:
         """A new population, shape ``(lambda, n)``: ``m + sigma B D z`` for standard normal ``z``."""
         p = self.parameters
         self._Z = self.rng.standard_normal((p.population_size, p.dimension))
-        return self.mean + self.sigma * (self._Z * self.D) @ self.B.T
+        return self.mean + self.sigma * (self._Z * self.D) @ self._BT
 
     def tell(self, values: np.ndarray) -> None:
         """Update the state from the values (lower is better) of the last population asked."""
         p = self.parameters
         n, mu = p.dimension, p.mu
         Z = self._Z[values.argsort(kind="stable")]
-        Y = (Z * self.D) @ self.B.T  # steps y = B D z, best first
+        Y = (Z * self.D) @ self._BT  # steps y = B D z, best first
         w = self._positive_weights
         y_w = w @ Y[:mu]
         z_w = w @ Z[:mu]
@@ -212,14 +219,17 @@ class LeanStrategy:
         h_sigma = norm_p_sigma / correction < self._h_sigma_threshold
         # Rank-one path, then C with the rank-one and the active rank-mu updates.
         self.p_c = (1 - p.c_c) * self.p_c + (self._c_path_rate if h_sigma else 0.0) * y_w
-        delta_h = 0.0 if h_sigma else p.c_c * (2 - p.c_c)
+        # C: (1 + c_1 delta_h - c_1 - c_mu sum w) C + rank one + rank mu, with
+        # delta_h = 0 if h_sigma else c_c (2 - c_c) (the factor is kept per run).
         w_circ = p.weights.copy()  # the unselected weights scaled by n / ||C^{-1/2} y||^2 = n / ||z||^2
         unselected = Z[mu:]
         w_circ[mu:] *= n / np.maximum(np.einsum("ij,ij->i", unselected, unselected), 1e-300)
         p_c = self.p_c
-        rank_one = p.c_1 * (p_c[:, None] * p_c)  # the outer product p_c p_c^T
-        self.C = (1 + p.c_1 * delta_h - p.c_1 - p.c_mu * p.weights_sum) * self.C + rank_one + p.c_mu * (Y.T * w_circ) @ Y
-        change = p.c_sigma / p.d_sigma * (norm_p_sigma / p.chi_n - 1)
+        C = self._c_decay[h_sigma] * self.C
+        C += p.c_1 * (p_c[:, None] * p_c)  # the rank-one update, c_1 p_c p_c^T
+        C += p.c_mu * (Y.T * w_circ) @ Y  # the active rank-mu update
+        self.C = C
+        change = self._sigma_rate * (norm_p_sigma / p.chi_n - 1)
         self.sigma *= math.exp(min(_MAX_LOG_SIGMA_CHANGE, max(-_MAX_LOG_SIGMA_CHANGE, change)))
         if self.generation % p.eigen_interval == 0:
             self._decompose()
@@ -236,6 +246,7 @@ class LeanStrategy:
             C = C + lift * np.eye(len(C))
             eigenvalues = eigenvalues + lift
         self.C, self.B, self.D = C, B, np.sqrt(eigenvalues)
+        self._BT = B.T
 
 
 def minimize_lean_cmaes(

@@ -9,6 +9,7 @@ its numpy path; the certificate takes its own unless
 
 from __future__ import annotations
 
+import functools
 import warnings
 import weakref
 from dataclasses import dataclass
@@ -30,7 +31,16 @@ from ..kernels.compiled import (
 )
 from .trajectory import compute_blend
 
-__all__ = ["KernelData", "MISSING_NUMBA", "body_points", "bound_intervals", "evaluate_fitness", "motion_samples", "segment_clearances"]
+__all__ = [
+    "KernelData",
+    "MISSING_NUMBA",
+    "body_points",
+    "bound_intervals",
+    "evaluate_fitness",
+    "evaluate_waypoints",
+    "motion_samples",
+    "segment_clearances",
+]
 
 
 MISSING_NUMBA = "numba is not installed: the fitness runs on its numpy path and the planner runs slower (pip install numba)"
@@ -40,6 +50,7 @@ MISSING_NUMBA = "numba is not installed: the fitness runs on its numpy path and 
 _warned = False
 
 _chains: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Arm -> its packed chain
+_limits: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Arm -> its packed kinematic limits
 _scenes: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # ClearanceModel -> its packed scene
 
 
@@ -51,6 +62,26 @@ def packed_chain(arm: Any) -> tuple:
     if chain is None:
         chain = _chains[arm] = _pack_chain(arm)
     return chain
+
+
+def packed_limits(arm: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``arm.limits``' velocity, acceleration and jerk limits as the kernels take them, packed
+    once per arm (as :func:`packed_chain`).
+    """
+    limits = _limits.get(arm)
+    if limits is None:
+        kinematic = arm.limits
+        limits = _limits[arm] = (_f64(kinematic.velocity, -1), _f64(kinematic.acceleration, -1), _f64(kinematic.jerk, -1))
+    return limits
+
+
+@functools.lru_cache(maxsize=64)
+def _packed_fractions(samples_per_leg: int, collision_density: int) -> tuple[np.ndarray, np.ndarray]:
+    """A fitness's leg fractions (``Fitness.taus``, which these two counts define) and their
+    quintic blend, packed once per pair of counts.
+    """
+    taus = np.linspace(0.0, 1.0, (samples_per_leg - 1) * collision_density + 1)
+    return _f64(taus, -1), _f64(compute_blend(taus), -1)
 
 
 def packed_scene(model: Any) -> tuple:
@@ -76,15 +107,11 @@ class KernelData:
     def from_fitness(cls, fitness: Any) -> KernelData:
         """Pack an :class:`ipoa.Fitness` (its problem's arm, clearance model and settings)."""
         problem = fitness.problem
-        limits = problem.arm.limits
         chain, scene = packed_chain(problem.arm), packed_scene(problem.clearance_model)
         arguments = (
             problem.style == "through",
-            _f64(fitness.taus, -1),
-            _f64(compute_blend(fitness.taus), -1),
-            _f64(limits.velocity, -1),
-            _f64(limits.acceleration, -1),
-            _f64(limits.jerk, -1),
+            *_packed_fractions(fitness.samples_per_leg, fitness.collision_density),
+            *packed_limits(problem.arm),
             *chain,
             *scene,
             _f64(problem.joint_weights, -1),
@@ -236,7 +263,14 @@ def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.
             _warned = True
             warnings.warn(MISSING_NUMBA, RuntimeWarning, stacklevel=3)
         return None
-    waypoints = fitness.compute_waypoints(intermediate_points)
+    return evaluate_waypoints(fitness, fitness.compute_waypoints(intermediate_points))
+
+
+def evaluate_waypoints(fitness: Any, waypoints: np.ndarray) -> tuple[np.ndarray, ...]:
+    """:func:`evaluate_fitness` of whole motions, checked by the caller (numba imports, and
+    ``waypoints`` are ``Fitness.compute_waypoints``'s or as trusted: shape ``(B, n + 2, dof)``
+    [rad], float64), for ``Fitness.evaluate_waypoints``.
+    """
     if waypoints.shape[0] == 0:
         empty = np.empty(0)
         return empty, empty, empty, empty, empty, np.zeros(0, dtype=bool), np.empty((0, 0, 0)), np.empty((0, 0, 0))

@@ -59,6 +59,7 @@ Coal, as a check and as the baseline the benchmark compares against.
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib.util
 import os
 import sys
@@ -69,6 +70,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..collision.clearance import ClearanceModel
 from ..errors import InvalidInputError, UnknownNameError
 from ..model.arm import Arm
 from ..model.kinematics import find_frame_id
@@ -219,6 +221,32 @@ def prepare_kernels(notify: Callable[[str], None] | None = None, problem: Proble
 
 
 _reaches: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Arm -> _reach(arm)
+_leg_bounds: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Problem -> its bound on J + w_L L per leg
+_pair_roles: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # ClearanceModel -> (floor pairs, self pairs)
+
+
+@functools.lru_cache(maxsize=64)
+def _sample_fractions(samples_per_leg: int, collision_density: int) -> np.ndarray:
+    """The fractions of a leg the fitness samples (``(S - 1) d + 1`` from 0 to 1), made once
+    per count and shared read-only by every fitness that samples that many.
+    """
+    taus = np.linspace(0.0, 1.0, (samples_per_leg - 1) * collision_density + 1)
+    taus.setflags(write=False)
+    return taus
+
+
+def _roles(model: ClearanceModel) -> tuple[np.ndarray, np.ndarray]:
+    """The indices of ``model``'s floor pairs and of its self-collision pairs, found once per
+    model (it is frozen).
+    """
+    roles = _pair_roles.get(model)
+    if roles is None:
+        floor = np.flatnonzero([pair.kind == "floor" for pair in model.pairs])
+        self_pairs = np.flatnonzero(model.pair_capsules[:, 1] >= 0)
+        for array in (floor, self_pairs):
+            array.setflags(write=False)
+        roles = _pair_roles[model] = (floor, self_pairs)
+    return roles
 
 
 def _reach(arm: Arm) -> float:
@@ -233,6 +261,20 @@ def _reach(arm: Arm) -> float:
             kin.joint_offsets.sum() + kin.point_offsets[-1] + np.sum(np.where(kin.prismatic, np.abs(span[: len(kin.prismatic)]), 0.0))
         )
     return reach
+
+
+_kernel_call: list = []  # [compiled.evaluate_waypoints, or None without numba], once imported
+
+
+def _compiled_path() -> Callable | None:
+    """:func:`ipoa.planning.compiled.evaluate_waypoints` (importing numba on the first call,
+    not with ipoa), or None when numba cannot be imported.
+    """
+    if not _kernel_call:
+        from .compiled import HAVE_NUMBA, evaluate_waypoints
+
+        _kernel_call.append(evaluate_waypoints if HAVE_NUMBA else None)
+    return _kernel_call[0]
 
 
 @dataclass(frozen=True, eq=False)
@@ -308,13 +350,12 @@ class Fitness:
         self.samples_per_leg = problem.samples_per_leg if samples_per_leg is None else check_samples_per_leg(samples_per_leg)
         self.safety_margin = check_number(safety_margin, "safety_margin", unit="m")
         self.collision_density = int(collision_density)
-        self.taus = np.linspace(0.0, 1.0, (self.samples_per_leg - 1) * self.collision_density + 1)
+        self.taus = _sample_fractions(self.samples_per_leg, self.collision_density)  # read-only, shared
         model = problem.clearance_model
         self.between_samples = bool(between_samples)
         self.reference = bool(reference)
         self._pair_capsules = model.pair_capsules  # (P, 2): each pair's capsule, and its second capsule or -1
-        self._floor_pairs = np.flatnonzero([pair.kind == "floor" for pair in model.pairs])
-        self._self_pairs = np.flatnonzero(model.pair_capsules[:, 1] >= 0)
+        self._floor_pairs, self._self_pairs = _roles(model)
         self.collision_offset = problem.collision_offset if problem.collision_offset is not None else self._largest_objective()
         self.backend = default_backend() if backend is None else _check_backend(backend)
         self.uses_kernels = _takes_kernels(problem, self.backend)  # for "auto": the problem's work decides
@@ -327,11 +368,11 @@ class Fitness:
         ``L <= reach * (n + 1) sum_j range_j`` (``reach``: the chain's length to the tip).
         """
         p = self.problem
-        arm = p.arm
-        span = arm.upper - arm.lower
-        reach = _reach(arm)
-        legs = self.n_intermediate + 1
-        return float(legs * (span @ p.joint_weights + p.path_weight * reach * span.sum()) + 1.0)
+        per_leg = _leg_bounds.get(p)
+        if per_leg is None:  # once per problem (it is frozen)
+            span = p.arm.upper - p.arm.lower
+            per_leg = _leg_bounds[p] = span @ p.joint_weights + p.path_weight * _reach(p.arm) * span.sum()
+        return float((self.n_intermediate + 1) * per_leg + 1.0)
 
     @property
     def n_legs(self) -> int:
@@ -402,6 +443,23 @@ class Fitness:
             if terms is not None:
                 return self._with_exact_level(intermediate_points, FitnessTerms(*terms[:5]), *terms[5:])
         return self._evaluate_numpy(intermediate_points)
+
+    def evaluate_waypoints(self, waypoints: np.ndarray) -> FitnessTerms:
+        """:meth:`evaluate` of whole motions, for an optimiser's inner loop: the same terms as
+        ``evaluate(waypoints[:, 1:-1])``, without its checks and copies.
+
+        Args:
+            waypoints: Shape ``(B, n + 2, dof)`` [rad], float64: the start, each candidate's
+                intermediate points, the goal. Not checked: the caller builds them (the
+                planner, from its optimiser's search variables, which the box keeps finite),
+                with the problem's start and goal as the first and last rows.
+        """
+        if self.uses_kernels and not self.reference:
+            kernel = _compiled_path()
+            if kernel is not None:
+                terms = kernel(self, waypoints)
+                return self._with_exact_level(waypoints[:, 1:-1], FitnessTerms(*terms[:5]), *terms[5:])
+        return self.evaluate(waypoints[:, 1:-1])  # the numpy path, or evaluate's warning or error without numba
 
     def _with_exact_level(
         self, intermediate_points: np.ndarray, terms: FitnessTerms, touched: np.ndarray, clearance: np.ndarray, travel: np.ndarray

@@ -93,15 +93,17 @@ def _attempt(
 
     k = int(active.sum())
     prefix = bool(active[:k].all())  # the active joints lead (as Arm.active_joints makes them): a slice
+    line = np.concatenate([problem.start[None], base_ips, problem.goal[None]])  # (n + 2, dof)
 
-    def to_ips(X: np.ndarray) -> np.ndarray:
-        ips = np.empty((X.shape[0], n, problem.dof))
-        ips[:] = base_ips
+    def to_waypoints(X: np.ndarray) -> np.ndarray:
+        """Start, intermediate points and goal of search points ``X (B, n k)``: ``(B, n + 2, dof)``."""
+        waypoints = np.empty((X.shape[0], n + 2, problem.dof))
+        waypoints[:] = line
         if prefix:
-            ips[:, :, :k] = X.reshape(X.shape[0], n, k)
+            waypoints[:, 1:-1, :k] = X.reshape(X.shape[0], n, k)
         else:
-            ips[:, :, active] = X.reshape(X.shape[0], n, k)
-        return ips
+            waypoints[:, 1:-1, active] = X.reshape(X.shape[0], n, k)
+        return waypoints
 
     minimize = get_optimizer(optimizer)
     if seed_ips is None:
@@ -117,16 +119,17 @@ def _attempt(
     margin = 0.0
     while True:
 
-        def objective(X: np.ndarray, evaluate: Callable[[np.ndarray], FitnessTerms] = fitness.evaluate) -> np.ndarray:
-            return evaluate(to_ips(X)).total  # this round's fitness (a refinement makes a new one)
+        def objective(X: np.ndarray, evaluate: Callable[[np.ndarray], FitnessTerms] = fitness.evaluate_waypoints) -> np.ndarray:
+            return evaluate(to_waypoints(X)).total  # this round's fitness (a refinement makes a new one)
 
         result = minimize(objective, lower, upper, x, rng, options, deadline, spread, offset=fitness.collision_offset)
         histories.append(result.history)
         evaluations += result.evaluations
         generations += result.history.generations
-        x = np.array(result.x)[None]
-        ips = to_ips(x)[0]
-        trajectory = Trajectory.from_waypoints(np.concatenate([problem.start[None], ips, problem.goal[None]]), arm.limits, problem.style)
+        x = result.x[None]
+        waypoints = to_waypoints(x)
+        ips = waypoints[0, 1:-1]
+        trajectory = Trajectory.from_waypoints(waypoints[0], arm.limits, problem.style)
         certificate = certify(problem, trajectory)
         if not certificate.collision_free and certificate.sampled_min_clearance > 0:
             # Clear wherever sampled, but the proof is short by less than its tolerance:
@@ -134,7 +137,7 @@ def _attempt(
             certificate = certify(problem, trajectory, tolerance=0.25 * certificate.sampled_min_clearance)
         if certificate.collision_free or refinements >= max_refinements or deadline.expired():
             break
-        if fitness.evaluate(ips).min_clearance[0] < fitness.safety_margin:
+        if fitness.evaluate_waypoints(waypoints).min_clearance[0] < fitness.safety_margin:
             break  # the optimiser found no candidate clear even at its samples
         # The sampled optimum dips into an obstacle between samples: search again around
         # it, checking collisions at twice the density and keeping a margin of the
@@ -143,7 +146,7 @@ def _attempt(
         margin += max(-certificate.min_clearance_lower_bound, 0.0) + _REFINEMENT_MARGIN
         fitness = Fitness(problem, n, safety_margin=margin, collision_density=problem.collision_density * 2**refinements, reference=reference)
         spread = _REFINEMENT_SPREAD
-    value = float(Fitness(problem, n, between_samples=False).evaluate(ips).total[0])
+    value = float(Fitness(problem, n, between_samples=False).evaluate_waypoints(waypoints).total[0])
     return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements, seed_ips is not None)
 
 
@@ -208,8 +211,8 @@ def free_starts(problem: Problem, n: int, active: np.ndarray, rng: np.random.Gen
         free = pool[np.ascontiguousarray(clearance.T).min(axis=0) > 0]
     if len(free) < n:
         return np.empty((0, n * int(active.sum())))
-    if n == 1:  # rng.choice(k, 1, replace=False) is rng.integers(k): the same draw, cheaper
-        return free[[int(rng.integers(len(free))) for _ in range(_FREE_STARTS)]][:, active]
+    if n == 1:  # rng.choice(k, 1, replace=False) is rng.integers(k): the same draw, cheaper (16 at once: the same stream)
+        return free[rng.integers(len(free), size=_FREE_STARTS)][:, active]
     direction = problem.goal - problem.start
     scale = float(direction @ direction) or 1.0
     chosen = free[np.array([rng.choice(len(free), n, replace=False) for _ in range(_FREE_STARTS)])]  # (16, n, dof)

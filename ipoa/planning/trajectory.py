@@ -43,6 +43,7 @@ __all__ = [
     "compute_blend",
     "compute_rest_to_rest_duration",
     "compute_quintic_coefficients",
+    "compute_rest_to_rest_coefficients",
     "compute_leg_samples",
     "Trajectory",
     "KinematicPeaks",
@@ -89,7 +90,7 @@ def compute_rest_to_rest_duration(delta: np.ndarray, limits: KinematicLimits) ->
     by_velocity = PEAK_VELOCITY * d / limits.velocity
     by_acceleration = np.sqrt(PEAK_ACCELERATION * d / limits.acceleration)
     by_jerk = np.cbrt(PEAK_JERK * d / limits.jerk)
-    return np.max(np.maximum(np.maximum(by_velocity, by_acceleration), by_jerk), axis=-1)
+    return np.maximum(np.maximum(by_velocity, by_acceleration), by_jerk).max(axis=-1)
 
 
 def compute_quintic_coefficients(
@@ -122,6 +123,31 @@ def compute_quintic_coefficients(
         ),
         axis=-2,
     )
+    return coefficients
+
+
+def compute_rest_to_rest_coefficients(q0: np.ndarray, delta: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """:func:`compute_quintic_coefficients` of legs that start and end at rest (``v0 = v1 =
+    a0 = a1 = 0``: the stop style's), the same numbers bit for bit (their zero terms are
+    added as the general formula adds them, so even the sign of a zero is the same), in a
+    third of its array operations.
+
+    Args:
+        q0: Start of each leg, shape ``(..., dof)`` [rad].
+        delta: ``q1 - q0`` of each leg, same shape [rad].
+        T: Leg durations, shape ``(...)`` [s].
+
+    Returns:
+        Array of shape ``(..., 6, dof)``.
+    """
+    T = np.asarray(T, dtype=float)[..., None]
+    moving = T > 0
+    safe = np.where(moving, T, 1.0)
+    coefficients = np.zeros(delta.shape[:-1] + (6, delta.shape[-1]))
+    coefficients[..., 0, :] = q0
+    coefficients[..., 3, :] = np.where(moving, 20 * delta / (2 * safe**3), 0.0)
+    coefficients[..., 4, :] = np.where(moving, (-30 * delta + 0.0) / (2 * safe**4), 0.0)  # + 0.0: as the general formula's zero terms
+    coefficients[..., 5, :] = np.where(moving, (12 * delta + 0.0) / (2 * safe**5), 0.0)
     return coefficients
 
 
@@ -250,9 +276,16 @@ class Trajectory:
         waypoints = np.array(waypoints, dtype=float)
         if waypoints.ndim != 2 or waypoints.shape[0] < 2 or waypoints.shape[1] != limits.velocity.shape[0]:
             raise InvalidInputError("waypoints", waypoints.shape, f"expected (n >= 2, {limits.velocity.shape[0]})")
+        if style == "stop":  # rest at every waypoint: the general coefficients with their zero terms folded
+            delta = waypoints[1:] - waypoints[:-1]
+            durations = compute_rest_to_rest_duration(delta, limits)
+            coefficients = compute_rest_to_rest_coefficients(waypoints[:-1], delta, durations)
+            for array in (waypoints, durations, coefficients):
+                array.setflags(write=False)
+            return cls(waypoints, durations, coefficients, style, limits)
         durations, v, a = compute_boundary_conditions(waypoints, limits, style)
         coefficients = compute_quintic_coefficients(waypoints[:-1], waypoints[1:], v[:-1], v[1:], a[:-1], a[1:], durations)
-        if style == "through" and np.any(durations > 0):
+        if np.any(durations > 0):
             # Uniform time scaling q(t / k): velocity / k, acceleration / k^2, jerk / k^3.
             peaks = _coefficient_peaks(coefficients, durations)
             k = max(
