@@ -251,6 +251,88 @@ def test_plans_on_real_scenes_as_good_as_with_cma(plans_of_both_backends):
             assert p.certificate.collision_free and p.certificate.min_clearance_lower_bound >= 0
 
 
+def _run_strategy(compiled, n, generations, seed, population_size=None, objective=None):
+    rng = np.random.default_rng(seed)
+    es = LeanStrategy(np.full(n, 0.5), 0.2, population_size, rng, compiled=compiled)
+    target = np.linspace(0.1, 0.9, n)
+    stalled = 0  # generations where h_sigma stopped the rank-one path
+    for _ in range(generations):
+        Y = es.ask()
+        es.tell(objective(Y) if objective else ((Y - target) ** 2).sum(axis=1) + 0.01 * np.abs(Y).sum(axis=1))
+        p = es.parameters
+        correction = math.sqrt(1 - (1 - p.c_sigma) ** (2 * es.generation))
+        stalled += float(np.sqrt(np.add.accumulate(es.p_sigma**2)[-1])) / correction >= es._h_sigma_threshold
+    return es, stalled
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 6, 7, 21])
+@pytest.mark.parametrize("population_size", [None, 2, 17])
+def test_the_compiled_generation_is_the_numpy_one_bit_for_bit(n, population_size):
+    """``ask`` and ``tell`` on :mod:`ipoa.kernels.cmaes` and on numpy: the same samples, mean,
+    paths, covariance and step size, byte for byte, over 60 generations (the kernels sum in
+    the numpy path's order)."""
+    pytest.importorskip("numba")
+    from ipoa.kernels import cmaes
+
+    for seed in range(3):
+        (numpy_es, _), (compiled_es, _) = (_run_strategy(compiled, n, 60, seed, population_size) for compiled in (False, True))
+        assert not numpy_es.compiled and compiled_es.compiled
+        for name in ("mean", "p_sigma", "p_c", "C", "B", "D", "_Z"):
+            assert getattr(compiled_es, name).tobytes() == getattr(numpy_es, name).tobytes(), name
+        assert compiled_es.sigma == numpy_es.sigma
+    assert len(cmaes.sample_population.signatures) == len(cmaes.update_state.signatures) == 1  # warm_up's
+
+
+def test_the_compiled_generation_follows_numpy_through_a_stalled_path_and_a_lifted_covariance():
+    """A linear slope (large steps: h_sigma stalls the rank-one path), then a covariance of
+    condition 1e15 (lifted to 1e14 as it decomposes) and more generations: the same bits on
+    both paths."""
+    pytest.importorskip("numba")
+
+    def slope(Y):
+        return Y.sum(axis=1)
+
+    runs = [_run_strategy(compiled, 4, 40, 1, None, slope) for compiled in (False, True)]
+    assert runs[0][1] > 0  # h_sigma stalled
+    for es, _ in runs:
+        es.C = np.diag(10.0 ** -np.arange(0.0, 20.0, 5.0))
+        es._decompose()
+        assert es.D[0] ** 2 == pytest.approx(es.D[-1] ** 2 * 1e-14, rel=1e-6)  # lifted
+        for _ in range(30):
+            Y = es.ask()
+            es.tell(slope(Y) + ((Y - 0.3) ** 2).sum(axis=1))
+    (numpy_es, _), (compiled_es, _) = runs
+    for name in ("mean", "p_sigma", "p_c", "C", "B", "D"):
+        assert getattr(compiled_es, name).tobytes() == getattr(numpy_es, name).tobytes(), name
+    assert compiled_es.sigma == numpy_es.sigma
+
+
+def test_plans_are_the_same_bits_whichever_path_the_generations_take(one_obstacle, monkeypatch):
+    """A plan whose CMA-ES runs on the kernels (the default where numba is loaded) and one on
+    numpy: the same intermediate points, history and fitness, byte for byte."""
+    pytest.importorskip("numba")
+    import ipoa.optimizers.lean_cmaes as lean
+
+    compiled = ipoa.plan(one_obstacle, intermediate_points=1, optimizer="cmaes", seed=3)
+    assert lean._compiled_kernels() is not None  # the fitness loaded numba
+    monkeypatch.setattr(lean, "_compiled_kernels", lambda: None)
+    on_numpy = ipoa.plan(one_obstacle, intermediate_points=1, optimizer="cmaes", seed=3)
+    assert compiled.intermediate_points.tobytes() == on_numpy.intermediate_points.tobytes()
+    for field in ("best", "mean", "evaluations"):
+        assert getattr(compiled.history, field).tobytes() == getattr(on_numpy.history, field).tobytes()
+    assert compiled.metrics.fitness == on_numpy.metrics.fitness and compiled.success and on_numpy.success
+
+
+def test_compiled_generations_without_numba_are_a_named_error(monkeypatch):
+    pytest.importorskip("numba")
+    from ipoa.kernels import cmaes
+
+    monkeypatch.setattr(cmaes, "HAVE_NUMBA", False)
+    with pytest.raises(ipoa.InvalidInputError, match="^compiled.*needs numba"):
+        LeanStrategy(np.zeros(2), 0.1, None, np.random.default_rng(0), compiled=True)
+    assert not LeanStrategy(np.zeros(2), 0.1, None, np.random.default_rng(0)).compiled
+
+
 def test_a_plan_is_reproduced_bit_for_bit(one_obstacle):
     a = ipoa.plan(one_obstacle, intermediate_points=1, optimizer="cmaes", seed=4)
     b = ipoa.plan(one_obstacle, intermediate_points=1, optimizer="cmaes", seed=4)

@@ -43,18 +43,29 @@ down there): scale such an objective to that order first.
 Randomness comes from the ``numpy.random.Generator`` it is given (one
 ``standard_normal((lambda, n))`` draw per generation), never the global state: a seed
 reproduces a run bit for bit. ``cma`` is not needed.
+
+**Two paths, the same bits.** A generation of a few variables costs numpy some fifty
+microseconds, almost all of it per-call overhead on tiny arrays, as much as the fitness of
+the paper arm's population. So where numba is loaded already (wherever the fitness runs on
+its compiled kernels) ``ask`` and ``tell`` run on :mod:`ipoa.kernels.cmaes` instead, scalar
+loops of a few microseconds. Both form every product alike and add every sum in index order
+(:func:`_in_order` here, not BLAS), and both leave the eigendecomposition to numpy's LAPACK,
+so a run is the same bits on either path: a process that plans once on numpy (``ipoa
+plan``) and one on the kernels give the same plans.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+import sys
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from ..errors import InvalidInputError
 from .base import BatchObjective, Deadline, OptimizeResult
 from .cmaes import CMAESOptions, run_cmaes
 
@@ -147,6 +158,25 @@ def strategy_parameters(dimension: int, population_size: int | None = None) -> S
     return StrategyParameters(n, lam, mu, weights, float(weights.sum()), mu_eff, c_sigma, d_sigma, c_c, c_1, c_mu, chi_n, eigen_interval)
 
 
+def _in_order(terms: np.ndarray, axis: int = -1) -> np.ndarray:
+    """The sum of ``terms`` along ``axis``, added in index order from the first term (no
+    pairwise summation, no BLAS): as :mod:`ipoa.kernels.cmaes` adds, so the two paths of
+    :class:`LeanStrategy` give the same bits.
+    """
+    return np.add.accumulate(terms, axis=axis).take(-1, axis=axis)
+
+
+def _compiled_kernels() -> Any:
+    """:mod:`ipoa.kernels.cmaes` when numba is loaded already (a process whose fitness runs
+    on the compiled kernels: it adds no import), else None (numpy).
+    """
+    if sys.modules.get("numba") is None:  # not imported (or blocked: None)
+        return None
+    from ..kernels import cmaes
+
+    return cmaes if cmaes.HAVE_NUMBA else None
+
+
 class LeanStrategy:
     """The state of one CMA-ES run (mean, step size, covariance, paths), updated in place.
 
@@ -154,17 +184,26 @@ class LeanStrategy:
     mutable on purpose: it changes every generation and never leaves
     :func:`minimize_lean_cmaes` (or a benchmark).
 
+    Every sum over candidates or coordinates (the matrix products of the module docstring)
+    is added in index order (:func:`_in_order`), so that the compiled twin of ``ask`` and
+    ``tell`` (:mod:`ipoa.kernels.cmaes`, scalar loops, a few microseconds a generation
+    against some fifty here for a handful of variables) gives the same bits: which of the two
+    runs is a matter of speed alone, never of the result.
+
     Args:
         mean: Start of the search, shape ``(n,)`` (normalised coordinates).
         sigma: Initial step size (normalised coordinates: a fraction of each range).
         population_size: Candidates per generation (default ``4 + floor(3 ln n)``).
         rng: Source of the normal samples.
+        compiled: Sample and update with :mod:`ipoa.kernels.cmaes` (True; needs numba), with
+            numpy (False), or (None, the default) with the kernels where numba is loaded
+            already, as it is wherever the fitness runs on its compiled kernels.
     """
 
-    def __init__(self, mean: np.ndarray, sigma: float, population_size: int | None, rng: np.random.Generator) -> None:
+    def __init__(self, mean: np.ndarray, sigma: float, population_size: int | None, rng: np.random.Generator, compiled: bool | None = None) -> None:
         self.mean = np.array(mean, dtype=float)
         n = self.mean.shape[0]
-        self.parameters = strategy_parameters(n, population_size)
+        self.parameters = p = strategy_parameters(n, population_size)
         self.sigma = float(sigma)
         self.rng = rng
         self.C = np.eye(n)
@@ -175,18 +214,46 @@ class LeanStrategy:
         self.generation = 0
         self._Z = np.empty((0, n))
         # Per-run constants of tell (the same numbers it would compute every generation).
-        p = self.parameters
         self._positive_weights = p.weights[: p.mu]
         self._sigma_path_rate = math.sqrt(p.c_sigma * (2 - p.c_sigma) * p.mu_eff)
         self._c_path_rate = math.sqrt(p.c_c * (2 - p.c_c) * p.mu_eff)
         self._h_sigma_threshold = (1.4 + 2 / (n + 1)) * p.chi_n
-        # The factor C keeps before the rank-one and rank-mu terms, with h_sigma set and stalled.
+        # The factor C keeps before the rank-one and rank-mu terms, 1 + c_1 delta_h - c_1 -
+        # c_mu sum w, with delta_h = 0 while h_sigma is set and c_c (2 - c_c) when it stalls.
         self._c_decay = {
             True: 1 + p.c_1 * 0.0 - p.c_1 - p.c_mu * p.weights_sum,
             False: 1 + p.c_1 * (p.c_c * (2 - p.c_c)) - p.c_1 - p.c_mu * p.weights_sum,
         }
         self._sigma_rate = p.c_sigma / p.d_sigma
-        self._BT = self.B.T  # B^T, the view ask and tell multiply by
+        if compiled is None:
+            self._kernels = _compiled_kernels()
+        elif compiled:
+            from ..kernels import cmaes
+
+            if not cmaes.HAVE_NUMBA:
+                raise InvalidInputError("compiled", compiled, "needs numba, which cannot be imported (pip install numba, or use compiled=False)")
+            self._kernels = cmaes
+        else:
+            self._kernels = None
+        self._weights = np.array(p.weights)  # writable, as the kernels' one signature takes it
+        self._rates = np.array(
+            [
+                1 - p.c_sigma,
+                self._sigma_path_rate,
+                self._h_sigma_threshold,
+                1 - p.c_c,
+                self._c_path_rate,
+                self._c_decay[True],
+                self._c_decay[False],
+                p.c_1,
+                p.c_mu,
+            ]
+        )
+
+    @property
+    def compiled(self) -> bool:
+        """Whether ``ask`` and ``tell`` run on the compiled kernels."""
+        return self._kernels is not None
 
     @property
     def max_std(self) -> float:
@@ -198,41 +265,58 @@ class LeanStrategy:
     def ask(self) -> np.ndarray:
         """A new population, shape ``(lambda, n)``: ``m + sigma B D z`` for standard normal ``z``."""
         p = self.parameters
-        self._Z = self.rng.standard_normal((p.population_size, p.dimension))
-        return self.mean + self.sigma * (self._Z * self.D) @ self._BT
+        self._Z = Z = self.rng.standard_normal((p.population_size, p.dimension))
+        if self._kernels is not None:
+            X = np.empty_like(Z)
+            self._kernels.sample_population(self.mean, self.sigma, Z, self.D, self.B, X)
+            return X
+        steps = self.sigma * (Z * self.D)  # sigma D z, then B times it:
+        return self.mean + _in_order(steps[:, None, :] * self.B)
 
     def tell(self, values: np.ndarray) -> None:
         """Update the state from the values (lower is better) of the last population asked."""
         p = self.parameters
-        n, mu = p.dimension, p.mu
-        Z = self._Z[values.argsort(kind="stable")]
-        Y = (Z * self.D) @ self._BT  # steps y = B D z, best first
-        w = self._positive_weights
-        y_w = w @ Y[:mu]
-        z_w = w @ Z[:mu]
-        self.mean = self.mean + self.sigma * y_w  # c_m = 1
+        order = values.argsort(kind="stable")
         self.generation += 1
-        # Step-size path and CSA; C^{-1/2} y_w = B z_w.
-        self.p_sigma = (1 - p.c_sigma) * self.p_sigma + self._sigma_path_rate * (self.B @ z_w)
-        norm_p_sigma = math.sqrt(float(self.p_sigma @ self.p_sigma))
         correction = math.sqrt(1 - (1 - p.c_sigma) ** (2 * self.generation))
-        h_sigma = norm_p_sigma / correction < self._h_sigma_threshold
-        # Rank-one path, then C with the rank-one and the active rank-mu updates.
-        self.p_c = (1 - p.c_c) * self.p_c + (self._c_path_rate if h_sigma else 0.0) * y_w
-        # C: (1 + c_1 delta_h - c_1 - c_mu sum w) C + rank one + rank mu, with
-        # delta_h = 0 if h_sigma else c_c (2 - c_c) (the factor is kept per run).
-        w_circ = p.weights.copy()  # the unselected weights scaled by n / ||C^{-1/2} y||^2 = n / ||z||^2
-        unselected = Z[mu:]
-        w_circ[mu:] *= n / np.maximum(np.einsum("ij,ij->i", unselected, unselected), 1e-300)
-        p_c = self.p_c
-        C = self._c_decay[h_sigma] * self.C
-        C += p.c_1 * (p_c[:, None] * p_c)  # the rank-one update, c_1 p_c p_c^T
-        C += p.c_mu * (Y.T * w_circ) @ Y  # the active rank-mu update
-        self.C = C
+        if self._kernels is not None:
+            norm_p_sigma = self._kernels.update_state(
+                self._Z, order, self.D, self.B, self._weights, p.mu, self.sigma, correction, self._rates, self.mean, self.p_sigma, self.p_c, self.C
+            )
+        else:
+            norm_p_sigma = self._update(order, correction)
         change = self._sigma_rate * (norm_p_sigma / p.chi_n - 1)
         self.sigma *= math.exp(min(_MAX_LOG_SIGMA_CHANGE, max(-_MAX_LOG_SIGMA_CHANGE, change)))
         if self.generation % p.eigen_interval == 0:
             self._decompose()
+
+    def _update(self, order: np.ndarray, correction: float) -> float:
+        """``tell``'s update of the mean, the paths and ``C`` on numpy (``order``: the
+        candidates best first; ``correction``: ``sqrt(1 - (1 - c_sigma)^(2 g))``); returns
+        ``||p_sigma||``.
+        """
+        p = self.parameters
+        n, mu = p.dimension, p.mu
+        Z = self._Z[order]
+        Y = _in_order((Z * self.D)[:, None, :] * self.B)  # steps y = B D z, best first
+        w = self._positive_weights[:, None]
+        y_w = _in_order(w * Y[:mu], axis=0)
+        z_w = _in_order(w * Z[:mu], axis=0)
+        self.mean = self.mean + self.sigma * y_w  # c_m = 1
+        # Step-size path and CSA; C^{-1/2} y_w = B z_w.
+        self.p_sigma = (1 - p.c_sigma) * self.p_sigma + self._sigma_path_rate * _in_order(self.B * z_w)
+        norm_p_sigma = math.sqrt(float(_in_order(self.p_sigma * self.p_sigma)))
+        h_sigma = norm_p_sigma / correction < self._h_sigma_threshold
+        # Rank-one path, then C with the rank-one and the active rank-mu updates.
+        self.p_c = p_c = (1 - p.c_c) * self.p_c + (self._c_path_rate if h_sigma else 0.0) * y_w
+        w_circ = p.weights.copy()  # the unselected weights scaled by n / ||C^{-1/2} y||^2 = n / ||z||^2
+        unselected = Z[mu:]
+        w_circ[mu:] *= n / np.maximum(_in_order(unselected * unselected), 1e-300)
+        C = self._c_decay[h_sigma] * self.C
+        C += p.c_1 * (p_c[:, None] * p_c)  # the rank-one update, c_1 p_c p_c^T
+        C += _in_order((p.c_mu * (Y * w_circ[:, None]))[:, :, None] * Y[:, None, :], axis=0)  # active rank mu, c_mu Y^T W Y
+        self.C = C
+        return norm_p_sigma
 
     def _decompose(self) -> None:
         """Refresh ``B`` and ``D`` from ``C`` (symmetrised), keeping ``C`` well conditioned."""
@@ -245,8 +329,7 @@ class LeanStrategy:
             lift = largest / _MAX_CONDITION - min(float(eigenvalues[0]), 0.0)
             C = C + lift * np.eye(len(C))
             eigenvalues = eigenvalues + lift
-        self.C, self.B, self.D = C, B, np.sqrt(eigenvalues)
-        self._BT = B.T
+        self.C, self.B, self.D = C, np.ascontiguousarray(B), np.sqrt(eigenvalues)  # contiguous: the kernels' one signature
 
 
 def minimize_lean_cmaes(

@@ -198,7 +198,8 @@ def compute_configuration_clearances(problem: Problem, q: np.ndarray, exact_belo
 def prepare_kernels(notify: Callable[[str], None] | None = None, problem: Problem | None = None) -> float:
     """Have the compiled kernels ready before planning (see
     :func:`ipoa.kernels.compiled.prepare`: loaded from numba's cache, or compiled once with
-    ``notify`` told first; the exact level's, :mod:`ipoa.kernels.convex`, compiled here when
+    ``notify`` told first; the CMA-ES's, :mod:`ipoa.kernels.cmaes`, likewise; the exact
+    level's, :mod:`ipoa.kernels.convex`, compiled here when
     numba's cache lacks them, else loaded when an arm with an exact level first needs them);
     nothing when the numpy back-end is chosen, when numba is missing, or when ``problem`` is
     given and does not take the kernels (:func:`kernels_wanted`), so that numba is not
@@ -209,10 +210,13 @@ def prepare_kernels(notify: Callable[[str], None] | None = None, problem: Proble
     """
     if not kernels_wanted(problem):
         return 0.0
-    from ..kernels import convex
+    from ..kernels import cmaes, convex
     from ..kernels.compiled import prepare  # imports numba (a few hundred ms): only here
 
     seconds = prepare(notify)
+    if not cmaes.is_cached() and notify is not None:  # the CMA-ES's (seconds), then loaded from the cache
+        notify("compiling the CMA-ES kernels (once)")
+    seconds += cmaes.warm_up()
     if not convex.is_cached():  # the exact level's kernels: compiled here once, else loaded on first use
         if notify is not None:
             notify("compiling the exact level's kernels (once)")
