@@ -450,6 +450,180 @@ def compute_shape_distance(
 # --- the exact level's nearest-part search ---
 
 
+@_jit(inline="always")
+def place_frames(
+    q: np.ndarray,
+    m: int,
+    fk_rotation: np.ndarray,
+    fk_translation: np.ndarray,
+    fk_prismatic: np.ndarray,
+    slot_start: np.ndarray,
+    slot_local: np.ndarray,
+    point_slot: np.ndarray,
+    slots: np.ndarray,
+    frame: np.ndarray,
+) -> None:
+    """The world placement of every capsule frame at configuration ``q[m]`` [rad], into
+    ``frame (C, 12)`` (rotation row by row, then the origin [m]), by the chain walk of the
+    packed kinematics (four points a capsule: its origin and the tips of its unit axes,
+    ``point_slot``); ``slots (U, 3)`` is scratch space for the walk's points.
+    """
+    _forward(q, m, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
+    for c in range(len(point_slot) // 4):
+        u = point_slot[4 * c]
+        ox, oy, oz = slots[u, 0], slots[u, 1], slots[u, 2]
+        for col in range(3):
+            v = point_slot[4 * c + 1 + col]
+            frame[c, col] = slots[v, 0] - ox
+            frame[c, 3 + col] = slots[v, 1] - oy
+            frame[c, 6 + col] = slots[v, 2] - oz
+        frame[c, 9], frame[c, 10], frame[c, 11] = ox, oy, oz
+
+
+@_jit(inline="always")
+def bound_rows(
+    k: int,
+    configuration: int,
+    frame: np.ndarray,
+    pose: np.ndarray,
+    centre: np.ndarray,
+    stamp: np.ndarray,
+    order: np.ndarray,
+    bounds: np.ndarray,
+    part_capsule: np.ndarray,
+    part_rotation: np.ndarray,
+    part_translation: np.ndarray,
+    part_centre: np.ndarray,
+    part_radius: np.ndarray,
+    pair_kind: np.ndarray,
+    pair_centre: np.ndarray,
+    pair_radius: np.ndarray,
+    row_start: np.ndarray,
+    row_a: np.ndarray,
+    row_b: np.ndarray,
+    floor_height: float,
+) -> int:
+    """The candidate rows of pair ``k`` at the configuration whose capsule frames are
+    ``frame (C, 12)`` [m], sorted by their enclosing-ball bounds [m] (-inf when the pair
+    has a single row; ties in row order) into ``order`` and ``bounds`` (scratch space for as
+    many rows as a pair has); returns how many rows. The parts they need are placed into
+    ``pose`` (and their balls' centres into ``centre``) unless ``stamp`` says they were at
+    this ``configuration`` (a number that changes with the frames) already. The tables as
+    :func:`compute_closest`'s.
+    """
+    r0, r1 = row_start[k], row_start[k + 1]
+    count = r1 - r0
+    for r in range(r0, r1):
+        for p in (row_a[r], row_b[r]):
+            if p < 0 or stamp[p] == configuration:
+                continue
+            stamp[p] = configuration
+            c = part_capsule[p]
+            for row in range(3):
+                f0, f1, f2 = frame[c, 3 * row], frame[c, 3 * row + 1], frame[c, 3 * row + 2]
+                for col in range(3):
+                    pose[p, 3 * row + col] = f0 * part_rotation[p, 0, col] + f1 * part_rotation[p, 1, col] + f2 * part_rotation[p, 2, col]
+                pose[p, 9 + row] = f0 * part_translation[p, 0] + f1 * part_translation[p, 1] + f2 * part_translation[p, 2] + frame[c, 9 + row]
+                centre[p, row] = f0 * part_centre[p, 0] + f1 * part_centre[p, 1] + f2 * part_centre[p, 2] + frame[c, 9 + row]
+        a, b = row_a[r], row_b[r]
+        if count == 1:
+            bound = -math.inf
+        elif pair_kind[k] == 1:
+            bound = centre[a, 2] - part_radius[a] - floor_height
+        elif pair_kind[k] == 2:
+            gx, gy, gz = centre[a, 0] - centre[b, 0], centre[a, 1] - centre[b, 1], centre[a, 2] - centre[b, 2]
+            bound = math.sqrt(gx * gx + gy * gy + gz * gz) - part_radius[a] - part_radius[b]
+        else:
+            gx, gy, gz = centre[a, 0] - pair_centre[k, 0], centre[a, 1] - pair_centre[k, 1], centre[a, 2] - pair_centre[k, 2]
+            bound = math.sqrt(gx * gx + gy * gy + gz * gz) - part_radius[a] - pair_radius[k]
+        # Insertion into the rows sorted by bound (stable: ties keep row order).
+        n = r - r0
+        while n > 0 and bounds[n - 1] > bound:
+            bounds[n] = bounds[n - 1]
+            order[n] = order[n - 1]
+            n -= 1
+        bounds[n] = bound
+        order[n] = r
+    return count
+
+
+@_jit(inline="always")
+def nearest_row(
+    k: int,
+    count: int,
+    order: np.ndarray,
+    bounds: np.ndarray,
+    pose: np.ndarray,
+    W: np.ndarray,
+    n_parts: int,
+    kind: np.ndarray,
+    size: np.ndarray,
+    sweep: np.ndarray,
+    vertex_start: np.ndarray,
+    vertices: np.ndarray,
+    neighbor_start: np.ndarray,
+    neighbors: np.ndarray,
+    plane_start: np.ndarray,
+    planes: np.ndarray,
+    pair_kind: np.ndarray,
+    pair_obstacle: np.ndarray,
+    row_a: np.ndarray,
+    row_b: np.ndarray,
+    floor_height: float,
+    flag_row: np.ndarray,
+    flag_pose: np.ndarray,
+    flags: int,
+) -> tuple[float, int, int]:
+    """The smallest signed distance (before the margin) over the ``count`` rows of pair
+    ``k`` that :func:`bound_rows` sorted into ``order`` and ``bounds`` [m], its parts placed
+    by ``pose`` (the obstacles after the ``n_parts`` parts): a row whose bound is not below
+    the best distance so far (or an upper bound of a row left to the reference) is skipped,
+    the decisions of the Coal loop. Rows left to the reference are appended to
+    ``flag_row`` and ``flag_pose`` (the first part's twelve numbers, then the second's,
+    zeros for an obstacle or the floor) from index ``flags``. ``W (4, 3)`` is the GJK's
+    scratch space; the tables as :func:`compute_closest`'s.
+
+    Returns:
+        ``(best, nearest, flags)``: the smallest distance over the rows computed (``inf``
+        when none was), its row (-1 if none), and the count of flagged rows after these.
+    """
+    best = math.inf
+    nearest = -1
+    skip_at = math.inf
+    for n in range(count):
+        if bounds[n] >= min(best, skip_at):
+            continue
+        r = order[n]
+        a, b = row_a[r], row_b[r]
+        if pair_kind[k] == 1:
+            d, refer = _floor_distance(pose, a, a, kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, floor_height)
+        elif pair_kind[k] == 2:
+            d, refer = _shape_distance(pose, a, a, b, b, kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes, W)
+        else:
+            o = n_parts + pair_obstacle[k]
+            d, refer = _shape_distance(pose, a, a, o, o, kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes, W)
+        if refer:
+            flag_row[flags] = r
+            for e in range(12):
+                flag_pose[flags, e] = pose[a, e]
+                flag_pose[flags, 12 + e] = pose[b, e] if b >= 0 else 0.0
+            flags += 1
+            skip_at = min(skip_at, d)
+        elif d < best:
+            best = d
+            nearest = r
+    return best, nearest, flags
+
+
+@_jit(inline="always")
+def most_rows(row_start: np.ndarray) -> int:
+    """The most candidate rows any pair has (the size of :func:`bound_rows`' scratch)."""
+    most = 0
+    for k in range(len(row_start) - 1):
+        most = max(most, row_start[k + 1] - row_start[k])
+    return most
+
+
 @_jit
 def compute_closest(
     q: np.ndarray,
@@ -543,15 +717,12 @@ def compute_closest(
     P = len(part_capsule)
     C = len(point_slot) // 4
     slots = np.empty((slot_local.shape[0], 3))
-    origins = np.empty((1, 3))
     frame = np.empty((C, 12))
     pose = np.empty((P + len(obstacle_pose), 12))
     centre = np.empty((P, 3))
     stamp = np.full(P, -1, dtype=np.int64)
     W = np.empty((4, 3))
-    most = 0
-    for k in range(len(row_start) - 1):
-        most = max(most, row_start[k + 1] - row_start[k])
+    most = most_rows(row_start)
     order = np.empty(most, dtype=np.int64)
     bounds = np.empty(most)
     total = 0
@@ -577,79 +748,59 @@ def compute_closest(
                     break
         if not same:
             configuration += 1
-            _forward(q, m, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, origins, origins)
-            for c in range(C):
-                u = point_slot[4 * c]
-                ox, oy, oz = slots[u, 0], slots[u, 1], slots[u, 2]
-                for col in range(3):
-                    v = point_slot[4 * c + 1 + col]
-                    frame[c, col] = slots[v, 0] - ox
-                    frame[c, 3 + col] = slots[v, 1] - oy
-                    frame[c, 6 + col] = slots[v, 2] - oz
-                frame[c, 9], frame[c, 10], frame[c, 11] = ox, oy, oz
+            place_frames(q, m, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, frame)
         k = pairs[m]
-        r0, r1 = row_start[k], row_start[k + 1]
-        count = r1 - r0
-        # Place the parts this element needs, and bound its rows.
-        for r in range(r0, r1):
-            for p in (row_a[r], row_b[r]):
-                if p < 0 or stamp[p] == configuration:
-                    continue
-                stamp[p] = configuration
-                c = part_capsule[p]
-                for row in range(3):
-                    f0, f1, f2 = frame[c, 3 * row], frame[c, 3 * row + 1], frame[c, 3 * row + 2]
-                    for col in range(3):
-                        pose[p, 3 * row + col] = f0 * part_rotation[p, 0, col] + f1 * part_rotation[p, 1, col] + f2 * part_rotation[p, 2, col]
-                    pose[p, 9 + row] = f0 * part_translation[p, 0] + f1 * part_translation[p, 1] + f2 * part_translation[p, 2] + frame[c, 9 + row]
-                    centre[p, row] = f0 * part_centre[p, 0] + f1 * part_centre[p, 1] + f2 * part_centre[p, 2] + frame[c, 9 + row]
-            a, b = row_a[r], row_b[r]
-            if count == 1:
-                bound = -math.inf
-            elif pair_kind[k] == 1:
-                bound = centre[a, 2] - part_radius[a] - floor_height
-            elif pair_kind[k] == 2:
-                gx, gy, gz = centre[a, 0] - centre[b, 0], centre[a, 1] - centre[b, 1], centre[a, 2] - centre[b, 2]
-                bound = math.sqrt(gx * gx + gy * gy + gz * gz) - part_radius[a] - part_radius[b]
-            else:
-                gx, gy, gz = centre[a, 0] - pair_centre[k, 0], centre[a, 1] - pair_centre[k, 1], centre[a, 2] - pair_centre[k, 2]
-                bound = math.sqrt(gx * gx + gy * gy + gz * gz) - part_radius[a] - pair_radius[k]
-            # Insertion into the rows sorted by bound (stable: ties keep row order).
-            n = r - r0
-            while n > 0 and bounds[n - 1] > bound:
-                bounds[n] = bounds[n - 1]
-                order[n] = order[n - 1]
-                n -= 1
-            bounds[n] = bound
-            order[n] = r
-        skip_at = math.inf
-        for n in range(count):
-            if bounds[n] >= min(best[m], skip_at):
-                continue
-            r = order[n]
-            a, b = row_a[r], row_b[r]
-            if pair_kind[k] == 1:
-                d, refer = _floor_distance(pose, a, a, kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, floor_height)
-            elif pair_kind[k] == 2:
-                d, refer = _shape_distance(
-                    pose, a, a, b, b, kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes, W
-                )
-            else:
-                o = P + pair_obstacle[k]
-                d, refer = _shape_distance(
-                    pose, a, a, o, o, kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes, W
-                )
-            if refer:
-                flag_element[flags] = m
-                flag_row[flags] = r
-                for e in range(12):
-                    flag_pose[flags, e] = pose[a, e]
-                    flag_pose[flags, 12 + e] = pose[b, e] if b >= 0 else 0.0
-                flags += 1
-                skip_at = min(skip_at, d)
-            elif d < best[m]:
-                best[m] = d
-                nearest[m] = r
+        count = bound_rows(
+            k,
+            configuration,
+            frame,
+            pose,
+            centre,
+            stamp,
+            order,
+            bounds,
+            part_capsule,
+            part_rotation,
+            part_translation,
+            part_centre,
+            part_radius,
+            pair_kind,
+            pair_centre,
+            pair_radius,
+            row_start,
+            row_a,
+            row_b,
+            floor_height,
+        )
+        before = flags
+        best[m], nearest[m], flags = nearest_row(
+            k,
+            count,
+            order,
+            bounds,
+            pose,
+            W,
+            P,
+            kind,
+            size,
+            sweep,
+            vertex_start,
+            vertices,
+            neighbor_start,
+            neighbors,
+            plane_start,
+            planes,
+            pair_kind,
+            pair_obstacle,
+            row_a,
+            row_b,
+            floor_height,
+            flag_row,
+            flag_pose,
+            flags,
+        )
+        for f in range(before, flags):
+            flag_element[f] = m
     return best, nearest, flag_element, flag_row, flag_pose, flags
 
 
