@@ -617,3 +617,109 @@ def test_candidates_the_exact_level_changes_get_the_numpy_terms(name: str) -> No
             _assert_same_terms(problem, 1, X, safety_margin=margin)
             touched += int(compiled_path.evaluate_fitness(Fitness(problem, 1, backend="compiled", safety_margin=margin), X)[5].sum())
     assert touched > 0
+
+
+def _exact_level_scenes() -> dict[str, Problem]:
+    """The UR5 and Panda peer scenes 0 and 1 (spheres, the floor, self pairs; meshes as
+    hulls) and a MotionBenchMaker bookshelf (boxes about the Panda's hand), by name."""
+    from ipoa.peers import peer_scenes
+
+    shelf = ipoa.load_scene(Path(__file__).parent / "scenes" / "mbm" / "bookshelf_small_panda-09.json").to_problem()
+    return {"ur5": peer_scenes("ur5", 2), "panda": peer_scenes("panda", 2), "mbm": [shelf]}
+
+
+def _candidates(problem: Problem, n: int, seed: int) -> np.ndarray:
+    """48 candidates scattered about the straight line (many touch something)."""
+    X = problem.straight_line_points(n) + np.random.default_rng(seed).normal(0.0, 0.6, (48, n, problem.dof))
+    return np.clip(X, problem.arm.lower, problem.arm.upper)
+
+
+@pytest.mark.parametrize("scene", ["ur5", "panda", "mbm"])
+def test_the_compiled_exact_level_gives_the_terms_of_the_numpy_glue(scene: str, monkeypatch) -> None:
+    """The touched candidates, refined in the kernel (ipoa.kernels.exact_terms, with Coal for
+    the rows it leaves to the reference), get the terms the numpy glue gives them
+    (Fitness._exact_rows: sampled again, ExactModel.refine with the compiled GJK and Coal,
+    Fitness._penalty) to 1e-12, with the same elements counted; the untouched ones keep the
+    capsules' terms; the kernel's samples are sample_configurations' to the bit; one
+    compiled signature."""
+    from ipoa.kernels import exact_terms
+    from ipoa.planning.fitness import FitnessTerms
+
+    exact_terms.warm_up()
+    refined = measured = 0
+    for k, problem in enumerate(_exact_level_scenes()[scene]):
+        exact = problem.exact_model
+        assert exact is not None and exact.backend == "compiled"
+        by_coal = exact.coal_distances
+
+        def counting(rows: np.ndarray, poses: np.ndarray, pairs: np.ndarray, by_coal: Any = by_coal) -> np.ndarray:
+            nonlocal measured
+            measured += len(rows)
+            return by_coal(rows, poses, pairs)
+
+        for n, margin, between in ((1, 0.0, True), (2, 0.02, True), (1, 0.01, False)):
+            fitness = Fitness(problem, n, backend="compiled", safety_margin=margin, between_samples=between)
+            X = _candidates(problem, n, seed=10 * k + n)
+            out = compiled_path.evaluate_fitness(fitness, X)
+            terms, (touched, clearance, travel, samples) = FitnessTerms(*out[:5]), out[5:]
+            np.testing.assert_array_equal(samples, fitness.sample_configurations(X))
+            before = exact.elements
+            with monkeypatch.context() as patch:
+                patch.setattr(exact, "coal_distances", counting)
+                total, penalty, min_clearance, left = compiled_path.exact_terms(fitness, terms, touched, clearance, travel, samples)
+            assert not left.any()
+            counted = exact.elements - before
+            for name, ours in (("total", total), ("penalty", penalty), ("min_clearance", min_clearance)):
+                np.testing.assert_array_equal(ours[~touched], getattr(terms, name)[~touched])
+            if touched.any():
+                numpy_glue = fitness._exact_rows(X, terms, np.flatnonzero(touched), clearance, travel)
+                assert exact.elements - before - counted == counted  # the glue refined as many elements
+                for name, ours in (("total", total), ("penalty", penalty), ("min_clearance", min_clearance)):
+                    np.testing.assert_allclose(ours[touched], getattr(numpy_glue, name)[touched], rtol=1e-12, atol=1e-12, err_msg=name)
+            # And the whole evaluation is the numpy back-end's.
+            _assert_same_terms(problem, n, X, safety_margin=margin, between_samples=between)
+            refined += int(touched.sum())
+    assert refined > 0
+    if scene == "mbm":
+        assert measured > 0  # Coal's EPA measured overlaps of the hand's hulls and the shelf's boxes
+    assert len(exact_terms.compute_exact_terms.signatures) == 1
+
+
+def test_the_exact_levels_sums_are_numpys_to_the_bit() -> None:
+    """The kernel sums depths in numpy's pairwise order (blocks of 128 with eight running
+    sums, halves split at multiples of eight), so its penalties are the numpy path's bits."""
+    from ipoa.kernels import exact_terms
+
+    rng = np.random.default_rng(3)
+    for n in (1, 7, 8, 9, 16, 127, 128, 129, 136, 255, 256, 257, 1000, 4099, 70001):
+        x = np.maximum(rng.normal(size=n) * 10.0 ** rng.uniform(-6, 3, size=n), 0.0)
+        assert exact_terms._numpy_sum(x, n) == x.sum(), n
+
+
+@pytest.mark.parametrize("scene", ["ur5", "panda", "mbm"])
+def test_the_compiled_exact_level_agrees_with_the_coal_back_end(scene: str, monkeypatch) -> None:
+    """The fitness with the compiled exact level against the same fitness whose exact level is
+    Coal's alone (ExactModel(backend="coal"), the reference, through the numpy glue): the
+    same candidates collide, the smallest clearances agree within test_convex_kernels'
+    OVERLAP (1e-6 m: Coal's EPA against an exact depth; separated shapes within 1e-9 m), and
+    the penalties within the penalty weight times that for each element refined (each enters
+    the sums at most five times: its sample and four between-sample estimates)."""
+    import dataclasses
+
+    elements = 0
+    for k, problem in enumerate(_exact_level_scenes()[scene]):
+        monkeypatch.setenv("IPOA_FITNESS_BACKEND", "numpy")
+        by_coal = dataclasses.replace(problem)  # its exact level built on Coal
+        monkeypatch.delenv("IPOA_FITNESS_BACKEND")
+        assert by_coal.exact_model.backend == "coal" and problem.exact_model.backend == "compiled"
+        for n, margin, between in ((1, 0.0, True), (2, 0.02, True), (1, 0.01, False)):
+            X = _candidates(problem, n, seed=10 * k + n)
+            before = problem.exact_model.elements
+            ours = Fitness(problem, n, backend="compiled", safety_margin=margin, between_samples=between).evaluate(X)
+            refined = problem.exact_model.elements - before
+            reference = Fitness(by_coal, n, backend="compiled", safety_margin=margin, between_samples=between).evaluate(X)
+            np.testing.assert_array_equal(ours.min_clearance < margin, reference.min_clearance < margin)
+            np.testing.assert_allclose(ours.min_clearance, reference.min_clearance, rtol=0, atol=1e-6)
+            np.testing.assert_allclose(ours.penalty, reference.penalty, rtol=0, atol=problem.collision_weight * 5e-6 * max(refined, 1))
+            elements += refined
+    assert elements > 0

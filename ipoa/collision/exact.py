@@ -343,6 +343,8 @@ class ExactModel:
         backend: The back-end in use, ``"compiled"`` or ``"coal"``.
         covered_pairs: Mask over ``model.pairs``: pairs with at least one covered capsule
             (the others are exactly their capsule clearance already).
+        pair_margin: Per pair, what is subtracted from its geometry's signed distance [m]:
+            the scene's margin for obstacles and the floor, 0 for self pairs.
         elements: How many (configuration, pair) elements were computed so far.
         seconds: Time spent computing them [s].
     """
@@ -382,7 +384,8 @@ class ExactModel:
         # in one flat list (rows of pair k: _row_start[k] to _row_start[k + 1]).
         g = self.geometry
         self._kind = np.array([{"obstacle": 0, "floor": 1, "self": 2}[p.kind] for p in model.pairs], dtype=int)
-        self._margin = np.array([t[3] for t in targets])
+        self.pair_margin = np.array([t[3] for t in targets])
+        self.pair_margin.setflags(write=False)
         self._other_centre = np.array([t[4] if t[4] is not None else np.zeros(3) for t in targets]).reshape(-1, 3)
         self._other_radius = np.array([t[5] for t in targets])
         rows_a, rows_b, counts = [], [], []
@@ -421,7 +424,7 @@ class ExactModel:
         return self._closest_coal(q, pairs)
 
     @cached_property
-    def _kernel_arguments(self) -> tuple:
+    def kernel_arguments(self) -> tuple:
         """What :func:`ipoa.kernels.convex.compute_closest` needs besides ``q`` and the pairs,
         packed once: the arm's part tables (:attr:`ExactGeometry.kernel_parts`) with this
         model's obstacles appended as shapes, the obstacles' poses and the pairs' rows.
@@ -466,16 +469,33 @@ class ExactModel:
 
         q = np.ascontiguousarray(q, dtype=np.float64)
         best, nearest, flag_element, flag_row, flag_pose, flags = compute_closest(
-            q, np.ascontiguousarray(pairs, dtype=np.int64), *self._kernel_arguments
+            q, np.ascontiguousarray(pairs, dtype=np.int64), *self.kernel_arguments
         )
-        for m, r, pose in zip(flag_element[:flags].tolist(), flag_row[:flags].tolist(), flag_pose[:flags]):
-            d = self._coal_row(
-                pose[:9].reshape(3, 3), pose[9:12], pose[12:21].reshape(3, 3), pose[21:], int(self._row_a[r]), int(self._row_b[r]), int(pairs[m])
-            )
+        distances = self.coal_distances(flag_row[:flags], flag_pose[:flags], pairs[flag_element[:flags]])
+        for m, r, d in zip(flag_element[:flags].tolist(), flag_row[:flags].tolist(), distances.tolist()):
             if d < best[m]:
                 best[m] = d
                 nearest[m] = r
         return best, self._row_a[nearest], self._row_b[nearest]
+
+    def coal_distances(self, rows: np.ndarray, poses: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """Coal's signed distances (before the margin) of candidate rows the compiled search
+        left to the reference (cores that overlap without a cheap exact depth), shape
+        ``(F,)`` [m].
+
+        Args:
+            rows: The rows ``(F,)`` (indices into the pairs' candidate rows).
+            poses: Their parts' placements ``(F, 24)``: the first part's rotation (row by
+                row) and translation [m], then the second's (a self pair's other link).
+            pairs: Their pairs ``(F,)``.
+        """
+        return np.array(
+            [
+                self._coal_row(pose[:9].reshape(3, 3), pose[9:12], pose[12:21].reshape(3, 3), pose[21:], int(self._row_a[r]), int(self._row_b[r]), k)
+                for r, pose, k in zip(np.asarray(rows).tolist(), poses, np.asarray(pairs).tolist())
+            ],
+            dtype=float,
+        )
 
     def _coal_row(
         self, rotation: np.ndarray, translation: np.ndarray, other_rotation: np.ndarray, other_translation: np.ndarray, a: int, b: int, k: int
@@ -559,10 +579,18 @@ class ExactModel:
         out = np.empty(len(pairs))
         if len(pairs):
             distance, _, _ = self._closest(q, pairs)
-            out = distance - self._margin[pairs]
+            out = distance - self.pair_margin[pairs]
         self.elements += len(pairs)
         self.seconds += time.perf_counter() - started
         return out
+
+    def record(self, elements: int, seconds: float) -> None:
+        """Count ``elements`` computed, in ``seconds`` [s], outside :meth:`compute` (by the
+        compiled fitness, :mod:`ipoa.kernels.exact_terms`, with :attr:`kernel_arguments`
+        and :meth:`coal_distances`).
+        """
+        self.elements += int(elements)
+        self.seconds += float(seconds)
 
     def contact(self, q: np.ndarray, pair: int) -> ExactContact:
         """The closest geometry pieces of pair ``pair`` at configuration ``q (dof,)``."""
@@ -570,7 +598,7 @@ class ExactModel:
         p = self.model.pairs[pair]
         names = self.geometry.part_names
         return ExactContact(
-            float(distance[0] - self._margin[pair]), p.body, names[part[0]], p.other, names[other_part[0]] if other_part[0] >= 0 else p.other
+            float(distance[0] - self.pair_margin[pair]), p.body, names[part[0]], p.other, names[other_part[0]] if other_part[0] >= 0 else p.other
         )
 
     @cached_property

@@ -608,7 +608,7 @@ def compute_generation(
     between: bool,
     pair_looseness: np.ndarray,
     pair_covered: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The fitness terms of a population, in one call.
 
     Args:
@@ -636,8 +636,9 @@ def compute_generation(
         ``(total, joint_variation, path_length, penalty, min_clearance, touched)``, each
         ``(B,)`` (``touched``: the candidates the exact level would change, see step 6),
         then the clearances ``(B, K, P)`` [m] (culled ones are lower bounds at or above
-        their threshold) and the travels ``(B, K - 1, P)`` [m] (when ``between``) the
-        terms were computed from.
+        their threshold), the travels ``(B, K - 1, P)`` [m] (when ``between``) and the
+        collision samples ``(B, K, dof)`` [rad] (``Fitness.sample_configurations``, the
+        same bits for rest-to-rest legs) the terms were computed from.
     """
     B, W, dof = waypoints.shape
     L = W - 1
@@ -652,7 +653,7 @@ def compute_generation(
     seg = np.empty((B, K, C, 6))
     clear = np.empty((B, K, P))
     travel = np.empty((B, K - 1, P))
-    q = np.empty((K, dof))
+    samples = np.empty((B, K, dof))
     slots = np.empty((U, 3))
     step = np.empty(C)
     rise = np.empty(C)
@@ -668,6 +669,7 @@ def compute_generation(
     largest_travel = 0.0
     for b in range(B):
         # 1. The collision samples.
+        q = samples[b]
         for j in range(dof):
             q[0, j] = waypoints[b, 0, j]
         if not through:
@@ -833,7 +835,7 @@ def compute_generation(
                         elif pair_covered[p]:
                             needs = True
             touched[b] = needs and not certain
-    return total, joint_variation, path_length, penalty, min_clearance, touched, clear, travel
+    return total, joint_variation, path_length, penalty, min_clearance, touched, clear, travel, samples
 
 
 @_jit

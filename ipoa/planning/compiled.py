@@ -9,6 +9,7 @@ its numpy path; the certificate takes its own unless
 
 from __future__ import annotations
 
+import time
 import warnings
 import weakref
 from dataclasses import dataclass
@@ -30,7 +31,7 @@ from ..kernels.compiled import (
 )
 from .trajectory import compute_blend
 
-__all__ = ["KernelData", "MISSING_NUMBA", "body_points", "bound_intervals", "evaluate_fitness", "motion_samples", "segment_clearances"]
+__all__ = ["KernelData", "MISSING_NUMBA", "body_points", "bound_intervals", "evaluate_fitness", "exact_terms", "motion_samples", "segment_clearances"]
 
 
 MISSING_NUMBA = "numba is not installed: the fitness runs on its numpy path and the planner runs slower (pip install numba)"
@@ -220,9 +221,9 @@ def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.
 
     Returns:
         ``(total, joint_variation, path_length, penalty, min_clearance, touched, clearance,
-        travel)``: the terms and ``touched`` each ``(B,)``, the clearances and travels they
-        came from (:func:`~ipoa.kernels.compiled.compute_generation`); None when numba is
-        missing and the back-end is ``auto`` (warned once per process).
+        travel, samples)``: the terms and ``touched`` each ``(B,)``, the clearances, travels
+        and collision samples they came from (:func:`~ipoa.kernels.compiled.compute_generation`);
+        None when numba is missing and the back-end is ``auto`` (warned once per process).
 
     Raises:
         InvalidInputError: The back-end is ``compiled`` and numba is missing, or the
@@ -239,12 +240,73 @@ def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.
     waypoints = fitness.compute_waypoints(intermediate_points)
     if waypoints.shape[0] == 0:
         empty = np.empty(0)
-        return empty, empty, empty, empty, empty, np.zeros(0, dtype=bool), np.empty((0, 0, 0)), np.empty((0, 0, 0))
+        return empty, empty, empty, empty, empty, np.zeros(0, dtype=bool), np.empty((0, 0, 0)), np.empty((0, 0, 0)), np.empty((0, 0, 0))
     data = fitness.__dict__.get("_kernel_data")
     if data is None:
         data = KernelData.from_fitness(fitness)
         fitness._kernel_data = data
     return compute_generation(np.ascontiguousarray(waypoints), *data.arguments)
+
+
+def exact_terms(
+    fitness: Any, terms: Any, touched: np.ndarray, clearance: np.ndarray, travel: np.ndarray, samples: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The terms of the candidates the exact level changes, on the compiled path
+    (:func:`~ipoa.kernels.exact_terms.compute_exact_terms`): their elements refined on the
+    link geometry, their penalty and smallest clearance computed again. One kernel call; where
+    it leaves rows to the reference (overlapping cores without a cheap exact depth), Coal
+    measures them (:meth:`~ipoa.collision.exact.ExactModel.coal_distances`) and a second
+    call finishes their candidates.
+
+    Args:
+        fitness: An :class:`ipoa.Fitness` whose problem has a compiled exact level; what the
+            kernel needs of it is packed once and kept on it.
+        terms: The kernel's :class:`~ipoa.planning.fitness.FitnessTerms`, ``(B,)`` each.
+        touched: The candidates to refine ``(B,)``: what :func:`evaluate_fitness` returned
+            with the terms, as the next three.
+        clearance: Their clearances ``(B, K, P)`` [m].
+        travel: Their travels ``(B, K - 1, P)`` [m].
+        samples: Their collision samples ``(B, K, dof)`` [rad].
+
+    Returns:
+        ``(total, penalty, min_clearance, left)``: the terms with the refined candidates'
+        replaced, and ``left (B,)`` the touched candidates not finished (none: the second
+        call finishes every one the first leaves). The exact model counts the elements
+        computed and the time (:meth:`~ipoa.collision.exact.ExactModel.record`).
+    """
+    from ..kernels.exact_terms import compute_exact_terms  # the exact level's kernels: only where one is used
+
+    exact = fitness.problem.exact_model
+    arguments = fitness.__dict__.get("_exact_arguments")
+    if arguments is None:
+        problem = fitness.problem
+        arguments = (
+            float(problem.path_weight),
+            float(problem.collision_weight),
+            float(fitness.collision_offset),
+            float(fitness.safety_margin),
+            bool(fitness.between_samples),
+            np.array(exact.covered_pairs, dtype=np.bool_, order="C").reshape(-1),
+            _f64(exact.pair_margin, -1),
+            *exact.kernel_arguments,
+        )
+        fitness._exact_arguments = arguments
+    started = time.perf_counter()
+    jv, length = terms.joint_variation, terms.path_length
+    total, penalty, min_clearance, left, elements, rows, poses, pairs = compute_exact_terms(
+        samples, clearance, travel, touched, jv, length, terms.total, terms.penalty, terms.min_clearance, _NO_DISTANCES, *arguments
+    )
+    if left.any():
+        coal = exact.coal_distances(rows, poses, pairs)
+        total, penalty, min_clearance, left, more, _, _, _ = compute_exact_terms(
+            samples, clearance, travel, left, jv, length, total, penalty, min_clearance, coal, *arguments
+        )
+        elements += more
+    exact.record(elements, time.perf_counter() - started)
+    return total, penalty, min_clearance, left
+
+
+_NO_DISTANCES = np.zeros(0)  # compute_exact_terms' first call: no rows measured by Coal yet
 
 
 def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -196,9 +196,9 @@ def compute_configuration_clearances(problem: Problem, q: np.ndarray, exact_belo
 def prepare_kernels(notify: Callable[[str], None] | None = None, problem: Problem | None = None) -> float:
     """Have the compiled kernels ready before planning (see
     :func:`ipoa.kernels.compiled.prepare`: loaded from numba's cache, or compiled once with
-    ``notify`` told first; the exact level's, :mod:`ipoa.kernels.convex`, compiled here when
-    numba's cache lacks them, else loaded when an arm with an exact level first needs them);
-    nothing when the numpy back-end is chosen, when numba is missing, or when ``problem`` is
+    ``notify`` told first; the exact level's, :mod:`ipoa.kernels.convex` and
+    :mod:`ipoa.kernels.exact_terms`, compiled here when numba's cache lacks them, else
+    loaded when an arm with an exact level first needs them); nothing when the numpy back-end is chosen, when numba is missing, or when ``problem`` is
     given and does not take the kernels (:func:`kernels_wanted`), so that numba is not
     imported for nothing.
 
@@ -207,14 +207,14 @@ def prepare_kernels(notify: Callable[[str], None] | None = None, problem: Proble
     """
     if not kernels_wanted(problem):
         return 0.0
-    from ..kernels import convex
+    from ..kernels import convex, exact_terms
     from ..kernels.compiled import prepare  # imports numba (a few hundred ms): only here
 
     seconds = prepare(notify)
-    if not convex.is_cached():  # the exact level's kernels: compiled here once, else loaded on first use
+    if not (convex.is_cached() and exact_terms.is_cached()):  # the exact level's kernels: compiled here once, else loaded on first use
         if notify is not None:
             notify("compiling the exact level's kernels (once)")
-        seconds += convex.warm_up()
+        seconds += convex.warm_up() + exact_terms.warm_up()
     return seconds
 
 
@@ -404,7 +404,13 @@ class Fitness:
         return self._evaluate_numpy(intermediate_points)
 
     def _with_exact_level(
-        self, intermediate_points: np.ndarray, terms: FitnessTerms, touched: np.ndarray, clearance: np.ndarray, travel: np.ndarray
+        self,
+        intermediate_points: np.ndarray,
+        terms: FitnessTerms,
+        touched: np.ndarray,
+        clearance: np.ndarray,
+        travel: np.ndarray,
+        samples: np.ndarray,
     ) -> FitnessTerms:
         """The compiled terms, with the exact level applied to the candidates it changes.
 
@@ -412,14 +418,34 @@ class Fitness:
         margin on a pair that has an exact level, and none surely under it (deeper than the
         pair's looseness, or on a pair without one), exactly the rows
         ``ExactModel.refine(deep=False)`` changes. The others have the same terms either way.
-        For those, :meth:`_exact_step` refines the kernel's own clearances (and travels) at
-        their samples, and the penalty and smallest clearance are computed again from them
-        (:meth:`_penalty`, as on the numpy path); their joint variation and path length are
-        the kernel's.
+        With the compiled exact level (``ExactModel.backend == "compiled"``) one more kernel
+        call refines them from the kernel's own samples, clearances and travels and computes
+        their penalty and smallest clearance again (:func:`~ipoa.planning.compiled.exact_terms`,
+        the numpy path's numbers to the bit); the candidates with an element that needs Coal
+        (overlapping cores without a cheap exact depth), and all of them with Coal as the
+        back-end, are finished by :meth:`_exact_rows`. Their joint variation and path length
+        are the kernel's.
         """
-        if self.problem.exact_model is None or not touched.any():
+        exact = self.problem.exact_model
+        if exact is None or not touched.any():
             return terms
-        rows = np.flatnonzero(touched)
+        if exact.backend == "compiled":
+            from .compiled import exact_terms  # imports numba, loaded already by the generation's kernel
+
+            total, penalty, min_clearance, touched = exact_terms(self, terms, touched, clearance, travel, samples)
+            terms = FitnessTerms(total, terms.joint_variation, terms.path_length, penalty, min_clearance)
+            if not touched.any():
+                return terms
+        return self._exact_rows(intermediate_points, terms, np.flatnonzero(touched), clearance, travel)
+
+    def _exact_rows(
+        self, intermediate_points: np.ndarray, terms: FitnessTerms, rows: np.ndarray, clearance: np.ndarray, travel: np.ndarray
+    ) -> FitnessTerms:
+        """``terms`` with the exact level applied to candidates ``rows`` on the numpy path:
+        :meth:`_exact_step` refines the kernel's clearances (and travels) at their samples,
+        sampled again, and the penalty and smallest clearance are computed again from them
+        (:meth:`_penalty`, as on the numpy path).
+        """
         ips = np.asarray(intermediate_points, dtype=float).reshape(len(terms.total), self.n_intermediate, self.problem.dof)
         q = self.sample_configurations(ips[rows])
         refined = self._exact_step(q, clearance[rows])
