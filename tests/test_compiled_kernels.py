@@ -640,42 +640,44 @@ def test_the_compiled_exact_level_gives_the_terms_of_the_numpy_glue(scene: str, 
     the rows it leaves to the reference), get the terms the numpy glue gives them
     (Fitness._exact_rows: sampled again, ExactModel.refine with the compiled GJK and Coal,
     Fitness._penalty) to 1e-12, with the same elements counted; the untouched ones keep the
-    capsules' terms; the kernel's samples are sample_configurations' to the bit; one
-    compiled signature."""
+    capsules' terms; rest-to-rest samples of the kernel are sample_configurations' to the
+    bit (pass-through ones are taken from it); one compiled signature."""
+    import dataclasses
+
     from ipoa.kernels import exact_terms
     from ipoa.planning.fitness import FitnessTerms
 
     exact_terms.warm_up()
     refined = measured = 0
-    for k, problem in enumerate(_exact_level_scenes()[scene]):
-        exact = problem.exact_model
-        assert exact is not None and exact.backend == "compiled"
-        by_coal = exact.coal_distances
-
-        def counting(rows: np.ndarray, poses: np.ndarray, pairs: np.ndarray, by_coal: Any = by_coal) -> np.ndarray:
-            nonlocal measured
-            measured += len(rows)
-            return by_coal(rows, poses, pairs)
-
-        for n, margin, between in ((1, 0.0, True), (2, 0.02, True), (1, 0.01, False)):
+    for k, stopping in enumerate(_exact_level_scenes()[scene]):
+        for n, margin, between, style in ((1, 0.0, True, "stop"), (2, 0.02, True, "stop"), (1, 0.01, False, "stop"), (2, 0.01, True, "through")):
+            problem = stopping if style == "stop" else dataclasses.replace(stopping, style=style)
+            exact = problem.exact_model
+            assert exact is not None and exact.backend == "compiled"
             fitness = Fitness(problem, n, backend="compiled", safety_margin=margin, between_samples=between)
             X = _candidates(problem, n, seed=10 * k + n)
             out = compiled_path.evaluate_fitness(fitness, X)
             terms, (touched, clearance, travel, samples) = FitnessTerms(*out[:5]), out[5:]
-            np.testing.assert_array_equal(samples, fitness.sample_configurations(X))
-            before = exact.elements
+            if style == "stop":
+                np.testing.assert_array_equal(samples, fitness.sample_configurations(X))
+            before, by_coal, asked = exact.elements, exact.coal_distances, []
+
+            def counted_coal(rows: np.ndarray, *rest: Any, by_coal: Any = by_coal, asked: list = asked) -> np.ndarray:
+                asked.append(len(rows))
+                return by_coal(rows, *rest)
+
             with monkeypatch.context() as patch:
-                patch.setattr(exact, "coal_distances", counting)
-                total, penalty, min_clearance, left = compiled_path.exact_terms(fitness, terms, touched, clearance, travel, samples)
-            assert not left.any()
+                patch.setattr(exact, "coal_distances", counted_coal)
+                ours = fitness._with_exact_level(X, terms, touched, clearance, travel, samples)
             counted = exact.elements - before
-            for name, ours in (("total", total), ("penalty", penalty), ("min_clearance", min_clearance)):
-                np.testing.assert_array_equal(ours[~touched], getattr(terms, name)[~touched])
+            measured += sum(asked)
+            for name in TERMS:
+                np.testing.assert_array_equal(getattr(ours, name)[~touched], getattr(terms, name)[~touched])
             if touched.any():
                 numpy_glue = fitness._exact_rows(X, terms, np.flatnonzero(touched), clearance, travel)
                 assert exact.elements - before - counted == counted  # the glue refined as many elements
-                for name, ours in (("total", total), ("penalty", penalty), ("min_clearance", min_clearance)):
-                    np.testing.assert_allclose(ours[touched], getattr(numpy_glue, name)[touched], rtol=1e-12, atol=1e-12, err_msg=name)
+                for name in TERMS:
+                    np.testing.assert_allclose(getattr(ours, name), getattr(numpy_glue, name), rtol=1e-12, atol=1e-12, err_msg=name)
             # And the whole evaluation is the numpy back-end's.
             _assert_same_terms(problem, n, X, safety_margin=margin, between_samples=between)
             refined += int(touched.sum())

@@ -432,6 +432,13 @@ class Fitness:
         if exact.backend == "compiled":
             from .compiled import exact_terms  # imports numba, loaded already by the generation's kernel
 
+            if self.problem.style != "stop":
+                # The kernel's pass-through samples are numpy's to ~1e-14 rad, not to the bit:
+                # the exact level takes numpy's, as the numpy path does.
+                rows = np.flatnonzero(touched)
+                ips = np.asarray(intermediate_points, dtype=float).reshape(len(terms.total), self.n_intermediate, self.problem.dof)
+                samples = samples.copy()
+                samples[rows] = self.sample_configurations(ips[rows])
             total, penalty, min_clearance, touched = exact_terms(self, terms, touched, clearance, travel, samples)
             terms = FitnessTerms(total, terms.joint_variation, terms.path_length, penalty, min_clearance)
             if not touched.any():
