@@ -121,6 +121,24 @@ def _numpy_sum(values: np.ndarray, n: int) -> float:
     return 0.0 + _pairwise_sum(values, n)
 
 
+@_jit(inline="always")
+def _smallest(values: np.ndarray, n: int) -> float:
+    """The smallest of ``values[:n]`` (inf for none), in four running minima (a minimum does
+    not depend on the order; four chains run faster than one).
+    """
+    a0 = a1 = a2 = a3 = math.inf
+    i = 0
+    while i + 4 <= n:
+        a0 = min(a0, values[i])
+        a1 = min(a1, values[i + 1])
+        a2 = min(a2, values[i + 2])
+        a3 = min(a3, values[i + 3])
+        i += 4
+    for j in range(i, n):
+        a0 = min(a0, values[j])
+    return min(min(a0, a1), min(a2, a3))
+
+
 @_jit
 def _penalty(
     clear: np.ndarray,
@@ -131,38 +149,49 @@ def _penalty(
     collision_weight: float,
     collision_offset: float,
     terms: np.ndarray,
+    estimates: np.ndarray,
+    capped: np.ndarray,
 ) -> tuple[float, float]:
     """``Fitness._penalty`` of one candidate: its collision penalty and smallest clearance
     [m], from its clearances ``clear (K, P)`` [m] and the travels ``travel[b] (K - 1, P)``
-    [m] (used with ``between``), with numpy's operations in numpy's order; ``terms`` is
-    scratch space for ``K P`` numbers.
+    [m] (used with ``between``), with numpy's operations in numpy's order; ``terms`` and
+    ``estimates`` are scratch space for ``K P`` numbers, ``capped`` for ``(K, P)``.
     """
     K, P = clear.shape
     m = safety_margin
-    lowest = math.inf
+    flat = clear.reshape(K * P)
+    for i in range(K * P):
+        terms[i] = max(m - flat[i], 0.0)
+    depth = _numpy_sum(terms, K * P)
+    lowest = _smallest(flat, K * P)
+    if not between:
+        return collision_weight * depth + collision_offset * (1.0 if lowest < m else 0.0), lowest
+    # The between-sample estimates e_k: the secant through the step and (K > 2) the secants
+    # through the neighbouring samples extended into it, from a neighbour capped at its
+    # threshold (Fitness._exact_below).
     for k in range(K):
         for p in range(P):
-            c = clear[k, p]
-            terms[k * P + p] = max(m - c, 0.0)
-            lowest = min(lowest, c)
-    depth = _numpy_sum(terms, K * P)
-    if between:
-        for k in range(K - 1):
-            for p in range(P):
-                e = 0.5 * (clear[k, p] + clear[k + 1, p] - travel[b, k, p])
-                if K > 2:
-                    # The secants through the neighbouring samples, extended into the step.
-                    if k >= 1:
-                        inner = clear[k, p]
-                        capped = min(clear[k - 1, p], _threshold(travel, b, k - 1, p, K, m))
-                        e = max(e, inner + min(inner - capped, 0.0))
-                    if k <= K - 3:
-                        inner = clear[k + 1, p]
-                        capped = min(clear[k + 2, p], _threshold(travel, b, k + 2, p, K, m))
-                        e = max(e, inner + min(inner - capped, 0.0))
-                terms[k * P + p] = max(m - e, 0.0)
-                lowest = min(lowest, e)
-        depth = depth + _numpy_sum(terms, (K - 1) * P)
+            capped[k, p] = min(clear[k, p], _threshold(travel, b, k, p, K, m))
+    for k in range(K - 1):
+        before = K > 2 and k >= 1  # the secant from samples k - 1, k
+        after = K > 2 and k <= K - 3  # the secant from samples k + 2, k + 1
+        k_before = k - 1 if before else k
+        k_after = k + 2 if after else k + 1
+        for p in range(P):
+            here, there = clear[k, p], clear[k + 1, p]
+            e = 0.5 * (here + there - travel[b, k, p])
+            from_before = here + min(here - capped[k_before, p], 0.0)
+            from_after = there + min(there - capped[k_after, p], 0.0)
+            if before:
+                e = max(e, from_before)
+            if after:
+                e = max(e, from_after)
+            estimates[k * P + p] = e
+    n = (K - 1) * P
+    for i in range(n):
+        terms[i] = max(m - estimates[i], 0.0)
+    depth = depth + _numpy_sum(terms, n)
+    lowest = min(lowest, _smallest(estimates, n))
     return collision_weight * depth + collision_offset * (1.0 if lowest < m else 0.0), lowest
 
 
@@ -278,6 +307,8 @@ def compute_exact_terms(
     chosen = np.empty((K, P), dtype=np.bool_)
     refined = np.empty((K, P))
     terms = np.empty(K * P)
+    estimates = np.empty(K * P)
+    capped = np.empty((K, P))
     slots = np.empty((slot_local.shape[0], 3))
     frame = np.empty((C, 12))
     pose = np.empty((n_parts + len(obstacle_pose), 12))
@@ -383,7 +414,9 @@ def compute_exact_terms(
         if left[b]:
             continue
         elements += computed
-        penalty[b], min_clearance[b] = _penalty(refined, travel, b, between, safety_margin, collision_weight, collision_offset, terms)
+        penalty[b], min_clearance[b] = _penalty(
+            refined, travel, b, between, safety_margin, collision_weight, collision_offset, terms, estimates, capped
+        )
         total[b] = joint_variation[b] + path_weight * path_length[b] + penalty[b]
     return total, penalty, min_clearance, left, elements, flag_row[:flagged], flag_pose[:flagged], flag_pair[:flagged]
 
