@@ -753,15 +753,19 @@ def compute_generation(
                     )
                     step[cap] = math.sqrt(max(dx * dx + dy * dy + dz * dz, ex * ex + ey * ey + ez * ez))
                     rise[cap] = math.sqrt(max(dz * dz, ez * ez))
+                # (The largest travel over the values written, in any order: the same maximum.)
                 for cap in range(C):
                     for o in range(O):
                         travel[b, k, cap * O + o] = step[cap]
+                    if O:
+                        largest_travel = max(largest_travel, step[cap])
                 for f in range(F):
                     travel[b, k, C * O + f] = rise[floor_capsules[f]]
+                    largest_travel = max(largest_travel, rise[floor_capsules[f]])
                 for n in range(Q):
-                    travel[b, k, C * O + F + n] = step[self_pairs[n, 0]] + step[self_pairs[n, 1]]
-                for p in range(P):
-                    largest_travel = max(largest_travel, travel[b, k, p])
+                    both = step[self_pairs[n, 0]] + step[self_pairs[n, 1]]
+                    travel[b, k, C * O + F + n] = both
+                    largest_travel = max(largest_travel, both)
     # 4. Clearances, culled as ClearanceModel.compute(segments, exact_below=...) does.
     exact_below = safety_margin + largest_travel + 1e-9 if between else safety_margin + 1e-9
     if P:
@@ -784,7 +788,11 @@ def compute_generation(
             exact_below,
             True,
         )
-    # 5. The penalty.
+    # 5. The penalty. A depth term max(m - c, 0) is added only where it is not 0, and an
+    # estimate e_k is completed only where it can count: its first secant bounds it from
+    # below, and one at or above both the margin and the smallest value so far changes
+    # neither the sum nor the minimum (adding 0 and skipping are exact: the same bits).
+    m = safety_margin
     for b in range(B):
         if P == 0:
             min_clearance[b] = np.inf
@@ -795,27 +803,33 @@ def compute_generation(
             for k in range(K):
                 for p in range(P):
                     c = clear[b, k, p]
-                    depth_sum += max(safety_margin - c, 0.0)
-                    lowest = min(lowest, c)
+                    if c < m:
+                        depth_sum += m - c
+                    if c < lowest:
+                        lowest = c
             if between:
                 extra = 0.0
                 for k in range(K - 1):
                     for p in range(P):
                         e = 0.5 * (clear[b, k, p] + clear[b, k + 1, p] - travel[b, k, p])
+                        if e >= m and e >= lowest:
+                            continue
                         if K > 2:
                             if k >= 1:
                                 inner = clear[b, k, p]
-                                capped = min(clear[b, k - 1, p], _threshold(travel, b, k - 1, p, K, safety_margin))
+                                capped = min(clear[b, k - 1, p], _threshold(travel, b, k - 1, p, K, m))
                                 e = max(e, inner + min(inner - capped, 0.0))
                             if k <= K - 3:
                                 inner = clear[b, k + 1, p]
-                                capped = min(clear[b, k + 2, p], _threshold(travel, b, k + 2, p, K, safety_margin))
+                                capped = min(clear[b, k + 2, p], _threshold(travel, b, k + 2, p, K, m))
                                 e = max(e, inner + min(inner - capped, 0.0))
-                        extra += max(safety_margin - e, 0.0)
-                        lowest = min(lowest, e)
+                        if e < m:
+                            extra += m - e
+                        if e < lowest:
+                            lowest = e
                 depth_sum = depth_sum + extra
             min_clearance[b] = lowest
-            penalty[b] = collision_weight * depth_sum + collision_offset * (1.0 if lowest < safety_margin else 0.0)
+            penalty[b] = collision_weight * depth_sum + collision_offset * (1.0 if lowest < m else 0.0)
         total[b] = joint_variation[b] + path_weight * path_length[b] + penalty[b]
     # 6. Which candidates the exact level would change (ExactModel.refine(deep=False) at the
     # safety margin): one with an element under the margin on a covered pair, and none surely
@@ -937,20 +951,24 @@ def _clearances(
     exact_all = True
     if cull_pairs:
         count = 0
+        middle = np.empty((C, 3))
+        reach = np.empty(C)
         for b in range(B):
             for k in range(K):
+                # Each capsule's bounding ball (its axis' midpoint; half its length plus its
+                # radius), once per sample for all its pairs.
+                for cap in range(C):
+                    s0, s1, s2 = seg[b, k, cap, 0], seg[b, k, cap, 1], seg[b, k, cap, 2]
+                    s3, s4, s5 = seg[b, k, cap, 3], seg[b, k, cap, 4], seg[b, k, cap, 5]
+                    middle[cap, 0], middle[cap, 1], middle[cap, 2] = 0.5 * (s0 + s3), 0.5 * (s1 + s4), 0.5 * (s2 + s5)
+                    ux, uy, uz = s3 - s0, s4 - s1, s5 - s2
+                    reach[cap] = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz) + radii[cap]
                 for n in range(Q):
                     i, j = self_pairs[n, 0], self_pairs[n, 1]
-                    i0, i1, i2, i3, i4, i5 = seg[b, k, i, 0], seg[b, k, i, 1], seg[b, k, i, 2], seg[b, k, i, 3], seg[b, k, i, 4], seg[b, k, i, 5]
-                    j0, j1, j2, j3, j4, j5 = seg[b, k, j, 0], seg[b, k, j, 1], seg[b, k, j, 2], seg[b, k, j, 3], seg[b, k, j, 4], seg[b, k, j, 5]
-                    dx = 0.5 * (i0 + i3) - 0.5 * (j0 + j3)
-                    dy = 0.5 * (i1 + i4) - 0.5 * (j1 + j4)
-                    dz = 0.5 * (i2 + i5) - 0.5 * (j2 + j5)
-                    ux, uy, uz = i3 - i0, i4 - i1, i5 - i2
-                    vx, vy, vz = j3 - j0, j4 - j1, j5 - j2
-                    reach_i = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz) + radii[i]
-                    reach_j = 0.5 * math.sqrt(vx * vx + vy * vy + vz * vz) + radii[j]
-                    gap = math.sqrt(dx * dx + dy * dy + dz * dz) - reach_i - reach_j
+                    dx = middle[i, 0] - middle[j, 0]
+                    dy = middle[i, 1] - middle[j, 1]
+                    dz = middle[i, 2] - middle[j, 2]
+                    gap = math.sqrt(dx * dx + dy * dy + dz * dz) - reach[i] - reach[j]
                     clear[b, k, first + n] = gap
                     below = _threshold(travel, b, k, first + n, K, safety_margin) if between else exact_below
                     if gap < below:
