@@ -149,13 +149,11 @@ def _penalty(
     collision_weight: float,
     collision_offset: float,
     terms: np.ndarray,
-    estimates: np.ndarray,
-    capped: np.ndarray,
 ) -> tuple[float, float]:
     """``Fitness._penalty`` of one candidate: its collision penalty and smallest clearance
     [m], from its clearances ``clear (K, P)`` [m] and the travels ``travel[b] (K - 1, P)``
-    [m] (used with ``between``), with numpy's operations in numpy's order; ``terms`` and
-    ``estimates`` are scratch space for ``K P`` numbers, ``capped`` for ``(K, P)``.
+    [m] (used with ``between``), with numpy's operations in numpy's order; ``terms`` is
+    scratch space for ``K P`` numbers.
     """
     K, P = clear.shape
     m = safety_margin
@@ -168,30 +166,27 @@ def _penalty(
         return collision_weight * depth + collision_offset * (1.0 if lowest < m else 0.0), lowest
     # The between-sample estimates e_k: the secant through the step and (K > 2) the secants
     # through the neighbouring samples extended into it, from a neighbour capped at its
-    # threshold (Fitness._exact_below).
-    for k in range(K):
-        for p in range(P):
-            capped[k, p] = min(clear[k, p], _threshold(travel, b, k, p, K, m))
+    # threshold (Fitness._exact_below). The secants only raise the first, so an estimate
+    # whose first is at or above both the margin and the smallest value so far adds 0 to
+    # the depths and leaves the minimum: it is not completed (the same numbers).
     for k in range(K - 1):
         before = K > 2 and k >= 1  # the secant from samples k - 1, k
         after = K > 2 and k <= K - 3  # the secant from samples k + 2, k + 1
-        k_before = k - 1 if before else k
-        k_after = k + 2 if after else k + 1
         for p in range(P):
             here, there = clear[k, p], clear[k + 1, p]
             e = 0.5 * (here + there - travel[b, k, p])
-            from_before = here + min(here - capped[k_before, p], 0.0)
-            from_after = there + min(there - capped[k_after, p], 0.0)
+            if e >= m and e >= lowest:
+                terms[k * P + p] = 0.0
+                continue
             if before:
-                e = max(e, from_before)
+                capped = min(clear[k - 1, p], _threshold(travel, b, k - 1, p, K, m))
+                e = max(e, here + min(here - capped, 0.0))
             if after:
-                e = max(e, from_after)
-            estimates[k * P + p] = e
-    n = (K - 1) * P
-    for i in range(n):
-        terms[i] = max(m - estimates[i], 0.0)
-    depth = depth + _numpy_sum(terms, n)
-    lowest = min(lowest, _smallest(estimates, n))
+                capped = min(clear[k + 2, p], _threshold(travel, b, k + 2, p, K, m))
+                e = max(e, there + min(there - capped, 0.0))
+            terms[k * P + p] = max(m - e, 0.0)
+            lowest = min(lowest, e)
+    depth = depth + _numpy_sum(terms, (K - 1) * P)
     return collision_weight * depth + collision_offset * (1.0 if lowest < m else 0.0), lowest
 
 
@@ -307,8 +302,6 @@ def compute_exact_terms(
     chosen = np.empty((K, P), dtype=np.bool_)
     refined = np.empty((K, P))
     terms = np.empty(K * P)
-    estimates = np.empty(K * P)
-    capped = np.empty((K, P))
     slots = np.empty((slot_local.shape[0], 3))
     frame = np.empty((C, 12))
     pose = np.empty((n_parts + len(obstacle_pose), 12))
@@ -414,9 +407,7 @@ def compute_exact_terms(
         if left[b]:
             continue
         elements += computed
-        penalty[b], min_clearance[b] = _penalty(
-            refined, travel, b, between, safety_margin, collision_weight, collision_offset, terms, estimates, capped
-        )
+        penalty[b], min_clearance[b] = _penalty(refined, travel, b, between, safety_margin, collision_weight, collision_offset, terms)
         total[b] = joint_variation[b] + path_weight * path_length[b] + penalty[b]
     return total, penalty, min_clearance, left, elements, flag_row[:flagged], flag_pose[:flagged], flag_pair[:flagged]
 
