@@ -1,5 +1,6 @@
 """Compiled exact level of the fitness: the candidates whose capsules touch something, refined on
-the link geometry and penalised again, in one numba call per generation.
+the link geometry and penalised again, in one numba call per generation (two where Coal
+must measure an overlap).
 
 :func:`ipoa.kernels.compiled.compute_generation` marks the candidates the exact level would
 change (``touched``: a sample under the safety margin on a pair with an exact level, none
