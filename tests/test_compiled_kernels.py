@@ -151,11 +151,13 @@ def test_compiled_kernels_compile_one_signature_and_handle_one_candidate_and_non
 def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
     """The warm-up compiles exactly what real plans call (a second signature would compile
     again, for tens of seconds, in the middle of a user's first plan)."""
+    from ipoa.kernels import convex
     from ipoa.planning.certificate import certify
     from ipoa.planning.metrics import measure_motion
     from ipoa.planning.trajectory import Trajectory
 
     compiled.warm_up()
+    convex.warm_up()
     for name in ("ipoa6", "ur5", "panda"):
         problem = _scene(name, 3, copies=2)
         fitness = Fitness(problem, 1, backend="compiled")
@@ -168,6 +170,7 @@ def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
     assert len(compiled.compute_segment_clearances.signatures) == 1
     assert len(compiled.compute_body_points.signatures) == 1
     assert len(compiled.compute_positions.signatures) == 1
+    assert len(convex.compute_candidates.signatures) == 1
 
 
 @pytest.mark.parametrize("name", ipoa.builtin_robot_names())
@@ -521,6 +524,12 @@ def test_compiled_interval_bounds_equal_the_certificates_numpy_bounds(name: str,
             results[backend] = (bounder.bound(leg, t0, t1), certify(problem, trajectory))
         (lb, clearance), certificate = results["numpy"]
         (lb_c, clearance_c), certificate_c = results["compiled"]
+        # The midpoints and variations the exact level is given come from the kernel, to the bit.
+        q_mid, variation = bounder._midpoints_and_variation(leg, t0, t1)
+        _, _, q_mid_c, variation_c = compiled_path.bound_intervals(bounder, leg, t0, t1)
+        np.testing.assert_array_equal(q_mid_c, q_mid)
+        np.testing.assert_array_equal(variation_c, variation)
+        assert variation.shape == (M, bounder.v_depth)
         np.testing.assert_allclose(lb_c, lb, rtol=0, atol=1e-12)
         np.testing.assert_allclose(clearance_c, clearance, rtol=0, atol=1e-12)
         assert np.any(clearance < 0)  # penetrations too

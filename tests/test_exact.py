@@ -322,6 +322,40 @@ def test_refine_minimum_gives_the_exact_minimum(shelf):
     assert np.all(refined >= capsule - 1e-9) and np.all(refined <= everything + 1e-12)
 
 
+@pytest.mark.parametrize("backend", ["compiled", "coal"])
+def test_pair_minima_are_refine_minimums_bit_for_bit(shelf, backend, monkeypatch):
+    """The metrics' exact minimum per pair, searched on the candidates alone, is
+    refine_minimum's to the bit: on a motion through the shelf (capsules and geometry
+    overlap it) and on a UR5 plan (clear; its upper arm's capsule dips towards the floor on
+    every sample, its geometry does not), with a wide band too; and from a first bound far
+    too low (a looseness of -1 m), where the clear motion's search outgrows it and starts
+    again."""
+    from ipoa.peers import peer_scenes
+
+    ur5 = peer_scenes("ur5", 1)[0]
+    ips = shelf.straight_line_points(1) + np.random.default_rng(3).normal(0.0, 0.2, (1, shelf.dof))
+    waypoints = np.vstack([shelf.start, np.clip(ips, shelf.arm.lower, shelf.arm.upper), shelf.goal])
+    through_shelf = Trajectory.from_waypoints(waypoints, shelf.arm.limits, "stop")
+    for problem, trajectory in ((shelf, through_shelf), (ur5, ipoa.plan(ur5, seed=0).trajectory)):
+        _, q = trajectory.sample(0.01)
+        capsule = problem.clearance_model.compute(problem.arm.compute_body_points(q)[0])
+        for band in (2e-3, 0.05):
+            exact = ExactModel(problem.clearance_model, backend=backend)
+            expected = exact.refine_minimum(q, capsule, band).min(axis=0)
+            before = exact.elements
+            np.testing.assert_array_equal(exact.pair_minima(q, capsule, band), expected)
+            assert 0 < exact.elements - before <= before  # only elements refine_minimum refined too
+            low = ExactModel(problem.clearance_model, backend=backend)
+            low.__dict__["_looseness_or_zero"] = np.full(len(problem.clearance_model.pairs), -1.0)
+            scans: list = []
+            monkeypatch.setattr(low, "_candidates", lambda *args, scans=scans, scan=low._candidates: scans.append(args) or scan(*args))
+            np.testing.assert_array_equal(low.pair_minima(q, capsule, band), expected)
+            assert (len(scans) > 1) == (problem is ur5)  # the colliding motion's search stays under 0
+    assert expected.min() > 0 and np.any(capsule[:, ur5.exact_model.covered_pairs] < 0.01)
+    empty = ur5.exact_model.pair_minima(q[:0], capsule[:0])
+    assert empty.shape == (capsule.shape[1],) and np.all(empty == np.inf)
+
+
 def test_a_pose_goal_inside_the_capsules_but_clear_of_the_geometry_is_solved(shelf):
     arm = shelf.arm
     data = arm.model.createData()

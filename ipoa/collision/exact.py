@@ -660,6 +660,83 @@ class ExactModel:
             done |= todo
         return out
 
+    def pair_minima(self, q: np.ndarray, clearance: np.ndarray, band: float = 2e-3) -> np.ndarray:
+        """Each pair's smallest clearance with the exact level where :meth:`refine_minimum`
+        puts it: ``refine_minimum(q, clearance, band).min(axis=0)``, the same numbers, from
+        the elements that search can change alone.
+
+        :meth:`refine_minimum` refines the covered elements under a threshold ``theta``: 0,
+        then the running minimum plus ``band`` (it never falls: a refined value is at least
+        its capsule's), until none is left under it; the elements it changes are the
+        covered ones under the last ``theta``. The running minimum stays under the smallest
+        capsule clearance plus :attr:`pair_looseness` (no geometry is clearer than its
+        capsule by more), so the candidates are the covered elements under that plus
+        ``band`` (and under 0 whatever it is), found in one scan (:func:`ipoa.kernels.convex.compute_candidates` on the
+        compiled back-end); every other element enters as its pair's minimum, and the
+        search runs on the candidates alone. Should ``theta`` pass the bound all the same
+        (the looseness is measured, not proven), it starts again with a larger one.
+
+        Args:
+            q: Configurations, shape ``(N, dof)`` [rad].
+            clearance: Capsule clearances at them, shape ``(N, n_pairs)`` [m].
+            band: As :meth:`refine_minimum` [m].
+
+        Returns:
+            Shape ``(n_pairs,)`` [m].
+        """
+        q = np.asarray(q, dtype=float).reshape(-1, self.model.arm.dof)
+        clearance = np.asarray(clearance, dtype=float).reshape(len(q), np.shape(clearance)[-1])
+        P = clearance.shape[1]
+        floor = 0.0  # every covered element under 0 is refined
+        while True:
+            bound, index, rest = self._candidates(clearance, band, floor)
+            rows, cols = np.divmod(index, P)
+            capsule = clearance.reshape(-1)[index]
+            value = capsule.copy()  # the candidates' clearances as refined so far
+            theta = 0.0
+            filled = np.zeros(len(index), dtype=bool)
+            while True:
+                todo = np.flatnonzero(~filled & (capsule < theta))
+                if len(todo):
+                    value[todo] = np.maximum(capsule[todo], self.compute(q[rows[todo]], cols[todo]))
+                    filled[todo] = True
+                lowest = min(float(rest.min()) if P else math.inf, float(value.min()) if len(value) else math.inf)
+                theta_next = lowest + band
+                if theta_next > bound:  # elements beyond the candidates may be under it
+                    break
+                if not np.any(~filled & (capsule < theta_next)):
+                    if not len(index):
+                        return rest
+                    # Each pair's smallest candidate (a stable sort by pair, then a minimum per run).
+                    order = np.argsort(cols, kind="stable")
+                    pairs, starts = np.unique(cols[order], return_index=True)
+                    out = rest.copy()
+                    out[pairs] = np.minimum(out[pairs], np.minimum.reduceat(value[order], starts))
+                    return out
+                theta = theta_next
+            floor = theta_next + band
+
+    @cached_property
+    def _candidate_arguments(self) -> tuple[np.ndarray, np.ndarray]:
+        """:attr:`covered_pairs` and :attr:`_looseness_or_zero` as :func:`~ipoa.kernels.convex.compute_candidates` takes them."""
+        return np.array(self.covered_pairs, dtype=np.bool_), _f64(self._looseness_or_zero, -1)
+
+    def _candidates(self, clearance: np.ndarray, band: float, floor: float) -> tuple[float, np.ndarray, np.ndarray]:
+        """:func:`ipoa.kernels.convex.compute_candidates` of ``clearance (N, P)``, compiled
+        or (back-end ``"coal"``) in numpy.
+        """
+        loose = self._looseness_or_zero
+        if self.backend == "compiled":
+            from ..kernels.convex import compute_candidates
+
+            covered, loose = self._candidate_arguments  # writable copies: a read-only array is another numba signature
+            return compute_candidates(np.require(clearance, np.float64, ("C", "W")), covered, loose, float(band), float(floor))
+        low = float((clearance + loose).min()) if clearance.size else math.inf
+        bound = max(floor, low + band)
+        mask = (clearance < bound) & self.covered_pairs
+        rest = np.where(mask, math.inf, clearance).min(axis=0) if len(clearance) else np.full(clearance.shape[1], math.inf)
+        return bound, np.flatnonzero(mask), rest
+
     def compute_reference(self, q: np.ndarray, below: float = 0.0) -> np.ndarray:
         """Clearances at one configuration ``q (dof,)``: the capsules' by Coal
         (:meth:`ClearanceModel.compute_reference`), and the exact level's for covered pairs

@@ -1017,7 +1017,8 @@ def compute_interval_bounds(
     floor_capsules: np.ndarray,
     floor_height: float,
     self_pairs: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray]:
+    variation_depth: int,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``certificate._Bounder.bound`` for ``M`` intervals ``[t0, t1]`` of legs ``leg``.
 
     Args:
@@ -1026,10 +1027,15 @@ def compute_interval_bounds(
         leg, t0, t1: The intervals ``(M,)`` [s, leg-local].
         lever: ``_Bounder.lever (2C, D)``; ``depends`` its mask as 0/1 ``(2C, D)``.
         pair_capsules: ``ClearanceModel.pair_capsules (P, 2)``.
+        variation_depth: How many joints' total variations to return (``_Bounder.v_depth``,
+            at most ``dof``).
         The others: as :func:`compute_generation`.
 
     Returns:
-        ``(lower bounds, midpoint clearances)``, each ``(M, P)`` [m].
+        ``(lower bounds, midpoint clearances, midpoint configurations, variations)``: the
+        first two ``(M, P)`` [m], then ``(M, dof)`` [rad] and ``(M, variation_depth)``
+        [rad], ``_Bounder._midpoints_and_variation`` to the bit (the same Horner steps,
+        the same breaks, summed in the same order).
     """
     M = leg.shape[0]
     depth = fk_rotation.shape[0]
@@ -1043,7 +1049,10 @@ def compute_interval_bounds(
     origins = np.empty((max(depth, 1), 3))
     axes = np.empty((max(depth, 1), 3))
     breaks = np.empty(6)
-    V = np.empty(max(depth, 1))
+    joints = max(depth, variation_depth)
+    V = np.empty(max(joints, 1))
+    q_mid = np.empty((M, dof))
+    variation = np.empty((M, variation_depth))
     after = np.empty(max(depth, 1))
     delta_end = np.empty(2 * C)
     bound = np.empty((M, P))
@@ -1054,8 +1063,9 @@ def compute_interval_bounds(
         tm = 0.5 * (a + b)
         for j in range(dof):
             q[0, j] = _horner(coefficients, lm, j, tm)
+            q_mid[m, j] = q[0, j]
         # Total variation of every joint on [t0, t1]: its values at the sorted breaks.
-        for j in range(depth):
+        for j in range(joints):
             breaks[0] = a
             for r in range(4):
                 breaks[1 + r] = min(max(turning[leg[m], j, r], a), b)
@@ -1074,6 +1084,8 @@ def compute_interval_bounds(
                 total += abs(value - previous)
                 previous = value
             V[j] = total
+        for j in range(variation_depth):
+            variation[m, j] = V[j]
         _forward(q, 0, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, True, origins, axes)
         for cap in range(C):
             for i in range(3):
@@ -1124,7 +1136,7 @@ def compute_interval_bounds(
             d = d + (moved[m, pair_capsules[p, 1]] if pair_capsules[p, 1] >= 0 else 0.0)
             midpoint[m, p] = clear[m, 0, p]
             bound[m, p] = clear[m, 0, p] - d - _SLACK
-    return bound, midpoint
+    return bound, midpoint, q_mid, variation
 
 
 # --- packing and dispatch ---
@@ -1311,6 +1323,7 @@ def warm_up() -> float:
         np.zeros(0, dtype=np.int64),
         0.0,
         np.zeros((0, 2), dtype=np.int64),
+        1,
     )
     compute_segment_clearances(
         np.zeros((1, 1, 6)),

@@ -49,6 +49,7 @@ __all__ = [
     "POINT",
     "REFERENCE",
     "SEGMENT",
+    "compute_candidates",
     "compute_closest",
     "compute_shape_distance",
     "is_cached",
@@ -653,21 +654,67 @@ def compute_closest(
     return best, nearest, flag_element, flag_row, flag_pose, flags
 
 
+# --- the candidates of a motion's exact minimum (ExactModel.pair_minima) ---
+
+
+@_jit
+def compute_candidates(
+    clearance: np.ndarray, covered: np.ndarray, looseness: np.ndarray, band: float, floor: float
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """The elements of ``clearance (N, P)`` [m] that the exact level may change in a search
+    for the smallest clearance: those of covered pairs (``covered (P,)``) under a bound.
+
+    The bound is the larger of ``floor`` and ``min(clearance + looseness) + band`` (the
+    smallest clearance the geometry can have, per :attr:`ExactModel.pair_looseness`, plus
+    ``band``) [m].
+
+    Returns:
+        ``(bound, index, rest)``: the bound [m]; the flat indices (``n * P + k``, ascending)
+        of the covered elements under it; per pair, the smallest clearance of its other
+        elements ``(P,)`` [m] (``inf`` if none).
+    """
+    N, P = clearance.shape
+    low = math.inf
+    for n in range(N):
+        for k in range(P):
+            low = min(low, clearance[n, k] + looseness[k])
+    bound = max(floor, low + band)
+    count = 0
+    rest = np.full(P, math.inf)
+    for n in range(N):
+        for k in range(P):
+            c = clearance[n, k]
+            if covered[k] and c < bound:
+                count += 1
+            elif c < rest[k]:
+                rest[k] = c
+    index = np.empty(count, dtype=np.int64)
+    count = 0
+    for n in range(N):
+        for k in range(P):
+            if covered[k] and clearance[n, k] < bound:
+                index[count] = n * P + k
+                count += 1
+    return bound, index, rest
+
+
 def is_cached() -> bool:
-    """Whether numba's cache holds :func:`compute_closest` and :func:`compute_shape_distance`
-    for this source (False without numba, or when they are compiled in memory).
+    """Whether numba's cache holds :func:`compute_closest`, :func:`compute_shape_distance`
+    and :func:`compute_candidates` for this source (False without numba, or when they are
+    compiled in memory).
     """
     if not HAVE_NUMBA:
         return False
     try:
-        return all(bool(kernel._cache._cache_file._load_index()) for kernel in (compute_closest, compute_shape_distance))
+        return all(bool(kernel._cache._cache_file._load_index()) for kernel in (compute_closest, compute_shape_distance, compute_candidates))
     except AttributeError:  # no cache (compiled in memory), or numba's internals moved
         return False
 
 
 def warm_up() -> float:
-    """Compile (or load from numba's cache) :func:`compute_closest` and
-    :func:`compute_shape_distance` on a tiny problem; the time it took [s] (0 without numba).
+    """Compile (or load from numba's cache) :func:`compute_closest`,
+    :func:`compute_shape_distance` and :func:`compute_candidates` on a tiny problem; the
+    time it took [s] (0 without numba).
     """
     import time
 
@@ -721,4 +768,5 @@ def warm_up() -> float:
         np.full(1, -1, dtype=i64),
         0.0,
     )
+    compute_candidates(np.zeros((1, 1)), np.ones(1, dtype=np.bool_), np.zeros(1), 0.0, 0.0)
     return time.perf_counter() - started

@@ -247,13 +247,16 @@ def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.
     return compute_generation(np.ascontiguousarray(waypoints), *data.arguments)
 
 
-def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``certificate._Bounder.bound`` on the compiled path: per-interval lower bounds and
-    midpoint clearances, both ``(M, n_pairs)`` [m] (the certificate calls it only when
-    :func:`~ipoa.planning.fitness.kernels_wanted`).
+    midpoint clearances, both ``(M, n_pairs)`` [m], and the midpoint configurations
+    ``(M, dof)`` [rad] and joint variations ``(M, bounder.v_depth)`` [rad] the exact level
+    needs (``_Bounder._midpoints_and_variation``, the same bits); the certificate calls it
+    only when :func:`~ipoa.planning.fitness.kernels_wanted`.
 
     Args:
-        bounder: A ``certificate._Bounder``; its packed arguments are kept on it.
+        bounder: A ``certificate._Bounder``; its packed arguments are kept on it (the arm's
+            and the clearance model's parts are packed once per arm and model).
         leg: The intervals' legs ``(M,)``.
         t0: Their starts, leg-local ``(M,)`` [s].
         t1: Their ends ``(M,)`` [s].
@@ -265,11 +268,30 @@ def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarra
             _f64(bounder.trajectory.coefficients, bounder.trajectory.coefficients.shape),
             _f64(bounder.turning, bounder.turning.shape),
             packed_chain(bounder.problem.arm),
+            *_packed_levers(bounder),
+            packed_scene(model),
+            int(bounder.v_depth),
+        )
+        bounder._kernel_arguments = data
+    coefficients, turning, chain, lever, depends, pair_capsules, scene, v_depth = data
+    return compute_interval_bounds(
+        coefficients, turning, _i64(leg, -1), _f64(t0, -1), _f64(t1, -1), *chain, lever, depends, pair_capsules, *scene, v_depth
+    )
+
+
+_levers: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # ClearanceModel -> (lever, depends, pair_capsules)
+
+
+def _packed_levers(bounder: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A bounder's ``lever`` and ``depends`` (its arm's, ``certificate._arm_levers``) and its
+    clearance model's ``pair_capsules``, packed once per clearance model (which holds its arm).
+    """
+    model = bounder.model
+    packed = _levers.get(model)
+    if packed is None:
+        packed = _levers[model] = (
             _f64(bounder.lever, bounder.lever.shape),
             _f64(bounder.depends, bounder.depends.shape),
             _i64(model.pair_capsules, (-1, 2)),
-            packed_scene(model),
         )
-        bounder._kernel_arguments = data
-    coefficients, turning, chain, lever, depends, pair_capsules, scene = data
-    return compute_interval_bounds(coefficients, turning, _i64(leg, -1), _f64(t0, -1), _f64(t1, -1), *chain, lever, depends, pair_capsules, *scene)
+    return packed

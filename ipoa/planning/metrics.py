@@ -66,7 +66,9 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     and the paper's interpolation points are added to the grid).
     """
     model = problem.clearance_model
-    if kernels_wanted(problem):  # the same numbers (to rounding) from numba
+    exact = problem.exact_model
+    compiled = kernels_wanted(problem)
+    if compiled:  # the same numbers (to rounding) from numba
         from .compiled import body_points, motion_samples, segment_clearances  # imports numba, so only here
 
         q_all, n_grid = motion_samples(trajectory, dt, problem.samples_per_leg)
@@ -79,11 +81,15 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
         segments, tips = problem.arm.compute_body_points(q_all)
         clearance = model.compute(segments)
     q, tip = q_all[:n_grid], tips[:n_grid]
-    if problem.exact_model is not None:  # the link geometry itself where the capsules overlap (collision.exact)
-        clearance = problem.exact_model.refine_minimum(q_all, clearance)
-    # Each pair's minimum over the samples, along contiguous rows (numpy is slow reducing
-    # the first axis of a narrow array); a minimum is exact in any order.
-    pair = np.ascontiguousarray(clearance.T).min(axis=1) if clearance.shape[-1] else np.empty(0)
+    if exact is not None and compiled and len(q_all) and clearance.shape[-1]:
+        # The link geometry where refine_minimum (below) puts it, from the candidates alone.
+        pair = exact.pair_minima(q_all, clearance)
+    else:
+        if exact is not None:  # the link geometry itself where the capsules overlap (collision.exact)
+            clearance = exact.refine_minimum(q_all, clearance)
+        # Each pair's minimum over the samples, along contiguous rows (numpy is slow reducing
+        # the first axis of a narrow array); a minimum is exact in any order.
+        pair = np.ascontiguousarray(clearance.T).min(axis=1) if clearance.shape[-1] else np.empty(0)
     overall = float(pair.min()) if pair.size else float("inf")
     # Obstacles out of reach are not tracked; measure those whose bound could still be lowest.
     near = [o for o, (_, bound) in zip(model.unreachable_obstacles, model.unreachable) if bound < overall]
