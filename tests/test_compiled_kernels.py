@@ -167,6 +167,7 @@ def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
         measure_motion(problem, Trajectory.from_waypoints(waypoints, problem.arm.limits, problem.style))
     assert len(compiled.compute_generation.signatures) == 1
     assert len(compiled.compute_interval_bounds.signatures) == 1
+    assert len(compiled.apply_exact_bounds.signatures) == 1
     assert len(compiled.compute_segment_clearances.signatures) == 1
     assert len(compiled.compute_body_points.signatures) == 1
     assert len(compiled.compute_positions.signatures) == 1
@@ -524,12 +525,16 @@ def test_compiled_interval_bounds_equal_the_certificates_numpy_bounds(name: str,
             results[backend] = (bounder.bound(leg, t0, t1), certify(problem, trajectory))
         (lb, clearance), certificate = results["numpy"]
         (lb_c, clearance_c), certificate_c = results["compiled"]
-        # The midpoints and variations the exact level is given come from the kernel, to the bit.
+        # The midpoints and variations the exact level is given come from the kernel, to the
+        # bit, and so do the elements it is to bound (covered, capsule bound below exact_below).
         q_mid, variation = bounder._midpoints_and_variation(leg, t0, t1)
-        _, _, q_mid_c, variation_c = compiled_path.bound_intervals(bounder, leg, t0, t1)
+        capsule_lb, _, q_mid_c, variation_c, elements = compiled_path.bound_intervals(bounder, leg, t0, t1)
         np.testing.assert_array_equal(q_mid_c, q_mid)
         np.testing.assert_array_equal(variation_c, variation)
         assert variation.shape == (M, bounder.v_depth)
+        covered = problem.exact_model.covered_pairs if problem.exact_model is not None else np.zeros(capsule_lb.shape[1], dtype=bool)
+        np.testing.assert_array_equal(elements, np.flatnonzero((capsule_lb < bounder.exact_below) & covered))
+        assert (len(elements) > 0) == (name != "ipoa6")
         np.testing.assert_allclose(lb_c, lb, rtol=0, atol=1e-12)
         np.testing.assert_allclose(clearance_c, clearance, rtol=0, atol=1e-12)
         assert np.any(clearance < 0)  # penetrations too

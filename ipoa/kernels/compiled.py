@@ -99,6 +99,7 @@ __all__ = [
     "CYLINDER",
     "HAVE_NUMBA",
     "SPHERE",
+    "apply_exact_bounds",
     "compute_body_points",
     "compute_generation",
     "compute_interval_bounds",
@@ -1018,7 +1019,9 @@ def compute_interval_bounds(
     floor_height: float,
     self_pairs: np.ndarray,
     variation_depth: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    exact_below: float,
+    covered: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``certificate._Bounder.bound`` for ``M`` intervals ``[t0, t1]`` of legs ``leg``.
 
     Args:
@@ -1029,13 +1032,17 @@ def compute_interval_bounds(
         pair_capsules: ``ClearanceModel.pair_capsules (P, 2)``.
         variation_depth: How many joints' total variations to return (``_Bounder.v_depth``,
             at most ``dof``).
+        exact_below: ``_Bounder.exact_below`` [m]; ``covered (P,)`` the pairs with an exact
+            level (``ExactModel.covered_pairs``; all False without one).
         The others: as :func:`compute_generation`.
 
     Returns:
-        ``(lower bounds, midpoint clearances, midpoint configurations, variations)``: the
-        first two ``(M, P)`` [m], then ``(M, dof)`` [rad] and ``(M, variation_depth)``
-        [rad], ``_Bounder._midpoints_and_variation`` to the bit (the same Horner steps,
-        the same breaks, summed in the same order).
+        ``(lower bounds, midpoint clearances, midpoint configurations, variations,
+        elements)``: the first two ``(M, P)`` [m], then ``(M, dof)`` [rad] and
+        ``(M, variation_depth)`` [rad], ``_Bounder._midpoints_and_variation`` to the bit
+        (the same Horner steps, the same breaks, summed in the same order), and the flat
+        indices ``m * P + p`` (ascending) of the covered elements whose bound is below
+        ``exact_below``: those the exact level bounds (:func:`apply_exact_bounds`).
     """
     M = leg.shape[0]
     depth = fk_rotation.shape[0]
@@ -1080,6 +1087,8 @@ def compute_interval_bounds(
             total = 0.0
             previous = _horner(coefficients, lm, j, breaks[0])
             for r in range(1, 6):
+                if breaks[r] == breaks[r - 1]:  # the same value again: it adds 0 (a padded or clipped root)
+                    continue
                 value = _horner(coefficients, lm, j, breaks[r])
                 total += abs(value - previous)
                 previous = value
@@ -1101,6 +1110,8 @@ def compute_interval_bounds(
                 after[j] = running - growth
             total = 0.0
             for j in range(depth):
+                if depends[e, j] == 0.0:  # a joint after the point's link: its term is 0
+                    continue
                 rx, ry, rz = slots[u, 0] - origins[j, 0], slots[u, 1] - origins[j, 1], slots[u, 2] - origins[j, 2]
                 wx, wy, wz = axes[j, 0], axes[j, 1], axes[j, 2]
                 cx, cy, cz = ry * wz - rz * wy, rz * wx - rx * wz, rx * wy - ry * wx
@@ -1130,13 +1141,52 @@ def compute_interval_bounds(
         False,
     )
     midpoint = np.empty((M, P))
+    count = 0
     for m in range(M):
         for p in range(P):
             d = moved[m, pair_capsules[p, 0]] if pair_capsules[p, 0] >= 0 else 0.0
             d = d + (moved[m, pair_capsules[p, 1]] if pair_capsules[p, 1] >= 0 else 0.0)
             midpoint[m, p] = clear[m, 0, p]
             bound[m, p] = clear[m, 0, p] - d - _SLACK
-    return bound, midpoint, q_mid, variation
+            if covered[p] and bound[m, p] < exact_below:
+                count += 1
+    elements = np.empty(count, dtype=np.int64)
+    count = 0
+    for m in range(M):
+        for p in range(P):
+            if covered[p] and bound[m, p] < exact_below:
+                elements[count] = m * P + p
+                count += 1
+    return bound, midpoint, q_mid, variation, elements
+
+
+@_jit
+def apply_exact_bounds(
+    lower: np.ndarray,
+    clearance: np.ndarray,
+    elements: np.ndarray,
+    distance: np.ndarray,
+    spin: np.ndarray,
+    pair_capsules: np.ndarray,
+    exact_slack: float,
+) -> None:
+    """Step 4 of ``ipoa.planning.certificate``, in place, for the elements of
+    :func:`compute_interval_bounds`: element ``elements[i]`` (interval ``m``, pair ``p``)
+    at exact distance ``distance[i]`` [m] has the bound ``distance - moved - extra -
+    exact_slack``, ``moved`` the pair's motion bound as the kernel made it (``clearance -
+    lower - _SLACK``) and ``extra`` its capsules' ``spin (M, C)`` [m] (the geometry's turn
+    beyond the axes); ``lower`` keeps the larger bound and ``clearance`` takes the distance
+    (``_Bounder._exact_bound``'s operations, in its order).
+    """
+    P = lower.shape[1]
+    for i in range(elements.shape[0]):
+        m, p = elements[i] // P, elements[i] % P
+        a, b = pair_capsules[p, 0], pair_capsules[p, 1]
+        extra = spin[m, a] + (spin[m, b] if b >= 0 else 0.0)
+        moved = clearance[m, p] - lower[m, p] - _SLACK
+        bound = distance[i] - moved - extra - exact_slack
+        lower[m, p] = max(lower[m, p], bound)
+        clearance[m, p] = distance[i]
 
 
 # --- packing and dispatch ---
@@ -1246,7 +1296,14 @@ def is_cached() -> bool:
     try:
         return all(
             bool(kernel._cache._cache_file._load_index())
-            for kernel in (compute_generation, compute_interval_bounds, compute_segment_clearances, compute_body_points, compute_positions)
+            for kernel in (
+                compute_generation,
+                compute_interval_bounds,
+                apply_exact_bounds,
+                compute_segment_clearances,
+                compute_body_points,
+                compute_positions,
+            )
         )
     except AttributeError:  # no cache (compiled in memory), or numba's internals moved
         return False
@@ -1324,6 +1381,11 @@ def warm_up() -> float:
         0.0,
         np.zeros((0, 2), dtype=np.int64),
         1,
+        0.0,
+        np.zeros(0, dtype=np.bool_),
+    )
+    apply_exact_bounds(
+        np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((1, 1)), np.zeros((1, 2), dtype=np.int64), 0.0
     )
     compute_segment_clearances(
         np.zeros((1, 1, 6)),

@@ -262,11 +262,12 @@ class _Bounder:
     def bound(self, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-interval lower bounds and midpoint clearances, both of shape ``(M, n_pairs)``."""
         if kernels_wanted(self.problem):
-            from .compiled import bound_intervals  # the same numbers from numba; imports numba, so only here
+            from .compiled import bound_intervals, exact_bounds  # the same numbers from numba; imports numba, so only here
 
-            lower, clearance, q_mid, V_all = bound_intervals(self, leg, t0, t1)
-            if self.exact is not None:  # the link geometry where the capsule bound is low
-                self._exact_bound(q_mid, V_all, None, lower, clearance)
+            lower, clearance, q_mid, V_all, elements = bound_intervals(self, leg, t0, t1)
+            if self.exact is not None and len(elements):  # the link geometry where the capsule bound is low
+                m, k = np.divmod(elements, lower.shape[1])
+                exact_bounds(self, lower, clearance, elements, self.exact.compute(q_mid[m], k), self._spin(V_all))
             return lower, clearance
         q_mid, V_all = self._midpoints_and_variation(leg, t0, t1)
         V = V_all[:, : self.depth]
@@ -316,27 +317,31 @@ class _Bounder:
         values = _evaluate_per_joint(coefficients[:, :, :v_depth], breaks)
         return q_mid, np.abs(np.diff(values, axis=2)).sum(axis=2)
 
-    def _exact_bound(self, q_mid: np.ndarray, V: np.ndarray, delta_pair: np.ndarray | None, lower: np.ndarray, clearance: np.ndarray) -> None:
+    def _exact_bound(self, q_mid: np.ndarray, V: np.ndarray, delta_pair: np.ndarray, lower: np.ndarray, clearance: np.ndarray) -> None:
         """Step 4 of the module docstring, in place: for every (interval, pair) element
         whose capsule bound in ``lower`` is below ``exact_below`` and whose pair has an exact
         level, the exact distance at the midpoint goes into ``clearance`` and the larger of
-        the two bounds into ``lower`` (all elements in one batch). ``delta_pair`` holds the
-        pairs' motion bounds ``(M, P)`` [m]; None recovers them, for the elements chosen,
-        as the compiled bounds were made: ``clearance - lower - _SLACK``.
+        the two bounds into ``lower`` (all elements in one batch). The compiled path does
+        the same in :func:`~ipoa.planning.compiled.bound_intervals` and
+        :func:`~ipoa.planning.compiled.exact_bounds`.
         """
         m, k = np.nonzero((lower < self.exact_below) & self.exact.covered_pairs)
         if not len(m):
             return
         distance = self.exact.compute(q_mid[m], k)
-        # How far each capsule's geometry moves beyond its axis: r_G times the angle its
-        # link can turn on the interval (the sum of its revolute joints' variations).
-        spin = (V @ self.turns.T) * self.rotation_lever  # (M, C)
+        spin = self._spin(V)
         pc = self.pair_capsules[k]
         extra = spin[m, pc[:, 0]] + np.where(pc[:, 1] >= 0, spin[m, np.maximum(pc[:, 1], 0)], 0.0)
-        moved = clearance[m, k] - lower[m, k] - _SLACK if delta_pair is None else delta_pair[m, k]
-        bound = distance - moved - extra - EXACT_SLACK
+        bound = distance - delta_pair[m, k] - extra - EXACT_SLACK
         lower[m, k] = np.maximum(lower[m, k], bound)
         clearance[m, k] = distance
+
+    def _spin(self, V: np.ndarray) -> np.ndarray:
+        """How far each capsule's geometry can move beyond its axis on each interval, ``(M, C)``
+        [m]: r_G times the angle its link can turn (the sum of its revolute joints'
+        variations ``V (M, v_depth)`` [rad]).
+        """
+        return (V @ self.turns.T) * self.rotation_lever
 
 
 def _limits_hold(problem: Problem, trajectory: Trajectory, turning: np.ndarray) -> bool:

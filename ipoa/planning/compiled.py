@@ -22,6 +22,7 @@ from ..kernels.compiled import (
     CYLINDER,
     HAVE_NUMBA,
     SPHERE,
+    apply_exact_bounds,
     compute_body_points,
     compute_generation,
     compute_interval_bounds,
@@ -30,7 +31,16 @@ from ..kernels.compiled import (
 )
 from .trajectory import compute_blend
 
-__all__ = ["KernelData", "MISSING_NUMBA", "body_points", "bound_intervals", "evaluate_fitness", "motion_samples", "segment_clearances"]
+__all__ = [
+    "KernelData",
+    "MISSING_NUMBA",
+    "body_points",
+    "bound_intervals",
+    "evaluate_fitness",
+    "exact_bounds",
+    "motion_samples",
+    "segment_clearances",
+]
 
 
 MISSING_NUMBA = "numba is not installed: the fitness runs on its numpy path and the planner runs slower (pip install numba)"
@@ -247,16 +257,20 @@ def evaluate_fitness(fitness: Any, intermediate_points: np.ndarray) -> tuple[np.
     return compute_generation(np.ascontiguousarray(waypoints), *data.arguments)
 
 
-def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``certificate._Bounder.bound`` on the compiled path: per-interval lower bounds and
-    midpoint clearances, both ``(M, n_pairs)`` [m], and the midpoint configurations
-    ``(M, dof)`` [rad] and joint variations ``(M, bounder.v_depth)`` [rad] the exact level
-    needs (``_Bounder._midpoints_and_variation``, the same bits); the certificate calls it
-    only when :func:`~ipoa.planning.fitness.kernels_wanted`.
+def bound_intervals(
+    bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``certificate._Bounder.bound`` on the compiled path, before the exact level: per-interval
+    lower bounds and midpoint clearances, both ``(M, n_pairs)`` [m], the midpoint
+    configurations ``(M, dof)`` [rad] and joint variations ``(M, bounder.v_depth)`` [rad]
+    (``_Bounder._midpoints_and_variation``, the same bits), and the flat indices of the
+    elements the exact level is to bound (covered pairs whose bound is below
+    ``bounder.exact_below``; :func:`~ipoa.kernels.compiled.compute_interval_bounds`). The
+    certificate calls it only when :func:`~ipoa.planning.fitness.kernels_wanted`.
 
     Args:
         bounder: A ``certificate._Bounder``; its packed arguments are kept on it (the arm's
-            and the clearance model's parts are packed once per arm and model).
+            and the clearance model's parts are packed once per model).
         leg: The intervals' legs ``(M,)``.
         t0: Their starts, leg-local ``(M,)`` [s].
         t1: Their ends ``(M,)`` [s].
@@ -268,15 +282,29 @@ def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarra
             _f64(bounder.trajectory.coefficients, bounder.trajectory.coefficients.shape),
             _f64(bounder.turning, bounder.turning.shape),
             packed_chain(bounder.problem.arm),
-            *_packed_levers(bounder),
+            _packed_levers(bounder),
             packed_scene(model),
             int(bounder.v_depth),
+            float(bounder.exact_below),
+            np.array(bounder.exact.covered_pairs if bounder.exact is not None else np.zeros(len(model.pairs)), dtype=np.bool_, order="C").reshape(-1),
         )
         bounder._kernel_arguments = data
-    coefficients, turning, chain, lever, depends, pair_capsules, scene, v_depth = data
+    coefficients, turning, chain, (lever, depends, pair_capsules), scene, v_depth, exact_below, covered = data
     return compute_interval_bounds(
-        coefficients, turning, _i64(leg, -1), _f64(t0, -1), _f64(t1, -1), *chain, lever, depends, pair_capsules, *scene, v_depth
+        coefficients, turning, _i64(leg, -1), _f64(t0, -1), _f64(t1, -1), *chain, lever, depends, pair_capsules, *scene, v_depth, exact_below, covered
     )
+
+
+def exact_bounds(bounder: Any, lower: np.ndarray, clearance: np.ndarray, elements: np.ndarray, distance: np.ndarray, spin: np.ndarray) -> None:
+    """``certificate._Bounder._exact_bound``'s update of ``lower`` and ``clearance`` ``(M, P)``
+    [m], in place, for the ``elements`` of :func:`bound_intervals` at exact distances
+    ``distance`` [m], their capsules turning by ``spin (M, C)`` [m]
+    (:func:`~ipoa.kernels.compiled.apply_exact_bounds`).
+    """
+    from ..collision.exact import EXACT_SLACK
+
+    pair_capsules = _packed_levers(bounder)[2]
+    apply_exact_bounds(lower, clearance, _i64(elements, -1), _f64(distance, -1), _f64(spin, spin.shape), pair_capsules, EXACT_SLACK)
 
 
 _levers: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # ClearanceModel -> (lever, depends, pair_capsules)
