@@ -68,9 +68,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..collision.exact import EXACT_SLACK
+from ..collision.exact import EXACT_SLACK, ExactModel
 from ..errors import InvalidInputError
 from ..model.arm import Arm
+from ..model.kinematics import ChainKinematics
 from ..validation import check_integer, check_positive
 from .fitness import kernels_wanted
 from .problem import Problem
@@ -232,6 +233,25 @@ def _arm_levers(arm: Arm) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     return levers
 
 
+_turns: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # ExactModel -> _exact_levers(...)
+
+
+def _exact_levers(exact: ExactModel, kin: ChainKinematics) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """What step 4 needs of an exact level alone, once per exact model: ``(v_depth, turns
+    (C, v_depth), rotation_lever (C,), pair_capsules (P, 2))``: how many joints' variations
+    it reads, which revolute joints turn each capsule's link, how far (per radian) its
+    geometry lies from the capsule's axis [m], and each pair's capsules.
+    """
+    levers = _turns.get(exact)
+    if levers is None:
+        geometry = exact.geometry
+        v_depth = max(kin.depth, int(geometry.frame_joints.max()))
+        turns = (np.arange(v_depth)[None, :] < geometry.frame_joints[:, None]) & ~kin.prismatic[None, :v_depth]
+        turns.setflags(write=False)
+        levers = _turns[exact] = (v_depth, turns, geometry.rotation_lever, exact.model.pair_capsules)
+    return levers
+
+
 class _Bounder:
     """Everything about the problem and trajectory that does not change between intervals."""
 
@@ -250,14 +270,9 @@ class _Bounder:
         # (per radian) its geometry lies from the capsule's axis.
         self.exact = problem.exact_model
         self.exact_below = float(exact_below)
-        self.v_depth = depth = self.depth
+        self.v_depth = self.depth
         if self.exact is not None:
-            geometry = self.exact.geometry
-            self.v_depth = max(depth, int(geometry.frame_joints.max()))
-            turns = np.arange(self.v_depth)[None, :] < geometry.frame_joints[:, None]
-            self.turns = turns & ~kin.prismatic[None, : self.v_depth]  # (C, v_depth)
-            self.rotation_lever = geometry.rotation_lever
-            self.pair_capsules = self.exact.model.pair_capsules
+            self.v_depth, self.turns, self.rotation_lever, self.pair_capsules = _exact_levers(self.exact, kin)
 
     def bound(self, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per-interval lower bounds and midpoint clearances, both of shape ``(M, n_pairs)``."""
@@ -387,8 +402,6 @@ def certify(
     if initial_intervals_per_leg is not None:
         initial_intervals_per_leg = check_integer(initial_intervals_per_leg, "initial_intervals_per_leg", 1)
     certificate = _certify_tracked(problem, trajectory, tolerance, max_intervals, initial_intervals_per_leg)
-    if problem.exact_model is not None:
-        certificate = dataclasses.replace(certificate, geometry="capsules+meshes")
     unreachable = problem.clearance_model.unreachable
     if unreachable:
         label, bound = min(unreachable, key=lambda item: item[1])
@@ -405,6 +418,7 @@ def _certify_tracked(
     """:func:`certify` for the pairs the clearance model tracks."""
     bounder = _Bounder(problem, trajectory, exact_below=max(EXACT_BELOW, tolerance))
     pairs = problem.clearance_model.pairs
+    geometry = "capsules" if problem.exact_model is None else "capsules+meshes"
     within_joint = _limits_hold(problem, trajectory, bounder.turning)
     within_kinematic = trajectory.peaks().within_limits
     starts = trajectory.leg_start_times
@@ -414,14 +428,16 @@ def _certify_tracked(
             exact = problem.exact_model
             c = (problem.clearance_model if exact is None else exact).compute_reference(trajectory.waypoints[0])
             k = int(np.argmin(c))
-            return Certificate(float(c[k]), (pairs[k].body, pairs[k].other), 0, (0.0, 0.0), 0, float(c[k]), within_joint, within_kinematic)
-        return Certificate(math.inf, ("", ""), 0, (0.0, trajectory.duration), 0, math.inf, within_joint, within_kinematic)
+            return Certificate(
+                float(c[k]), (pairs[k].body, pairs[k].other), 0, (0.0, 0.0), 0, float(c[k]), within_joint, within_kinematic, True, geometry
+            )
+        return Certificate(math.inf, ("", ""), 0, (0.0, trajectory.duration), 0, math.inf, within_joint, within_kinematic, True, geometry)
     n0 = initial_intervals_per_leg or max(problem.samples_per_leg - 1, 1)
     leg = np.repeat(moving_legs, n0)
     fractions = np.tile(np.arange(n0), len(moving_legs))
     T = trajectory.durations[leg]
     t0, t1 = fractions * T / n0, (fractions + 1) * T / n0
-    done_leg, done_t0, done_t1, done_lb, done_pair = [], [], [], [], []
+    worst = None  # (bound, pair, leg, t0, t1) of the kept interval with the smallest bound (the first of equals)
     done = 0  # intervals kept so far
     sampled_min = math.inf
     complete = True
@@ -446,40 +462,31 @@ def _certify_tracked(
             if done + len(leg) + int(counts.sum()) - n_refine > max_intervals:
                 complete = False
                 n_refine = 0
+        kept = np.arange(len(leg)) if not n_refine else np.flatnonzero(~refine)
+        if len(kept):
+            i = int(kept[np.argmin(interval_lb[kept])])
+            if worst is None or interval_lb[i] < worst[0]:
+                worst = (float(interval_lb[i]), int(pair_idx[i]), int(leg[i]), float(t0[i]), float(t1[i]))
+        done += len(kept)
         if not n_refine:  # every interval is kept: this round is the last
-            done_leg.append(leg)
-            done_t0.append(t0)
-            done_t1.append(t1)
-            done_lb.append(interval_lb)
-            done_pair.append(pair_idx)
             break
-        keep = ~refine
-        done_leg.append(leg[keep])
-        done_t0.append(t0[keep])
-        done_t1.append(t1[keep])
-        done_lb.append(interval_lb[keep])
-        done_pair.append(pair_idx[keep])
-        done += len(done_leg[-1])
         parent = np.repeat(np.arange(n_refine), counts)  # index of each piece's interval
         index = np.arange(len(parent)) - np.repeat(np.cumsum(counts) - counts, counts)  # piece number within it
         lo, hi = t0[refine][parent], t1[refine][parent]
         leg = leg[refine][parent]
         t0 = lo + (hi - lo) * index / counts[parent]
         t1 = np.where(index == counts[parent] - 1, hi, lo + (hi - lo) * (index + 1) / counts[parent])
-    all_leg = np.concatenate(done_leg)
-    all_t0, all_t1 = np.concatenate(done_t0), np.concatenate(done_t1)
-    all_lb, all_pair = np.concatenate(done_lb), np.concatenate(done_pair)
-    worst = int(np.argmin(all_lb))
-    pair = pairs[int(all_pair[worst])]
-    k = int(all_leg[worst])
+    bound, worst_pair, k, worst_t0, worst_t1 = worst
+    pair = pairs[worst_pair]
     return Certificate(
-        min_clearance_lower_bound=float(all_lb[worst]),
+        min_clearance_lower_bound=bound,
         pair=(pair.body, pair.other),
         leg=k,
-        interval=(float(starts[k] + all_t0[worst]), float(starts[k] + all_t1[worst])),
-        intervals=int(len(all_leg)),
+        interval=(float(starts[k] + worst_t0), float(starts[k] + worst_t1)),
+        intervals=done,
         sampled_min_clearance=sampled_min,
         within_joint_limits=within_joint,
         within_kinematic_limits=within_kinematic,
         complete=complete,
+        geometry=geometry,
     )

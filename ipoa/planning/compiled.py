@@ -184,7 +184,8 @@ def segment_clearances(model: Any, segments: np.ndarray) -> np.ndarray:
     scene = packed_scene(model)
     segments = np.asarray(segments, dtype=float)
     batch, C = segments.shape[:-3], segments.shape[-3]
-    clear = compute_segment_clearances(_f64(segments, (-1, C, 6)), *scene)
+    # Copied only when not C-ordered or read-only (another numba signature): body_points' are neither.
+    clear = compute_segment_clearances(np.require(segments, np.float64, ("C", "W")).reshape(-1, C, 6), *scene)
     return clear.reshape(*batch, clear.shape[-1])
 
 
