@@ -171,6 +171,7 @@ def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
     assert len(compiled.compute_segment_clearances.signatures) == 1
     assert len(compiled.compute_body_points.signatures) == 1
     assert len(compiled.compute_positions.signatures) == 1
+    assert len(compiled.compute_motion_candidates.signatures) == 1
     assert len(convex.compute_candidates.signatures) == 1
 
 
@@ -203,6 +204,39 @@ def test_body_points_equal_the_arms_numpy_kinematics(name) -> None:
     np.testing.assert_allclose(tip, expected_tip, rtol=0, atol=1e-12)
     assert compiled_path.packed_chain(arm) is compiled_path.packed_chain(arm)  # packed once
     assert compiled_path.body_points(arm, q[:0])[0].shape == (0, len(arm.capsules), 2, 3)
+
+
+@pytest.mark.parametrize("name", ["ipoa6", "ur5", "panda"])
+def test_motion_candidates_skip_only_clearances_that_cannot_matter(name) -> None:
+    """The metrics' candidates and pair minima, computed where a clearance can matter alone
+    (the costly pairs bounded by how far their capsules travel), are those of every
+    clearance computed, to the bit: spheres, boxes and cylinders across the motion, the
+    floor and the self pairs; the exact level's pairs, none, or all covered; several
+    bands and floors; a motion of one configuration."""
+    from ipoa.kernels.convex import compute_candidates
+    from ipoa.planning.trajectory import Trajectory
+
+    problem = _scene(name, 9, copies=2, rod_radius=0.01)
+    model = problem.clearance_model
+    ips = problem.straight_line_points(1) + np.random.default_rng(5).normal(0.0, 0.3, (1, problem.dof))
+    waypoints = np.vstack([problem.start, np.clip(ips, problem.arm.lower, problem.arm.upper), problem.goal])
+    q, _ = compiled_path.motion_samples(Trajectory.from_waypoints(waypoints, problem.arm.limits, "stop"), 2.5e-3, 25)
+    segments, _ = compiled_path.body_points(problem.arm, q)
+    clearance = compiled_path.segment_clearances(model, segments)
+    P = clearance.shape[1]
+    assert np.any(clearance < 0) and P > 10
+    exact = np.zeros(P, dtype=bool) if problem.exact_model is None else np.array(problem.exact_model.covered_pairs)
+    looseness = np.random.default_rng(6).uniform(0.0, 0.02, P)
+    for covered in (exact, np.zeros(P, dtype=bool), np.ones(P, dtype=bool)):
+        for band, floor in ((2e-3, 0.0), (0.05, 0.0), (0.0, 0.03), (2e-3, -1.0)):
+            for rows in (slice(None), slice(0, 1)):
+                expected = compute_candidates(np.ascontiguousarray(clearance[rows]), covered, looseness * covered, band, floor)
+                bound, index, capsule, rest = compiled_path.motion_candidates(model, segments[rows], covered, looseness * covered, band, floor)
+                assert bound == expected[0]
+                np.testing.assert_array_equal(index, expected[1])
+                np.testing.assert_array_equal(capsule, clearance[rows].reshape(-1)[index])
+                np.testing.assert_array_equal(rest, expected[2])
+    np.testing.assert_array_equal(compiled_path.motion_candidates(model, segments, exact * False, looseness * 0, 0.0, 0.0)[3], clearance.min(axis=0))
 
 
 @pytest.mark.parametrize("style", ["stop", "through"])

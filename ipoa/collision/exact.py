@@ -38,6 +38,7 @@ import math
 import os
 import time
 import weakref
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -660,7 +661,7 @@ class ExactModel:
             done |= todo
         return out
 
-    def pair_minima(self, q: np.ndarray, clearance: np.ndarray, band: float = 2e-3) -> np.ndarray:
+    def pair_minima(self, q: np.ndarray, clearance: np.ndarray | None, band: float = 2e-3, scan: Callable[..., tuple] | None = None) -> np.ndarray:
         """Each pair's smallest clearance with the exact level where :meth:`refine_minimum`
         puts it: ``refine_minimum(q, clearance, band).min(axis=0)``, the same numbers, from
         the elements that search can change alone.
@@ -678,20 +679,30 @@ class ExactModel:
 
         Args:
             q: Configurations, shape ``(N, dof)`` [rad].
-            clearance: Capsule clearances at them, shape ``(N, n_pairs)`` [m].
+            clearance: Capsule clearances at them, shape ``(N, n_pairs)`` [m] (None with ``scan``).
             band: As :meth:`refine_minimum` [m].
+            scan: What finds the candidates instead of a scan of ``clearance``:
+                ``scan(covered, looseness, band, floor)`` returning ``(bound, index,
+                capsule, rest)`` as :func:`ipoa.kernels.convex.compute_candidates` of the
+                capsule clearances would, with the candidates' clearances ``capsule``
+                (:func:`ipoa.planning.compiled.motion_candidates`, which computes only the
+                clearances that can matter).
 
         Returns:
             Shape ``(n_pairs,)`` [m].
         """
         q = np.asarray(q, dtype=float).reshape(-1, self.model.arm.dof)
-        clearance = np.asarray(clearance, dtype=float).reshape(len(q), np.shape(clearance)[-1])
-        P = clearance.shape[1]
+        P = len(self.model.pairs)
+        if scan is None:
+            clearance = np.asarray(clearance, dtype=float).reshape(len(q), P)
         floor = 0.0  # every covered element under 0 is refined
         while True:
-            bound, index, rest = self._candidates(clearance, band, floor)
+            if scan is None:
+                bound, index, rest = self._candidates(clearance, band, floor)
+                capsule = clearance.reshape(-1)[index]
+            else:
+                bound, index, capsule, rest = scan(*self._candidate_arguments, band, floor)
             rows, cols = np.divmod(index, P)
-            capsule = clearance.reshape(-1)[index]
             value = capsule.copy()  # the candidates' clearances as refined so far
             theta = 0.0
             filled = np.zeros(len(index), dtype=bool)

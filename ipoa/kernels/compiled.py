@@ -103,6 +103,7 @@ __all__ = [
     "compute_body_points",
     "compute_generation",
     "compute_interval_bounds",
+    "compute_motion_candidates",
     "compute_positions",
     "compute_segment_clearances",
     "is_cached",
@@ -1235,6 +1236,207 @@ def compute_segment_clearances(
     return clear.reshape((N, P))
 
 
+# --- the metrics: each pair's minimum over a motion, and the exact level's candidates ---
+
+_MOTION_SLACK = 1e-9  # [m] margin on the motion bounds below, far above the closed forms' rounding (1e-13 m)
+_MOTION_STRIDE = 16  # the costly pairs: every 16th configuration computed first, bounding those between
+
+
+@_jit(inline="always")
+def _costly_clearance(
+    seg: np.ndarray,
+    seg4: np.ndarray,
+    n: int,
+    a: int,
+    b: int,
+    o: int,
+    radii: np.ndarray,
+    scene_margin: float,
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    rotations: np.ndarray,
+    sizes: np.ndarray,
+) -> float:
+    """Clearance of capsule ``a`` and capsule ``b`` (self pair), else obstacle ``o``, at
+    configuration ``n`` of ``seg (N, C, 6)`` (``seg4`` the same as ``(N, 1, C, 6)``) [m], as
+    :func:`_clearances` computes it.
+    """
+    if b >= 0:
+        d = _segment_segment(
+            seg[n, a, 0], seg[n, a, 1], seg[n, a, 2], seg[n, a, 3], seg[n, a, 4], seg[n, a, 5],
+            seg[n, b, 0], seg[n, b, 1], seg[n, b, 2], seg[n, b, 3], seg[n, b, 4], seg[n, b, 5],
+        )  # fmt: skip
+        return d - radii[a] - radii[b]
+    return _obstacle_distance(kinds[o], rotations, sizes, centers, o, seg4, n, 0, a) - (radii[a] + scene_margin)
+
+
+@_jit
+def compute_motion_candidates(
+    seg: np.ndarray,
+    radii: np.ndarray,
+    scene_margin: float,
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    rotations: np.ndarray,
+    sizes: np.ndarray,
+    bounding: np.ndarray,
+    floor_capsules: np.ndarray,
+    floor_height: float,
+    self_pairs: np.ndarray,
+    covered: np.ndarray,
+    looseness: np.ndarray,
+    band: float,
+    floor: float,
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """``ipoa.kernels.convex.compute_candidates`` of ``compute_segment_clearances(seg, ...)``
+    (the same bound, elements and numbers) for the configurations of a motion, without
+    the costly distances that cannot matter.
+
+    Along a motion a capsule moves little from one configuration to the next, and a
+    clearance changes no faster than its bodies move (a segment's points are convex
+    combinations of its ends): ``c(n) >= c(m) - s_A(m, n) - s_B(m, n)``, ``s_A(m, n)`` the
+    path capsule ``A``'s ends travel between ``m`` and ``n`` (the sum of the steps' larger
+    end displacement; 0 for an obstacle). The costly pairs (two capsules, a capsule and a
+    box or a cylinder) are computed at every ``_MOTION_STRIDE``-th configuration (and the
+    last), then between them only where that bound from the computed ones on either side
+    (less ``_MOTION_SLACK``) is below the pair's running minimum (so its minimum is exact),
+    and last, for a covered pair, where it is below the candidates' bound or the running
+    minimum of the pair's other elements. Every element skipped is surely above both: it
+    changes neither the candidates nor any minimum. The others (spheres, the floor) cost
+    less than the bound and are all computed.
+
+    Args:
+        seg: Capsule axes of the motion's configurations, in order ``(N, C, 6)`` [m].
+        radii ... self_pairs: The packed scene (``planning.compiled.packed_scene``;
+            ``bounding`` unused).
+        covered, looseness, band, floor: As ``compute_candidates``.
+
+    Returns:
+        ``(bound, index, capsule, rest)``: as ``compute_candidates``, and the candidates'
+        clearances ``capsule`` [m].
+    """
+    N, C = seg.shape[0], seg.shape[1]
+    O = kinds.shape[0]
+    F = floor_capsules.shape[0]
+    Q = self_pairs.shape[0]
+    P = C * O + F + Q
+    seg4 = seg.reshape((N, 1, C, 6))
+    # The costly pairs: their index, capsules and obstacle (-1: the second capsule's pair).
+    n_costly = Q
+    for o in range(O):
+        if kinds[o] != SPHERE:
+            n_costly += C
+    costly = np.empty(n_costly, dtype=np.int64)
+    costly_a = np.empty(n_costly, dtype=np.int64)
+    costly_b = np.full(n_costly, -1, dtype=np.int64)
+    costly_o = np.full(n_costly, -1, dtype=np.int64)
+    k = 0
+    for cap in range(C):
+        for o in range(O):
+            if kinds[o] != SPHERE:
+                costly[k], costly_a[k], costly_o[k] = cap * O + o, cap, o
+                k += 1
+    for q in range(Q):
+        costly[k], costly_a[k], costly_b[k] = C * O + F + q, self_pairs[q, 0], self_pairs[q, 1]
+        k += 1
+    value = np.empty((N, P))  # the clearance where known, else a lower bound on it
+    known = np.ones((N, P), dtype=np.bool_)
+    minimum = np.full(P, math.inf)
+    for n in range(N):  # the spheres and the floor, everywhere
+        for cap in range(C):
+            for o in range(O):
+                if kinds[o] == SPHERE:
+                    c = _obstacle_distance(SPHERE, rotations, sizes, centers, o, seg4, n, 0, cap) - (radii[cap] + scene_margin)
+                    value[n, cap * O + o] = c
+                    minimum[cap * O + o] = min(minimum[cap * O + o], c)
+        for f in range(F):
+            cap = floor_capsules[f]
+            z = min(seg[n, cap, 2], seg[n, cap, 5])
+            c = z - floor_height - radii[cap] - scene_margin
+            value[n, C * O + f] = c
+            minimum[C * O + f] = min(minimum[C * O + f], c)
+    if n_costly and N:
+        travel = np.zeros((N, C))  # each capsule's path: cumulative sums of its ends' larger step
+        for n in range(1, N):
+            for c in range(C):
+                ax, ay, az = seg[n, c, 0] - seg[n - 1, c, 0], seg[n, c, 1] - seg[n - 1, c, 1], seg[n, c, 2] - seg[n - 1, c, 2]
+                bx, by, bz = seg[n, c, 3] - seg[n - 1, c, 3], seg[n, c, 4] - seg[n - 1, c, 4], seg[n, c, 5] - seg[n - 1, c, 5]
+                travel[n, c] = travel[n - 1, c] + math.sqrt(max(ax * ax + ay * ay + az * az, bx * bx + by * by + bz * bz))
+        for k in range(n_costly):
+            p, a, b, o = costly[k], costly_a[k], costly_b[k], costly_o[k]
+            for n in range(0, N, _MOTION_STRIDE):
+                c = _costly_clearance(seg, seg4, n, a, b, o, radii, scene_margin, kinds, centers, rotations, sizes)
+                value[n, p] = c
+                minimum[p] = min(minimum[p], c)
+            c = _costly_clearance(seg, seg4, N - 1, a, b, o, radii, scene_margin, kinds, centers, rotations, sizes)
+            value[N - 1, p] = c
+            minimum[p] = min(minimum[p], c)
+        for k in range(n_costly):
+            p, a, b, o = costly[k], costly_a[k], costly_b[k], costly_o[k]
+            for left in range(0, N - 1, _MOTION_STRIDE):
+                right = min(left + _MOTION_STRIDE, N - 1)
+                m = left  # the configuration computed last in this stretch
+                for n in range(left + 1, right):
+                    behind = value[m, p] - (travel[n, a] - travel[m, a])
+                    ahead = value[right, p] - (travel[right, a] - travel[n, a])
+                    if b >= 0:
+                        behind -= travel[n, b] - travel[m, b]
+                        ahead -= travel[right, b] - travel[n, b]
+                    low = max(behind, ahead) - _MOTION_SLACK
+                    if low >= minimum[p]:
+                        value[n, p] = low
+                        known[n, p] = False
+                        continue
+                    c = _costly_clearance(seg, seg4, n, a, b, o, radii, scene_margin, kinds, centers, rotations, sizes)
+                    value[n, p] = c
+                    m = n
+                    minimum[p] = min(minimum[p], c)
+    loosest = math.inf  # the smallest clearance + looseness, as compute_candidates finds it
+    for p in range(P):
+        loosest = min(loosest, minimum[p] + looseness[p])
+    bound = max(floor, loosest + band)
+    # The covered pairs' candidates, and the minimum of their other elements (the known
+    # clearances first: they tighten that minimum for free).
+    rest = minimum.copy()
+    for p in range(P):
+        if covered[p]:
+            rest[p] = math.inf
+    candidate = np.zeros((N, P), dtype=np.bool_)
+    count = 0
+    for n in range(N):
+        for p in range(P):
+            if covered[p] and known[n, p]:
+                if value[n, p] < bound:
+                    candidate[n, p] = True
+                    count += 1
+                else:
+                    rest[p] = min(rest[p], value[n, p])
+    for k in range(n_costly):
+        p, a, b, o = costly[k], costly_a[k], costly_b[k], costly_o[k]
+        if not covered[p]:
+            continue
+        for n in range(N):
+            if known[n, p] or (value[n, p] >= bound and value[n, p] >= rest[p]):
+                continue
+            c = _costly_clearance(seg, seg4, n, a, b, o, radii, scene_margin, kinds, centers, rotations, sizes)
+            value[n, p] = c
+            if c < bound:
+                candidate[n, p] = True
+                count += 1
+            else:
+                rest[p] = min(rest[p], c)
+    index = np.empty(count, dtype=np.int64)
+    capsule = np.empty(count)
+    count = 0
+    for n in range(N):
+        for p in range(P):
+            if candidate[n, p]:
+                index[count] = n * P + p
+                capsule[count] = value[n, p]
+                count += 1
+    return bound, index, capsule, rest
+
+
 @_jit
 def compute_body_points(
     q: np.ndarray,
@@ -1301,6 +1503,7 @@ def is_cached() -> bool:
                 compute_interval_bounds,
                 apply_exact_bounds,
                 compute_segment_clearances,
+                compute_motion_candidates,
                 compute_body_points,
                 compute_positions,
             )
@@ -1410,6 +1613,23 @@ def warm_up() -> float:
         np.zeros(3, dtype=np.int64),
     )
     compute_positions(np.zeros((1, 6, 1)), np.zeros(1, dtype=np.int64), np.zeros(1))
+    compute_motion_candidates(
+        np.zeros((1, 1, 6)),
+        np.ones(1),
+        0.0,
+        np.zeros(0, dtype=np.int64),
+        empty3,
+        np.zeros((0, 3, 3)),
+        empty3,
+        np.zeros(0),
+        np.zeros(0, dtype=np.int64),
+        0.0,
+        np.zeros((0, 2), dtype=np.int64),
+        np.zeros(0, dtype=np.bool_),
+        np.zeros(0),
+        0.0,
+        0.0,
+    )
     return time.perf_counter() - started
 
 

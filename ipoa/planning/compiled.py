@@ -26,6 +26,7 @@ from ..kernels.compiled import (
     compute_body_points,
     compute_generation,
     compute_interval_bounds,
+    compute_motion_candidates,
     compute_positions,
     compute_segment_clearances,
 )
@@ -38,6 +39,7 @@ __all__ = [
     "bound_intervals",
     "evaluate_fitness",
     "exact_bounds",
+    "motion_candidates",
     "motion_samples",
     "segment_clearances",
 ]
@@ -187,6 +189,32 @@ def segment_clearances(model: Any, segments: np.ndarray) -> np.ndarray:
     # Copied only when not C-ordered or read-only (another numba signature): body_points' are neither.
     clear = compute_segment_clearances(np.require(segments, np.float64, ("C", "W")).reshape(-1, C, 6), *scene)
     return clear.reshape(*batch, clear.shape[-1])
+
+
+def motion_candidates(model: Any, segments: np.ndarray, covered: np.ndarray, looseness: np.ndarray, band: float, floor: float) -> tuple:
+    """``ExactModel``'s candidates of a motion's capsule clearances (``ipoa.kernels.convex.
+    compute_candidates`` of ``segment_clearances(model, segments)``, the same numbers)
+    without computing the costly clearances that cannot change them
+    (:func:`~ipoa.kernels.compiled.compute_motion_candidates`).
+
+    Args:
+        model: A :class:`~ipoa.collision.clearance.ClearanceModel` (packed once).
+        segments: Capsule axes of the motion's configurations, in order, ``(N, n_capsules, 2, 3)`` [m].
+        covered: Pairs with an exact level ``(P,)`` (bool; all False: no candidates, and
+            ``rest`` is each pair's minimum).
+        looseness: Per pair [m] (0 for pairs not covered).
+        band: Added to the smallest clearance plus looseness [m].
+        floor: The smallest bound [m].
+
+    Returns:
+        ``(bound, index, capsule, rest)``: the bound [m], the candidates' flat indices
+        ``n * P + p`` (ascending) and capsule clearances [m], and each pair's minimum over
+        its other elements ``(P,)`` [m].
+    """
+    segments = np.asarray(segments, dtype=float)
+    C = segments.shape[-3]
+    seg = np.require(segments, np.float64, ("C", "W")).reshape(-1, C, 6)
+    return compute_motion_candidates(seg, *packed_scene(model), covered, looseness, float(band), float(floor))
 
 
 def body_points(arm: Any, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

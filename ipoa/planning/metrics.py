@@ -67,29 +67,30 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     """
     model = problem.clearance_model
     exact = problem.exact_model
-    compiled = kernels_wanted(problem)
-    if compiled:  # the same numbers (to rounding) from numba
-        from .compiled import body_points, motion_samples, segment_clearances  # imports numba, so only here
+    if kernels_wanted(problem):  # the same numbers from numba
+        from .compiled import body_points, motion_candidates, motion_samples  # imports numba, so only here
 
         q_all, n_grid = motion_samples(trajectory, dt, problem.samples_per_leg)
         segments, tips = body_points(problem.arm, q_all)
-        clearance = segment_clearances(model, segments)
+        # Each pair's minimum, with the link geometry where refine_minimum (below) puts
+        # it, from the clearances that can matter alone.
+        if exact is not None:
+            pair = exact.pair_minima(q_all, None, scan=lambda *arguments: motion_candidates(model, segments, *arguments))
+        else:
+            P = model.n_pairs
+            pair = motion_candidates(model, segments, np.zeros(P, dtype=bool), np.zeros(P), 0.0, 0.0)[3]
     else:
         _, q = trajectory.sample(dt)
         n_grid = len(q)
         q_all = np.concatenate([q, trajectory.leg_samples(problem.samples_per_leg).reshape(-1, problem.dof)])
         segments, tips = problem.arm.compute_body_points(q_all)
         clearance = model.compute(segments)
-    q, tip = q_all[:n_grid], tips[:n_grid]
-    if exact is not None and compiled and len(q_all) and clearance.shape[-1]:
-        # The link geometry where refine_minimum (below) puts it, from the candidates alone.
-        pair = exact.pair_minima(q_all, clearance)
-    else:
         if exact is not None:  # the link geometry itself where the capsules overlap (collision.exact)
             clearance = exact.refine_minimum(q_all, clearance)
         # Each pair's minimum over the samples, along contiguous rows (numpy is slow reducing
         # the first axis of a narrow array); a minimum is exact in any order.
         pair = np.ascontiguousarray(clearance.T).min(axis=1) if clearance.shape[-1] else np.empty(0)
+    q, tip = q_all[:n_grid], tips[:n_grid]
     overall = float(pair.min()) if pair.size else float("inf")
     # Obstacles out of reach are not tracked; measure those whose bound could still be lowest.
     near = [o for o, (_, bound) in zip(model.unreachable_obstacles, model.unreachable) if bound < overall]
