@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ..collision.exact import EXACT_SLACK
 from ..errors import InvalidInputError
 from ..kernels.compiled import (
     BOX,
@@ -330,8 +331,6 @@ def exact_bounds(bounder: Any, lower: np.ndarray, clearance: np.ndarray, element
     ``distance`` [m], their capsules turning by ``spin (M, C)`` [m]
     (:func:`~ipoa.kernels.compiled.apply_exact_bounds`).
     """
-    from ..collision.exact import EXACT_SLACK
-
     pair_capsules = _packed_levers(bounder)[2]
     apply_exact_bounds(lower, clearance, _i64(elements, -1), _f64(distance, -1), _f64(spin, spin.shape), pair_capsules, EXACT_SLACK)
 

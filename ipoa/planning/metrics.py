@@ -67,7 +67,7 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
     """
     model = problem.clearance_model
     exact = problem.exact_model
-    if kernels_wanted(problem):  # the same numbers from numba
+    if kernels_wanted(problem):  # the same numbers (to rounding) from numba
         from .compiled import body_points, motion_candidates, motion_samples  # imports numba, so only here
 
         q_all, n_grid = motion_samples(trajectory, dt, problem.samples_per_leg)
