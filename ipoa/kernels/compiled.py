@@ -1398,9 +1398,13 @@ def compute_motion_candidates(
     # The covered pairs' candidates, and the minimum of their other elements (the known
     # clearances first: they tighten that minimum for free).
     rest = minimum.copy()
+    any_covered = False
     for p in range(P):
         if covered[p]:
             rest[p] = math.inf
+            any_covered = True
+    if not any_covered:  # no candidates: every pair's minimum is its own
+        return bound, np.empty(0, dtype=np.int64), np.empty(0), rest
     candidate = np.zeros((N, P), dtype=np.bool_)
     count = 0
     for n in range(N):

@@ -462,11 +462,13 @@ def _certify_tracked(
             if done + len(leg) + int(counts.sum()) - n_refine > max_intervals:
                 complete = False
                 n_refine = 0
-        kept = np.arange(len(leg)) if not n_refine else np.flatnonzero(~refine)
-        if len(kept):
-            i = int(kept[np.argmin(interval_lb[kept])])
-            if worst is None or interval_lb[i] < worst[0]:
-                worst = (float(interval_lb[i]), int(pair_idx[i]), int(leg[i]), float(t0[i]), float(t1[i]))
+        if n_refine:
+            kept = np.flatnonzero(~refine)
+            i = int(kept[interval_lb[kept].argmin()]) if len(kept) else -1
+        else:
+            kept, i = leg, int(interval_lb.argmin())
+        if i >= 0 and (worst is None or interval_lb[i] < worst[0]):
+            worst = (float(interval_lb[i]), int(pair_idx[i]), int(leg[i]), float(t0[i]), float(t1[i]))
         done += len(kept)
         if not n_refine:  # every interval is kept: this round is the last
             break
