@@ -151,11 +151,13 @@ def test_compiled_kernels_compile_one_signature_and_handle_one_candidate_and_non
 def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
     """The warm-up compiles exactly what real plans call (a second signature would compile
     again, for tens of seconds, in the middle of a user's first plan)."""
+    from ipoa.kernels import convex
     from ipoa.planning.certificate import certify
     from ipoa.planning.metrics import measure_motion
     from ipoa.planning.trajectory import Trajectory
 
     compiled.warm_up()
+    convex.warm_up()
     for name in ("ipoa6", "ur5", "panda"):
         problem = _scene(name, 3, copies=2)
         fitness = Fitness(problem, 1, backend="compiled")
@@ -165,9 +167,12 @@ def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
         measure_motion(problem, Trajectory.from_waypoints(waypoints, problem.arm.limits, problem.style))
     assert len(compiled.compute_generation.signatures) == 1
     assert len(compiled.compute_interval_bounds.signatures) == 1
+    assert len(compiled.apply_exact_bounds.signatures) == 1
     assert len(compiled.compute_segment_clearances.signatures) == 1
     assert len(compiled.compute_body_points.signatures) == 1
     assert len(compiled.compute_positions.signatures) == 1
+    assert len(compiled.compute_motion_candidates.signatures) == 1
+    assert len(convex.compute_candidates.signatures) == 1
 
 
 @pytest.mark.parametrize("name", ipoa.builtin_robot_names())
@@ -199,6 +204,39 @@ def test_body_points_equal_the_arms_numpy_kinematics(name) -> None:
     np.testing.assert_allclose(tip, expected_tip, rtol=0, atol=1e-12)
     assert compiled_path.packed_chain(arm) is compiled_path.packed_chain(arm)  # packed once
     assert compiled_path.body_points(arm, q[:0])[0].shape == (0, len(arm.capsules), 2, 3)
+
+
+@pytest.mark.parametrize("name", ["ipoa6", "ur5", "panda"])
+def test_motion_candidates_skip_only_clearances_that_cannot_matter(name) -> None:
+    """The metrics' candidates and pair minima, computed where a clearance can matter alone
+    (the costly pairs bounded by how far their capsules travel), are those of every
+    clearance computed, to the bit: spheres, boxes and cylinders across the motion, the
+    floor and the self pairs; the exact level's pairs, none, or all covered; several
+    bands and floors; a motion of one configuration."""
+    from ipoa.kernels.convex import compute_candidates
+    from ipoa.planning.trajectory import Trajectory
+
+    problem = _scene(name, 9, copies=2, rod_radius=0.01)
+    model = problem.clearance_model
+    ips = problem.straight_line_points(1) + np.random.default_rng(5).normal(0.0, 0.3, (1, problem.dof))
+    waypoints = np.vstack([problem.start, np.clip(ips, problem.arm.lower, problem.arm.upper), problem.goal])
+    q, _ = compiled_path.motion_samples(Trajectory.from_waypoints(waypoints, problem.arm.limits, "stop"), 2.5e-3, 25)
+    segments, _ = compiled_path.body_points(problem.arm, q)
+    clearance = compiled_path.segment_clearances(model, segments)
+    P = clearance.shape[1]
+    assert np.any(clearance < 0) and P > 10
+    exact = np.zeros(P, dtype=bool) if problem.exact_model is None else np.array(problem.exact_model.covered_pairs)
+    looseness = np.random.default_rng(6).uniform(0.0, 0.02, P)
+    for covered in (exact, np.zeros(P, dtype=bool), np.ones(P, dtype=bool)):
+        for band, floor in ((2e-3, 0.0), (0.05, 0.0), (0.0, 0.03), (2e-3, -1.0)):
+            for rows in (slice(None), slice(0, 1)):
+                expected = compute_candidates(np.ascontiguousarray(clearance[rows]), covered, looseness * covered, band, floor)
+                bound, index, capsule, rest = compiled_path.motion_candidates(model, segments[rows], covered, looseness * covered, band, floor)
+                assert bound == expected[0]
+                np.testing.assert_array_equal(index, expected[1])
+                np.testing.assert_array_equal(capsule, clearance[rows].reshape(-1)[index])
+                np.testing.assert_array_equal(rest, expected[2])
+    np.testing.assert_array_equal(compiled_path.motion_candidates(model, segments, exact * False, looseness * 0, 0.0, 0.0)[3], clearance.min(axis=0))
 
 
 @pytest.mark.parametrize("style", ["stop", "through"])
@@ -521,6 +559,16 @@ def test_compiled_interval_bounds_equal_the_certificates_numpy_bounds(name: str,
             results[backend] = (bounder.bound(leg, t0, t1), certify(problem, trajectory))
         (lb, clearance), certificate = results["numpy"]
         (lb_c, clearance_c), certificate_c = results["compiled"]
+        # The midpoints and variations the exact level is given come from the kernel, to the
+        # bit, and so do the elements it is to bound (covered, capsule bound below exact_below).
+        q_mid, variation = bounder._midpoints_and_variation(leg, t0, t1)
+        capsule_lb, _, q_mid_c, variation_c, elements = compiled_path.bound_intervals(bounder, leg, t0, t1)
+        np.testing.assert_array_equal(q_mid_c, q_mid)
+        np.testing.assert_array_equal(variation_c, variation)
+        assert variation.shape == (M, bounder.v_depth)
+        covered = problem.exact_model.covered_pairs if problem.exact_model is not None else np.zeros(capsule_lb.shape[1], dtype=bool)
+        np.testing.assert_array_equal(elements, np.flatnonzero((capsule_lb < bounder.exact_below) & covered))
+        assert (len(elements) > 0) == (name != "ipoa6")
         np.testing.assert_allclose(lb_c, lb, rtol=0, atol=1e-12)
         np.testing.assert_allclose(clearance_c, clearance, rtol=0, atol=1e-12)
         assert np.any(clearance < 0)  # penetrations too

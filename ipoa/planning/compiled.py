@@ -18,15 +18,18 @@ from typing import Any
 
 import numpy as np
 
+from ..collision.exact import EXACT_SLACK
 from ..errors import InvalidInputError
 from ..kernels.compiled import (
     BOX,
     CYLINDER,
     HAVE_NUMBA,
     SPHERE,
+    apply_exact_bounds,
     compute_body_points,
     compute_generation,
     compute_interval_bounds,
+    compute_motion_candidates,
     compute_positions,
     compute_segment_clearances,
 )
@@ -39,7 +42,9 @@ __all__ = [
     "bound_intervals",
     "evaluate_fitness",
     "evaluate_waypoints",
+    "exact_bounds",
     "exact_terms",
+    "motion_candidates",
     "motion_samples",
     "segment_clearances",
 ]
@@ -203,8 +208,35 @@ def segment_clearances(model: Any, segments: np.ndarray) -> np.ndarray:
     scene = packed_scene(model)
     segments = np.asarray(segments, dtype=float)
     batch, C = segments.shape[:-3], segments.shape[-3]
-    clear = compute_segment_clearances(_f64(segments, (-1, C, 6)), *scene)
+    # Copied only when not C-ordered or read-only (another numba signature): body_points' are neither.
+    clear = compute_segment_clearances(np.require(segments, np.float64, ("C", "W")).reshape(-1, C, 6), *scene)
     return clear.reshape(*batch, clear.shape[-1])
+
+
+def motion_candidates(model: Any, segments: np.ndarray, covered: np.ndarray, looseness: np.ndarray, band: float, floor: float) -> tuple:
+    """``ExactModel``'s candidates of a motion's capsule clearances (``ipoa.kernels.convex.
+    compute_candidates`` of ``segment_clearances(model, segments)``, the same numbers)
+    without computing the costly clearances that cannot change them
+    (:func:`~ipoa.kernels.compiled.compute_motion_candidates`).
+
+    Args:
+        model: A :class:`~ipoa.collision.clearance.ClearanceModel` (packed once).
+        segments: Capsule axes of the motion's configurations, in order, ``(N, n_capsules, 2, 3)`` [m].
+        covered: Pairs with an exact level ``(P,)`` (bool; all False: no candidates, and
+            ``rest`` is each pair's minimum).
+        looseness: Per pair [m] (0 for pairs not covered).
+        band: Added to the smallest clearance plus looseness [m].
+        floor: The smallest bound [m].
+
+    Returns:
+        ``(bound, index, capsule, rest)``: the bound [m], the candidates' flat indices
+        ``n * P + p`` (ascending) and capsule clearances [m], and each pair's minimum over
+        its other elements ``(P,)`` [m].
+    """
+    segments = np.asarray(segments, dtype=float)
+    C = segments.shape[-3]
+    seg = np.require(segments, np.float64, ("C", "W")).reshape(-1, C, 6)
+    return compute_motion_candidates(seg, *packed_scene(model), covered, looseness, float(band), float(floor))
 
 
 def body_points(arm: Any, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -344,13 +376,20 @@ def exact_terms(
 _NO_DISTANCES = np.zeros(0)  # compute_exact_terms' first call: no rows measured by Coal yet
 
 
-def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``certificate._Bounder.bound`` on the compiled path: per-interval lower bounds and
-    midpoint clearances, both ``(M, n_pairs)`` [m] (the certificate calls it only when
-    :func:`~ipoa.planning.fitness.kernels_wanted`).
+def bound_intervals(
+    bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``certificate._Bounder.bound`` on the compiled path, before the exact level: per-interval
+    lower bounds and midpoint clearances, both ``(M, n_pairs)`` [m], the midpoint
+    configurations ``(M, dof)`` [rad] and joint variations ``(M, bounder.v_depth)`` [rad]
+    (``_Bounder._midpoints_and_variation``, the same bits), and the flat indices of the
+    elements the exact level is to bound (covered pairs whose bound is below
+    ``bounder.exact_below``; :func:`~ipoa.kernels.compiled.compute_interval_bounds`). The
+    certificate calls it only when :func:`~ipoa.planning.fitness.kernels_wanted`.
 
     Args:
-        bounder: A ``certificate._Bounder``; its packed arguments are kept on it.
+        bounder: A ``certificate._Bounder``; its packed arguments are kept on it (the arm's
+            and the clearance model's parts are packed once per model).
         leg: The intervals' legs ``(M,)``.
         t0: Their starts, leg-local ``(M,)`` [s].
         t1: Their ends ``(M,)`` [s].
@@ -362,11 +401,42 @@ def bound_intervals(bounder: Any, leg: np.ndarray, t0: np.ndarray, t1: np.ndarra
             _f64(bounder.trajectory.coefficients, bounder.trajectory.coefficients.shape),
             _f64(bounder.turning, bounder.turning.shape),
             packed_chain(bounder.problem.arm),
+            _packed_levers(bounder),
+            packed_scene(model),
+            int(bounder.v_depth),
+            float(bounder.exact_below),
+            np.array(bounder.exact.covered_pairs if bounder.exact is not None else np.zeros(len(model.pairs)), dtype=np.bool_, order="C").reshape(-1),
+        )
+        bounder._kernel_arguments = data
+    coefficients, turning, chain, (lever, depends, pair_capsules), scene, v_depth, exact_below, covered = data
+    return compute_interval_bounds(
+        coefficients, turning, _i64(leg, -1), _f64(t0, -1), _f64(t1, -1), *chain, lever, depends, pair_capsules, *scene, v_depth, exact_below, covered
+    )
+
+
+def exact_bounds(bounder: Any, lower: np.ndarray, clearance: np.ndarray, elements: np.ndarray, distance: np.ndarray, spin: np.ndarray) -> None:
+    """``certificate._Bounder._exact_bound``'s update of ``lower`` and ``clearance`` ``(M, P)``
+    [m], in place, for the ``elements`` of :func:`bound_intervals` at exact distances
+    ``distance`` [m], their capsules turning by ``spin (M, C)`` [m]
+    (:func:`~ipoa.kernels.compiled.apply_exact_bounds`).
+    """
+    pair_capsules = _packed_levers(bounder)[2]
+    apply_exact_bounds(lower, clearance, _i64(elements, -1), _f64(distance, -1), _f64(spin, spin.shape), pair_capsules, EXACT_SLACK)
+
+
+_levers: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # ClearanceModel -> (lever, depends, pair_capsules)
+
+
+def _packed_levers(bounder: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A bounder's ``lever`` and ``depends`` (its arm's, ``certificate._arm_levers``) and its
+    clearance model's ``pair_capsules``, packed once per clearance model (which holds its arm).
+    """
+    model = bounder.model
+    packed = _levers.get(model)
+    if packed is None:
+        packed = _levers[model] = (
             _f64(bounder.lever, bounder.lever.shape),
             _f64(bounder.depends, bounder.depends.shape),
             _i64(model.pair_capsules, (-1, 2)),
-            packed_scene(model),
         )
-        bounder._kernel_arguments = data
-    coefficients, turning, chain, lever, depends, pair_capsules, scene = data
-    return compute_interval_bounds(coefficients, turning, _i64(leg, -1), _f64(t0, -1), _f64(t1, -1), *chain, lever, depends, pair_capsules, *scene)
+    return packed
