@@ -106,6 +106,7 @@ __all__ = [
     "compute_motion_candidates",
     "compute_positions",
     "compute_segment_clearances",
+    "covered_below",
     "is_cached",
     "prepare",
     "warm_up",
@@ -1014,6 +1015,28 @@ def _horner(c: np.ndarray, leg: int, j: int, t: float) -> float:
 
 
 @_jit
+def covered_below(values: np.ndarray, covered: np.ndarray, threshold: float) -> np.ndarray:
+    """The flat indices ``n * P + p`` (ascending) of the elements of ``values (N, P)`` [m] on
+    covered pairs (``covered (P,)``) under ``threshold`` [m]: the elements an exact level is
+    to compute (the certificate's, and ``ipoa.kernels.convex.compute_candidates``').
+    """
+    N, P = values.shape
+    count = 0
+    for n in range(N):
+        for p in range(P):
+            if covered[p] and values[n, p] < threshold:
+                count += 1
+    index = np.empty(count, dtype=np.int64)
+    count = 0
+    for n in range(N):
+        for p in range(P):
+            if covered[p] and values[n, p] < threshold:
+                index[count] = n * P + p
+                count += 1
+    return index
+
+
+@_jit
 def compute_interval_bounds(
     coefficients: np.ndarray,
     turning: np.ndarray,
@@ -1162,23 +1185,13 @@ def compute_interval_bounds(
         False,
     )
     midpoint = np.empty((M, P))
-    count = 0
     for m in range(M):
         for p in range(P):
             d = moved[m, pair_capsules[p, 0]] if pair_capsules[p, 0] >= 0 else 0.0
             d = d + (moved[m, pair_capsules[p, 1]] if pair_capsules[p, 1] >= 0 else 0.0)
             midpoint[m, p] = clear[m, 0, p]
             bound[m, p] = clear[m, 0, p] - d - _SLACK
-            if covered[p] and bound[m, p] < exact_below:
-                count += 1
-    elements = np.empty(count, dtype=np.int64)
-    count = 0
-    for m in range(M):
-        for p in range(P):
-            if covered[p] and bound[m, p] < exact_below:
-                elements[count] = m * P + p
-                count += 1
-    return bound, midpoint, q_mid, variation, elements
+    return bound, midpoint, q_mid, variation, covered_below(bound, covered, exact_below)
 
 
 @_jit

@@ -39,7 +39,7 @@ import math
 
 import numpy as np
 
-from .compiled import HAVE_NUMBA, _forward, _jit
+from .compiled import HAVE_NUMBA, _forward, _jit, covered_below
 
 __all__ = [
     "BOX",
@@ -830,23 +830,13 @@ def compute_candidates(
         for k in range(P):
             low = min(low, clearance[n, k] + looseness[k])
     bound = max(floor, low + band)
-    count = 0
     rest = np.full(P, math.inf)
     for n in range(N):
         for k in range(P):
             c = clearance[n, k]
-            if covered[k] and c < bound:
-                count += 1
-            elif c < rest[k]:
+            if not (covered[k] and c < bound) and c < rest[k]:
                 rest[k] = c
-    index = np.empty(count, dtype=np.int64)
-    count = 0
-    for n in range(N):
-        for k in range(P):
-            if covered[k] and clearance[n, k] < bound:
-                index[count] = n * P + k
-                count += 1
-    return bound, index, rest
+    return bound, covered_below(clearance, covered, bound), rest
 
 
 def is_cached() -> bool:

@@ -33,7 +33,7 @@ from ..kernels.compiled import (
     compute_positions,
     compute_segment_clearances,
 )
-from .trajectory import compute_blend
+from .trajectory import compute_blend, sample_fractions
 
 __all__ = [
     "KernelData",
@@ -87,7 +87,7 @@ def _packed_fractions(samples_per_leg: int, collision_density: int) -> tuple[np.
     """A fitness's leg fractions (``Fitness.taus``, which these two counts define) and their
     quintic blend, packed once per pair of counts.
     """
-    taus = np.linspace(0.0, 1.0, (samples_per_leg - 1) * collision_density + 1)
+    taus = sample_fractions(samples_per_leg, collision_density)
     return _f64(taus, -1), _f64(compute_blend(taus), -1)
 
 

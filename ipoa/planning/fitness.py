@@ -59,7 +59,6 @@ Coal, as a check and as the baseline the benchmark compares against.
 from __future__ import annotations
 
 import contextlib
-import functools
 import importlib.util
 import os
 import sys
@@ -76,7 +75,7 @@ from ..model.arm import Arm
 from ..model.kinematics import find_frame_id
 from ..validation import check_integer, check_number
 from .problem import Problem, check_samples_per_leg
-from .trajectory import compute_leg_samples
+from .trajectory import compute_leg_samples, sample_fractions
 
 __all__ = [
     "Fitness",
@@ -229,16 +228,6 @@ _leg_bounds: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # Problem 
 _pair_roles: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # ClearanceModel -> (floor pairs, self pairs)
 
 
-@functools.lru_cache(maxsize=64)
-def _sample_fractions(samples_per_leg: int, collision_density: int) -> np.ndarray:
-    """The fractions of a leg the fitness samples (``(S - 1) d + 1`` from 0 to 1), made once
-    per count and shared read-only by every fitness that samples that many.
-    """
-    taus = np.linspace(0.0, 1.0, (samples_per_leg - 1) * collision_density + 1)
-    taus.setflags(write=False)
-    return taus
-
-
 def _roles(model: ClearanceModel) -> tuple[np.ndarray, np.ndarray]:
     """The indices of ``model``'s floor pairs and of its self-collision pairs, found once per
     model (it is frozen).
@@ -354,7 +343,7 @@ class Fitness:
         self.samples_per_leg = problem.samples_per_leg if samples_per_leg is None else check_samples_per_leg(samples_per_leg)
         self.safety_margin = check_number(safety_margin, "safety_margin", unit="m")
         self.collision_density = int(collision_density)
-        self.taus = _sample_fractions(self.samples_per_leg, self.collision_density)  # read-only, shared
+        self.taus = sample_fractions(self.samples_per_leg, self.collision_density)  # read-only, shared
         model = problem.clearance_model
         self.between_samples = bool(between_samples)
         self.reference = bool(reference)

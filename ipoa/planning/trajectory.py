@@ -23,6 +23,7 @@ limits (uniform scaling keeps the path and the via velocities consistent).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Literal
@@ -41,6 +42,7 @@ __all__ = [
     "PEAK_JERK",
     "MAX_SAMPLES",
     "compute_blend",
+    "sample_fractions",
     "compute_rest_to_rest_duration",
     "compute_quintic_coefficients",
     "compute_rest_to_rest_coefficients",
@@ -68,6 +70,16 @@ PEAK_JERK = 60.0
 """max |d3s/dtau3| of the rest-to-rest quintic blend."""
 MAX_SAMPLES = 1_000_000
 """Most samples :meth:`Trajectory.sample` gives (a result file at ``--dt`` holds them)."""
+
+
+@functools.lru_cache(maxsize=64)
+def sample_fractions(samples_per_leg: int, density: int = 1) -> np.ndarray:
+    """The fractions of a leg the fitness samples: ``(samples_per_leg - 1) density + 1``
+    evenly from 0 to 1, made once per pair of counts and shared, read-only.
+    """
+    taus = np.linspace(0.0, 1.0, (samples_per_leg - 1) * density + 1)
+    taus.setflags(write=False)
+    return taus
 
 
 def compute_blend(tau: np.ndarray) -> np.ndarray:
