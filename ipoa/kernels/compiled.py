@@ -577,6 +577,27 @@ def _threshold(travel: np.ndarray, b: int, k: int, p: int, K: int, safety_margin
     return safety_margin + near + 1e-9
 
 
+@_jit(inline="always")
+def _completed_estimate(clear: np.ndarray, travel: np.ndarray, b: int, k: int, p: int, m: float, e: float) -> float:
+    """The between-sample estimate of pair ``p`` from sample ``k`` to ``k + 1`` of candidate
+    ``b`` [m], from its first secant ``e``: with more than two samples, raised to the secants
+    through the neighbouring samples extended into the step, each neighbour capped at its
+    threshold (``Fitness._exact_below``, margin ``m``). ``clear (K, P)``: the candidate's
+    clearances [m]; ``travel (B, K - 1, P)``: every candidate's travels [m].
+    """
+    K = clear.shape[0]
+    if K > 2:
+        if k >= 1:
+            inner = clear[k, p]
+            capped = min(clear[k - 1, p], _threshold(travel, b, k - 1, p, K, m))
+            e = max(e, inner + min(inner - capped, 0.0))
+        if k <= K - 3:
+            inner = clear[k + 1, p]
+            capped = min(clear[k + 2, p], _threshold(travel, b, k + 2, p, K, m))
+            e = max(e, inner + min(inner - capped, 0.0))
+    return e
+
+
 @_jit
 def compute_generation(
     waypoints: np.ndarray,
@@ -812,20 +833,13 @@ def compute_generation(
                         lowest = c
             if between:
                 extra = 0.0
+                candidate = clear[b]
                 for k in range(K - 1):
                     for p in range(P):
-                        e = 0.5 * (clear[b, k, p] + clear[b, k + 1, p] - travel[b, k, p])
+                        e = 0.5 * (candidate[k, p] + candidate[k + 1, p] - travel[b, k, p])
                         if e >= m and e >= lowest:
                             continue
-                        if K > 2:
-                            if k >= 1:
-                                inner = clear[b, k, p]
-                                capped = min(clear[b, k - 1, p], _threshold(travel, b, k - 1, p, K, m))
-                                e = max(e, inner + min(inner - capped, 0.0))
-                            if k <= K - 3:
-                                inner = clear[b, k + 1, p]
-                                capped = min(clear[b, k + 2, p], _threshold(travel, b, k + 2, p, K, m))
-                                e = max(e, inner + min(inner - capped, 0.0))
+                        e = _completed_estimate(candidate, travel, b, k, p, m, e)
                         if e < m:
                             extra += m - e
                         if e < lowest:

@@ -31,7 +31,7 @@ import math
 
 import numpy as np
 
-from .compiled import HAVE_NUMBA, _jit, _threshold
+from .compiled import HAVE_NUMBA, _completed_estimate, _jit
 from .convex import HULL, POINT, bound_rows, most_rows, nearest_row, place_frames
 
 __all__ = ["compute_exact_terms", "is_cached", "warm_up"]
@@ -171,20 +171,12 @@ def _penalty(
     # whose first is at or above both the margin and the smallest value so far adds 0 to
     # the depths and leaves the minimum: it is not completed (the same numbers).
     for k in range(K - 1):
-        before = K > 2 and k >= 1  # the secant from samples k - 1, k
-        after = K > 2 and k <= K - 3  # the secant from samples k + 2, k + 1
         for p in range(P):
-            here, there = clear[k, p], clear[k + 1, p]
-            e = 0.5 * (here + there - travel[b, k, p])
+            e = 0.5 * (clear[k, p] + clear[k + 1, p] - travel[b, k, p])
             if e >= m and e >= lowest:
                 terms[k * P + p] = 0.0
                 continue
-            if before:
-                capped = min(clear[k - 1, p], _threshold(travel, b, k - 1, p, K, m))
-                e = max(e, here + min(here - capped, 0.0))
-            if after:
-                capped = min(clear[k + 2, p], _threshold(travel, b, k + 2, p, K, m))
-                e = max(e, there + min(there - capped, 0.0))
+            e = _completed_estimate(clear, travel, b, k, p, m, e)
             terms[k * P + p] = max(m - e, 0.0)
             lowest = min(lowest, e)
     depth = depth + _numpy_sum(terms, (K - 1) * P)
