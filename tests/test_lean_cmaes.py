@@ -280,7 +280,7 @@ def test_the_compiled_generation_is_the_numpy_one_bit_for_bit(n, population_size
         for name in ("mean", "p_sigma", "p_c", "C", "B", "D", "_Z"):
             assert getattr(compiled_es, name).tobytes() == getattr(numpy_es, name).tobytes(), name
         assert compiled_es.sigma == numpy_es.sigma
-    assert len(cmaes.sample_population.signatures) == len(cmaes.update_state.signatures) == 1  # warm_up's
+    assert len(cmaes.sample_population.signatures) == len(cmaes.update_state.signatures) == len(cmaes.symmetrise.signatures) == 1  # warm_up's
 
 
 def test_the_compiled_generation_follows_numpy_through_a_stalled_path_and_a_lifted_covariance():

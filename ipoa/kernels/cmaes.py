@@ -6,7 +6,8 @@ already, on these two kernels; both give the same bits, which tests hold them to
 - :func:`sample_population`: ``x_k = m + sum_j (sigma (z_kj d_j)) b_ij``, the population of
   ``ask``;
 - :func:`update_state`: ``tell``'s update of the mean, the two evolution paths and the
-  covariance (rank-one and active rank-mu), in place, returning ``||p_sigma||``.
+  covariance (rank-one and active rank-mu), in place, returning ``||p_sigma||``;
+- :func:`symmetrise`: ``0.5 (C + C^T)``, what ``tell`` decomposes.
 
 Every product is formed as the numpy path forms it and every sum runs in index order from
 its first term (numpy's ``add.accumulate``, which the numpy path sums with, adds in that
@@ -28,7 +29,7 @@ import numpy as np
 
 from .compiled import HAVE_NUMBA, _jit
 
-__all__ = ["HAVE_NUMBA", "is_cached", "sample_population", "update_state", "warm_up"]
+__all__ = ["HAVE_NUMBA", "is_cached", "sample_population", "symmetrise", "update_state", "warm_up"]
 
 
 @_jit
@@ -150,20 +151,35 @@ def update_state(
     return norm
 
 
+@_jit
+def symmetrise(C: np.ndarray, out: np.ndarray) -> bool:
+    """``out = 0.5 (C + C^T)`` (``C (n, n)``; numpy's bits: each ``0.5 (c_ij + c_ji)``);
+    returns whether every entry is finite.
+    """
+    n = C.shape[0]
+    finite = True
+    for i in range(n):
+        for j in range(n):
+            x = 0.5 * (C[i, j] + C[j, i])
+            out[i, j] = x
+            finite = finite and math.isfinite(x)
+    return finite
+
+
 def is_cached() -> bool:
-    """Whether numba's cache holds both kernels for this source (False without numba, or
+    """Whether numba's cache holds the three kernels for this source (False without numba, or
     when they are compiled in memory).
     """
     if not HAVE_NUMBA:
         return False
     try:
-        return all(bool(kernel._cache._cache_file._load_index()) for kernel in (sample_population, update_state))
+        return all(bool(kernel._cache._cache_file._load_index()) for kernel in (sample_population, update_state, symmetrise))
     except AttributeError:  # no cache (compiled in memory), or numba's internals moved
         return False
 
 
 def warm_up() -> float:
-    """Compile (or load from numba's cache) both kernels, on a one-variable problem of the
+    """Compile (or load from numba's cache) the three kernels, on a one-variable problem of the
     argument types every real call has; returns the time it took [s] (0 without numba).
     """
     if not HAVE_NUMBA:
@@ -172,4 +188,5 @@ def warm_up() -> float:
     one, vector, matrix = np.ones((2, 1)), np.ones(1), np.eye(1)
     sample_population(vector, 0.1, one, vector, matrix, np.empty((2, 1)))
     update_state(one, np.arange(2), vector, matrix, np.array([1.0, -0.5]), 1, 0.1, 1.0, np.ones(9), np.ones(1), np.zeros(1), np.zeros(1), np.eye(1))
+    symmetrise(np.eye(1), np.empty((1, 1)))
     return time.perf_counter() - started

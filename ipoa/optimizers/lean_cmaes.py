@@ -73,6 +73,7 @@ __all__ = ["LeanStrategy", "StrategyParameters", "default_population_size", "min
 
 _MAX_CONDITION = 1e14  # largest condition number of C before its diagonal is lifted
 _MAX_LOG_SIGMA_CHANGE = 1.0  # cap on |ln sigma_{g+1} - ln sigma_g| per generation (cma's value)
+_EIGH_LO = getattr(getattr(np.linalg, "_umath_linalg", None), "eigh_lo", None)  # np.linalg.eigh's LAPACK gufunc (see _eigh)
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,6 +165,21 @@ def _in_order(terms: np.ndarray, axis: int = -1) -> np.ndarray:
     :class:`LeanStrategy` give the same bits.
     """
     return np.add.accumulate(terms, axis=axis).take(-1, axis=axis)
+
+
+def _eigh(C: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``np.linalg.eigh(C)`` of a finite, symmetric float64 ``(n, n)`` array: the LAPACK call
+    (numpy's ``eigh_lo``) that ``np.linalg.eigh`` makes, the same bits, without its checks and
+    error-state set-up (some 7 of its 11 microseconds for six variables, each generation).
+    Should LAPACK fail (it returns NaN then, with numpy's RuntimeWarning), ``np.linalg.eigh``
+    itself runs again and raises its LinAlgError as before.
+    """
+    if _EIGH_LO is None:
+        return np.linalg.eigh(C)
+    eigenvalues, B = _EIGH_LO(C, signature="d->dd")
+    if not math.isfinite(float(eigenvalues[-1])):  # did not converge: np.linalg.eigh raises LinAlgError
+        return np.linalg.eigh(C)
+    return eigenvalues, B
 
 
 def _compiled_kernels() -> Any:
@@ -320,8 +336,13 @@ class LeanStrategy:
 
     def _decompose(self) -> None:
         """Refresh ``B`` and ``D`` from ``C`` (symmetrised), keeping ``C`` well conditioned."""
-        C = 0.5 * (self.C + self.C.T)
-        eigenvalues, B = np.linalg.eigh(C)
+        if self._kernels is not None:
+            C = np.empty_like(self.C)
+            finite = self._kernels.symmetrise(self.C, C)
+        else:
+            C = 0.5 * (self.C + self.C.T)
+            finite = True  # np.linalg.eigh decides
+        eigenvalues, B = _eigh(C) if finite else np.linalg.eigh(C)
         largest = float(eigenvalues[-1])
         if not largest > 0 or not math.isfinite(largest):  # numerically broken: start C afresh
             C, eigenvalues, B = np.eye(len(C)), np.ones(len(C)), np.eye(len(C))
