@@ -102,3 +102,34 @@ def test_certify_checks_its_arguments(one_obstacle, kwargs, field):
         certify(one_obstacle, trajectory, **kwargs)
     with pytest.raises(ipoa.InvalidInputError, match=r"^trajectory: "):
         certify(one_obstacle, "x")
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_a_move_proven_to_collide_has_no_valid_certificate(robot, arm):
+    """``collides_at_a_sample`` (what lets the planner leave a colliding direct move's
+    certificate until it is read): whenever it says a move collides, the certificate is
+    invalid with a negative bound; it says so for the peer scenes' direct moves (a sphere
+    across each), and not for moves whose certificate is valid."""
+    from ipoa.peers import peer_scenes
+    from ipoa.planning.certificate import PROVEN_OVERLAP, collides_at_a_sample
+
+    proven = 0
+    for problem in peer_scenes(robot, 6):
+        direct = ipoa.Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), problem.arm.limits, problem.style)
+        plan = ipoa.plan(problem, seed=0)
+        for trajectory in (direct, plan.trajectory):
+            if collides_at_a_sample(problem, trajectory):
+                proven += 1
+                certificate = certify(problem, trajectory)
+                assert not certificate.valid and certificate.min_clearance_lower_bound < 0
+                assert certificate.sampled_min_clearance < 0
+        assert not (plan.success and collides_at_a_sample(problem, plan.trajectory))
+    assert proven >= 5
+    rng = np.random.default_rng(3)  # the paper arm: no exact level, the capsules are the geometry
+    for _ in range(8):
+        problem = random_problem(arm, rng, 4)
+        trajectory = ipoa.Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), arm.limits)
+        if collides_at_a_sample(problem, trajectory):
+            assert not certify(problem, trajectory).valid
+        elif certify(problem, trajectory).sampled_min_clearance < -10 * PROVEN_OVERLAP:
+            pytest.fail("a move 1 cm deep in an obstacle at the certificate's samples was not proven to collide")

@@ -274,3 +274,19 @@ def test_free_starts_are_those_drawn_one_at_a_time(one_obstacle, monkeypatch, n,
     assert problem.clearance_model.compute(problem.arm.compute_body_points(points)[0]).min() > 0
     along = (points - problem.start) @ (problem.goal - problem.start)
     assert np.all(np.diff(along, axis=1) >= 0)
+
+
+def test_a_direct_move_proven_to_collide_gets_its_full_certificate_when_chosen():
+    """The planner leaves the certificate of a direct move proven to collide until it is
+    read; when the direct move is what the plan returns (here: the time limit stops the search
+    after it), its certificate is the one ``certify`` makes, field for field."""
+    from ipoa.peers import peer_scenes
+    from ipoa.planning.certificate import certify, collides_at_a_sample
+
+    problem = peer_scenes("ur5", 1)[0]
+    direct = ipoa.Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), problem.arm.limits, problem.style)
+    assert collides_at_a_sample(problem, direct)
+    plan = ipoa.plan(problem, seed=0, time_limit=1e-9)
+    assert not plan.success and plan.trajectory.waypoints.tobytes() == direct.waypoints.tobytes()
+    assert plan.certificate == certify(problem, direct)
+    assert "collides" in plan.message

@@ -73,11 +73,11 @@ from ..errors import InvalidInputError
 from ..model.arm import Arm
 from ..model.kinematics import ChainKinematics
 from ..validation import check_integer, check_positive
-from .fitness import kernels_wanted
+from .fitness import compute_configuration_clearances, kernels_wanted
 from .problem import Problem
-from .trajectory import Trajectory
+from .trajectory import Trajectory, sample_fractions
 
-__all__ = ["Certificate", "certify", "DEFAULT_GAP_TOLERANCE", "DEFAULT_MAX_INTERVALS", "EXACT_BELOW"]
+__all__ = ["Certificate", "certify", "collides_at_a_sample", "DEFAULT_GAP_TOLERANCE", "DEFAULT_MAX_INTERVALS", "EXACT_BELOW", "PROVEN_OVERLAP"]
 
 DEFAULT_GAP_TOLERANCE = 1e-3
 """Largest accepted gap [m] between the certified and the sampled minimum clearance."""
@@ -85,6 +85,10 @@ DEFAULT_MAX_INTERVALS = 200_000
 """Most intervals the proof may use before it reports the bound it has."""
 
 _SLACK = 1e-9  # [m] rounding allowance of the closed-form distances
+PROVEN_OVERLAP = 1e-3
+"""Overlap [m] of the link geometry at one configuration of a motion that
+:func:`collides_at_a_sample` takes as proof that the motion collides (far beyond the
+rounding of any distance here, and of Coal's depths)."""
 EXACT_BELOW = 0.01
 """Capsule bound [m] under which an (interval, pair) element also gets the exact level's
 bound (URDF arms): the sampled minimum is then the link geometry's wherever it is below this."""
@@ -368,6 +372,43 @@ def _limits_hold(problem: Problem, trajectory: Trajectory, turning: np.ndarray) 
     lower = arm.lower[None, :, None] - 1e-9
     upper = arm.upper[None, :, None] + 1e-9
     return bool(np.all(values >= lower) and np.all(values <= upper))
+
+
+def collides_at_a_sample(problem: Problem, trajectory: Trajectory) -> bool:
+    """Whether ``trajectory`` provably collides: at the paper's sample (``samples_per_leg``
+    a leg) where the capsules overlap most, some pair's clearance (the link geometry's
+    where the exact level covers the pair, else the capsules') is below
+    ``-PROVEN_OVERLAP``.
+
+    Then no certificate of it is valid: every interval's bound is at most the clearance
+    anywhere in it (the module docstring), the intervals cover the motion however far
+    :func:`certify` refines them, so its bound is negative. A cheap test (one batch of
+    capsule clearances and one or a few exact distances at one configuration); False says
+    nothing.
+    """
+    model = problem.clearance_model
+    duration = trajectory.duration
+    if not model.n_pairs or not duration > 0:
+        return False
+    local = trajectory.durations[:, None] * sample_fractions(problem.samples_per_leg)  # (legs, samples) [s]
+    q = _evaluate(trajectory.coefficients, local).reshape(-1, problem.dof)
+    capsules = compute_configuration_clearances(problem, q)
+    s = int(np.argmin(capsules.min(axis=1)))
+    clearance = capsules[s]
+    exact = problem.exact_model
+    if exact is None:  # the capsules are the geometry
+        return bool(clearance.min() < -PROVEN_OVERLAP)
+    # The geometry lies inside its capsules: only pairs whose capsules overlap can overlap;
+    # uncovered pairs are their capsules. The deepest covered pair first, then the others.
+    uncovered = clearance[~exact.covered_pairs]
+    if len(uncovered) and uncovered.min() < -PROVEN_OVERLAP:
+        return True
+    pairs = np.flatnonzero((clearance < -PROVEN_OVERLAP) & exact.covered_pairs)
+    pairs = pairs[np.argsort(clearance[pairs], kind="stable")]
+    for chosen in (pairs[:1], pairs[1:]):
+        if len(chosen) and exact.compute(np.repeat(q[s : s + 1], len(chosen), axis=0), chosen).min() < -PROVEN_OVERLAP:
+            return True
+    return False
 
 
 def certify(

@@ -15,6 +15,7 @@ import math
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -23,7 +24,7 @@ from ..collision.clearance import ClearancePair
 from ..errors import InvalidInputError
 from ..optimizers import Deadline, History, get_optimizer
 from ..validation import make_rng
-from .certificate import Certificate, certify
+from .certificate import Certificate, certify, collides_at_a_sample
 from .fitness import Fitness, FitnessTerms, compute_configuration_clearances
 from .metrics import PLAN_MEASURE_DT, measure_motion
 from .problem import Problem
@@ -47,18 +48,30 @@ _SEED_SPREAD = 0.03  # local search width around a path's corners (fraction of t
 
 @dataclass(frozen=True, eq=False)
 class _Attempt:
-    """One number of intermediate points, optimised and certified."""
+    """One number of intermediate points, optimised and certified.
+
+    ``valid`` is the certificate's; ``prove()`` makes the certificate, once, when
+    :attr:`certificate` is first read. It is made at once but for a direct move that
+    provably collides (:func:`~ipoa.planning.certificate.collides_at_a_sample`): its
+    certificate is read only when no later attempt is valid, and is then the same.
+    """
 
     n: int
     ips: np.ndarray
     trajectory: Trajectory
-    certificate: Certificate
+    valid: bool
+    prove: Callable[[], Certificate]
     fitness: float
     history: History
     evaluations: int
     generations: int
     refinements: int
     seeded: bool = False  # a local search around an RRT-Connect path's corners
+
+    @cached_property
+    def certificate(self) -> Certificate:
+        """The attempt's certificate (made on the first read)."""
+        return self.prove()
 
 
 def _attempt(
@@ -84,7 +97,12 @@ def _attempt(
         trajectory = Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), arm.limits, problem.style)
         value = Fitness(problem, 0, between_samples=False)(np.zeros((0, problem.dof)))
         history = History.from_lists([value], [value], [1])
-        return _Attempt(0, np.zeros((0, problem.dof)), trajectory, certify(problem, trajectory), value, history, 1, 0, 0)
+        if collides_at_a_sample(problem, trajectory):  # invalid: the certificate waits until it is read
+            valid, prove = False, lambda: certify(problem, trajectory)
+        else:
+            certificate = certify(problem, trajectory)
+            valid, prove = certificate.valid, lambda: certificate
+        return _Attempt(0, np.zeros((0, problem.dof)), trajectory, valid, prove, value, history, 1, 0, 0)
     active = arm.active_joints
     base_ips = problem.straight_line_points(n)  # inactive joints stay on the straight line
     box_lower, box_upper = box
@@ -147,7 +165,8 @@ def _attempt(
         fitness = Fitness(problem, n, safety_margin=margin, collision_density=problem.collision_density * 2**refinements, reference=reference)
         spread = _REFINEMENT_SPREAD
     value = float(Fitness(problem, n, between_samples=False).evaluate_waypoints(waypoints).total[0])
-    return _Attempt(n, ips, trajectory, certificate, value, histories[0], evaluations, generations, refinements, seed_ips is not None)
+    seeded = seed_ips is not None
+    return _Attempt(n, ips, trajectory, certificate.valid, lambda: certificate, value, histories[0], evaluations, generations, refinements, seeded)
 
 
 def _seeded_attempts(
@@ -225,11 +244,11 @@ def _better(a: _Attempt, b: _Attempt) -> bool:
     """Whether attempt ``a`` is preferable to ``b``: valid first, then lower fitness; among
     failures, the one that collides least deeply (then the one closest to a proof).
     """
-    ca, cb = a.certificate, b.certificate
-    if ca.valid != cb.valid:
-        return ca.valid
-    if ca.valid:
+    if a.valid != b.valid:
+        return a.valid
+    if a.valid:
         return a.fitness < b.fitness
+    ca, cb = a.certificate, b.certificate
     if min(ca.sampled_min_clearance, 0.0) != min(cb.sampled_min_clearance, 0.0):
         return ca.sampled_min_clearance > cb.sampled_min_clearance
     return ca.min_clearance_lower_bound > cb.min_clearance_lower_bound
@@ -341,11 +360,11 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
     if n_spec == "auto":
         direct = run(0)
         attempts.append(direct)
-        if direct.certificate.valid:
+        if direct.valid:
             if not deadline.expired() and direct.fitness > 0:  # 0: start = goal, nothing to shorten
                 one = run(1)
                 attempts.append(one)
-                if one.certificate.valid and one.fitness < direct.fitness * (1 - AUTO_IMPROVEMENT):
+                if one.valid and one.fitness < direct.fitness * (1 - AUTO_IMPROVEMENT):
                     chosen = one
                 else:
                     chosen = direct
@@ -357,12 +376,13 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
                 attempts.append(attempt)
                 if _better(attempt, chosen):
                     chosen = attempt
-                if attempt.certificate.valid:
+                if attempt.valid:
                     break
     else:
         chosen = run(n_spec)
         attempts.append(chosen)
 
+    certificate = chosen.certificate  # made now if it waited (a direct move that collides, chosen when nothing is valid)
     measured = measure_motion(problem, chosen.trajectory, dt=PLAN_MEASURE_DT)
     pairs = problem.clearance_model.pairs
     elapsed = time.perf_counter() - started
@@ -372,20 +392,20 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
         ee_path_length=measured.ee_path_length,
         # The certificate samples densest where clearance is smallest: its minimum is
         # within its tolerance (1 mm) of the true one.
-        min_clearance=min(measured.min_clearance, chosen.certificate.sampled_min_clearance),
+        min_clearance=min(measured.min_clearance, certificate.sampled_min_clearance),
         pair_clearances=measured.pair_clearances,
         duration_s=chosen.trajectory.duration,
         plan_time_s=elapsed,
         evaluations=sum(a.evaluations for a in attempts),
         generations=sum(a.generations for a in attempts),
     )
-    success = chosen.certificate.valid
+    success = certificate.valid
     return Plan(
         success=success,
         message=_message(chosen, success, deadline, pairs, np.array(list(measured.pair_clearances.values()))),
         problem=problem,
         trajectory=chosen.trajectory,
-        certificate=chosen.certificate,
+        certificate=certificate,
         metrics=metrics,
         history=chosen.history,
         optimizer=optimizer,
