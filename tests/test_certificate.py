@@ -133,3 +133,32 @@ def test_a_move_proven_to_collide_has_no_valid_certificate(robot, arm):
             assert not certify(problem, trajectory).valid
         elif certify(problem, trajectory).sampled_min_clearance < -10 * PROVEN_OVERLAP:
             pytest.fail("a move 1 cm deep in an obstacle at the certificate's samples was not proven to collide")
+
+
+def test_the_compiled_refinement_rounds_are_the_numpy_ones_bit_for_bit(monkeypatch):
+    """``kernels.compiled.refine_intervals`` (a round of the branch and bound in one call)
+    against the numpy loop it replaces: the same certificate, field for field, on the peer
+    scenes' plans and direct moves, the paper arm's, through the ``max_intervals`` stop and
+    at a tighter tolerance."""
+    pytest.importorskip("numba")
+    import ipoa.kernels.compiled as kernels
+    from ipoa.peers import peer_scenes
+
+    cases = []
+    for robot in ("ur5", "panda"):
+        for problem in peer_scenes(robot, 2):
+            plan = ipoa.plan(problem, seed=0)
+            direct = ipoa.Trajectory.from_waypoints(np.stack([problem.start, problem.goal]), problem.arm.limits, problem.style)
+            cases += [(problem, plan.trajectory), (problem, direct)]
+    rng = np.random.default_rng(11)
+    arm = ipoa.load_arm("ipoa6")
+    for _ in range(4):
+        problem = random_problem(arm, rng, 3)
+        ips = rng.uniform(arm.lower, arm.upper, (rng.integers(1, 3), arm.dof))
+        cases.append((problem, ipoa.Trajectory.from_waypoints(np.concatenate([problem.start[None], ips, problem.goal[None]]), arm.limits)))
+    settings = [{}, {"tolerance": 1e-4}, {"max_intervals": 60}]
+    compiled = [[certify(p, t, **s) for s in settings] for p, t in cases]
+    monkeypatch.setattr(kernels, "refine_intervals", None)  # certify's numpy loop
+    on_numpy = [[certify(p, t, **s) for s in settings] for p, t in cases]
+    assert compiled == on_numpy
+    assert any(not c.complete for row in compiled for c in row) and any(c.valid for row in compiled for c in row)

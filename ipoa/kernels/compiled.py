@@ -1237,6 +1237,117 @@ def apply_exact_bounds(
         clearance[m, p] = distance[i]
 
 
+
+@_jit(inline="always")
+def _first_minimum(values: np.ndarray, start: int, stop: int) -> int:
+    """``start + argmin(values[start:stop])`` as numpy finds it: the first of equal minima,
+    the first NaN if there is one.
+    """
+    best = start
+    if math.isnan(values[start]):
+        return start
+    for k in range(start + 1, stop):
+        x = values[k]
+        if math.isnan(x):
+            return k
+        if x < values[best]:
+            best = k
+    return best
+
+
+@_jit
+def refine_intervals(
+    lower: np.ndarray,
+    clearance: np.ndarray,
+    leg: np.ndarray,
+    t0: np.ndarray,
+    t1: np.ndarray,
+    sampled_min: float,
+    tolerance: float,
+    room_left: int,
+) -> tuple[int, int, int, float, int, np.ndarray, np.ndarray, np.ndarray]:
+    """One round of ``certificate._certify_tracked``'s branch and bound after the bounds of
+    its ``M`` intervals, the numpy code's operations in its order (the same bits): which
+    intervals to split and into how many pieces, the smallest bound of those kept, and the
+    next round's intervals.
+
+    Args:
+        lower: The intervals' bounds ``(M, P)`` [m].
+        clearance: Their midpoint clearances ``(M, P)`` [m].
+        leg, t0, t1: The intervals ``(M,)`` [s, leg-local].
+        sampled_min: The smallest clearance sampled so far, this round's included [m].
+        tolerance: The certificate's gap tolerance [m].
+        room_left: ``max_intervals`` less the intervals kept before this round.
+
+    Returns:
+        ``(pieces, kept, i, bound, pair, leg, t0, t1)``: how many intervals the next round
+        has (0: this round is the last), how many of this round's are kept, the kept one
+        with the smallest bound (-1 if none), that bound [m] and its pair, and the next
+        round's intervals. ``pieces < 0`` says the refinement stopped at ``max_intervals``
+        (the round is the last, every interval kept).
+    """
+    M, P = lower.shape
+    pair_index = np.empty(M, dtype=np.int64)
+    interval_lower = np.empty(M)
+    for m in range(M):
+        p = _first_minimum(lower[m], 0, P)
+        pair_index[m] = p
+        interval_lower[m] = lower[m, p]
+    target = sampled_min - tolerance
+    refine = np.zeros(M, dtype=np.bool_)
+    counts = np.zeros(M, dtype=np.int64)
+    n_refine = 0
+    pieces = 0
+    if not sampled_min < 0:  # a sample collides: no non-negative bound exists, stop here
+        for m in range(M):
+            if interval_lower[m] < target:
+                refine[m] = True
+                n_refine += 1
+                c = clearance[m, pair_index[m]]
+                motion = c - interval_lower[m]
+                room = c - target
+                if not (room > 1e-12 or math.isnan(room)):  # np.maximum(room, 1e-12)
+                    room = 1e-12
+                counts[m] = int(min(max(np.ceil(1.5 * motion / room), 2.0), 16.0))  # np.clip(ceil, 2, 16)
+                pieces += counts[m]
+    stopped = False
+    if n_refine and M + pieces - n_refine > room_left:
+        stopped = True
+        n_refine = 0
+    if n_refine:
+        kept = M - n_refine
+        i = -1
+        for m in range(M):  # argmin over the kept: the first of equal minima, the first NaN
+            if refine[m]:
+                continue
+            if i < 0:
+                i = m
+            elif math.isnan(interval_lower[i]):
+                break
+            elif math.isnan(interval_lower[m]) or interval_lower[m] < interval_lower[i]:
+                i = m
+    else:
+        kept = M
+        i = _first_minimum(interval_lower, 0, M) if M else -1
+        pieces = 0
+    bound = interval_lower[i] if i >= 0 else math.inf
+    pair = pair_index[i] if i >= 0 else -1
+    next_leg = np.empty(pieces, dtype=np.int64)
+    next_t0 = np.empty(pieces)
+    next_t1 = np.empty(pieces)
+    if n_refine:
+        n = 0
+        for m in range(M):
+            if not refine[m]:
+                continue
+            lo, hi, count = t0[m], t1[m], counts[m]
+            for index in range(count):
+                next_leg[n] = leg[m]
+                next_t0[n] = lo + (hi - lo) * float(index) / float(count)
+                next_t1[n] = hi if index == count - 1 else lo + (hi - lo) * float(index + 1) / float(count)
+                n += 1
+    return (-1 if stopped else pieces), kept, i, bound, pair, next_leg, next_t0, next_t1
+
 # --- packing and dispatch ---
 
 
@@ -1553,6 +1664,7 @@ def is_cached() -> bool:
                 compute_generation,
                 compute_interval_bounds,
                 apply_exact_bounds,
+                refine_intervals,
                 compute_segment_clearances,
                 compute_motion_candidates,
                 compute_body_points,
@@ -1641,6 +1753,7 @@ def warm_up() -> float:
     apply_exact_bounds(
         np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((1, 1)), np.zeros((1, 2), dtype=np.int64), 0.0
     )
+    refine_intervals(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1, dtype=np.int64), np.zeros(1), np.ones(1), 0.0, 1e-3, 10)
     compute_segment_clearances(
         np.zeros((1, 1, 6)),
         np.ones(1),

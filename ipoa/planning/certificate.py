@@ -482,9 +482,24 @@ def _certify_tracked(
     done = 0  # intervals kept so far
     sampled_min = math.inf
     complete = True
+    rounds = None
+    if kernels_wanted(problem):
+        from ..kernels.compiled import refine_intervals as rounds  # the loop below, one kernel call a round (the same bits)
     while len(leg):
         lb, clearance = bounder.bound(leg, t0, t1)
         sampled_min = min(sampled_min, float(clearance.min()))
+        if rounds is not None:
+            pieces, kept, i, interval_bound, pair_index, next_leg, next_t0, next_t1 = rounds(
+                lb, clearance, leg, t0, t1, sampled_min, tolerance, max_intervals - done
+            )
+            if i >= 0 and (worst is None or interval_bound < worst[0]):
+                worst = (float(interval_bound), int(pair_index), int(leg[i]), float(t0[i]), float(t1[i]))
+            done += kept
+            complete = complete and pieces >= 0
+            if pieces <= 0:
+                break
+            leg, t0, t1 = next_leg, next_t0, next_t1
+            continue
         rows = np.arange(len(leg))
         pair_idx = lb.argmin(axis=1)
         interval_lb = lb[rows, pair_idx]
