@@ -162,3 +162,28 @@ def test_the_compiled_refinement_rounds_are_the_numpy_ones_bit_for_bit(monkeypat
     on_numpy = [[certify(p, t, **s) for s in settings] for p, t in cases]
     assert compiled == on_numpy
     assert any(not c.complete for row in compiled for c in row) and any(c.valid for row in compiled for c in row)
+
+
+@pytest.mark.parametrize("style", ["stop", "through"])
+def test_the_compiled_joint_limit_check_answers_as_numpy(arm, style):
+    """``kernels.compiled.joint_limits_hold`` against the numpy check: the same answer for
+    motions inside the limits, through them, and just past them (by more and by less than
+    the 1e-9 rad allowance)."""
+    pytest.importorskip("numba")
+    from ipoa.planning.certificate import _limits_hold, _turning_points
+
+    rng = np.random.default_rng(5)
+    problem = random_problem(arm, rng)
+    answers = []
+    for spread in (0.1, 1.0, 3.0):
+        for _ in range(6):
+            waypoints = np.clip(problem.start + rng.normal(0, spread, (4, arm.dof)), arm.lower - 0.2, arm.upper + 0.2)
+            for push in (0.0, 5e-10, 2e-9):  # a waypoint on a limit, within the allowance, past it
+                moved = waypoints.copy()
+                moved[1, 0] = arm.upper[0] + push
+                trajectory = ipoa.Trajectory.from_waypoints(moved, arm.limits, style)
+                turning = _turning_points(trajectory)
+                answer = _limits_hold(problem, trajectory, turning)
+                assert _limits_hold(problem, trajectory, turning, compiled=True) == answer
+                answers.append(answer)
+    assert any(answers) and not all(answers)

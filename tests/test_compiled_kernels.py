@@ -168,7 +168,7 @@ def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
     assert len(compiled.compute_generation.signatures) == 1
     assert len(compiled.compute_interval_bounds.signatures) == 1
     assert len(compiled.apply_exact_bounds.signatures) == 1
-    assert len(compiled.refine_intervals.signatures) == 1
+    assert len(compiled.refine_intervals.signatures) == len(compiled.joint_limits_hold.signatures) == 1
     assert len(compiled.compute_segment_clearances.signatures) == 1
     assert len(compiled.compute_body_points.signatures) == 1
     assert len(compiled.compute_positions.signatures) == 1

@@ -1348,6 +1348,25 @@ def refine_intervals(
                 n += 1
     return (-1 if stopped else pieces), kept, i, bound, pair, next_leg, next_t0, next_t1
 
+
+@_jit
+def joint_limits_hold(coefficients: np.ndarray, turning: np.ndarray, durations: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> bool:
+    """``certificate._limits_hold``: every leg of ``coefficients (legs, 6, dof)`` within
+    ``[lower - 1e-9, upper + 1e-9]`` [rad] at its ends and at its velocity roots ``turning
+    (legs, dof, 4)`` (durations ``(legs,)`` [s]), by Horner's rule as the numpy code (the
+    same values, so the same answer).
+    """
+    legs, _, dof = coefficients.shape
+    for k in range(legs):
+        for j in range(dof):
+            low, high = lower[j] - 1e-9, upper[j] + 1e-9
+            for r in range(6):
+                t = 0.0 if r == 0 else (durations[k] if r == 5 else turning[k, j, r - 1])
+                v = _horner(coefficients, k, j, t)
+                if not (v >= low and v <= high):
+                    return False
+    return True
+
 # --- packing and dispatch ---
 
 
@@ -1665,6 +1684,7 @@ def is_cached() -> bool:
                 compute_interval_bounds,
                 apply_exact_bounds,
                 refine_intervals,
+                joint_limits_hold,
                 compute_segment_clearances,
                 compute_motion_candidates,
                 compute_body_points,
@@ -1754,6 +1774,7 @@ def warm_up() -> float:
         np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros((1, 1)), np.zeros((1, 2), dtype=np.int64), 0.0
     )
     refine_intervals(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1, dtype=np.int64), np.zeros(1), np.ones(1), 0.0, 1e-3, 10)
+    joint_limits_hold(np.zeros((1, 6, 1)), np.zeros((1, 1, 4)), np.ones(1), np.zeros(1), np.ones(1))
     compute_segment_clearances(
         np.zeros((1, 1, 6)),
         np.ones(1),

@@ -363,9 +363,17 @@ class _Bounder:
         return (V @ self.turns.T) * self.rotation_lever
 
 
-def _limits_hold(problem: Problem, trajectory: Trajectory, turning: np.ndarray) -> bool:
-    """Joint limits over continuous time: extremes at leg ends and velocity roots."""
+def _limits_hold(problem: Problem, trajectory: Trajectory, turning: np.ndarray, compiled: bool = False) -> bool:
+    """Joint limits over continuous time: extremes at leg ends and velocity roots (with
+    ``compiled``, :func:`~ipoa.kernels.compiled.joint_limits_hold`: the same values, one call).
+    """
     arm = problem.arm
+    if compiled:
+        from ..kernels.compiled import joint_limits_hold  # imports numba, so only here
+
+        # Writable copies: a read-only array (the frozen trajectory's, the arm's) is another numba signature.
+        arrays = (np.array(x, dtype=np.float64, order="C") for x in (trajectory.coefficients, turning, trajectory.durations, arm.lower, arm.upper))
+        return bool(joint_limits_hold(*arrays))
     legs = trajectory.coefficients.shape[0]
     times = np.concatenate([np.zeros((legs, arm.dof, 1)), turning, trajectory.durations[:, None, None] * np.ones((legs, arm.dof, 1))], axis=2)
     values = _evaluate_per_joint(trajectory.coefficients, times)
@@ -460,7 +468,8 @@ def _certify_tracked(
     bounder = _Bounder(problem, trajectory, exact_below=max(EXACT_BELOW, tolerance))
     pairs = problem.clearance_model.pairs
     geometry = "capsules" if problem.exact_model is None else "capsules+meshes"
-    within_joint = _limits_hold(problem, trajectory, bounder.turning)
+    compiled = kernels_wanted(problem)
+    within_joint = _limits_hold(problem, trajectory, bounder.turning, compiled)
     within_kinematic = trajectory.peaks().within_limits
     starts = trajectory.leg_start_times
     moving_legs = [k for k in range(trajectory.n_legs) if trajectory.durations[k] > 0]
@@ -483,7 +492,7 @@ def _certify_tracked(
     sampled_min = math.inf
     complete = True
     rounds = None
-    if kernels_wanted(problem):
+    if compiled:
         from ..kernels.compiled import refine_intervals as rounds  # the loop below, one kernel call a round (the same bits)
     while len(leg):
         lb, clearance = bounder.bound(leg, t0, t1)
