@@ -1237,7 +1237,6 @@ def apply_exact_bounds(
         clearance[m, p] = distance[i]
 
 
-
 @_jit(inline="always")
 def _first_minimum(values: np.ndarray, start: int, stop: int) -> int:
     """``start + argmin(values[start:stop])`` as numpy finds it: the first of equal minima,
@@ -1366,6 +1365,7 @@ def joint_limits_hold(coefficients: np.ndarray, turning: np.ndarray, durations: 
                 if not (v >= low and v <= high):
                     return False
     return True
+
 
 # --- packing and dispatch ---
 
