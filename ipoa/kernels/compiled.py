@@ -1476,7 +1476,9 @@ def compute_motion_candidates(
     end displacement; 0 for an obstacle). The costly pairs (two capsules, a capsule and a
     box or a cylinder) are computed at every ``_MOTION_STRIDE``-th configuration (and the
     last), then between them only where that bound from the computed ones on either side
-    (less ``_MOTION_SLACK``) is below the pair's running minimum (so its minimum is exact),
+    (less ``_MOTION_SLACK``) is below the pair's running minimum (so its minimum is exact;
+    a stretch whose weakest bound, from the travel over all of it, is not below that
+    minimum is skipped whole, its elements taking that weakest bound as their values),
     and last, for a covered pair, where it is below the candidates' bound or the running
     minimum of the pair's other elements. Every element skipped is surely above both: it
     changes neither the candidates nor any minimum. The others (spheres, the floor) cost
@@ -1552,6 +1554,19 @@ def compute_motion_candidates(
             p, a, b, o = costly[k], costly_a[k], costly_b[k], costly_o[k]
             for left in range(0, N - 1, _MOTION_STRIDE):
                 right = min(left + _MOTION_STRIDE, N - 1)
+                # The whole stretch at once where even its weakest bound (the travel over all of
+                # it) clears the running minimum: each of its elements would be skipped below.
+                span_behind = value[left, p] - (travel[right, a] - travel[left, a])
+                span_ahead = value[right, p] - (travel[right, a] - travel[left, a])
+                if b >= 0:
+                    span_behind -= travel[right, b] - travel[left, b]
+                    span_ahead -= travel[right, b] - travel[left, b]
+                weakest = max(span_behind, span_ahead) - _MOTION_SLACK
+                if weakest >= minimum[p]:
+                    for n in range(left + 1, right):
+                        value[n, p] = weakest
+                        known[n, p] = False
+                    continue
                 m = left  # the configuration computed last in this stretch
                 for n in range(left + 1, right):
                     behind = value[m, p] - (travel[n, a] - travel[m, a])
