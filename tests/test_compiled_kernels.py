@@ -174,6 +174,7 @@ def test_plans_on_every_arm_use_the_warm_up_signatures_alone() -> None:
     assert len(compiled.compute_positions.signatures) == 1
     assert len(compiled.compute_motion_candidates.signatures) == 1
     assert len(convex.compute_candidates.signatures) == 1
+    assert len(convex.compute_closest_at.signatures) == len(convex.compute_body_points_and_frames.signatures) == 1
 
 
 @pytest.mark.parametrize("name", ipoa.builtin_robot_names())

@@ -390,3 +390,52 @@ def test_looseness_bounds_how_much_clearer_the_geometry_is(robot, rng):
     assert checked > 10
     deep = np.full((1, model.n_pairs), -1.0)  # a metre deep: nothing to compute
     assert np.array_equal(exact.refine(np.zeros((1, arm.dof)), deep, 0.0, deep=False), deep)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_the_shared_chain_walk_gives_the_body_points_and_the_exact_distances_bit_for_bit(name):
+    """``ExactModel.body_points_and_frames`` (one chain walk for the arm's body points and
+    some capsules' frames, ``ChainKinematics.packed_with``) gives the compiled body points
+    to the bit, and ``compute_at`` on those frames the distances ``compute`` gives walking
+    the chain itself; ``pair_minima`` with the frames, refine_minimum's minima."""
+    pytest.importorskip("numba")
+    from ipoa.peers import peer_scenes
+    from ipoa.planning.compiled import body_points
+
+    problem = peer_scenes(name, 1)[0]
+    exact = ExactModel(problem.clearance_model, backend="compiled")
+    trajectory = ipoa.plan(problem, seed=0).trajectory
+    _, q = trajectory.sample(0.005)
+    C = len(problem.arm.capsules)
+    expected_segments, expected_tip = body_points(problem.arm, q)
+    for capsules in (tuple(range(C)), (2,), (1, C - 1)):
+        segments, tip, frames = exact.body_points_and_frames(q, capsules)
+        assert segments.tobytes() == expected_segments.tobytes() and tip.tobytes() == expected_tip.tobytes()
+        served = np.flatnonzero(frames[2])
+        assert len(served) and np.all(frames[1][list(capsules)] >= 0)
+        rows = np.repeat(np.arange(len(q)), len(served))
+        pairs = np.tile(served, len(q))
+        assert exact.compute_at(frames[0], frames[1], rows, pairs).tobytes() == exact.compute(q[rows], pairs).tobytes()
+        capsule = problem.clearance_model.compute(segments)
+        expected = exact.refine_minimum(q, capsule, 2e-3).min(axis=0)
+        np.testing.assert_array_equal(exact.pair_minima(q, capsule, 2e-3, frames=frames), expected)
+    assert ExactModel(problem.clearance_model, backend="coal").body_points_and_frames(q, (2,)) is None
+
+
+def test_measuring_a_ur5_motion_walks_the_upper_arm_frames_with_the_body_points(monkeypatch):
+    """The UR5's upper arm sits within 1 cm of the floor at both ends of every peer move: the
+    metrics take its frames with the body points (``metrics._pinned_capsules``), and measure
+    the same numbers as without."""
+    pytest.importorskip("numba")
+    import ipoa.planning.metrics as metrics
+    from ipoa.peers import peer_scenes
+
+    problem = peer_scenes("ur5", 1)[0]
+    trajectory = ipoa.plan(problem, seed=0).trajectory
+    upper_arm = [c.name for c in problem.arm.capsules].index("upper_arm_link")
+    assert metrics._pinned_capsules(problem, np.stack([problem.start, problem.goal])) == (upper_arm,)
+    shared = metrics.measure_motion(problem, trajectory, dt=2.5e-3)
+    monkeypatch.setattr(metrics, "_pinned_capsules", lambda problem, ends: ())
+    alone = metrics.measure_motion(problem, trajectory, dt=2.5e-3)
+    assert dict(shared.pair_clearances) == dict(alone.pair_clearances)
+    assert (shared.min_clearance, shared.ee_path_length, shared.joint_variation) == (alone.min_clearance, alone.ee_path_length, alone.joint_variation)

@@ -224,10 +224,11 @@ class ExactGeometry:
         starts = np.cumsum([0] + [len(pieces) for pieces in self.parts])
         self.capsule_parts = tuple(np.arange(starts[c], starts[c + 1]) for c in range(n))
         # Batched placements of every capsule frame: its origin and the tips of its unit axes.
-        specs = []
-        for capsule in arm.capsules:
-            specs += [PointSpec(capsule.frame, p) for p in ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))]
-        self._kinematics = ChainKinematics(model, specs)
+        tips = ((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        self._frame_specs = [[PointSpec(capsule.frame, p) for p in tips] for capsule in arm.capsules]
+        self._kinematics = ChainKinematics(model, [spec for specs in self._frame_specs for spec in specs])
+        self._arm = weakref.ref(arm)
+        self._shared_chains: dict[tuple[int, ...], tuple | None] = {}
         self._n = n
         self._capsules = arm.capsules
 
@@ -286,6 +287,17 @@ class ExactGeometry:
             _f64(self.part_radius, -1),
         )
         return self._kinematics.packed(), parts, _shape_tables(self.part_shapes)
+
+    def shared_chain(self, capsules: tuple[int, ...]) -> tuple | None:
+        """One chain walk for the arm's body points and the frames of ``capsules``
+        (:meth:`ChainKinematics.packed_with`), made once per arm and set of capsules; None
+        if the two chains cannot share it.
+        """
+        if capsules not in self._shared_chains:
+            arm = self._arm()
+            frames_of = ChainKinematics(arm.model, [spec for c in capsules for spec in self._frame_specs[c]])
+            self._shared_chains[capsules] = arm.kinematics.packed_with(frames_of)
+        return self._shared_chains[capsules]
 
     @property
     def any_covered(self) -> bool:
@@ -585,6 +597,51 @@ class ExactModel:
         self.seconds += time.perf_counter() - started
         return out
 
+    def compute_at(self, frames: np.ndarray, frame_index: np.ndarray, rows: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """:meth:`compute` of elements whose capsules' frames are known
+        (:meth:`body_points_and_frames`): element ``m`` at ``frames[rows[m]]``, pair
+        ``pairs[m]`` (whose capsules all have frames: ``frame_index >= 0``); the same
+        numbers (compiled back-end only), without walking the chain again. Shape ``(M,)`` [m].
+        """
+        from ..kernels.convex import compute_closest_at
+
+        started = time.perf_counter()
+        pairs = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1)
+        out = np.empty(len(pairs))
+        if len(pairs):
+            best, _, flag_element, flag_row, flag_pose, flags = compute_closest_at(
+                frames, frame_index, np.ascontiguousarray(rows, dtype=np.int64), pairs, *self.kernel_arguments[6:]
+            )
+            distances = self.coal_distances(flag_row[:flags], flag_pose[:flags], pairs[flag_element[:flags]])
+            for m, d in zip(flag_element[:flags].tolist(), distances.tolist()):
+                if d < best[m]:
+                    best[m] = d
+            out = best - self.pair_margin[pairs]
+        self.elements += len(pairs)
+        self.seconds += time.perf_counter() - started
+        return out
+
+    def body_points_and_frames(self, q: np.ndarray, capsules: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray, tuple] | None:
+        """The arm's capsule axes ``(N, C, 2, 3)`` and tip ``(N, 3)`` (``Arm.compute_body_points``
+        as the compiled kernels compute it, the same numbers) of configurations ``q (N, dof)``
+        with the frames of ``capsules`` (what :meth:`pair_minima` and :meth:`compute_at` take
+        as ``frames``: the frames, each capsule's index into them, and the pairs they serve),
+        in one compiled chain walk; None on the Coal back-end.
+        """
+        if self.backend != "compiled":
+            return None
+        chain = self.geometry.shared_chain(tuple(capsules))
+        if chain is None:
+            return None
+        from ..kernels.convex import compute_body_points_and_frames
+
+        seg, tip, frames = compute_body_points_and_frames(np.array(q, dtype=np.float64, order="C").reshape(-1, self.model.arm.dof), *chain)
+        frame_index = np.full(len(self.model.arm.capsules), -1, dtype=np.int64)
+        frame_index[list(capsules)] = np.arange(len(capsules))
+        pc = self.model.pair_capsules
+        served = (frame_index[pc[:, 0]] >= 0) & ((pc[:, 1] < 0) | (frame_index[np.maximum(pc[:, 1], 0)] >= 0))
+        return seg.reshape(seg.shape[0], seg.shape[1], 2, 3), tip, (frames, frame_index, served)
+
     def record(self, elements: int, seconds: float) -> None:
         """Count ``elements`` computed, in ``seconds`` [s], outside :meth:`compute` (by the
         compiled fitness, :mod:`ipoa.kernels.exact_terms`, with :attr:`kernel_arguments`
@@ -689,7 +746,9 @@ class ExactModel:
             done |= todo
         return out
 
-    def pair_minima(self, q: np.ndarray, clearance: np.ndarray | None, band: float = 2e-3, scan: Callable[..., tuple] | None = None) -> np.ndarray:
+    def pair_minima(
+        self, q: np.ndarray, clearance: np.ndarray | None, band: float = 2e-3, scan: Callable[..., tuple] | None = None, frames: tuple | None = None
+    ) -> np.ndarray:
         """Each pair's smallest clearance with the exact level where :meth:`refine_minimum`
         puts it: ``refine_minimum(q, clearance, band).min(axis=0)``, the same numbers, from
         the elements that search can change alone.
@@ -715,6 +774,8 @@ class ExactModel:
                 capsule clearances would, with the candidates' clearances ``capsule``
                 (:func:`ipoa.planning.compiled.motion_candidates`, which computes only the
                 clearances that can matter).
+            frames: Capsule frames at ``q`` (:meth:`body_points_and_frames`): the elements
+                of the pairs they serve need no chain walk of their own (the same numbers).
 
         Returns:
             Shape ``(n_pairs,)`` [m].
@@ -737,7 +798,7 @@ class ExactModel:
             while True:
                 todo = np.flatnonzero(~filled & (capsule < theta))
                 if len(todo):
-                    value[todo] = np.maximum(capsule[todo], self.compute(q[rows[todo]], cols[todo]))
+                    value[todo] = np.maximum(capsule[todo], self._compute_elements(q, frames, rows[todo], cols[todo]))
                     filled[todo] = True
                 lowest = min(float(rest.min()) if P else math.inf, float(value.min()) if len(value) else math.inf)
                 theta_next = lowest + band
@@ -754,6 +815,29 @@ class ExactModel:
                     return out
                 theta = theta_next
             floor = theta_next + band
+
+    def _compute_elements(self, q: np.ndarray, frames: tuple | None, rows: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """:meth:`compute` of elements ``(q[rows[m]], pairs[m])``, by :meth:`compute_at` for
+        the pairs ``frames`` serve.
+        """
+        if frames is None:
+            return self.compute(q[rows], pairs)
+        at = frames[2][pairs]
+        if not at.any():
+            return self.compute(q[rows], pairs)
+        out = np.empty(len(pairs))
+        out[at] = self.compute_at(frames[0], frames[1], rows[at], pairs[at])
+        rest = ~at
+        if rest.any():
+            out[rest] = self.compute(q[rows[rest]], pairs[rest])
+        return out
+
+    @cached_property
+    def covered_floor_pairs(self) -> np.ndarray:
+        """Mask over ``model.pairs``: the floor pairs with an exact level."""
+        mask = (self._kind == 1) & self.covered_pairs
+        mask.setflags(write=False)
+        return mask
 
     @cached_property
     def _candidate_arguments(self) -> tuple[np.ndarray, np.ndarray]:

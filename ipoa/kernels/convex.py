@@ -626,6 +626,148 @@ def most_rows(row_start: np.ndarray) -> int:
 
 
 @_jit
+def _closest_elements(
+    q: np.ndarray,
+    frames: np.ndarray,
+    frame_index: np.ndarray,
+    rows: np.ndarray,
+    pairs: np.ndarray,
+    fk_rotation: np.ndarray,
+    fk_translation: np.ndarray,
+    fk_prismatic: np.ndarray,
+    slot_start: np.ndarray,
+    slot_local: np.ndarray,
+    point_slot: np.ndarray,
+    part_capsule: np.ndarray,
+    part_rotation: np.ndarray,
+    part_translation: np.ndarray,
+    part_centre: np.ndarray,
+    part_radius: np.ndarray,
+    kind: np.ndarray,
+    size: np.ndarray,
+    sweep: np.ndarray,
+    vertex_start: np.ndarray,
+    vertices: np.ndarray,
+    neighbor_start: np.ndarray,
+    neighbors: np.ndarray,
+    plane_start: np.ndarray,
+    planes: np.ndarray,
+    obstacle_pose: np.ndarray,
+    pair_kind: np.ndarray,
+    pair_obstacle: np.ndarray,
+    pair_centre: np.ndarray,
+    pair_radius: np.ndarray,
+    row_start: np.ndarray,
+    row_a: np.ndarray,
+    row_b: np.ndarray,
+    floor_height: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """:func:`compute_closest` and :func:`compute_closest_at`: with ``rows`` (one an element),
+    element ``m``'s capsule frames are ``frames[rows[m], frame_index[c]]`` (the capsules
+    ``c`` with ``frame_index[c] >= 0``); without (empty ``rows``), they are placed from
+    ``q[m]`` by the chain walk.
+    """
+    M = len(pairs)
+    P = len(part_capsule)
+    given = len(rows) > 0
+    C = len(frame_index) if given else len(point_slot) // 4
+    slots = np.empty((slot_local.shape[0], 3))
+    frame = np.empty((C, 12))
+    pose = np.empty((P + len(obstacle_pose), 12))
+    centre = np.empty((P, 3))
+    stamp = np.full(P, -1, dtype=np.int64)
+    W = np.empty((4, 3))
+    most = most_rows(row_start)
+    order = np.empty(most, dtype=np.int64)
+    bounds = np.empty(most)
+    total = 0
+    for m in range(M):
+        total += row_start[pairs[m] + 1] - row_start[pairs[m]]
+    flag_element = np.empty(total, dtype=np.int64)
+    flag_row = np.empty(total, dtype=np.int64)
+    flag_pose = np.empty((total, 24))
+    best = np.full(M, math.inf)
+    nearest = np.full(M, -1, dtype=np.int64)
+    for o in range(len(obstacle_pose)):
+        for e in range(12):
+            pose[P + o, e] = obstacle_pose[o, e]
+    flags = 0
+    configuration = -1
+    dof = q.shape[1]
+    for m in range(M):
+        same = m > 0
+        if given:
+            same = same and rows[m] == rows[m - 1]
+        elif same:
+            for d in range(dof):
+                if q[m, d] != q[m - 1, d]:
+                    same = False
+                    break
+        if not same:
+            configuration += 1
+            if given:
+                for c in range(C):
+                    if frame_index[c] >= 0:
+                        for e in range(12):
+                            frame[c, e] = frames[rows[m], frame_index[c], e]
+            else:
+                place_frames(q, m, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, frame)
+        k = pairs[m]
+        count = bound_rows(
+            k,
+            configuration,
+            frame,
+            pose,
+            centre,
+            stamp,
+            order,
+            bounds,
+            part_capsule,
+            part_rotation,
+            part_translation,
+            part_centre,
+            part_radius,
+            pair_kind,
+            pair_centre,
+            pair_radius,
+            row_start,
+            row_a,
+            row_b,
+            floor_height,
+        )
+        before = flags
+        best[m], nearest[m], flags = nearest_row(
+            k,
+            count,
+            order,
+            bounds,
+            pose,
+            W,
+            P,
+            kind,
+            size,
+            sweep,
+            vertex_start,
+            vertices,
+            neighbor_start,
+            neighbors,
+            plane_start,
+            planes,
+            pair_kind,
+            pair_obstacle,
+            row_a,
+            row_b,
+            floor_height,
+            flag_row,
+            flag_pose,
+            flags,
+        )
+        for f in range(before, flags):
+            flag_element[f] = m
+    return best, nearest, flag_element, flag_row, flag_pose, flags
+
+
+@_jit
 def compute_closest(
     q: np.ndarray,
     pairs: np.ndarray,
@@ -714,95 +856,163 @@ def compute_closest(
         reference, their parts placed by ``flag_pose[:flags]`` (the first part's twelve
         numbers, then the second's, zeros for an obstacle or the floor).
     """
-    M = len(pairs)
-    P = len(part_capsule)
-    C = len(point_slot) // 4
+    return _closest_elements(
+        q,
+        np.empty((0, 0, 12)),
+        np.empty(0, dtype=np.int64),
+        np.empty(0, dtype=np.int64),
+        pairs,
+        fk_rotation,
+        fk_translation,
+        fk_prismatic,
+        slot_start,
+        slot_local,
+        point_slot,
+        part_capsule,
+        part_rotation,
+        part_translation,
+        part_centre,
+        part_radius,
+        kind,
+        size,
+        sweep,
+        vertex_start,
+        vertices,
+        neighbor_start,
+        neighbors,
+        plane_start,
+        planes,
+        obstacle_pose,
+        pair_kind,
+        pair_obstacle,
+        pair_centre,
+        pair_radius,
+        row_start,
+        row_a,
+        row_b,
+        floor_height,
+    )
+
+
+@_jit
+def compute_closest_at(
+    frames: np.ndarray,
+    frame_index: np.ndarray,
+    rows: np.ndarray,
+    pairs: np.ndarray,
+    part_capsule: np.ndarray,
+    part_rotation: np.ndarray,
+    part_translation: np.ndarray,
+    part_centre: np.ndarray,
+    part_radius: np.ndarray,
+    kind: np.ndarray,
+    size: np.ndarray,
+    sweep: np.ndarray,
+    vertex_start: np.ndarray,
+    vertices: np.ndarray,
+    neighbor_start: np.ndarray,
+    neighbors: np.ndarray,
+    plane_start: np.ndarray,
+    planes: np.ndarray,
+    obstacle_pose: np.ndarray,
+    pair_kind: np.ndarray,
+    pair_obstacle: np.ndarray,
+    pair_centre: np.ndarray,
+    pair_radius: np.ndarray,
+    row_start: np.ndarray,
+    row_a: np.ndarray,
+    row_b: np.ndarray,
+    floor_height: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """:func:`compute_closest` of elements at configurations whose capsule frames are known
+    already: element ``m`` at the frames ``frames[rows[m]]`` ``(N, H, 12)``
+    (:func:`compute_body_points_and_frames`' of ``q``; capsule ``c``'s is number
+    ``frame_index[c]``, ``(C,)``, -1 for capsules without, which no element's pair may
+    have), the same numbers as ``compute_closest(q[rows], pairs, ...)`` without walking the
+    chain again (the arguments after ``pairs``: ``compute_closest``'s after ``point_slot``).
+    """
+    return _closest_elements(
+        np.empty((0, 0)),
+        frames,
+        frame_index,
+        rows,
+        pairs,
+        np.empty((0, 3, 3)),
+        np.empty((0, 3)),
+        np.empty(0, dtype=np.bool_),
+        np.empty(0, dtype=np.int64),
+        np.empty((0, 3)),
+        np.empty(0, dtype=np.int64),
+        part_capsule,
+        part_rotation,
+        part_translation,
+        part_centre,
+        part_radius,
+        kind,
+        size,
+        sweep,
+        vertex_start,
+        vertices,
+        neighbor_start,
+        neighbors,
+        plane_start,
+        planes,
+        obstacle_pose,
+        pair_kind,
+        pair_obstacle,
+        pair_centre,
+        pair_radius,
+        row_start,
+        row_a,
+        row_b,
+        floor_height,
+    )
+
+
+@_jit
+def compute_body_points_and_frames(
+    q: np.ndarray,
+    fk_rotation: np.ndarray,
+    fk_translation: np.ndarray,
+    fk_prismatic: np.ndarray,
+    slot_start: np.ndarray,
+    slot_local: np.ndarray,
+    point_slot: np.ndarray,
+    frame_slot: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``compute_body_points`` of ``ipoa.kernels.compiled`` (the capsule axes ``(N, C, 6)``
+    and the tip ``(N, 3)`` [m], ``point_slot (2C + 1,)``) and :func:`place_frames`' frames
+    ``(N, H, 12)`` of ``H`` capsules (``frame_slot (4H,)``: each one's origin and unit axis
+    tips) of the configurations ``q (N, dof)``, in one chain walk over a table that holds
+    both sets of points (``ChainKinematics.packed_with``): the same numbers as the two walks.
+    """
+    N = q.shape[0]
+    C = (point_slot.shape[0] - 1) // 2
+    H = frame_slot.shape[0] // 4
+    seg = np.empty((N, C, 6))
+    tip = np.empty((N, 3))
+    frames = np.empty((N, H, 12))
     slots = np.empty((slot_local.shape[0], 3))
-    frame = np.empty((C, 12))
-    pose = np.empty((P + len(obstacle_pose), 12))
-    centre = np.empty((P, 3))
-    stamp = np.full(P, -1, dtype=np.int64)
-    W = np.empty((4, 3))
-    most = most_rows(row_start)
-    order = np.empty(most, dtype=np.int64)
-    bounds = np.empty(most)
-    total = 0
-    for m in range(M):
-        total += row_start[pairs[m] + 1] - row_start[pairs[m]]
-    flag_element = np.empty(total, dtype=np.int64)
-    flag_row = np.empty(total, dtype=np.int64)
-    flag_pose = np.empty((total, 24))
-    best = np.full(M, math.inf)
-    nearest = np.full(M, -1, dtype=np.int64)
-    for o in range(len(obstacle_pose)):
-        for e in range(12):
-            pose[P + o, e] = obstacle_pose[o, e]
-    flags = 0
-    configuration = -1
-    dof = q.shape[1]
-    for m in range(M):
-        same = m > 0
-        if same:
-            for d in range(dof):
-                if q[m, d] != q[m - 1, d]:
-                    same = False
-                    break
-        if not same:
-            configuration += 1
-            place_frames(q, m, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, frame)
-        k = pairs[m]
-        count = bound_rows(
-            k,
-            configuration,
-            frame,
-            pose,
-            centre,
-            stamp,
-            order,
-            bounds,
-            part_capsule,
-            part_rotation,
-            part_translation,
-            part_centre,
-            part_radius,
-            pair_kind,
-            pair_centre,
-            pair_radius,
-            row_start,
-            row_a,
-            row_b,
-            floor_height,
-        )
-        before = flags
-        best[m], nearest[m], flags = nearest_row(
-            k,
-            count,
-            order,
-            bounds,
-            pose,
-            W,
-            P,
-            kind,
-            size,
-            sweep,
-            vertex_start,
-            vertices,
-            neighbor_start,
-            neighbors,
-            plane_start,
-            planes,
-            pair_kind,
-            pair_obstacle,
-            row_a,
-            row_b,
-            floor_height,
-            flag_row,
-            flag_pose,
-            flags,
-        )
-        for f in range(before, flags):
-            flag_element[f] = m
-    return best, nearest, flag_element, flag_row, flag_pose, flags
+    st = point_slot[2 * C]
+    for k in range(N):
+        _forward(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
+        for cap in range(C):
+            sa, sb = point_slot[cap], point_slot[C + cap]
+            for i in range(3):
+                seg[k, cap, i] = slots[sa, i]
+                seg[k, cap, 3 + i] = slots[sb, i]
+        for i in range(3):
+            tip[k, i] = slots[st, i]
+        for c in range(H):
+            u = frame_slot[4 * c]
+            ox, oy, oz = slots[u, 0], slots[u, 1], slots[u, 2]
+            for col in range(3):
+                v = frame_slot[4 * c + 1 + col]
+                frames[k, c, col] = slots[v, 0] - ox
+                frames[k, c, 3 + col] = slots[v, 1] - oy
+                frames[k, c, 6 + col] = slots[v, 2] - oz
+            frames[k, c, 9], frames[k, c, 10], frames[k, c, 11] = ox, oy, oz
+    return seg, tip, frames
 
 
 # --- the candidates of a motion's exact minimum (ExactModel.pair_minima) ---
@@ -840,22 +1050,25 @@ def compute_candidates(
 
 
 def is_cached() -> bool:
-    """Whether numba's cache holds :func:`compute_closest`, :func:`compute_shape_distance`
-    and :func:`compute_candidates` for this source (False without numba, or when they are
+    """Whether numba's cache holds :func:`compute_closest`, :func:`compute_closest_at`,
+    :func:`compute_body_points_and_frames`, :func:`compute_shape_distance` and
+    :func:`compute_candidates` for this source (False without numba, or when they are
     compiled in memory).
     """
     if not HAVE_NUMBA:
         return False
     try:
-        return all(bool(kernel._cache._cache_file._load_index()) for kernel in (compute_closest, compute_shape_distance, compute_candidates))
+        return all(
+            bool(kernel._cache._cache_file._load_index())
+            for kernel in (compute_closest, compute_closest_at, compute_body_points_and_frames, compute_shape_distance, compute_candidates)
+        )
     except AttributeError:  # no cache (compiled in memory), or numba's internals moved
         return False
 
 
 def warm_up() -> float:
-    """Compile (or load from numba's cache) :func:`compute_closest`,
-    :func:`compute_shape_distance` and :func:`compute_candidates` on a tiny problem; the
-    time it took [s] (0 without numba).
+    """Compile (or load from numba's cache) the kernels :func:`is_cached` names on a tiny
+    problem; the time it took [s] (0 without numba).
     """
     import time
 
@@ -876,15 +1089,8 @@ def warm_up() -> float:
     pose[:, 0] = pose[:, 4] = pose[:, 8] = 1.0
     pose[1, 9] = 2.0
     compute_shape_distance(pose, 0, 1, kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes)
-    compute_closest(
-        np.zeros((1, 1)),
-        np.zeros(1, dtype=i64),
-        np.zeros((1, 3, 3)),
-        np.zeros((1, 3)),
-        np.zeros(1, dtype=np.bool_),
-        np.array([0, 4, 4], dtype=i64),
-        np.eye(4, 3),
-        np.arange(4, dtype=i64),
+    chain = (np.zeros((1, 3, 3)), np.zeros((1, 3)), np.zeros(1, dtype=np.bool_), np.array([0, 4, 4], dtype=i64), np.eye(4, 3))
+    parts_and_pairs = (
         np.zeros(1, dtype=i64),
         np.eye(3)[None].copy(),
         np.zeros((1, 3)),
@@ -909,5 +1115,8 @@ def warm_up() -> float:
         np.full(1, -1, dtype=i64),
         0.0,
     )
+    compute_closest(np.zeros((1, 1)), np.zeros(1, dtype=i64), *chain, np.arange(4, dtype=i64), *parts_and_pairs)
+    _, _, frames = compute_body_points_and_frames(np.zeros((1, 1)), *chain, np.zeros(3, dtype=i64), np.arange(4, dtype=i64))
+    compute_closest_at(frames, np.zeros(1, dtype=i64), np.zeros(1, dtype=i64), np.zeros(1, dtype=i64), *parts_and_pairs)
     compute_candidates(np.zeros((1, 1)), np.ones(1, dtype=np.bool_), np.zeros(1), 0.0, 0.0)
     return time.perf_counter() - started

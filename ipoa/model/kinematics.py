@@ -202,6 +202,45 @@ class ChainKinematics:
             np.ascontiguousarray(point_slot, dtype=np.int64),
         )
 
+    def packed_with(self, other: ChainKinematics) -> tuple[np.ndarray, ...] | None:
+        """One chain walk for the points of both: :meth:`packed`'s arrays with the slots of
+        ``self`` and then of ``other`` on each joint, and each one's point slots:
+        ``(fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot,
+        other_point_slot)``. A walk over it computes every point as each one's own walk
+        does (a slot's position depends on its joint's placement and its local coordinates
+        alone), so the same bits. None when the two fold their joints differently (other
+        models).
+        """
+        mine, theirs = self.packed(), other.packed()
+        deep, shallow = (mine, theirs) if len(mine[0]) >= len(theirs[0]) else (theirs, mine)
+        depth = len(shallow[0])
+        for a, b in zip(deep[:3], shallow[:3]):
+            if not np.array_equal(a[:depth], b):
+                return None
+        D = len(deep[0])
+        starts = [np.concatenate([chain[3], np.full(D + 2 - len(chain[3]), chain[3][-1])]) for chain in (mine, theirs)]
+        local = np.zeros((len(mine[4]) + len(theirs[4]), 3))
+        renumber = [np.empty(len(chain[4]), dtype=np.int64) for chain in (mine, theirs)]
+        start = np.zeros(D + 2, dtype=np.int64)
+        u = 0
+        for k in range(D + 1):
+            for c, chain in enumerate((mine, theirs)):
+                for slot in range(starts[c][k], starts[c][k + 1]):
+                    local[u] = chain[4][slot]
+                    renumber[c][slot] = u
+                    u += 1
+            start[k + 1] = u
+        start[D + 1] = u
+        return (
+            deep[0].copy(),
+            deep[1].copy(),
+            deep[2].copy(),
+            start,
+            local,
+            np.ascontiguousarray(renumber[0][mine[5]]),
+            np.ascontiguousarray(renumber[1][theirs[5]]),
+        )
+
     def compute_points(self, q: np.ndarray) -> np.ndarray:
         """World positions of the points for configurations ``q``.
 

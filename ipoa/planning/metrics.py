@@ -61,6 +61,23 @@ class MotionMetrics:
         return bool(self.min_clearance >= 0)
 
 
+_PINNED_BELOW = 0.01  # [m] floor clearance of a capsule, at both ends of a motion, that _pinned_capsules picks
+
+
+def _pinned_capsules(problem: Problem, ends: np.ndarray) -> tuple[int, ...]:
+    """The capsules of the exact level's floor pairs whose capsule clearance is under
+    ``_PINNED_BELOW`` at both configurations ``ends (2, dof)`` (a choice of speed alone:
+    :func:`measure_motion`'s numbers are the same with any).
+    """
+    from .compiled import body_points, segment_clearances  # imports numba, so only here
+
+    model, floor = problem.clearance_model, problem.exact_model.covered_floor_pairs
+    if not floor.any():
+        return ()
+    near = floor & (segment_clearances(model, body_points(problem.arm, ends)[0]) < _PINNED_BELOW).all(axis=0)
+    return tuple(sorted(set(model.pair_capsules[near, 0].tolist())))
+
+
 def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT_MEASURE_DT) -> MotionMetrics:
     """Measure ``trajectory`` for ``problem`` on a grid of step ``dt`` [s] (the leg ends
     and the paper's interpolation points are added to the grid).
@@ -71,11 +88,16 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
         from .compiled import body_points, motion_candidates, motion_samples  # imports numba, so only here
 
         q_all, n_grid = motion_samples(trajectory, dt, problem.samples_per_leg)
-        segments, tips = body_points(problem.arm, q_all)
+        # A capsule near the floor at both ends of the motion (the UR5's upper arm, always)
+        # has its exact level computed at nearly every sample: its frames come with the body
+        # points, in one chain walk, and those distances walk the chain no more.
+        pinned = _pinned_capsules(problem, q_all[[0, n_grid - 1]]) if exact is not None else ()
+        walked = exact.body_points_and_frames(q_all, pinned) if pinned else None
+        segments, tips, frames = walked if walked is not None else (*body_points(problem.arm, q_all), None)
         # Each pair's minimum, with the link geometry where refine_minimum (below) puts
         # it, from the clearances that can matter alone.
         if exact is not None:
-            pair = exact.pair_minima(q_all, None, scan=lambda *arguments: motion_candidates(model, segments, *arguments))
+            pair = exact.pair_minima(q_all, None, scan=lambda *arguments: motion_candidates(model, segments, *arguments), frames=frames)
         else:
             P = model.n_pairs
             pair = motion_candidates(model, segments, np.zeros(P, dtype=bool), np.zeros(P), 0.0, 0.0)[3]
