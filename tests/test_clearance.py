@@ -62,6 +62,37 @@ def test_model_matches_its_coal_reference_on_real_arms(name):
     assert kinds >= {"obstacle", "floor"} and (name == "ipoa6" or "self" in kinds)
 
 
+def test_box_and_cylinder_bounds_follow_the_shape_not_its_bounding_ball(rng):
+    """A shelf board and a long rod: their bounding balls are as large as they are, so a
+    capsule beside them has a ball bound far below its clearance. The bound compute() culls
+    with is the capsule midpoint's distance to the shape itself, less the capsule's half
+    length and radius: still a lower bound, and within half a capsule length of the exact
+    value, so capsules a few centimetres from the board are culled."""
+    arm = ipoa.load_arm("panda")
+    board = ipoa.Box([0.45, 0.0, 0.4], [0.6, 1.2, 0.02])
+    rod = ipoa.Cylinder([0.0, 0.5, 0.5], 0.02, 1.2, [0.7071068, 0.0, 0.0, 0.7071068])
+    others = [ipoa.Sphere([0.8 * np.cos(t), 0.8 * np.sin(t), -0.4], 0.05) for t in np.linspace(0, 6, 6)]  # beyond _CULL_ABOVE
+    model = ClearanceModel(arm, [board, rod, *others], margin=0.005)
+    assert len(model.obstacles) == 8
+    q = rng.uniform(arm.lower, arm.upper, (200, arm.dof))
+    segments = arm.compute_body_points(q)[0]
+    exact = model.compute(segments)
+    threshold = 0.02
+    culled = model.compute(segments, exact_below=threshold)
+    capsule = model.pair_capsules[:, 0]
+    half = np.array([0.5 * arm.capsules[c].length for c in capsule])
+    middle = 0.5 * (segments[..., 0, :] + segments[..., 1, :])[:, capsule]  # (B, P, 3)
+    reach = half + model.radii[capsule]
+    for label, shape in (("box0", board), ("cylinder1", rod)):
+        column = np.array([pair.other == label for pair in model.pairs])
+        e, c = exact[:, column], culled[:, column]
+        assert np.all(c <= e + 1e-12)  # a lower bound
+        assert np.all(c >= np.minimum(e - half[column], threshold) - 1e-9)  # within half a capsule (or culled for the batch)
+        ball = np.linalg.norm(middle[:, column] - shape.center, axis=-1) - reach[column] - shape.bounding_radius - model.margin
+        assert (ball < threshold).mean() > 0.5  # the balls would compute most elements exactly
+        assert ((ball < threshold) & (c < e - 1e-6)).mean() > 0.2  # the shape's bound culls many of them
+
+
 def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):
     arm = ipoa.load_arm("ur5")
 
@@ -86,8 +117,8 @@ def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):
     assert (culled < exact - 1e-6).any()  # something was culled
     kinds = np.array([pair.other.rstrip("0123456789") for pair in model.pairs])
     assert all((below & (kinds == kind)).any() for kind in ("sphere", "box", "cylinder"))
-    # Boxes are culled configuration by configuration (cylinders column by column).
-    assert (~below & (kinds == "box") & (culled < exact - 1e-6)).any()
+    # Boxes and cylinders are culled configuration by configuration.
+    assert all((~below & (kinds == kind) & (culled < exact - 1e-6)).any() for kind in ("box", "cylinder"))
     # Self-collision pairs too, element by element when few are near (a low threshold);
     # when most are near, every one is exact.
     self_pairs = np.array([pair.kind == "self" for pair in model.pairs])
@@ -103,8 +134,8 @@ def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):
     near = exact < thresholds
     assert np.all(culled <= exact + 1e-12)
     np.testing.assert_allclose(culled[near], exact[near], atol=1e-12, rtol=0)
-    for kind in ("box", "self"):
-        column = np.array([pair.kind == "self" if kind == "self" else pair.other.startswith("box") for pair in model.pairs])
+    for kind in ("box", "cylinder", "self"):
+        column = np.array([pair.kind == "self" if kind == "self" else pair.other.startswith(kind) for pair in model.pairs])
         assert (near & column).any() and (~near & column & (culled < exact - 1e-6)).any()
     # An empty batch has no clearances, culled or not.
     empty = arm.compute_body_points(np.zeros((0, arm.dof)))[0]

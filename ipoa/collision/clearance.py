@@ -36,6 +36,7 @@ import pinocchio as pin
 from ..errors import InvalidInputError
 from ..kernels.distances import (
     compute_paired_segment_box_distances,
+    compute_paired_segment_cylinder_distances,
     compute_segment_box_distances,
     compute_segment_cylinder_distances,
     compute_segment_point_distances,
@@ -69,6 +70,7 @@ class ClearancePair:
 
 
 _SQUARE_SLACK = 1e-13  # relative error allowance of squared distances computed by expansion (~450 ulps)
+_POINT_SLACK = 1e-12  # [m] rounding allowance of a point-box or point-cylinder distance (coordinates of metres)
 _CULL_ABOVE = 6  # obstacles (or self-collision pairs) beyond which compute() culls
 _DENSE_FRACTION = 0.5  # above this fraction of near elements, compute() computes every self pair
 _REFERENCE_GJK_TOLERANCE = 1e-10
@@ -169,6 +171,11 @@ class ClearanceModel:
         # compute(..., exact_below=...) use it.
         self._centers = np.array([o.center for o in self.obstacles]).reshape(-1, 3)
         self._bounding = np.array([o.bounding_radius for o in self.obstacles])
+        # Each obstacle's kind, orientation and sizes (a box's half sizes; a cylinder's radius
+        # and half length), for the tighter bounds of boxes and cylinders (_midpoint_distances).
+        self._kinds = np.array([type(o).__name__.lower() for o in self.obstacles], dtype=object).astype(str)
+        self._rotations = np.array([o.rotation for o in self.obstacles], dtype=float).reshape(-1, 3, 3)
+        self._sizes = np.array([_sizes(o) for o in self.obstacles], dtype=float).reshape(-1, 3)
 
     @property
     def n_pairs(self) -> int:
@@ -188,13 +195,15 @@ class ClearanceModel:
                 instead (itself at or above the threshold), so that far obstacles and
                 self-collision pairs cost almost nothing. Self-collision pairs are decided
                 for each configuration and pair against their own thresholds (unless most
-                are near: then all are exact), boxes (the costliest closed form) for each
-                configuration and capsule, other obstacles for the whole batch against the
-                largest threshold. The bounds: for an obstacle, first its distance to the
-                box around all capsule axes of the batch, then the distance between
-                bounding balls (segment midpoint with half length plus radius, obstacle
-                centre with its bounding radius); for a self-collision pair, between the
-                two capsules' balls.
+                are near: then all are exact), boxes and cylinders (the costliest closed
+                forms) for each configuration and capsule, spheres for the whole batch
+                against the largest threshold. The bounds: for an obstacle, first its
+                distance to the box around all capsule axes of the batch, then the distance
+                between bounding balls (segment midpoint with half length plus radius,
+                obstacle centre with its bounding radius), for a box or a cylinder raised to
+                the distance from the segment's midpoint to the shape itself less the same
+                half length and radius; for a self-collision pair, between the two
+                capsules' balls.
 
         Returns:
             Clearances of shape ``(..., n_pairs)`` [m], in the order of ``self.pairs``.
@@ -244,6 +253,13 @@ class ClearanceModel:
                     lengths = (middle * middle).sum(axis=-1)[..., None] + (centers * centers).sum(axis=-1)
                     square = lengths - 2.0 * (middle @ centers.T)
                     gap = np.sqrt(np.maximum(square - _SQUARE_SLACK * lengths, 0.0)) - reach[..., None] - self._bounding[near] - self.margin
+                    # Boxes and cylinders: the midpoint's own distance to the shape, far
+                    # tighter than the balls for a shelf board or a long rod.
+                    shaped = np.flatnonzero(self._kinds[near] != "sphere")
+                    if shaped.size:
+                        columns = np.flatnonzero(near)[shaped]
+                        points = self._midpoint_distances(middle, columns) - reach[..., None] - self.margin
+                        gap[..., shaped] = np.maximum(gap[..., shaped], points)
                     obstacle[..., near] = np.maximum(gap, coarse[near])
                     near[near] = (gap < exact_below).reshape(-1, int(near.sum())).any(axis=0)
             rc = self.radii[:, None] + self.margin
@@ -254,10 +270,10 @@ class ClearanceModel:
                 cols = idx[keep]
                 if kind == "sphere":
                     d = compute_segment_point_distances(a, b, self._sphere_centers[keep]) - self._sphere_radii[keep]
-                elif kind == "box" and cull_obstacles:
-                    # Boxes cost ~100 array operations each: exact only where needed.
+                elif cull_obstacles:
+                    # Boxes and cylinders cost ~100 array operations each: exact only where needed.
                     below = exact_below if thresholds is None else thresholds[..., : C * O].reshape(batch + (C, O))[..., cols]
-                    obstacle[..., cols] = self._near_box_clearances(segments, obstacle[..., cols], keep, below)
+                    obstacle[..., cols] = self._near_clearances(kind, segments, obstacle[..., cols], keep, below)
                     continue
                 elif kind == "box":
                     d = compute_segment_box_distances(a, b, self._box_centers[keep], self._box_rotations[keep], self._box_half_sizes[keep])
@@ -301,10 +317,28 @@ class ClearanceModel:
             return np.empty(batch + (0,))
         return np.concatenate(parts, axis=-1)
 
-    def _near_box_clearances(self, segments: np.ndarray, bounds: np.ndarray, keep: np.ndarray, exact_below: float | np.ndarray) -> np.ndarray:
-        """Clearances to the boxes ``keep`` selects, exact for every (configuration,
-        capsule, box) whose lower bound in ``bounds`` (shape ``(..., C, k)``) is below
-        ``exact_below`` (a number, or one per element); the others keep their bound.
+    def _midpoint_distances(self, middle: np.ndarray, columns: np.ndarray) -> np.ndarray:
+        """Lower bounds on the distances from the capsule axes' midpoints ``middle (..., C,
+        3)`` to the boxes and cylinders at obstacle positions ``columns (k,)``, shape ``(...,
+        C, k)`` [m]: the exact point distance in each shape's frame, less ``_POINT_SLACK``
+        for rounding (the kernels' ``_midpoint_gap``, term for term).
+        """
+        R = self._rotations[columns]  # (k, 3, 3)
+        u = middle[..., None, :] - self._centers[columns]  # (..., C, k, 3)
+        local = [R[:, 0, i] * u[..., 0] + R[:, 1, i] * u[..., 1] + R[:, 2, i] * u[..., 2] for i in range(3)]
+        sizes = self._sizes[columns]
+        box = self._kinds[columns] == "box"
+        radial = np.sqrt(local[0] * local[0] + local[1] * local[1])
+        e0 = np.maximum(np.where(box, np.abs(local[0]), radial) - sizes[:, 0], 0.0)
+        e1 = np.where(box, np.maximum(np.abs(local[1]) - sizes[:, 1], 0.0), 0.0)
+        e2 = np.maximum(np.abs(local[2]) - np.where(box, sizes[:, 2], sizes[:, 1]), 0.0)
+        return np.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - _POINT_SLACK
+
+    def _near_clearances(self, kind: str, segments: np.ndarray, bounds: np.ndarray, keep: np.ndarray, exact_below: float | np.ndarray) -> np.ndarray:
+        """Clearances to the boxes or cylinders (``kind``) ``keep`` selects, exact for every
+        (configuration, capsule, obstacle) whose lower bound in ``bounds`` (shape ``(..., C,
+        k)``) is below ``exact_below`` (a number, or one per element); the others keep their
+        bound.
         """
         C, k = bounds.shape[-2:]
         out = bounds.copy()
@@ -312,8 +346,13 @@ class ClearanceModel:
         n, c, j = np.nonzero(flat < (np.reshape(exact_below, (-1, C, k)) if np.ndim(exact_below) else exact_below))
         if len(n):
             ends = segments.reshape(-1, C, 2, 3)[n, c]  # (M, 2, 3)
-            box = self._box_parameters[np.flatnonzero(keep)[j]]  # (M, 15): centre, rotation, half sizes
-            distance = compute_paired_segment_box_distances(ends[:, 0], ends[:, 1], box[:, :3], box[:, 3:12].reshape(-1, 3, 3), box[:, 12:])
+            if kind == "box":
+                box = self._box_parameters[np.flatnonzero(keep)[j]]  # (M, 15): centre, rotation, half sizes
+                distance = compute_paired_segment_box_distances(ends[:, 0], ends[:, 1], box[:, :3], box[:, 3:12].reshape(-1, 3, 3), box[:, 12:])
+            else:
+                m = np.flatnonzero(keep)[j]
+                cylinder = (self._cylinder_centers[m], self._cylinder_rotations[m], self._cylinder_radii[m], self._cylinder_half_lengths[m])
+                distance = compute_paired_segment_cylinder_distances(ends[:, 0], ends[:, 1], *cylinder)
             flat[n, c, j] = distance - self._inflated_radii[c]
         return out
 
@@ -370,6 +409,15 @@ class ClearanceModel:
             bare = list(zip(bare_shapes, poses))
             out += [distance(*bare[i], *bare[j]) for i, j in self._self_pairs]
         return np.array(out)
+
+
+def _sizes(obstacle: Obstacle) -> tuple[float, float, float]:
+    """A box's half sizes, a cylinder's radius and half length, a sphere's radius [m]."""
+    if isinstance(obstacle, Box):
+        return tuple(0.5 * np.asarray(obstacle.size, dtype=float))
+    if isinstance(obstacle, Cylinder):
+        return (obstacle.radius, 0.5 * obstacle.length, 0.0)
+    return (obstacle.radius, 0.0, 0.0)
 
 
 def _indices(obstacles: Sequence[Obstacle], kind: type) -> np.ndarray:

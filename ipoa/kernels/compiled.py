@@ -121,6 +121,7 @@ HAVE_NUMBA = numba is not None
 _CULL_ABOVE = 6
 _DENSE_FRACTION = 0.5
 _SQUARE_SLACK = 1e-13
+_POINT_SLACK = 1e-12  # [m] rounding allowance of a point-box or point-cylinder distance (coordinates of metres)
 _TOUCH = 1e-18
 _NEWTON_TOLERANCE = 1e-13
 _NEWTON_ITERATIONS = 40
@@ -483,6 +484,31 @@ def _obstacle_distance(
     if kind == BOX:
         return _box_distance(a0, a1, a2, d0, d1, d2, sizes[o, 0], sizes[o, 1], sizes[o, 2])
     return _cylinder_distance(a0, a1, a2, d0, d1, d2, sizes[o, 0], sizes[o, 1])
+
+
+@_jit(inline="always")
+def _midpoint_gap(
+    kind: int, rotations: np.ndarray, sizes: np.ndarray, cx: float, cy: float, cz: float, o: int, mx: float, my: float, mz: float
+) -> float:
+    """A lower bound on the distance from point ``m`` to box or cylinder ``o`` (centre
+    ``c``) [m]: the exact distance in its frame, less ``_POINT_SLACK`` for rounding. A
+    capsule whose axis midpoint is ``m`` is farther than that minus its reach (half length
+    plus radius); for a flat box (a shelf board) or a long cylinder this is far tighter
+    than the bounding balls.
+    """
+    ux, uy, uz = mx - cx, my - cy, mz - cz
+    l0 = rotations[o, 0, 0] * ux + rotations[o, 1, 0] * uy + rotations[o, 2, 0] * uz
+    l1 = rotations[o, 0, 1] * ux + rotations[o, 1, 1] * uy + rotations[o, 2, 1] * uz
+    l2 = rotations[o, 0, 2] * ux + rotations[o, 1, 2] * uy + rotations[o, 2, 2] * uz
+    if kind == BOX:
+        e0 = max(abs(l0) - sizes[o, 0], 0.0)
+        e1 = max(abs(l1) - sizes[o, 1], 0.0)
+        e2 = max(abs(l2) - sizes[o, 2], 0.0)
+    else:
+        e0 = max(math.sqrt(l0 * l0 + l1 * l1) - sizes[o, 0], 0.0)
+        e1 = 0.0
+        e2 = max(abs(l2) - sizes[o, 1], 0.0)
+    return math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - _POINT_SLACK
 
 
 # --- the generation ---
@@ -943,6 +969,8 @@ def _clearances(
                             lengths = (mx * mx + my * my + mz * mz) + center2
                             square = lengths - 2.0 * (mx * cx + my * cy + mz * cz)
                             gap = math.sqrt(max(square - _SQUARE_SLACK * lengths, 0.0)) - reach - bounding[o] - scene_margin
+                            if kinds[o] != SPHERE:
+                                gap = max(gap, _midpoint_gap(kinds[o], rotations, sizes, cx, cy, cz, o, mx, my, mz) - reach - scene_margin)
                             clear[b, k, cap * O + o] = max(gap, coarse)
                             if gap < exact_below:
                                 near = True
@@ -953,7 +981,7 @@ def _clearances(
             for k in range(K):
                 for cap in range(C):
                     column = cap * O + o
-                    if kind == BOX and cull_obstacles:
+                    if kind != SPHERE and cull_obstacles:
                         below = _threshold(travel, b, k, column, K, safety_margin) if between else exact_below
                         if not clear[b, k, column] < below:
                             continue

@@ -16,6 +16,7 @@ __all__ = [
     "compute_segment_box_distances",
     "compute_paired_segment_box_distances",
     "compute_segment_cylinder_distances",
+    "compute_paired_segment_cylinder_distances",
 ]
 
 
@@ -164,6 +165,27 @@ def compute_paired_segment_box_distances(
     A = np.einsum("mij,mi->jm", rotations, a - centers)  # R^T (a - c), coordinates first
     D = np.einsum("mij,mi->jm", rotations, b - a)
     return _box_signed_distance_local(A, D, np.asarray(half_sizes, dtype=float).T)
+
+
+def compute_paired_segment_cylinder_distances(
+    a: np.ndarray, b: np.ndarray, centers: np.ndarray, rotations: np.ndarray, radii: np.ndarray, half_lengths: np.ndarray
+) -> np.ndarray:
+    """:func:`compute_segment_cylinder_distances` for pairs: segment ``m`` against cylinder ``m``.
+
+    Args:
+        a: Segment starts, shape ``(M, 3)`` [m].
+        b: Segment ends, ``(M, 3)`` [m].
+        centers: Cylinder centres, ``(M, 3)`` [m].
+        rotations: Cylinder orientations, ``(M, 3, 3)``.
+        radii: Radii, ``(M,)`` [m].
+        half_lengths: Half lengths along the axis, ``(M,)`` [m].
+
+    Returns:
+        Shape ``(M,)`` [m], signed as in :func:`compute_segment_cylinder_distances`.
+    """
+    A = np.einsum("mij,mi->jm", rotations, a - centers)  # R^T (a - c), coordinates first
+    D = np.einsum("mij,mi->jm", rotations, b - a)
+    return _cylinder_signed_distance_local(A, D, np.asarray(radii, dtype=float), np.asarray(half_lengths, dtype=float))
 
 
 _TOUCH = 1e-18
