@@ -924,11 +924,13 @@ def _clearances(
     Q = self_pairs.shape[0]
     cull_obstacles = cull and O > _CULL_ABOVE
     cull_pairs = cull and Q > _CULL_ABOVE
-    # Level 1 of the culling: the box around every capsule axis of the batch.
-    lo0 = lo1 = lo2 = np.inf
-    hi0 = hi1 = hi2 = -np.inf
-    largest_radius = 0.0
+    # Level 1 of the culling, per obstacle: its distance to the box around every capsule
+    # axis of the batch.
+    coarse = np.zeros(O)
+    near = np.ones(O, dtype=np.bool_)
     if cull_obstacles:
+        lo0 = lo1 = lo2 = np.inf
+        hi0 = hi1 = hi2 = -np.inf
         for b in range(B):
             for k in range(K):
                 for cap in range(C):
@@ -937,50 +939,58 @@ def _clearances(
                     lo0, hi0 = min(lo0, min(s0, s3)), max(hi0, max(s0, s3))
                     lo1, hi1 = min(lo1, min(s1, s4)), max(hi1, max(s1, s4))
                     lo2, hi2 = min(lo2, min(s2, s5)), max(hi2, max(s2, s5))
+        largest_radius = 0.0
         for cap in range(C):
             largest_radius = max(largest_radius, radii[cap])
-    for o in range(O):
-        near = True
-        coarse = 0.0
-        if cull_obstacles:
+        for o in range(O):
             x = max(lo0 - centers[o, 0], 0.0) + max(centers[o, 0] - hi0, 0.0)
             y = max(lo1 - centers[o, 1], 0.0) + max(centers[o, 1] - hi1, 0.0)
             z = max(lo2 - centers[o, 2], 0.0) + max(centers[o, 2] - hi2, 0.0)
             outside2 = x * x + y * y + z * z
-            coarse = math.sqrt(outside2) - bounding[o] - largest_radius - scene_margin
-            near = coarse < exact_below
-            for b in range(B):
-                for k in range(K):
-                    for cap in range(C):
-                        clear[b, k, cap * O + o] = coarse
-            if near:
-                # Level 2: bounding balls, per configuration and capsule.
-                near = False
-                cx, cy, cz = centers[o, 0], centers[o, 1], centers[o, 2]
-                center2 = cx * cx + cy * cy + cz * cz
-                for b in range(B):
-                    for k in range(K):
-                        for cap in range(C):
-                            s0, s1, s2 = seg[b, k, cap, 0], seg[b, k, cap, 1], seg[b, k, cap, 2]
-                            s3, s4, s5 = seg[b, k, cap, 3], seg[b, k, cap, 4], seg[b, k, cap, 5]
-                            mx, my, mz = 0.5 * (s0 + s3), 0.5 * (s1 + s4), 0.5 * (s2 + s5)
-                            ux, uy, uz = s3 - s0, s4 - s1, s5 - s2
-                            reach = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz) + radii[cap]
-                            lengths = (mx * mx + my * my + mz * mz) + center2
-                            square = lengths - 2.0 * (mx * cx + my * cy + mz * cz)
-                            gap = math.sqrt(max(square - _SQUARE_SLACK * lengths, 0.0)) - reach - bounding[o] - scene_margin
-                            if kinds[o] != SPHERE:
-                                gap = max(gap, _midpoint_gap(kinds[o], rotations, sizes, cx, cy, cz, o, mx, my, mz) - reach - scene_margin)
-                            clear[b, k, cap * O + o] = max(gap, coarse)
-                            if gap < exact_below:
-                                near = True
-        if not near:
-            continue
-        kind = kinds[o]
+            coarse[o] = math.sqrt(outside2) - bounding[o] - largest_radius - scene_margin
+            near[o] = coarse[o] < exact_below
+        # Level 2, per configuration and capsule, for the obstacles level 1 kept: bounding
+        # balls, and for boxes and cylinders the midpoint's distance to the shape. One pass
+        # with the obstacles innermost, so that each row of ``clear`` is written once (for
+        # a start batch on a shelf scene the array is megabytes: a pass per obstacle was
+        # most of the generation's time).
+        kept = np.zeros(O, dtype=np.bool_)
+        center2 = np.empty(O)
+        for o in range(O):
+            center2[o] = centers[o, 0] * centers[o, 0] + centers[o, 1] * centers[o, 1] + centers[o, 2] * centers[o, 2]
         for b in range(B):
             for k in range(K):
                 for cap in range(C):
+                    s0, s1, s2 = seg[b, k, cap, 0], seg[b, k, cap, 1], seg[b, k, cap, 2]
+                    s3, s4, s5 = seg[b, k, cap, 3], seg[b, k, cap, 4], seg[b, k, cap, 5]
+                    mx, my, mz = 0.5 * (s0 + s3), 0.5 * (s1 + s4), 0.5 * (s2 + s5)
+                    ux, uy, uz = s3 - s0, s4 - s1, s5 - s2
+                    reach = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz) + radii[cap]
+                    middle2 = mx * mx + my * my + mz * mz
+                    for o in range(O):
+                        if not near[o]:
+                            clear[b, k, cap * O + o] = coarse[o]
+                            continue
+                        cx, cy, cz = centers[o, 0], centers[o, 1], centers[o, 2]
+                        lengths = middle2 + center2[o]
+                        square = lengths - 2.0 * (mx * cx + my * cy + mz * cz)
+                        gap = math.sqrt(max(square - _SQUARE_SLACK * lengths, 0.0)) - reach - bounding[o] - scene_margin
+                        if kinds[o] != SPHERE:
+                            gap = max(gap, _midpoint_gap(kinds[o], rotations, sizes, cx, cy, cz, o, mx, my, mz) - reach - scene_margin)
+                        clear[b, k, cap * O + o] = max(gap, coarse[o])
+                        if gap < exact_below:
+                            kept[o] = True
+        near = kept
+    # The exact values: every element of a kept sphere, and of a kept box or cylinder those
+    # whose bound is below their threshold.
+    for b in range(B):
+        for k in range(K):
+            for cap in range(C):
+                for o in range(O):
+                    if not near[o]:
+                        continue
                     column = cap * O + o
+                    kind = kinds[o]
                     if kind != SPHERE and cull_obstacles:
                         below = _threshold(travel, b, k, column, K, safety_margin) if between else exact_below
                         if not clear[b, k, column] < below:
