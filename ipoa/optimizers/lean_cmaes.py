@@ -73,7 +73,27 @@ __all__ = ["LeanStrategy", "StrategyParameters", "default_population_size", "min
 
 _MAX_CONDITION = 1e14  # largest condition number of C before its diagonal is lifted
 _MAX_LOG_SIGMA_CHANGE = 1.0  # cap on |ln sigma_{g+1} - ln sigma_g| per generation (cma's value)
-_EIGH_LO = getattr(getattr(np.linalg, "_umath_linalg", None), "eigh_lo", None)  # np.linalg.eigh's LAPACK gufunc (see _eigh)
+
+
+def _lapack_eigh() -> Any:
+    """``np.linalg.eigh``'s LAPACK gufunc (``numpy.linalg._umath_linalg.eigh_lo``, private),
+    or None where this numpy has none that answers as expected (then :func:`_eigh` calls
+    ``np.linalg.eigh``).
+    """
+    gufunc = getattr(getattr(np.linalg, "_umath_linalg", None), "eigh_lo", None)
+    if gufunc is None:
+        return None
+    try:
+        probe = np.array([[2.0, 1.0], [1.0, 2.0]])
+        eigenvalues, vectors = gufunc(probe, signature="d->dd")
+        expected, expected_vectors = np.linalg.eigh(probe)
+    except Exception:  # another signature or behaviour in another numpy: use the public call
+        return None
+    same = np.array_equal(eigenvalues, expected) and np.array_equal(vectors, expected_vectors)
+    return gufunc if same else None
+
+
+_EIGH_LO = _lapack_eigh()  # see _eigh
 
 
 @dataclass(frozen=True, eq=False)
