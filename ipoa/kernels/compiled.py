@@ -169,7 +169,7 @@ def _segment_point(ax: float, ay: float, az: float, bx: float, by: float, bz: fl
     return math.sqrt(apx * apx + apy * apy + apz * apz)
 
 
-@_jit
+@_jit(inline="always")
 def _segment_segment(
     p1x: float, p1y: float, p1z: float, q1x: float, q1y: float, q1z: float, p2x: float, p2y: float, p2z: float, q2x: float, q2y: float, q2z: float
 ) -> float:
@@ -599,6 +599,285 @@ def _completed_estimate(clear: np.ndarray, travel: np.ndarray, b: int, k: int, p
 
 
 @_jit
+def _candidate_samples(
+    waypoints: np.ndarray,
+    b: int,
+    through: bool,
+    taus: np.ndarray,
+    blend: np.ndarray,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    jerk: np.ndarray,
+    q: np.ndarray,
+    durations: np.ndarray,
+    via: np.ndarray,
+) -> None:
+    """Step 1 for candidate ``b``: its collision samples into ``q (K, dof)`` [rad]."""
+    W, dof = waypoints.shape[1], waypoints.shape[2]
+    L = W - 1
+    S = taus.shape[0]
+    for j in range(dof):
+        q[0, j] = waypoints[b, 0, j]
+    if not through:
+        for leg in range(L):
+            for i in range(1, S):
+                for j in range(dof):
+                    q0 = waypoints[b, leg, j]
+                    q[leg * (S - 1) + i, j] = q0 + (waypoints[b, leg + 1, j] - q0) * blend[i]
+        return
+    for leg in range(L):
+        longest = -np.inf
+        for j in range(dof):
+            d = abs(waypoints[b, leg + 1, j] - waypoints[b, leg, j])
+            by_velocity = 15.0 / 8.0 * d / velocity[j]
+            by_acceleration = math.sqrt(10.0 * math.sqrt(3.0) / 3.0 * d / acceleration[j])
+            by_jerk = np.cbrt(60.0 * d / jerk[j])
+            longest = max(longest, max(max(by_velocity, by_acceleration), by_jerk))
+        durations[leg] = longest
+    for w in range(1, W - 1):
+        for j in range(dof):
+            left = (waypoints[b, w, j] - waypoints[b, w - 1, j]) / durations[w - 1] if durations[w - 1] > 0 else 0.0
+            right = (waypoints[b, w + 1, j] - waypoints[b, w, j]) / durations[w] if durations[w] > 0 else 0.0
+            via[w, j] = 0.5 * (left + right) if np.sign(left) * np.sign(right) > 0 else 0.0
+    for leg in range(L):
+        T = durations[leg]
+        safe = T if T > 0 else 1.0
+        for j in range(dof):
+            q0 = waypoints[b, leg, j]
+            h = waypoints[b, leg + 1, j] - q0
+            v0, v1 = via[leg, j], via[leg + 1, j]
+            if T > 0:
+                c1 = v0
+                c3 = (20 * h - (8 * v1 + 12 * v0) * safe) / (2 * safe**3)
+                c4 = (-30 * h + (14 * v1 + 16 * v0) * safe) / (2 * safe**4)
+                c5 = (12 * h - 6 * (v1 + v0) * safe) / (2 * safe**5)
+            else:
+                c1 = c3 = c4 = c5 = 0.0
+            for i in range(1, S):
+                t = taus[i] * T
+                value = ((((c5 * t + c4) * t + c3) * t + 0.0) * t + c1) * t + q0
+                q[leg * (S - 1) + i, j] = value
+
+
+@_jit
+def _candidate_bodies(
+    q: np.ndarray,
+    seg: np.ndarray,
+    row: int,
+    fk_rotation: np.ndarray,
+    fk_translation: np.ndarray,
+    fk_prismatic: np.ndarray,
+    slot_start: np.ndarray,
+    slot_local: np.ndarray,
+    point_slot: np.ndarray,
+    slots: np.ndarray,
+    density: int,
+    weights: np.ndarray,
+    variation: np.ndarray,
+) -> tuple[float, float]:
+    """Step 2 for the samples ``q (K, dof)`` of one candidate: the capsule axes of every
+    sample into ``seg[row] (K, C, 6)`` [m]; returns its joint variation and path length.
+    """
+    K, dof = q.shape
+    C = seg.shape[2]
+    tip = 2 * C
+    for j in range(dof):
+        variation[j] = 0.0
+    length = 0.0
+    tx0 = ty0 = tz0 = 0.0
+    for k in range(K):
+        _forward(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
+        for cap in range(C):
+            sa, sb = point_slot[cap], point_slot[C + cap]
+            for i in range(3):
+                seg[row, k, cap, i] = slots[sa, i]
+                seg[row, k, cap, 3 + i] = slots[sb, i]
+        if k % density == 0:
+            st = point_slot[tip]
+            tx, ty, tz = slots[st, 0], slots[st, 1], slots[st, 2]
+            if k > 0:
+                dx, dy, dz = tx - tx0, ty - ty0, tz - tz0
+                length += math.sqrt(dx * dx + dy * dy + dz * dz)
+                for j in range(dof):
+                    variation[j] += abs(q[k, j] - q[k - density, j])
+            tx0, ty0, tz0 = tx, ty, tz
+    jv = 0.0
+    for j in range(dof):
+        jv += variation[j] * weights[j]
+    return jv, length
+
+
+@_jit
+def _candidate_travel(
+    seg: np.ndarray,
+    row: int,
+    travel: np.ndarray,
+    b: int,
+    O: int,
+    floor_capsules: np.ndarray,
+    self_pairs: np.ndarray,
+    step: np.ndarray,
+    rise: np.ndarray,
+    largest_travel: float,
+) -> float:
+    """Step 3 for one candidate: the travel of every pair from sample k to k + 1, from the
+    axes ``seg[row]`` into ``travel[b] (K - 1, P)`` [m]; returns ``largest_travel`` raised
+    to the largest value written (a maximum: the same in any order).
+    """
+    K, C = seg.shape[1], seg.shape[2]
+    F = floor_capsules.shape[0]
+    Q = self_pairs.shape[0]
+    for k in range(K - 1):
+        for cap in range(C):
+            dx, dy, dz = (
+                seg[row, k + 1, cap, 0] - seg[row, k, cap, 0],
+                seg[row, k + 1, cap, 1] - seg[row, k, cap, 1],
+                seg[row, k + 1, cap, 2] - seg[row, k, cap, 2],
+            )
+            ex, ey, ez = (
+                seg[row, k + 1, cap, 3] - seg[row, k, cap, 3],
+                seg[row, k + 1, cap, 4] - seg[row, k, cap, 4],
+                seg[row, k + 1, cap, 5] - seg[row, k, cap, 5],
+            )
+            step[cap] = math.sqrt(max(dx * dx + dy * dy + dz * dz, ex * ex + ey * ey + ez * ez))
+            rise[cap] = math.sqrt(max(dz * dz, ez * ez))
+        for cap in range(C):
+            for o in range(O):
+                travel[b, k, cap * O + o] = step[cap]
+            if O:
+                largest_travel = max(largest_travel, step[cap])
+        for f in range(F):
+            travel[b, k, C * O + f] = rise[floor_capsules[f]]
+            largest_travel = max(largest_travel, rise[floor_capsules[f]])
+        for n in range(Q):
+            both = step[self_pairs[n, 0]] + step[self_pairs[n, 1]]
+            travel[b, k, C * O + F + n] = both
+            largest_travel = max(largest_travel, both)
+    return largest_travel
+
+
+@_jit
+def _candidate_terms(
+    clear: np.ndarray,
+    travel: np.ndarray,
+    b: int,
+    safety_margin: float,
+    between: bool,
+    collision_weight: float,
+    collision_offset: float,
+    pair_looseness: np.ndarray,
+    pair_covered: np.ndarray,
+) -> tuple[float, float, bool]:
+    """Steps 5 and 6 for candidate ``b`` from its clearances ``clear[b] (K, P)`` and travels
+    ``travel[b]`` [m]: ``(penalty, min_clearance, touched)``.
+
+    5. A depth term max(m - c, 0) is added only where it is not 0, and an estimate e_k is
+    completed only where it can count: its first secant bounds it from below, and one at
+    or above both the margin and the smallest value so far changes neither the sum nor the
+    minimum (adding 0 and skipping are exact: the same bits).
+    6. Whether the exact level would change the candidate (ExactModel.refine(deep=False) at
+    the safety margin): an element under the margin on a covered pair, and none surely
+    under it (deeper than the pair's looseness, or on a pair without an exact level).
+    """
+    K, P = clear.shape[1], clear.shape[2]
+    m = safety_margin
+    touched = False
+    if pair_covered.shape[0] == P:
+        below = safety_margin + 1e-9
+        needs = False
+        certain = False
+        for k in range(K):
+            for p in range(P):
+                c = clear[b, k, p]
+                if c < below:
+                    if c + (pair_looseness[p] if pair_covered[p] else 0.0) < below:
+                        certain = True
+                    elif pair_covered[p]:
+                        needs = True
+        touched = needs and not certain
+    if P == 0:
+        return 0.0, np.inf, touched
+    depth_sum = 0.0
+    lowest = np.inf
+    for k in range(K):
+        for p in range(P):
+            c = clear[b, k, p]
+            if c < m:
+                depth_sum += m - c
+            if c < lowest:
+                lowest = c
+    if between:
+        extra = 0.0
+        candidate = clear[b]
+        for k in range(K - 1):
+            for p in range(P):
+                e = 0.5 * (candidate[k, p] + candidate[k + 1, p] - travel[b, k, p])
+                if e >= m and e >= lowest:
+                    continue
+                e = _completed_estimate(candidate, travel, b, k, p, m, e)
+                if e < m:
+                    extra += m - e
+                if e < lowest:
+                    lowest = e
+        depth_sum = depth_sum + extra
+    penalty = collision_weight * depth_sum + collision_offset * (1.0 if lowest < m else 0.0)
+    return penalty, lowest, touched
+
+
+@_jit
+def _candidate_motion(
+    waypoints: np.ndarray,
+    b: int,
+    through: bool,
+    taus: np.ndarray,
+    blend: np.ndarray,
+    velocity: np.ndarray,
+    acceleration: np.ndarray,
+    jerk: np.ndarray,
+    fk_rotation: np.ndarray,
+    fk_translation: np.ndarray,
+    fk_prismatic: np.ndarray,
+    slot_start: np.ndarray,
+    slot_local: np.ndarray,
+    point_slot: np.ndarray,
+    O: int,
+    floor_capsules: np.ndarray,
+    self_pairs: np.ndarray,
+    weights: np.ndarray,
+    density: int,
+    between: bool,
+    samples: np.ndarray,
+    seg: np.ndarray,
+    row: int,
+    travel: np.ndarray,
+    joint_variation: np.ndarray,
+    path_length: np.ndarray,
+    largest_travel: float,
+    slots: np.ndarray,
+    variation: np.ndarray,
+    durations: np.ndarray,
+    via: np.ndarray,
+    step: np.ndarray,
+    rise: np.ndarray,
+) -> float:
+    """Steps 1-3 of :func:`compute_generation` for candidate ``b``: its collision samples into
+    ``samples[b]``, their capsule axes into ``seg[row]``, its joint variation and path length
+    and, if ``between``, its travels into ``travel[b]``; returns ``largest_travel`` raised to
+    its largest travel. The last six: scratch, ``(U, 3)``, ``(dof,)``, ``(W - 1,)``, ``(W, dof)``
+    (first and last rows 0), ``(C,)`` and ``(C,)``.
+    """
+    q = samples[b]
+    _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, q, durations, via)
+    jv, length = _candidate_bodies(
+        q, seg, row, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, density, weights, variation
+    )
+    joint_variation[b], path_length[b] = jv, length
+    if between:
+        largest_travel = _candidate_travel(seg, row, travel, b, O, floor_capsules, self_pairs, step, rise, largest_travel)
+    return largest_travel
+
+
+@_jit
 def compute_generation(
     waypoints: np.ndarray,
     through: bool,
@@ -635,6 +914,14 @@ def compute_generation(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The fitness terms of a population, in one call.
 
+    Without batch-wide culling of the obstacles (at most ``_CULL_ABOVE`` of them), a
+    candidate's clearances depend on the rest of the batch only through the self pairs'
+    dense decision (exact everywhere when more than half the batch's elements are near), so
+    the candidates are taken one at a time, each from its samples to its terms while its
+    arrays are in the cache, counting the near self-pair elements; in the rare batch that
+    turns out dense, and with many obstacles, the batch is computed again step by step as
+    ``ClearanceModel.compute`` culls it (the same numbers either way).
+
     Args:
         waypoints: Start, intermediate points, goal of each candidate, ``(B, W, dof)`` [rad].
         through: Pass-through legs (else rest-to-rest).
@@ -658,219 +945,159 @@ def compute_generation(
 
     Returns:
         ``(total, joint_variation, path_length, penalty, min_clearance, touched)``, each
-        ``(B,)`` (``touched``: the candidates the exact level would change, see step 6),
-        then the clearances ``(B, K, P)`` [m] (culled ones are lower bounds at or above
-        their threshold), the travels ``(B, K - 1, P)`` [m] (when ``between``) and the
-        collision samples ``(B, K, dof)`` [rad] (``Fitness.sample_configurations``, the
-        same bits for rest-to-rest legs) the terms were computed from.
+        ``(B,)`` (``touched``: the candidates the exact level would change, see
+        :func:`_candidate_terms`), then the clearances ``(B, K, P)`` [m] (culled ones are
+        lower bounds at or above their threshold), the travels ``(B, K - 1, P)`` [m] (when
+        ``between``) and the collision samples ``(B, K, dof)`` [rad]
+        (``Fitness.sample_configurations``, the same bits for rest-to-rest legs) the terms
+        were computed from.
     """
     B, W, dof = waypoints.shape
-    L = W - 1
-    S = taus.shape[0]
-    K = L * (S - 1) + 1
+    K = (W - 1) * (taus.shape[0] - 1) + 1
     C = radii.shape[0]
     O = kinds.shape[0]
-    F = floor_capsules.shape[0]
     Q = self_pairs.shape[0]
-    P = C * O + F + Q
-    U = slot_local.shape[0]
-    seg = np.empty((B, K, C, 6))
+    P = C * O + floor_capsules.shape[0] + Q
     clear = np.empty((B, K, P))
     travel = np.empty((B, K - 1, P))
     samples = np.empty((B, K, dof))
-    slots = np.empty((U, 3))
-    step = np.empty(C)
-    rise = np.empty(C)
-    variation = np.empty(dof)
-    durations = np.empty(L)
-    via = np.zeros((W, dof))
     total = np.empty(B)
     joint_variation = np.empty(B)
     path_length = np.empty(B)
     penalty = np.empty(B)
     min_clearance = np.empty(B)
-    tip = 2 * C
-    largest_travel = 0.0
-    for b in range(B):
-        # 1. The collision samples.
-        q = samples[b]
-        for j in range(dof):
-            q[0, j] = waypoints[b, 0, j]
-        if not through:
-            for leg in range(L):
-                for i in range(1, S):
-                    for j in range(dof):
-                        q0 = waypoints[b, leg, j]
-                        q[leg * (S - 1) + i, j] = q0 + (waypoints[b, leg + 1, j] - q0) * blend[i]
-        else:
-            for leg in range(L):
-                longest = -np.inf
-                for j in range(dof):
-                    d = abs(waypoints[b, leg + 1, j] - waypoints[b, leg, j])
-                    by_velocity = 15.0 / 8.0 * d / velocity[j]
-                    by_acceleration = math.sqrt(10.0 * math.sqrt(3.0) / 3.0 * d / acceleration[j])
-                    by_jerk = np.cbrt(60.0 * d / jerk[j])
-                    longest = max(longest, max(max(by_velocity, by_acceleration), by_jerk))
-                durations[leg] = longest
-            for w in range(1, W - 1):
-                for j in range(dof):
-                    left = (waypoints[b, w, j] - waypoints[b, w - 1, j]) / durations[w - 1] if durations[w - 1] > 0 else 0.0
-                    right = (waypoints[b, w + 1, j] - waypoints[b, w, j]) / durations[w] if durations[w] > 0 else 0.0
-                    via[w, j] = 0.5 * (left + right) if np.sign(left) * np.sign(right) > 0 else 0.0
-            for leg in range(L):
-                T = durations[leg]
-                safe = T if T > 0 else 1.0
-                for j in range(dof):
-                    q0 = waypoints[b, leg, j]
-                    h = waypoints[b, leg + 1, j] - q0
-                    v0, v1 = via[leg, j], via[leg + 1, j]
-                    if T > 0:
-                        c1 = v0
-                        c3 = (20 * h - (8 * v1 + 12 * v0) * safe) / (2 * safe**3)
-                        c4 = (-30 * h + (14 * v1 + 16 * v0) * safe) / (2 * safe**4)
-                        c5 = (12 * h - 6 * (v1 + v0) * safe) / (2 * safe**5)
-                    else:
-                        c1 = c3 = c4 = c5 = 0.0
-                    for i in range(1, S):
-                        t = taus[i] * T
-                        value = ((((c5 * t + c4) * t + c3) * t + 0.0) * t + c1) * t + q0
-                        q[leg * (S - 1) + i, j] = value
-        # 2. Forward kinematics of every sample, the joint variation and the path length.
-        for j in range(dof):
-            variation[j] = 0.0
-        length = 0.0
-        tx0 = ty0 = tz0 = 0.0
-        for k in range(K):
-            _forward(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
-            for cap in range(C):
-                sa, sb = point_slot[cap], point_slot[C + cap]
-                for i in range(3):
-                    seg[b, k, cap, i] = slots[sa, i]
-                    seg[b, k, cap, 3 + i] = slots[sb, i]
-            if k % density == 0:
-                st = point_slot[tip]
-                tx, ty, tz = slots[st, 0], slots[st, 1], slots[st, 2]
-                if k > 0:
-                    dx, dy, dz = tx - tx0, ty - ty0, tz - tz0
-                    length += math.sqrt(dx * dx + dy * dy + dz * dz)
-                    for j in range(dof):
-                        variation[j] += abs(q[k, j] - q[k - density, j])
-                tx0, ty0, tz0 = tx, ty, tz
-        jv = 0.0
-        for j in range(dof):
-            jv += variation[j] * weights[j]
-        joint_variation[b] = jv
-        path_length[b] = length
-        # 3. The travel of every pair from sample k to k + 1.
-        if between:
-            for k in range(K - 1):
-                for cap in range(C):
-                    dx, dy, dz = (
-                        seg[b, k + 1, cap, 0] - seg[b, k, cap, 0],
-                        seg[b, k + 1, cap, 1] - seg[b, k, cap, 1],
-                        seg[b, k + 1, cap, 2] - seg[b, k, cap, 2],
-                    )
-                    ex, ey, ez = (
-                        seg[b, k + 1, cap, 3] - seg[b, k, cap, 3],
-                        seg[b, k + 1, cap, 4] - seg[b, k, cap, 4],
-                        seg[b, k + 1, cap, 5] - seg[b, k, cap, 5],
-                    )
-                    step[cap] = math.sqrt(max(dx * dx + dy * dy + dz * dz, ex * ex + ey * ey + ez * ez))
-                    rise[cap] = math.sqrt(max(dz * dz, ez * ez))
-                # (The largest travel over the values written, in any order: the same maximum.)
-                for cap in range(C):
-                    for o in range(O):
-                        travel[b, k, cap * O + o] = step[cap]
-                    if O:
-                        largest_travel = max(largest_travel, step[cap])
-                for f in range(F):
-                    travel[b, k, C * O + f] = rise[floor_capsules[f]]
-                    largest_travel = max(largest_travel, rise[floor_capsules[f]])
-                for n in range(Q):
-                    both = step[self_pairs[n, 0]] + step[self_pairs[n, 1]]
-                    travel[b, k, C * O + F + n] = both
-                    largest_travel = max(largest_travel, both)
-    # 4. Clearances, culled as ClearanceModel.compute(segments, exact_below=...) does.
-    exact_below = safety_margin + largest_travel + 1e-9 if between else safety_margin + 1e-9
-    if P:
-        _clearances(
-            seg,
-            clear,
-            travel,
-            radii,
-            scene_margin,
-            kinds,
-            centers,
-            rotations,
-            sizes,
-            bounding,
-            floor_capsules,
-            floor_height,
-            self_pairs,
-            safety_margin,
-            between,
-            exact_below,
-            True,
-        )
-    # 5. The penalty. A depth term max(m - c, 0) is added only where it is not 0, and an
-    # estimate e_k is completed only where it can count: its first secant bounds it from
-    # below, and one at or above both the margin and the smallest value so far changes
-    # neither the sum nor the minimum (adding 0 and skipping are exact: the same bits).
-    m = safety_margin
-    for b in range(B):
-        if P == 0:
-            min_clearance[b] = np.inf
-            penalty[b] = 0.0
-        else:
-            depth_sum = 0.0
-            lowest = np.inf
-            for k in range(K):
-                for p in range(P):
-                    c = clear[b, k, p]
-                    if c < m:
-                        depth_sum += m - c
-                    if c < lowest:
-                        lowest = c
-            if between:
-                extra = 0.0
-                candidate = clear[b]
-                for k in range(K - 1):
-                    for p in range(P):
-                        e = 0.5 * (candidate[k, p] + candidate[k + 1, p] - travel[b, k, p])
-                        if e >= m and e >= lowest:
-                            continue
-                        e = _completed_estimate(candidate, travel, b, k, p, m, e)
-                        if e < m:
-                            extra += m - e
-                        if e < lowest:
-                            lowest = e
-                depth_sum = depth_sum + extra
-            min_clearance[b] = lowest
-            penalty[b] = collision_weight * depth_sum + collision_offset * (1.0 if lowest < m else 0.0)
-        total[b] = joint_variation[b] + path_weight * path_length[b] + penalty[b]
-    # 6. Which candidates the exact level would change (ExactModel.refine(deep=False) at the
-    # safety margin): one with an element under the margin on a covered pair, and none surely
-    # under it (deeper than the pair's looseness, or on a pair without an exact level).
     touched = np.zeros(B, dtype=np.bool_)
-    if pair_covered.shape[0] == P:
-        below = safety_margin + 1e-9
+    scratch = (np.empty((slot_local.shape[0], 3)), np.empty(dof), np.empty(W - 1), np.zeros((W, dof)), np.empty(C), np.empty(C))
+    one_by_one = O <= _CULL_ABOVE
+    if one_by_one:
+        seg = np.empty((1, K, C, 6))
+        near = 0
         for b in range(B):
-            needs = False
-            certain = False
-            for k in range(K):
-                for p in range(P):
-                    c = clear[b, k, p]
-                    if c < below:
-                        if c + (pair_looseness[p] if pair_covered[p] else 0.0) < below:
-                            certain = True
-                        elif pair_covered[p]:
-                            needs = True
-            touched[b] = needs and not certain
+            _candidate_motion(
+                waypoints,
+                b,
+                through,
+                taus,
+                blend,
+                velocity,
+                acceleration,
+                jerk,
+                fk_rotation,
+                fk_translation,
+                fk_prismatic,
+                slot_start,
+                slot_local,
+                point_slot,
+                O,
+                floor_capsules,
+                self_pairs,
+                weights,
+                density,
+                between,
+                samples,
+                seg,
+                0,
+                travel,
+                joint_variation,
+                path_length,
+                0.0,
+                *scratch,
+            )
+            if P:
+                # Its clearances: the obstacles all exact, so the threshold the batch's
+                # largest travel sets is not read (and without between it is the margin's).
+                near += _clearances_counted(
+                    seg,
+                    clear[b : b + 1],
+                    travel[b : b + 1],
+                    radii,
+                    scene_margin,
+                    kinds,
+                    centers,
+                    rotations,
+                    sizes,
+                    bounding,
+                    floor_capsules,
+                    floor_height,
+                    self_pairs,
+                    safety_margin,
+                    between,
+                    safety_margin + 1e-9,
+                    True,
+                    False,
+                )
+            penalty[b], min_clearance[b], touched[b] = _candidate_terms(
+                clear, travel, b, safety_margin, between, collision_weight, collision_offset, pair_looseness, pair_covered
+            )
+        one_by_one = not (Q > _CULL_ABOVE and near > _DENSE_FRACTION * (B * K * Q))
+    if not one_by_one:
+        # The batch step by step: every candidate's axes, then the clearances culled as
+        # ClearanceModel.compute(segments, exact_below=...) does, then the terms.
+        seg = np.empty((B, K, C, 6))
+        largest_travel = 0.0
+        for b in range(B):
+            largest_travel = _candidate_motion(
+                waypoints,
+                b,
+                through,
+                taus,
+                blend,
+                velocity,
+                acceleration,
+                jerk,
+                fk_rotation,
+                fk_translation,
+                fk_prismatic,
+                slot_start,
+                slot_local,
+                point_slot,
+                O,
+                floor_capsules,
+                self_pairs,
+                weights,
+                density,
+                between,
+                samples,
+                seg,
+                b,
+                travel,
+                joint_variation,
+                path_length,
+                largest_travel,
+                *scratch,
+            )
+        exact_below = safety_margin + largest_travel + 1e-9 if between else safety_margin + 1e-9
+        if P:
+            _clearances(
+                seg,
+                clear,
+                travel,
+                radii,
+                scene_margin,
+                kinds,
+                centers,
+                rotations,
+                sizes,
+                bounding,
+                floor_capsules,
+                floor_height,
+                self_pairs,
+                safety_margin,
+                between,
+                exact_below,
+                True,
+            )
+        for b in range(B):
+            penalty[b], min_clearance[b], touched[b] = _candidate_terms(
+                clear, travel, b, safety_margin, between, collision_weight, collision_offset, pair_looseness, pair_covered
+            )
+    for b in range(B):
+        total[b] = joint_variation[b] + path_weight * path_length[b] + penalty[b]
     return total, joint_variation, path_length, penalty, min_clearance, touched, clear, travel, samples
 
 
 @_jit
-def _clearances(
+def _clearances_counted(
     seg: np.ndarray,
     clear: np.ndarray,
     travel: np.ndarray,
@@ -888,9 +1115,13 @@ def _clearances(
     between: bool,
     exact_below: float,
     cull: bool,
-) -> None:
+    decide: bool,
+) -> int:
     """Fill ``clear (B, K, P)`` from ``seg (B, K, C, 6)`` as ``ClearanceModel.compute``
-    (with ``exact_below`` if ``cull``, else every value exact).
+    (with ``exact_below`` if ``cull``, else every value exact); returns the number of near
+    self-pair elements (bound under their threshold, computed exactly) when the self pairs
+    are culled. Without ``decide`` the dense decision (every self pair exact when more than
+    half the elements are near) is left to the caller, who counts over a whole batch.
     """
     B, K, C, _ = seg.shape
     O = kinds.shape[0]
@@ -965,9 +1196,8 @@ def _clearances(
                 z = min(seg[b, k, cap, 2], seg[b, k, cap, 5])
                 clear[b, k, C * O + f] = z - floor_height - radii[cap] - scene_margin
     first = C * O + F
-    exact_all = True
+    count = 0
     if cull_pairs:
-        count = 0
         middle = np.empty((C, 3))
         reach = np.empty(C)
         for b in range(B):
@@ -986,34 +1216,83 @@ def _clearances(
                     dy = middle[i, 1] - middle[j, 1]
                     dz = middle[i, 2] - middle[j, 2]
                     gap = math.sqrt(dx * dx + dy * dy + dz * dz) - reach[i] - reach[j]
-                    clear[b, k, first + n] = gap
                     below = _threshold(travel, b, k, first + n, K, safety_margin) if between else exact_below
                     if gap < below:
                         count += 1
-        exact_all = count > _DENSE_FRACTION * (B * K * Q)
+                        gap = _self_clearance(seg, b, k, i, j, radii)
+                    clear[b, k, first + n] = gap
+        if not decide or count <= _DENSE_FRACTION * (B * K * Q):
+            return count
     for b in range(B):
         for k in range(K):
             for n in range(Q):
-                if not exact_all:
-                    below = _threshold(travel, b, k, first + n, K, safety_margin) if between else exact_below
-                    if not clear[b, k, first + n] < below:
-                        continue
-                i, j = self_pairs[n, 0], self_pairs[n, 1]
-                d = _segment_segment(
-                    seg[b, k, i, 0],
-                    seg[b, k, i, 1],
-                    seg[b, k, i, 2],
-                    seg[b, k, i, 3],
-                    seg[b, k, i, 4],
-                    seg[b, k, i, 5],
-                    seg[b, k, j, 0],
-                    seg[b, k, j, 1],
-                    seg[b, k, j, 2],
-                    seg[b, k, j, 3],
-                    seg[b, k, j, 4],
-                    seg[b, k, j, 5],
-                )
-                clear[b, k, first + n] = d - radii[i] - radii[j]
+                clear[b, k, first + n] = _self_clearance(seg, b, k, self_pairs[n, 0], self_pairs[n, 1], radii)
+    return count
+
+
+@_jit
+def _clearances(
+    seg: np.ndarray,
+    clear: np.ndarray,
+    travel: np.ndarray,
+    radii: np.ndarray,
+    scene_margin: float,
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    rotations: np.ndarray,
+    sizes: np.ndarray,
+    bounding: np.ndarray,
+    floor_capsules: np.ndarray,
+    floor_height: float,
+    self_pairs: np.ndarray,
+    safety_margin: float,
+    between: bool,
+    exact_below: float,
+    cull: bool,
+) -> None:
+    """Fill ``clear (B, K, P)`` from ``seg (B, K, C, 6)`` as ``ClearanceModel.compute``
+    (with ``exact_below`` if ``cull``, else every value exact).
+    """
+    _clearances_counted(
+        seg,
+        clear,
+        travel,
+        radii,
+        scene_margin,
+        kinds,
+        centers,
+        rotations,
+        sizes,
+        bounding,
+        floor_capsules,
+        floor_height,
+        self_pairs,
+        safety_margin,
+        between,
+        exact_below,
+        cull,
+        True,
+    )
+
+
+@_jit(inline="always")
+def _self_clearance(seg: np.ndarray, b: int, k: int, i: int, j: int, radii: np.ndarray) -> float:
+    """The clearance of capsules ``i`` and ``j`` at ``seg[b, k]`` [m]."""
+    d = _segment_segment(
+        seg[b, k, i, 0],
+        seg[b, k, i, 1],
+        seg[b, k, i, 2],
+        seg[b, k, i, 3],
+        seg[b, k, i, 4],
+        seg[b, k, i, 5],
+        seg[b, k, j, 0],
+        seg[b, k, j, 1],
+        seg[b, k, j, 2],
+        seg[b, k, j, 3],
+        seg[b, k, j, 4],
+        seg[b, k, j, 5],
+    )
+    return d - radii[i] - radii[j]
 
 
 # --- the certificate's interval bounds ---
