@@ -162,10 +162,17 @@ def _segment_point(ax: float, ay: float, az: float, bx: float, by: float, bz: fl
     apx, apy, apz = px - ax, py - ay, pz - az
     ab2 = abx * abx + aby * aby + abz * abz
     dot = apx * abx + apy * aby + apz * abz
-    t = _clip01(dot / (ab2 if ab2 > 0 else 1.0))
-    apx -= t * abx
-    apy -= t * aby
-    apz -= t * abz
+    # t = clip(dot / scale, 0, 1), divided only where it is inside: at t = 0 the subtraction
+    # leaves each coordinate (up to the sign of a zero, which squares away), at t = 1 it
+    # subtracts ab itself (1.0 * ab is ab); the same bits as dividing everywhere.
+    scale = ab2 if ab2 > 0 else 1.0
+    if dot >= scale:
+        apx, apy, apz = apx - abx, apy - aby, apz - abz
+    elif dot > 0.0:
+        t = dot / scale  # in (0, 1]: dot < scale
+        apx -= t * abx
+        apy -= t * aby
+        apz -= t * abz
     return math.sqrt(apx * apx + apy * apy + apz * apz)
 
 
@@ -781,22 +788,10 @@ def _candidate_terms(
     """
     K, P = clear.shape[1], clear.shape[2]
     m = safety_margin
-    touched = False
-    if pair_covered.shape[0] == P:
-        below = safety_margin + 1e-9
-        needs = False
-        certain = False
-        for k in range(K):
-            for p in range(P):
-                c = clear[b, k, p]
-                if c < below:
-                    if c + (pair_looseness[p] if pair_covered[p] else 0.0) < below:
-                        certain = True
-                    elif pair_covered[p]:
-                        needs = True
-        touched = needs and not certain
-    if P == 0:
-        return 0.0, np.inf, touched
+    exact = pair_covered.shape[0] == P
+    below = safety_margin + 1e-9
+    needs = False
+    certain = False
     depth_sum = 0.0
     lowest = np.inf
     for k in range(K):
@@ -806,6 +801,14 @@ def _candidate_terms(
                 depth_sum += m - c
             if c < lowest:
                 lowest = c
+            if exact and c < below:
+                if c + (pair_looseness[p] if pair_covered[p] else 0.0) < below:
+                    certain = True
+                elif pair_covered[p]:
+                    needs = True
+    touched = needs and not certain
+    if P == 0:
+        return 0.0, np.inf, touched
     if between:
         extra = 0.0
         candidate = clear[b]
