@@ -725,11 +725,9 @@ def _candidate_travel(
     self_pairs: np.ndarray,
     step: np.ndarray,
     rise: np.ndarray,
-    largest_travel: float,
-) -> float:
+) -> None:
     """Step 3 for one candidate: the travel of every pair from sample k to k + 1, from the
-    axes ``seg[row]`` into ``travel[b] (K - 1, P)`` [m]; returns ``largest_travel`` raised
-    to the largest value written (a maximum: the same in any order).
+    axes ``seg[row]`` into ``travel[b] (K - 1, P)`` [m].
     """
     K, C = seg.shape[1], seg.shape[2]
     F = floor_capsules.shape[0]
@@ -751,16 +749,10 @@ def _candidate_travel(
         for cap in range(C):
             for o in range(O):
                 travel[b, k, cap * O + o] = step[cap]
-            if O:
-                largest_travel = max(largest_travel, step[cap])
         for f in range(F):
             travel[b, k, C * O + f] = rise[floor_capsules[f]]
-            largest_travel = max(largest_travel, rise[floor_capsules[f]])
         for n in range(Q):
-            both = step[self_pairs[n, 0]] + step[self_pairs[n, 1]]
-            travel[b, k, C * O + F + n] = both
-            largest_travel = max(largest_travel, both)
-    return largest_travel
+            travel[b, k, C * O + F + n] = step[self_pairs[n, 0]] + step[self_pairs[n, 1]]
 
 
 @_jit
@@ -855,18 +847,16 @@ def _candidate_motion(
     travel: np.ndarray,
     joint_variation: np.ndarray,
     path_length: np.ndarray,
-    largest_travel: float,
     slots: np.ndarray,
     variation: np.ndarray,
     durations: np.ndarray,
     via: np.ndarray,
     step: np.ndarray,
     rise: np.ndarray,
-) -> float:
+) -> None:
     """Steps 1-3 of :func:`compute_generation` for candidate ``b``: its collision samples into
     ``samples[b]``, their capsule axes into ``seg[row]``, its joint variation and path length
-    and, if ``between``, its travels into ``travel[b]``; returns ``largest_travel`` raised to
-    its largest travel. The last six: scratch, ``(U, 3)``, ``(dof,)``, ``(W - 1,)``, ``(W, dof)``
+    and, if ``between``, its travels into ``travel[b]``. The last six: scratch, ``(U, 3)``, ``(dof,)``, ``(W - 1,)``, ``(W, dof)``
     (first and last rows 0), ``(C,)`` and ``(C,)``.
     """
     q = samples[b]
@@ -876,8 +866,7 @@ def _candidate_motion(
     )
     joint_variation[b], path_length[b] = jv, length
     if between:
-        largest_travel = _candidate_travel(seg, row, travel, b, O, floor_capsules, self_pairs, step, rise, largest_travel)
-    return largest_travel
+        _candidate_travel(seg, row, travel, b, O, floor_capsules, self_pairs, step, rise)
 
 
 @_jit
@@ -1003,7 +992,6 @@ def compute_generation(
                 travel,
                 joint_variation,
                 path_length,
-                0.0,
                 *scratch,
             )
             if P:
@@ -1039,7 +1027,7 @@ def compute_generation(
         seg = np.empty((B, K, C, 6))
         largest_travel = 0.0
         for b in range(B):
-            largest_travel = _candidate_motion(
+            _candidate_motion(
                 waypoints,
                 b,
                 through,
@@ -1066,9 +1054,12 @@ def compute_generation(
                 travel,
                 joint_variation,
                 path_length,
-                largest_travel,
                 *scratch,
             )
+            if between:  # the largest value written (a maximum: the same in any order)
+                for k in range(K - 1):
+                    for p in range(P):
+                        largest_travel = max(largest_travel, travel[b, k, p])
         exact_below = safety_margin + largest_travel + 1e-9 if between else safety_margin + 1e-9
         if P:
             _clearances(
