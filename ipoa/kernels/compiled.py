@@ -999,8 +999,8 @@ def compute_generation(
                 # largest travel sets is not read (and without between it is the margin's).
                 near += _clearances_counted(
                     seg,
-                    clear[b : b + 1],
-                    travel[b : b + 1],
+                    clear,
+                    travel,
                     radii,
                     scene_margin,
                     kinds,
@@ -1016,6 +1016,7 @@ def compute_generation(
                     safety_margin + 1e-9,
                     True,
                     False,
+                    b,
                 )
             penalty[b], min_clearance[b], touched[b] = _candidate_terms(
                 clear, travel, b, safety_margin, between, collision_weight, collision_offset, pair_looseness, pair_covered
@@ -1110,12 +1111,14 @@ def _clearances_counted(
     exact_below: float,
     cull: bool,
     decide: bool,
+    row: int,
 ) -> int:
     """Fill ``clear (B, K, P)`` from ``seg (B, K, C, 6)`` as ``ClearanceModel.compute``
     (with ``exact_below`` if ``cull``, else every value exact); returns the number of near
     self-pair elements (bound under their threshold, computed exactly) when the self pairs
     are culled. Without ``decide`` the dense decision (every self pair exact when more than
     half the elements are near) is left to the caller, who counts over a whole batch.
+    The axes ``seg[b]`` are those of the rows ``row + b`` of ``clear`` and ``travel``.
     """
     B, K, C, _ = seg.shape
     O = kinds.shape[0]
@@ -1151,7 +1154,7 @@ def _clearances_counted(
             for b in range(B):
                 for k in range(K):
                     for cap in range(C):
-                        clear[b, k, cap * O + o] = coarse
+                        clear[row + b, k, cap * O + o] = coarse
             if near:
                 # Level 2: bounding balls, per configuration and capsule.
                 near = False
@@ -1168,7 +1171,7 @@ def _clearances_counted(
                             lengths = (mx * mx + my * my + mz * mz) + center2
                             square = lengths - 2.0 * (mx * cx + my * cy + mz * cz)
                             gap = math.sqrt(max(square - _SQUARE_SLACK * lengths, 0.0)) - reach - bounding[o] - scene_margin
-                            clear[b, k, cap * O + o] = max(gap, coarse)
+                            clear[row + b, k, cap * O + o] = max(gap, coarse)
                             if gap < exact_below:
                                 near = True
         if not near:
@@ -1179,16 +1182,16 @@ def _clearances_counted(
                 for cap in range(C):
                     column = cap * O + o
                     if kind == BOX and cull_obstacles:
-                        below = _threshold(travel, b, k, column, K, safety_margin) if between else exact_below
-                        if not clear[b, k, column] < below:
+                        below = _threshold(travel, row + b, k, column, K, safety_margin) if between else exact_below
+                        if not clear[row + b, k, column] < below:
                             continue
-                    clear[b, k, column] = _obstacle_distance(kind, rotations, sizes, centers, o, seg, b, k, cap) - (radii[cap] + scene_margin)
+                    clear[row + b, k, column] = _obstacle_distance(kind, rotations, sizes, centers, o, seg, b, k, cap) - (radii[cap] + scene_margin)
     for f in range(F):
         cap = floor_capsules[f]
         for b in range(B):
             for k in range(K):
                 z = min(seg[b, k, cap, 2], seg[b, k, cap, 5])
-                clear[b, k, C * O + f] = z - floor_height - radii[cap] - scene_margin
+                clear[row + b, k, C * O + f] = z - floor_height - radii[cap] - scene_margin
     first = C * O + F
     count = 0
     if cull_pairs:
@@ -1210,17 +1213,17 @@ def _clearances_counted(
                     dy = middle[i, 1] - middle[j, 1]
                     dz = middle[i, 2] - middle[j, 2]
                     gap = math.sqrt(dx * dx + dy * dy + dz * dz) - reach[i] - reach[j]
-                    below = _threshold(travel, b, k, first + n, K, safety_margin) if between else exact_below
+                    below = _threshold(travel, row + b, k, first + n, K, safety_margin) if between else exact_below
                     if gap < below:
                         count += 1
                         gap = _self_clearance(seg, b, k, i, j, radii)
-                    clear[b, k, first + n] = gap
+                    clear[row + b, k, first + n] = gap
         if not decide or count <= _DENSE_FRACTION * (B * K * Q):
             return count
     for b in range(B):
         for k in range(K):
             for n in range(Q):
-                clear[b, k, first + n] = _self_clearance(seg, b, k, self_pairs[n, 0], self_pairs[n, 1], radii)
+                clear[row + b, k, first + n] = _self_clearance(seg, b, k, self_pairs[n, 0], self_pairs[n, 1], radii)
     return count
 
 
@@ -1266,6 +1269,7 @@ def _clearances(
         exact_below,
         cull,
         True,
+        0,
     )
 
 
