@@ -605,7 +605,11 @@ def _completed_estimate(clear: np.ndarray, travel: np.ndarray, b: int, k: int, p
     return e
 
 
-@_jit
+# The steps of compute_generation for one candidate, inlined into it: as calls (arrays as
+# arguments, not the kernel's own) the paper arm's small generations ran 4-6 % slower.
+
+
+@_jit(inline="always")
 def _candidate_samples(
     waypoints: np.ndarray,
     b: int,
@@ -666,7 +670,7 @@ def _candidate_samples(
                 q[leg * (S - 1) + i, j] = value
 
 
-@_jit
+@_jit(inline="always")
 def _candidate_bodies(
     q: np.ndarray,
     seg: np.ndarray,
@@ -714,7 +718,7 @@ def _candidate_bodies(
     return jv, length
 
 
-@_jit
+@_jit(inline="always")
 def _candidate_travel(
     seg: np.ndarray,
     row: int,
@@ -755,7 +759,7 @@ def _candidate_travel(
             travel[b, k, C * O + F + n] = step[self_pairs[n, 0]] + step[self_pairs[n, 1]]
 
 
-@_jit
+@_jit(inline="always")
 def _candidate_terms(
     clear: np.ndarray,
     travel: np.ndarray,
@@ -817,56 +821,6 @@ def _candidate_terms(
         depth_sum = depth_sum + extra
     penalty = collision_weight * depth_sum + collision_offset * (1.0 if lowest < m else 0.0)
     return penalty, lowest, touched
-
-
-@_jit
-def _candidate_motion(
-    waypoints: np.ndarray,
-    b: int,
-    through: bool,
-    taus: np.ndarray,
-    blend: np.ndarray,
-    velocity: np.ndarray,
-    acceleration: np.ndarray,
-    jerk: np.ndarray,
-    fk_rotation: np.ndarray,
-    fk_translation: np.ndarray,
-    fk_prismatic: np.ndarray,
-    slot_start: np.ndarray,
-    slot_local: np.ndarray,
-    point_slot: np.ndarray,
-    O: int,
-    floor_capsules: np.ndarray,
-    self_pairs: np.ndarray,
-    weights: np.ndarray,
-    density: int,
-    between: bool,
-    samples: np.ndarray,
-    seg: np.ndarray,
-    row: int,
-    travel: np.ndarray,
-    joint_variation: np.ndarray,
-    path_length: np.ndarray,
-    slots: np.ndarray,
-    variation: np.ndarray,
-    durations: np.ndarray,
-    via: np.ndarray,
-    step: np.ndarray,
-    rise: np.ndarray,
-) -> None:
-    """Steps 1-3 of :func:`compute_generation` for candidate ``b``: its collision samples into
-    ``samples[b]``, their capsule axes into ``seg[row]``, its joint variation and path length
-    and, if ``between``, its travels into ``travel[b]``. The last six: scratch, ``(U, 3)``, ``(dof,)``, ``(W - 1,)``, ``(W, dof)``
-    (first and last rows 0), ``(C,)`` and ``(C,)``.
-    """
-    q = samples[b]
-    _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, q, durations, via)
-    jv, length = _candidate_bodies(
-        q, seg, row, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, density, weights, variation
-    )
-    joint_variation[b], path_length[b] = jv, length
-    if between:
-        _candidate_travel(seg, row, travel, b, O, floor_capsules, self_pairs, step, rise)
 
 
 @_jit
@@ -959,41 +913,19 @@ def compute_generation(
     penalty = np.empty(B)
     min_clearance = np.empty(B)
     touched = np.zeros(B, dtype=np.bool_)
-    scratch = (np.empty((slot_local.shape[0], 3)), np.empty(dof), np.empty(W - 1), np.zeros((W, dof)), np.empty(C), np.empty(C))
+    slots, variation, durations = np.empty((slot_local.shape[0], 3)), np.empty(dof), np.empty(W - 1)
+    via, step, rise = np.zeros((W, dof)), np.empty(C), np.empty(C)
     one_by_one = O <= _CULL_ABOVE
     if one_by_one:
         seg = np.empty((1, K, C, 6))
         near = 0
         for b in range(B):
-            _candidate_motion(
-                waypoints,
-                b,
-                through,
-                taus,
-                blend,
-                velocity,
-                acceleration,
-                jerk,
-                fk_rotation,
-                fk_translation,
-                fk_prismatic,
-                slot_start,
-                slot_local,
-                point_slot,
-                O,
-                floor_capsules,
-                self_pairs,
-                weights,
-                density,
-                between,
-                samples,
-                seg,
-                0,
-                travel,
-                joint_variation,
-                path_length,
-                *scratch,
+            _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
+            joint_variation[b], path_length[b] = _candidate_bodies(
+                samples[b], seg, 0, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, density, weights, variation
             )
+            if between:
+                _candidate_travel(seg, 0, travel, b, O, floor_capsules, self_pairs, step, rise)
             if P:
                 # Its clearances: the obstacles all exact, so the threshold the batch's
                 # largest travel sets is not read (and without between it is the margin's).
@@ -1028,36 +960,13 @@ def compute_generation(
         seg = np.empty((B, K, C, 6))
         largest_travel = 0.0
         for b in range(B):
-            _candidate_motion(
-                waypoints,
-                b,
-                through,
-                taus,
-                blend,
-                velocity,
-                acceleration,
-                jerk,
-                fk_rotation,
-                fk_translation,
-                fk_prismatic,
-                slot_start,
-                slot_local,
-                point_slot,
-                O,
-                floor_capsules,
-                self_pairs,
-                weights,
-                density,
-                between,
-                samples,
-                seg,
-                b,
-                travel,
-                joint_variation,
-                path_length,
-                *scratch,
+            _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
+            joint_variation[b], path_length[b] = _candidate_bodies(
+                samples[b], seg, b, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, density, weights, variation
             )
-            if between:  # the largest value written (a maximum: the same in any order)
+            if between:
+                _candidate_travel(seg, b, travel, b, O, floor_capsules, self_pairs, step, rise)
+                # The largest value written (a maximum: the same in any order).
                 for k in range(K - 1):
                     for p in range(P):
                         largest_travel = max(largest_travel, travel[b, k, p])
