@@ -147,6 +147,14 @@ def compute_segment_box_distances(a: np.ndarray, b: np.ndarray, centers: np.ndar
     return _box_signed_distance_local(A, D, np.asarray(half_sizes, dtype=float).T)
 
 
+def _paired_frames(a: np.ndarray, b: np.ndarray, centers: np.ndarray, rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Segment ``m``'s start and direction in obstacle ``m``'s frame, coordinates first:
+    ``A = R^T (a - c)`` and ``D = R^T (b - a)``, each ``(3, M)`` (``a, b, centers (M, 3)``,
+    ``rotations (M, 3, 3)``).
+    """
+    return np.einsum("mij,mi->jm", rotations, a - centers), np.einsum("mij,mi->jm", rotations, b - a)
+
+
 def compute_paired_segment_box_distances(
     a: np.ndarray, b: np.ndarray, centers: np.ndarray, rotations: np.ndarray, half_sizes: np.ndarray
 ) -> np.ndarray:
@@ -162,8 +170,7 @@ def compute_paired_segment_box_distances(
     Returns:
         Shape ``(M,)`` [m], signed as in :func:`compute_segment_box_distances`.
     """
-    A = np.einsum("mij,mi->jm", rotations, a - centers)  # R^T (a - c), coordinates first
-    D = np.einsum("mij,mi->jm", rotations, b - a)
+    A, D = _paired_frames(a, b, centers, rotations)
     return _box_signed_distance_local(A, D, np.asarray(half_sizes, dtype=float).T)
 
 
@@ -183,8 +190,7 @@ def compute_paired_segment_cylinder_distances(
     Returns:
         Shape ``(M,)`` [m], signed as in :func:`compute_segment_cylinder_distances`.
     """
-    A = np.einsum("mij,mi->jm", rotations, a - centers)  # R^T (a - c), coordinates first
-    D = np.einsum("mij,mi->jm", rotations, b - a)
+    A, D = _paired_frames(a, b, centers, rotations)
     return _cylinder_signed_distance_local(A, D, np.asarray(radii, dtype=float), np.asarray(half_lengths, dtype=float))
 
 
