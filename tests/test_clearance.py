@@ -91,6 +91,17 @@ def test_box_and_cylinder_bounds_follow_the_shape_not_its_bounding_ball(rng):
         ball = np.linalg.norm(middle[:, column] - shape.center, axis=-1) - reach[column] - shape.bounding_radius - model.margin
         assert (ball < threshold).mean() > 0.5  # the balls would compute most elements exactly
         assert ((ball < threshold) & (c < e - 1e-6)).mean() > 0.2  # the shape's bound culls many of them
+    # Capsules deep inside a large box (clearance minus a depth beyond their half length):
+    # still lower bounds, with a negative threshold too.
+    block = ipoa.Box([0.0, 0.0, 0.45], [0.9, 0.9, 0.9])
+    model = ClearanceModel(arm, [block, *others], margin=0.005)
+    exact = model.compute(segments)
+    column = np.array([pair.other == "box0" for pair in model.pairs])
+    assert (exact[:, column] < -0.2).any()
+    for threshold in (-0.1, 0.0, 0.02):
+        culled = model.compute(segments, exact_below=threshold)
+        assert np.all(culled <= exact + 1e-12)
+        np.testing.assert_allclose(culled[exact < threshold], exact[exact < threshold], atol=1e-12, rtol=0)
 
 
 def test_culled_values_are_lower_bounds_and_exact_below_the_threshold(rng):

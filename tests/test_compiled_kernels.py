@@ -459,6 +459,7 @@ def test_kernel_constants_mirror_the_numpy_path() -> None:
     assert compiled._CULL_ABOVE == clearance._CULL_ABOVE
     assert compiled._DENSE_FRACTION == clearance._DENSE_FRACTION
     assert compiled._SQUARE_SLACK == clearance._SQUARE_SLACK
+    assert compiled._POINT_SLACK == clearance._POINT_SLACK
     assert compiled._TOUCH == distances._TOUCH
     assert compiled._NEWTON_TOLERANCE == distances._NEWTON_TOLERANCE
     assert compiled._NEWTON_ITERATIONS == distances._NEWTON_ITERATIONS

@@ -70,7 +70,7 @@ class ClearancePair:
 
 
 _SQUARE_SLACK = 1e-13  # relative error allowance of squared distances computed by expansion (~450 ulps)
-_POINT_SLACK = 1e-12  # [m] rounding allowance of a point-box or point-cylinder distance (coordinates of metres)
+_POINT_SLACK = 1e-12  # [m] rounding allowance of a point-box or point-cylinder distance, for coordinates of order 1 m
 _CULL_ABOVE = 6  # obstacles (or self-collision pairs) beyond which compute() culls
 _DENSE_FRACTION = 0.5  # above this fraction of near elements, compute() computes every self pair
 _REFERENCE_GJK_TOLERANCE = 1e-10
@@ -173,7 +173,7 @@ class ClearanceModel:
         self._bounding = np.array([o.bounding_radius for o in self.obstacles])
         # Each obstacle's kind, orientation and sizes (a box's half sizes; a cylinder's radius
         # and half length), for the tighter bounds of boxes and cylinders (_midpoint_distances).
-        self._kinds = np.array([type(o).__name__.lower() for o in self.obstacles], dtype=object).astype(str)
+        self._kinds = np.array([_kind(o) for o in self.obstacles], dtype=str)
         self._rotations = np.array([o.rotation for o in self.obstacles], dtype=float).reshape(-1, 3, 3)
         self._sizes = np.array([_sizes(o) for o in self.obstacles], dtype=float).reshape(-1, 3)
 
@@ -229,7 +229,8 @@ class ClearanceModel:
             if math.isnan(exact_below):
                 raise InvalidInputError("exact_below", exact_below, "must not be NaN")
             middle = 0.5 * (a + b)
-            reach = 0.5 * np.sqrt(((b - a) ** 2).sum(axis=-1)) + self.radii  # (..., C)
+            half = 0.5 * np.sqrt(((b - a) ** 2).sum(axis=-1))  # (..., C): half of each axis
+            reach = half + self.radii
         parts = []
         if O:
             obstacle = np.empty(batch + (C, O))
@@ -258,8 +259,10 @@ class ClearanceModel:
                     shaped = np.flatnonzero(self._kinds[near] != "sphere")
                     if shaped.size:
                         columns = np.flatnonzero(near)[shaped]
-                        points = self._midpoint_distances(middle, columns) - reach[..., None] - self.margin
-                        gap[..., shaped] = np.maximum(gap[..., shaped], points)
+                        points = self._midpoint_distances(middle, columns)
+                        # Only where the whole axis is outside the shape (see _midpoint_distances).
+                        outside = np.where(points > half[..., None], points - reach[..., None] - self.margin, -np.inf)
+                        gap[..., shaped] = np.maximum(gap[..., shaped], outside)
                     obstacle[..., near] = np.maximum(gap, coarse[near])
                     near[near] = (gap < exact_below).reshape(-1, int(near.sum())).any(axis=0)
             rc = self.radii[:, None] + self.margin
@@ -320,8 +323,11 @@ class ClearanceModel:
     def _midpoint_distances(self, middle: np.ndarray, columns: np.ndarray) -> np.ndarray:
         """Lower bounds on the distances from the capsule axes' midpoints ``middle (..., C,
         3)`` to the boxes and cylinders at obstacle positions ``columns (k,)``, shape ``(...,
-        C, k)`` [m]: the exact point distance in each shape's frame, less ``_POINT_SLACK``
-        for rounding (the kernels' ``_midpoint_gap``, term for term).
+        C, k)`` [m], 0 inside a shape: the exact point distance in each shape's frame, less
+        ``_POINT_SLACK`` for rounding (the kernels' ``_point_shape_distance``, term for
+        term). Where it exceeds half an axis the whole axis is outside the shape; inside, a
+        capsule's clearance is minus a depth that can exceed its half length, so
+        :meth:`compute` bounds with it only outside.
         """
         R = self._rotations[columns]  # (k, 3, 3)
         u = middle[..., None, :] - self._centers[columns]  # (..., C, k, 3)
@@ -409,6 +415,11 @@ class ClearanceModel:
             bare = list(zip(bare_shapes, poses))
             out += [distance(*bare[i], *bare[j]) for i, j in self._self_pairs]
         return np.array(out)
+
+
+def _kind(obstacle: Obstacle) -> str:
+    """``"box"``, ``"cylinder"`` or ``"sphere"``."""
+    return "box" if isinstance(obstacle, Box) else "cylinder" if isinstance(obstacle, Cylinder) else "sphere"
 
 
 def _sizes(obstacle: Obstacle) -> tuple[float, float, float]:

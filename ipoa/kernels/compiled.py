@@ -121,7 +121,7 @@ HAVE_NUMBA = numba is not None
 _CULL_ABOVE = 6
 _DENSE_FRACTION = 0.5
 _SQUARE_SLACK = 1e-13
-_POINT_SLACK = 1e-12  # [m] rounding allowance of a point-box or point-cylinder distance (coordinates of metres)
+_POINT_SLACK = 1e-12  # [m] rounding allowance of a point-box or point-cylinder distance, for coordinates of order 1 m
 _TOUCH = 1e-18
 _NEWTON_TOLERANCE = 1e-13
 _NEWTON_ITERATIONS = 40
@@ -494,14 +494,16 @@ def _obstacle_distance(
 
 
 @_jit(inline="always")
-def _midpoint_gap(
+def _point_shape_distance(
     kind: int, rotations: np.ndarray, sizes: np.ndarray, cx: float, cy: float, cz: float, o: int, mx: float, my: float, mz: float
 ) -> float:
     """A lower bound on the distance from point ``m`` to box or cylinder ``o`` (centre
-    ``c``) [m]: the exact distance in its frame, less ``_POINT_SLACK`` for rounding. A
-    capsule whose axis midpoint is ``m`` is farther than that minus its reach (half length
-    plus radius); for a flat box (a shelf board) or a long cylinder this is far tighter
-    than the bounding balls.
+    ``c``) [m], 0 inside it: the exact distance in its frame, less ``_POINT_SLACK`` for
+    rounding. Where it exceeds half a capsule axis whose midpoint is ``m``, the whole axis is
+    outside the shape, and the capsule's clearance is at least this less its half length
+    and radius; for a flat box (a shelf board) or a long cylinder that is far tighter than
+    the bounding balls. (Inside, the clearance is minus a depth that can exceed the half
+    length: the bound is not used there.)
     """
     ux, uy, uz = mx - cx, my - cy, mz - cz
     l0 = rotations[o, 0, 0] * ux + rotations[o, 1, 0] * uy + rotations[o, 2, 0] * uz
@@ -890,9 +892,9 @@ def compute_generation(
     candidate's clearances depend on the rest of the batch only through the self pairs'
     dense decision (exact everywhere when more than half the batch's elements are near), so
     the candidates are taken one at a time, each from its samples to its terms while its
-    arrays are in the cache, counting the near self-pair elements; in the rare batch that
-    turns out dense, and with many obstacles, the batch is computed again step by step as
-    ``ClearanceModel.compute`` culls it (the same numbers either way).
+    arrays are in the cache, counting the near self-pair elements. With more obstacles the
+    batch is computed step by step, as ``ClearanceModel.compute`` culls it; so is, again,
+    the rare batch the candidates showed to be dense (the same numbers either way).
 
     Args:
         waypoints: Start, intermediate points, goal of each candidate, ``(B, W, dof)`` [rad].
@@ -1102,7 +1104,8 @@ def _clearances_counted(
                     s3, s4, s5 = seg[b, k, cap, 3], seg[b, k, cap, 4], seg[b, k, cap, 5]
                     mx, my, mz = 0.5 * (s0 + s3), 0.5 * (s1 + s4), 0.5 * (s2 + s5)
                     ux, uy, uz = s3 - s0, s4 - s1, s5 - s2
-                    reach = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz) + radii[cap]
+                    half = 0.5 * math.sqrt(ux * ux + uy * uy + uz * uz)
+                    reach = half + radii[cap]
                     middle2 = mx * mx + my * my + mz * mz
                     for o in range(O):
                         if not near[o]:
@@ -1113,7 +1116,9 @@ def _clearances_counted(
                         square = lengths - 2.0 * (mx * cx + my * cy + mz * cz)
                         gap = math.sqrt(max(square - _SQUARE_SLACK * lengths, 0.0)) - reach - bounding[o] - scene_margin
                         if kinds[o] != SPHERE:
-                            gap = max(gap, _midpoint_gap(kinds[o], rotations, sizes, cx, cy, cz, o, mx, my, mz) - reach - scene_margin)
+                            point = _point_shape_distance(kinds[o], rotations, sizes, cx, cy, cz, o, mx, my, mz)
+                            if point > half:  # the whole axis is outside the shape, at least point - half from it
+                                gap = max(gap, point - reach - scene_margin)
                         clear[row + b, k, cap * O + o] = max(gap, coarse[o])
                         if gap < exact_below:
                             kept[o] = True

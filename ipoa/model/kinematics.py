@@ -230,7 +230,6 @@ class ChainKinematics:
                     renumber[c][slot] = u
                     u += 1
             start[k + 1] = u
-        start[D + 1] = u
         return (
             deep[0].copy(),
             deep[1].copy(),

@@ -361,7 +361,7 @@ class LeanStrategy:
             finite = self._kernels.symmetrise(self.C, C)
         else:
             C = 0.5 * (self.C + self.C.T)
-            finite = True  # np.linalg.eigh decides
+            finite = bool(np.isfinite(C).all())  # else np.linalg.eigh itself, as before
         eigenvalues, B = _eigh(C) if finite else np.linalg.eigh(C)
         largest = float(eigenvalues[-1])
         if not largest > 0 or not math.isfinite(largest):  # numerically broken: start C afresh

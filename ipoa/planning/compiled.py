@@ -167,19 +167,9 @@ def _pack_scene(model: Any) -> tuple:
     """A ClearanceModel's capsules, obstacles, floor and self pairs: ``(radii, scene_margin,
     kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs)``.
     """
-    kinds, sizes, rotations = [], [], []
-    for obstacle in model.obstacles:
-        name = type(obstacle).__name__
-        rotations.append(np.asarray(obstacle.rotation, dtype=float))
-        if name == "Sphere":
-            kinds.append(SPHERE)
-            sizes.append([obstacle.radius, 0.0, 0.0])
-        elif name == "Box":
-            kinds.append(BOX)
-            sizes.append(0.5 * np.asarray(obstacle.size, dtype=float))
-        else:
-            kinds.append(CYLINDER)
-            sizes.append([obstacle.radius, 0.5 * obstacle.length, 0.0])
+    codes = {"sphere": SPHERE, "box": BOX, "cylinder": CYLINDER}
+    kinds = [codes[kind] for kind in model._kinds]
+    sizes, rotations = model._sizes, model._rotations  # radius; half sizes; radius and half length
     return (
         _f64(model.radii, -1),
         float(model.margin),

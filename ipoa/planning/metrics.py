@@ -88,7 +88,7 @@ def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT
         from .compiled import body_points, motion_candidates, motion_samples  # imports numba, so only here
 
         q_all, n_grid = motion_samples(trajectory, dt, problem.samples_per_leg)
-        # A capsule near the floor at both ends of the motion (the UR5's upper arm, always)
+        # A capsule near the floor at both ends of the motion (the UR5's upper arm on the benchmark's moves)
         # has its exact level computed at nearly every sample: its frames come with the body
         # points, in one chain walk, and those distances walk the chain no more.
         pinned = _pinned_capsules(problem, q_all[[0, n_grid - 1]]) if exact is not None else ()

@@ -53,7 +53,9 @@ class _Attempt:
     ``valid`` is the certificate's; ``prove()`` makes the certificate, once, when
     :attr:`certificate` is first read. It is made at once but for a direct move that
     provably collides (:func:`~ipoa.planning.certificate.collides_at_a_sample`): its
-    certificate is read only when no later attempt is valid, and is then the same.
+    certificate is read only when the first attempt after it fails too (``_better``
+    compares failures by their certificates) or it is the plan returned, and is then the
+    same as one made at once.
     """
 
     n: int
