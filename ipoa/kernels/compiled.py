@@ -108,6 +108,7 @@ __all__ = [
     "compute_segment_clearances",
     "covered_below",
     "is_cached",
+    "place_axes",
     "prepare",
     "warm_up",
 ]
@@ -1881,17 +1882,27 @@ def compute_body_points(
     seg = np.empty((N, C, 6))
     tip = np.empty((N, 3))
     slots = np.empty((slot_local.shape[0], 3))
-    st = point_slot[2 * C]
     for k in range(N):
         _forward(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
-        for cap in range(C):
-            sa, sb = point_slot[cap], point_slot[C + cap]
-            for i in range(3):
-                seg[k, cap, i] = slots[sa, i]
-                seg[k, cap, 3 + i] = slots[sb, i]
-        for i in range(3):
-            tip[k, i] = slots[st, i]
+        place_axes(slots, point_slot, seg, tip, k)
     return seg, tip
+
+
+@_jit(inline="always")
+def place_axes(slots: np.ndarray, point_slot: np.ndarray, seg: np.ndarray, tip: np.ndarray, k: int) -> None:
+    """Configuration ``k``'s capsule axes into ``seg[k] (C, 6)`` (start, end) and its tip
+    into ``tip[k] (3,)`` [m], from the points ``slots (U, 3)`` of its chain walk
+    (``point_slot (2C + 1,)``: each capsule's start, then each one's end, then the tip).
+    """
+    C = seg.shape[1]
+    for cap in range(C):
+        sa, sb = point_slot[cap], point_slot[C + cap]
+        for i in range(3):
+            seg[k, cap, i] = slots[sa, i]
+            seg[k, cap, 3 + i] = slots[sb, i]
+    st = point_slot[2 * C]
+    for i in range(3):
+        tip[k, i] = slots[st, i]
 
 
 @_jit

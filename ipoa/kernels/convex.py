@@ -39,7 +39,7 @@ import math
 
 import numpy as np
 
-from .compiled import HAVE_NUMBA, _forward, _jit, covered_below
+from .compiled import HAVE_NUMBA, _forward, _jit, covered_below, place_axes
 
 __all__ = [
     "BOX",
@@ -470,11 +470,20 @@ def place_frames(
     ``point_slot``); ``slots (U, 3)`` is scratch space for the walk's points.
     """
     _forward(q, m, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
-    for c in range(len(point_slot) // 4):
-        u = point_slot[4 * c]
+    frames_from_points(slots, point_slot, frame)
+
+
+@_jit(inline="always")
+def frames_from_points(slots: np.ndarray, frame_slot: np.ndarray, frame: np.ndarray) -> None:
+    """Capsule frames ``frame (H, 12)`` (rotation row by row, then the origin [m]) from the
+    points ``slots (U, 3)`` of a chain walk: ``frame_slot (4H,)`` holds each frame's origin
+    and the tips of its unit axes.
+    """
+    for c in range(len(frame_slot) // 4):
+        u = frame_slot[4 * c]
         ox, oy, oz = slots[u, 0], slots[u, 1], slots[u, 2]
         for col in range(3):
-            v = point_slot[4 * c + 1 + col]
+            v = frame_slot[4 * c + 1 + col]
             frame[c, col] = slots[v, 0] - ox
             frame[c, 3 + col] = slots[v, 1] - oy
             frame[c, 6 + col] = slots[v, 2] - oz
@@ -993,25 +1002,10 @@ def compute_body_points_and_frames(
     tip = np.empty((N, 3))
     frames = np.empty((N, H, 12))
     slots = np.empty((slot_local.shape[0], 3))
-    st = point_slot[2 * C]
     for k in range(N):
         _forward(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
-        for cap in range(C):
-            sa, sb = point_slot[cap], point_slot[C + cap]
-            for i in range(3):
-                seg[k, cap, i] = slots[sa, i]
-                seg[k, cap, 3 + i] = slots[sb, i]
-        for i in range(3):
-            tip[k, i] = slots[st, i]
-        for c in range(H):
-            u = frame_slot[4 * c]
-            ox, oy, oz = slots[u, 0], slots[u, 1], slots[u, 2]
-            for col in range(3):
-                v = frame_slot[4 * c + 1 + col]
-                frames[k, c, col] = slots[v, 0] - ox
-                frames[k, c, 3 + col] = slots[v, 1] - oy
-                frames[k, c, 6 + col] = slots[v, 2] - oz
-            frames[k, c, 9], frames[k, c, 10], frames[k, c, 11] = ox, oy, oz
+        place_axes(slots, point_slot, seg, tip, k)
+        frames_from_points(slots, frame_slot, frames[k])
     return seg, tip, frames
 
 
