@@ -45,7 +45,7 @@ from ..kernels.distances import (
 from ..kernels.rotations import rotation_taking_z_to
 from ..model.arm import Arm
 from ..model.kinematics import find_frame_id
-from ..model.obstacles import Box, Cylinder, Floor, Obstacle, Sphere
+from ..model.obstacles import Box, Cylinder, Floor, Obstacle
 from .reach import capsules_changing_height, compute_reach
 
 __all__ = ["ClearancePair", "ClearanceModel", "capsule_to_coal"]
@@ -138,22 +138,26 @@ class ClearanceModel:
         self.unreachable_obstacles: tuple[Obstacle, ...] = tuple(untracked)
         """The obstacles of ``unreachable``, in its order."""
         pairs = [ClearancePair(c.name, label, "obstacle") for c in capsules for label in labels]
-        self._sphere_idx = _indices(self.obstacles, Sphere)
-        self._box_idx = _indices(self.obstacles, Box)
-        self._cylinder_idx = _indices(self.obstacles, Cylinder)
-        spheres = [self.obstacles[i] for i in self._sphere_idx]
-        boxes = [self.obstacles[i] for i in self._box_idx]
-        cylinders = [self.obstacles[i] for i in self._cylinder_idx]
-        self._sphere_centers = np.array([o.center for o in spheres]).reshape(-1, 3)
-        self._sphere_radii = np.array([o.radius for o in spheres])
-        self._box_centers = np.array([o.center for o in boxes]).reshape(-1, 3)
-        self._box_rotations = np.array([o.rotation for o in boxes]).reshape(-1, 3, 3)
-        self._box_half_sizes = np.array([0.5 * o.size for o in boxes]).reshape(-1, 3)
+        # Every obstacle lies inside a ball around its centre: the cheap lower bounds of
+        # compute(..., exact_below=...) use it. Each obstacle's kind, orientation and sizes
+        # (a sphere's radius; a box's half sizes; a cylinder's radius and half length), and
+        # the same by kind for the closed forms.
+        self._centers = np.array([o.center for o in self.obstacles], dtype=float).reshape(-1, 3)
+        self._bounding = np.array([o.bounding_radius for o in self.obstacles])
+        self._kinds = np.array([_kind(o) for o in self.obstacles], dtype=str)
+        self._rotations = np.array([o.rotation for o in self.obstacles], dtype=float).reshape(-1, 3, 3)
+        self._sizes = np.array([_sizes(o) for o in self.obstacles], dtype=float).reshape(-1, 3)
+        self._sphere_idx, self._box_idx, self._cylinder_idx = (np.flatnonzero(self._kinds == kind) for kind in ("sphere", "box", "cylinder"))
+        self._sphere_centers = self._centers[self._sphere_idx]
+        self._sphere_radii = self._sizes[self._sphere_idx, 0]
+        self._box_centers = self._centers[self._box_idx]
+        self._box_rotations = self._rotations[self._box_idx]
+        self._box_half_sizes = self._sizes[self._box_idx]
         self._box_parameters = np.concatenate([self._box_centers, self._box_rotations.reshape(-1, 9), self._box_half_sizes], axis=1)
-        self._cylinder_centers = np.array([o.center for o in cylinders]).reshape(-1, 3)
-        self._cylinder_rotations = np.array([o.rotation for o in cylinders]).reshape(-1, 3, 3)
-        self._cylinder_radii = np.array([o.radius for o in cylinders])
-        self._cylinder_half_lengths = np.array([0.5 * o.length for o in cylinders])
+        self._cylinder_centers = self._centers[self._cylinder_idx]
+        self._cylinder_rotations = self._rotations[self._cylinder_idx]
+        self._cylinder_radii = self._sizes[self._cylinder_idx, 0]
+        self._cylinder_half_lengths = self._sizes[self._cylinder_idx, 1]
         self._floor_capsules = np.array([], dtype=int)
         if floor is not None:
             moving = capsules_changing_height(arm)
@@ -167,15 +171,6 @@ class ClearanceModel:
         body = [c for c in range(len(capsules)) for _ in self.obstacles] + list(self._floor_capsules) + list(self._self_pairs[:, 0])
         other = [-1] * (self.n_obstacle_pairs + len(self._floor_capsules)) + list(self._self_pairs[:, 1])
         self.pair_capsules = np.array([body, other], dtype=int).T.reshape(-1, 2)
-        # Every obstacle lies inside a ball around its centre: the cheap lower bounds of
-        # compute(..., exact_below=...) use it.
-        self._centers = np.array([o.center for o in self.obstacles]).reshape(-1, 3)
-        self._bounding = np.array([o.bounding_radius for o in self.obstacles])
-        # Each obstacle's kind, orientation and sizes (a box's half sizes; a cylinder's radius
-        # and half length), for the tighter bounds of boxes and cylinders (_midpoint_distances).
-        self._kinds = np.array([_kind(o) for o in self.obstacles], dtype=str)
-        self._rotations = np.array([o.rotation for o in self.obstacles], dtype=float).reshape(-1, 3, 3)
-        self._sizes = np.array([_sizes(o) for o in self.obstacles], dtype=float).reshape(-1, 3)
 
     @property
     def n_pairs(self) -> int:
@@ -429,8 +424,3 @@ def _sizes(obstacle: Obstacle) -> tuple[float, float, float]:
     if isinstance(obstacle, Cylinder):
         return (obstacle.radius, 0.5 * obstacle.length, 0.0)
     return (obstacle.radius, 0.0, 0.0)
-
-
-def _indices(obstacles: Sequence[Obstacle], kind: type) -> np.ndarray:
-    """Positions of the obstacles of one type."""
-    return np.array([i for i, o in enumerate(obstacles) if isinstance(o, kind)], dtype=int)
