@@ -365,9 +365,10 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
     """Where the time of one CMA-ES plan (seed 0, ``n`` intermediate points) goes.
 
     The plan runs once, for its counts (the size of its start batch, generations,
-    refinement rounds); then each part is timed on its own, ``repeat`` times: the fitness of
-    a start batch and of a population of the default size (candidates drawn around the
-    straight line, not the plan's own), the CMA-ES ask/tell for one generation (on a
+    refinement rounds); then each part is timed on its own, ``repeat`` times: the best of a
+    start batch (screened by the fitness's lower bounds, as the planner does) and the
+    fitness of a population of the default size (candidates drawn around the straight
+    line, not the plan's own), the CMA-ES ask/tell for one generation (on a
     trivial objective of the same dimension: its cost does not depend on ours), creating
     the optimiser, drawing the collision-free start points, creating the fitness, making
     the trajectory through the optimum, the certificate, the paper's fitness of the plan
@@ -383,6 +384,7 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
         ``{"plan_s", "sum_s", "generations", "parts": [{"name", "call_s", "calls"}, ...]}``
         (times in seconds).
     """
+    from .optimizers.base import best_of
     from .optimizers.lean_cmaes import LeanStrategy, default_population_size
     from .planning.certificate import certify
     from .planning.metrics import PLAN_MEASURE_DT, measure_motion
@@ -416,8 +418,17 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
         Y = es.ask()
         es.tell((Y**2).sum(axis=1))
 
+    # The start batch's best, as the planner finds it: screened by lower bounds where the fitness has them.
+    shape = (-1, n + 2, problem.dof)
+    flat = fitness.compute_waypoints(start_batch).reshape(starts, -1)
+
+    def best_start() -> Any:
+        if not fitness.screens:
+            return fitness.evaluate_waypoints(flat.reshape(shape))
+        return best_of(lambda X: fitness.evaluate_waypoints(X.reshape(shape)).total, lambda X: fitness.lower_bounds(X.reshape(shape)), flat)
+
     parts = [
-        (f"fitness, start batch ({starts} candidates)", _time(lambda: fitness.evaluate(start_batch), repeat), 1),
+        (f"fitness, start batch ({starts} candidates, screened)", _time(best_start, repeat), 1),
         (f"fitness, one generation ({population} candidates)", _time(lambda: fitness.evaluate(population_batch), repeat), generations),
         ("CMA-ES ask + tell, one generation", _time(generation, repeat), generations),
         ("CMA-ES optimiser created", _time(make_es, repeat), runs),

@@ -267,3 +267,34 @@ def test_the_environment_and_the_argument_override_the_rule(one_obstacle, monkey
     monkeypatch.setenv("IPOA_FITNESS_BACKEND", "auto")
     assert Fitness(one_obstacle, 1).uses_kernels and Fitness(ur5, 1).uses_kernels
     assert kernels_wanted() is (importlib.util.find_spec("numba") is not None)  # no problem: they may be used
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_lower_bounds_stay_below_the_fitness_and_rule_out_most_start_points(robot, rng):
+    """Fitness.lower_bounds on start points as the planner draws them (uniform in its box,
+    and near the straight line), on both paths and under margins, densities, the paper's
+    fitness, pass-through legs and other sample counts: never above the fitness, above its
+    best for some rows (most, under the planner's own settings), and at the collision
+    offset for rows sure to collide."""
+    from ipoa.peers import peer_scenes
+    from ipoa.planning.planner import search_box
+
+    base = peer_scenes(robot, 2)[1]
+    for settings, style in (
+        ({}, "stop"),
+        ({"safety_margin": 0.01, "collision_density": 2}, "stop"),
+        ({"between_samples": False}, "through"),
+        ({"samples_per_leg": 13}, "stop"),
+    ):
+        p = dataclasses.replace(base, style=style)
+        lower, upper = search_box(p)
+        X = np.concatenate([rng.uniform(lower, upper, (60, 1, p.dof)), p.straight_line_points(1) + rng.normal(0.0, 0.05, (20, 1, p.dof))])
+        for backend in ("numpy", "compiled"):
+            fitness = Fitness(p, 1, backend=backend, **settings)
+            waypoints = fitness.compute_waypoints(np.clip(X, p.arm.lower, p.arm.upper))
+            bounds, total = fitness.lower_bounds(waypoints), fitness.evaluate_waypoints(waypoints).total
+            assert fitness.screens and np.all(bounds <= total), (settings, backend)
+            assert np.sum(bounds > total.min()) > (len(X) / 2 if not settings else 0), (settings, backend)
+            assert np.any(bounds >= fitness.collision_offset), (settings, backend)
+    unscreened = Fitness(base, 1, samples_per_leg=24)  # 23 steps: no stride of 4, 3 or 2 divides them
+    assert not unscreened.screens and np.all(unscreened.lower_bounds(unscreened.compute_waypoints(X[:3])) == -np.inf)

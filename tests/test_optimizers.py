@@ -193,3 +193,60 @@ def test_every_64_bit_seed_has_a_stream_of_its_own():
     for seed in (2**63, -(2**63) - 1):
         with pytest.raises(ipoa.InvalidInputError, match=r"^seed: must be a 64-bit integer"):
             make_rng(seed)
+
+
+def test_best_of_finds_the_first_smallest_value_and_skips_what_its_bounds_rule_out():
+    """Against argmin over random values with ties, bounds from exact to loose (and -inf):
+    the same index and value, each row evaluated at most once; with tight bounds most rows
+    are never evaluated."""
+    from ipoa.optimizers.base import best_of
+
+    def table(values: np.ndarray, seen: list[int]):
+        """An objective that looks row ``i`` (X = [[i]]) up in ``values`` and records it."""
+
+        def objective(X: np.ndarray) -> np.ndarray:
+            rows = X[:, 0].astype(int)
+            seen.extend(rows.tolist())
+            return values[rows]
+
+        return objective
+
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        B = int(rng.integers(1, 90))
+        values = rng.choice([1.0, 2.0, 3.0, 5.0], B) + rng.integers(0, 2, B) * rng.random(B)  # many ties
+        bounds = values - rng.choice([0.0, 0.5, np.inf]) * rng.random(B)
+        seen: list[int] = []
+        X = np.arange(B, dtype=float)[:, None]
+        assert best_of(table(values, seen), table(bounds, []), X) == (int(np.argmin(values)), float(values.min())), trial
+        assert len(seen) == len(set(seen))
+    falling = np.linspace(2.0, 1.0, 81)
+    seen = []
+    assert best_of(table(falling, seen), table(falling, []), np.arange(81, dtype=float)[:, None]) == (80, 1.0)
+    assert len(seen) <= 8  # one call: every other bound is above the best value
+
+
+@pytest.mark.parametrize("name", ["cmaes", "pycma"])
+def test_a_lower_bound_screens_the_start_points_without_changing_the_run(name):
+    """CMA-ES with a valid lower bound: the same point, value, evaluations and best
+    history bit for bit; the start points' mean is NaN (only their best is known), and
+    fewer objective rows are computed."""
+    minimize = get_optimizer(name)
+    rows = {"plain": 0, "screened": 0}
+
+    def counted(key):
+        def objective(X):
+            rows[key] += len(X)
+            return rastrigin(X)
+
+        return objective
+
+    bounds = (-3 * np.ones(4), 3 * np.ones(4))
+    plain = minimize(counted("plain"), *bounds, np.full(4, 1.3), 7, {"restarts": 1})
+    screened = minimize(counted("screened"), *bounds, np.full(4, 1.3), 7, {"restarts": 1}, lower_bound=lambda X: rastrigin(X) - 1.0)
+    assert plain.x.tobytes() == screened.x.tobytes() and plain.fun == screened.fun and plain.evaluations == screened.evaluations
+    assert plain.history.best.tobytes() == screened.history.best.tobytes()
+    starts = np.flatnonzero(np.isnan(screened.history.mean))
+    assert len(starts) == 2 and np.all(np.isfinite(plain.history.mean))  # one entry per run's start points
+    np.testing.assert_array_equal(np.delete(screened.history.mean, starts), np.delete(plain.history.mean, starts))
+    assert rows["screened"] < rows["plain"] - 64

@@ -40,7 +40,7 @@ def test_same_seed_same_plan_bit_for_bit(one_obstacle, optimizer):
     a = ipoa.plan(one_obstacle, intermediate_points=1, optimizer=optimizer, seed=3)
     b = ipoa.plan(one_obstacle, intermediate_points=1, optimizer=optimizer, seed=3)
     assert np.array_equal(a.intermediate_points, b.intermediate_points)
-    assert np.array_equal(a.history.best, b.history.best) and np.array_equal(a.history.mean, b.history.mean)
+    assert np.array_equal(a.history.best, b.history.best) and np.array_equal(a.history.mean, b.history.mean, equal_nan=True)
     assert a.metrics.fitness == b.metrics.fitness and a.metrics.evaluations == b.metrics.evaluations
 
 
@@ -290,3 +290,21 @@ def test_a_direct_move_proven_to_collide_gets_its_full_certificate_when_chosen()
     assert not plan.success and plan.trajectory.waypoints.tobytes() == direct.waypoints.tobytes()
     assert plan.certificate == certify(problem, direct)
     assert "collides" in plan.message
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda"])
+def test_screening_the_start_points_changes_no_plan(robot, monkeypatch):
+    """The start points' lower bounds (Fitness.lower_bounds) only skip work: the same plan
+    bit for bit with them as without, and only the start points' mean goes unknown."""
+    from ipoa.peers import peer_scenes
+    from ipoa.planning.fitness import Fitness
+
+    problem = peer_scenes(robot, 2)[1]
+    screened = ipoa.plan(problem, seed=0)
+    monkeypatch.setattr(Fitness, "screens", property(lambda self: False))
+    plain = ipoa.plan(problem, seed=0)
+    assert screened.success and screened.trajectory.waypoints.tobytes() == plain.trajectory.waypoints.tobytes()
+    assert (screened.metrics.fitness, screened.metrics.evaluations) == (plain.metrics.fitness, plain.metrics.evaluations)
+    assert screened.certificate.min_clearance_lower_bound == plain.certificate.min_clearance_lower_bound
+    assert screened.history.best.tobytes() == plain.history.best.tobytes()
+    assert np.isnan(screened.history.mean[0]) and np.isfinite(plain.history.mean).all()

@@ -20,10 +20,12 @@ import numpy as np
 
 from ..errors import InvalidInputError, UnknownNameError
 
-__all__ = ["BatchObjective", "History", "OptimizeResult", "Optimizer", "parse_options", "Deadline", "StallDetector"]
+__all__ = ["BatchObjective", "History", "OptimizeResult", "Optimizer", "best_of", "parse_options", "Deadline", "StallDetector"]
 
 BatchObjective = Callable[[np.ndarray], np.ndarray]
 """``f(X) -> values``: ``X`` of shape ``(B, n)``, values of shape ``(B,)``."""
+
+_SCREEN_CHUNK = 8  # candidates best_of evaluates per call of the objective
 
 
 @dataclass(frozen=True, eq=False)
@@ -32,7 +34,9 @@ class History:
 
     Attributes:
         best: Best fitness found so far, after each generation (never increases).
-        mean: Mean fitness of each generation's population.
+        mean: Mean fitness of each generation's population; NaN for start points that
+            were screened by lower bounds (:func:`best_of`: only the best of them is
+            known).
         evaluations: Objective evaluations so far, after each generation.
     """
 
@@ -88,6 +92,7 @@ class Optimizer(Protocol):
         deadline: Deadline | None = None,
         spread: float | None = None,
         offset: float = math.inf,
+        lower_bound: BatchObjective | None = None,
     ) -> OptimizeResult:
         """Minimise ``objective`` in ``[lower, upper]``.
 
@@ -97,6 +102,9 @@ class Optimizer(Protocol):
         size (CMA-ES) is that wide. The planner uses it to refine a solution. ``offset``:
         values at or above it carry that constant, which the stall rule leaves out (see
         :class:`StallDetector`); the planner passes the fitness's collision offset.
+        ``lower_bound``, if given, is a cheaper batch function at or below ``objective``
+        everywhere: a back-end may use it to skip candidates that cannot be the best of a
+        batch (:func:`best_of`), with the same result.
         """
 
 
@@ -142,6 +150,37 @@ def parse_options(cls: type[T], options: Mapping[str, Any] | None, optimizer: st
             value = float(value)
         kwargs[key] = value
     return cls(**kwargs)
+
+
+def best_of(objective: BatchObjective, lower_bound: BatchObjective, X: np.ndarray) -> tuple[int, float]:
+    """``(k, objective(X)[k])`` with ``k = argmin(objective(X))`` (the first of equal values),
+    evaluating only the candidates that can be it.
+
+    ``lower_bound(X)`` is computed for all of ``X``; then ``objective`` for the candidates
+    in increasing order of their bound, a few per call, until the next bound is above the
+    best value found. The answer is the same as from evaluating all of ``X`` provided the
+    bound is at or below the objective for every row, that the objective of a row does
+    not depend on the others in its batch, and that no value is NaN.
+
+    Args:
+        objective: Batch objective, ``(B, n) -> (B,)``.
+        lower_bound: Batch lower bound of ``objective``, ``(B, n) -> (B,)``.
+        X: Candidates, shape ``(B, n)`` with ``B >= 1``.
+    """
+    bounds = np.asarray(lower_bound(X), dtype=float)
+    order = np.argsort(bounds, kind="stable")
+    best_index, best_value = -1, math.inf
+    start = 0
+    while start < len(order) and (best_index < 0 or bounds[order[start]] <= best_value):
+        rows = order[start : start + _SCREEN_CHUNK]
+        if best_index >= 0:
+            rows = rows[bounds[rows] <= best_value]  # a prefix: the bounds increase along ``order``
+        values = np.asarray(objective(X[rows]), dtype=float)
+        for row, value in zip(rows.tolist(), values.tolist()):
+            if best_index < 0 or value < best_value or (value == best_value and row < best_index):
+                best_index, best_value = row, value
+        start += _SCREEN_CHUNK
+    return best_index, best_value
 
 
 class Deadline:

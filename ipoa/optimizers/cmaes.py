@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ..validation import check_integer, check_number, make_rng
-from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, check_bounds, parse_options
+from .base import BatchObjective, Deadline, History, OptimizeResult, StallDetector, best_of, check_bounds, parse_options
 
 __all__ = ["CMAESOptions", "PycmaStrategy", "Strategy", "make_strategy", "minimize_cmaes", "run_cmaes"]
 
@@ -175,11 +175,12 @@ def minimize_cmaes(
     deadline: Deadline | None = None,
     spread: float | None = None,
     offset: float = math.inf,
+    lower_bound: BatchObjective | None = None,
 ) -> OptimizeResult:
     """Minimise ``objective`` in the box ``[lower, upper]`` with ``cma``'s CMA-ES, from ``x0``
     (the ``"pycma"`` back-end; the arguments are :func:`run_cmaes`'s).
     """
-    return run_cmaes("pycma", PycmaStrategy, objective, lower, upper, x0, seed, options, deadline, spread, offset)
+    return run_cmaes("pycma", PycmaStrategy, objective, lower, upper, x0, seed, options, deadline, spread, offset, lower_bound)
 
 
 def run_cmaes(
@@ -194,6 +195,7 @@ def run_cmaes(
     deadline: Deadline | None = None,
     spread: float | None = None,
     offset: float = math.inf,
+    lower_bound: BatchObjective | None = None,
 ) -> OptimizeResult:
     """Minimise ``objective`` in the box ``[lower, upper]`` with a CMA-ES ``strategy``, from ``x0``.
 
@@ -221,6 +223,11 @@ def run_cmaes(
             without restarts).
         offset: Values at or above it carry that constant; the stall rule leaves it out
             (see :class:`~ipoa.optimizers.base.StallDetector`).
+        lower_bound: A batch function at or below ``objective`` everywhere, or None. A run
+            starts from the best of its start points alone, so with a bound only those
+            that can be the best are evaluated (:func:`~ipoa.optimizers.base.best_of`):
+            the same run, but the history's mean of those start points is NaN. The start
+            points still count as evaluations.
 
     Returns:
         The best point evaluated (inside the box), its value, the evaluations used, the
@@ -258,17 +265,22 @@ def run_cmaes(
         starts = np.concatenate([unused, lower + rng.random((n_samples, x0.shape[1])) * span])
         if not len(starts):
             break
-        start_values = np.asarray(objective(starts), dtype=float)
-        k0 = int(np.argmin(start_values))
+        if lower_bound is not None and len(starts) > 1:
+            k0, start_best = best_of(objective, lower_bound, starts)
+            start_mean = math.nan
+        else:
+            start_values = np.asarray(objective(starts), dtype=float)
+            k0 = int(np.argmin(start_values))
+            start_best, start_mean = float(start_values[k0]), float(start_values.mean())
         evaluations += len(starts)
-        if start_values[k0] < best_f:
-            best_x, best_f = starts[k0].copy(), float(start_values[k0])
+        if start_best < best_f:
+            best_x, best_f = starts[k0].copy(), start_best
         unused = np.delete(unused, k0, axis=0) if k0 < len(unused) else unused
         best.append(best_f)
-        mean.append(float(start_values.mean()))
+        mean.append(start_mean)
         evals.append(evaluations)
         es = strategy((starts[k0] - lower) / span, sigma0, opts.population_size, rng)
-        run_best = [float(start_values[k0])]  # this run's best, for its stall rule
+        run_best = [start_best]  # this run's best, for its stall rule
         stall = StallDetector(opts.stall_generations, opts.function_tolerance, offset)
         stop_reason = "max_generations"
         for _ in range(opts.max_generations):

@@ -101,6 +101,7 @@ def minimize_ga(
     deadline: Deadline | None = None,
     spread: float | None = None,
     offset: float = math.inf,
+    lower_bound: BatchObjective | None = None,
 ) -> OptimizeResult:
     """Minimise ``objective`` in the box ``[lower, upper]`` with the genetic algorithm.
 
@@ -116,6 +117,8 @@ def minimize_ga(
             with this standard deviation (fraction of the range), and so is the mutation.
         offset: Values at or above it carry that constant; the stall rule leaves it out
             (see :class:`~ipoa.optimizers.base.StallDetector`).
+        lower_bound: Accepted for the shared signature and not used: selection ranks every
+            candidate of a generation, so each needs its value.
     """
     opts = parse_options(GAOptions, options, "ga")
     lower, upper, x0 = check_bounds(lower, upper, x0)

@@ -383,6 +383,7 @@ def minimize_lean_cmaes(
     deadline: Deadline | None = None,
     spread: float | None = None,
     offset: float = math.inf,
+    lower_bound: BatchObjective | None = None,
 ) -> OptimizeResult:
     """Minimise ``objective`` in the box ``[lower, upper]`` with ipoa's own CMA-ES, from ``x0``
     (the ``"cmaes"`` back-end; the arguments and the result are
@@ -391,4 +392,4 @@ def minimize_lean_cmaes(
     The same options, start points, restarts, stall rule and stop reasons as the ``"pycma"``
     back-end; only the search (:class:`LeanStrategy` instead of ``cma``'s) differs.
     """
-    return run_cmaes("cmaes", LeanStrategy, objective, lower, upper, x0, seed, options, deadline, spread, offset)
+    return run_cmaes("cmaes", LeanStrategy, objective, lower, upper, x0, seed, options, deadline, spread, offset, lower_bound)

@@ -59,6 +59,7 @@ Coal, as a check and as the baseline the benchmark compares against.
 from __future__ import annotations
 
 import contextlib
+import functools
 import importlib.util
 import os
 import sys
@@ -91,6 +92,7 @@ __all__ = [
 
 
 _BACKENDS = ("auto", "compiled", "numpy")
+_SCREEN_STRIDES = (4, 3, 2)  # Fitness.lower_bounds samples every 4th (else 3rd, 2nd) of the paper's samples
 
 KERNEL_WORK = 400
 """The :func:`kernel_work` above which ``backend="auto"`` takes the compiled kernels in a
@@ -631,6 +633,74 @@ class Fitness:
             min_clearance = np.minimum(min_clearance, between.reshape(B, -1).min(axis=1))
         penalty = self.problem.collision_weight * depth + self.collision_offset * (min_clearance < m)
         return penalty, min_clearance
+
+    @functools.cached_property
+    def _screen(self) -> Fitness | None:
+        """The fitness :meth:`lower_bounds` samples: every ``_SCREEN_STRIDES``-th of the
+        paper's samples of a leg (the first stride that divides ``S - 1``), at collision
+        density 1, without the between-sample estimates; None where no stride divides it,
+        or for a reference fitness (whose values are not the batched path's where a capsule
+        overlaps a box or cylinder).
+        """
+        gaps = self.samples_per_leg - 1
+        stride = next((s for s in _SCREEN_STRIDES if gaps % s == 0), None)
+        if stride is None or self.reference:
+            return None
+        return Fitness(
+            self.problem,
+            self.n_intermediate,
+            samples_per_leg=gaps // stride + 1,
+            safety_margin=self.safety_margin,
+            collision_density=1,
+            between_samples=False,
+            backend=self.backend,
+        )
+
+    @property
+    def screens(self) -> bool:
+        """Whether :meth:`lower_bounds` gives bounds (else they are all -inf)."""
+        return self._screen is not None
+
+    def lower_bounds(self, waypoints: np.ndarray) -> np.ndarray:
+        """Lower bounds on ``evaluate_waypoints(waypoints).total``, about a quarter of its cost,
+        shape ``(B,)``: for :func:`~ipoa.optimizers.base.best_of`, to skip start points of a
+        search that cannot be the best.
+
+        They come from a subset of the paper's samples (:attr:`_screen`):
+
+        - its joint variation and path length are at most the whole motion's (the triangle
+          inequality: they are sums over coarser steps between the same samples);
+        - its collision penalty counts only for a candidate with an element sure to
+          collide (capsule clearance plus the pair's looseness, 0 without an exact level,
+          under the margin): such a candidate is not refined by the exact level
+          (``ExactModel.refine(deep=False)``), so its penalty is the capsules', which has
+          every term of this one and more. Any other candidate's penalty may be lowered by
+          the exact level, and counts as 0.
+
+        Less ``1e-9`` relative (and absolute) for rounding, and the margin tested 1 nm
+        lower; all -inf where :attr:`screens` is false.
+
+        Args:
+            waypoints: As :meth:`evaluate_waypoints` takes them, ``(B, n + 2, dof)`` [rad].
+        """
+        screen = self._screen
+        if screen is None:
+            return np.full(len(waypoints), -np.inf)
+        p = self.problem
+        kernel = _compiled_path() if screen.uses_kernels else None
+        if kernel is not None:  # the capsules' terms, without the exact level
+            _, joint_variation, path_length, penalty, _, _, clearance, _, _ = kernel(screen, waypoints)
+        else:
+            q = screen.sample_configurations(waypoints[:, 1:-1])
+            segments, tip = p.arm.compute_body_points(q)
+            clearance = p.clearance_model.compute(segments, exact_below=self.safety_margin + 1e-9)
+            raw = screen._terms(q, tip, segments, clearance)
+            joint_variation, path_length, penalty = raw.joint_variation, raw.path_length, raw.penalty
+        exact = p.exact_model
+        loose = exact._looseness_or_zero if exact is not None else 0.0
+        sure = (clearance + loose < self.safety_margin - 1e-9).reshape(len(clearance), -1).any(axis=1)
+        bound = joint_variation + p.path_weight * path_length + np.where(sure, penalty, 0.0)
+        return bound - 1e-9 * (1.0 + np.abs(bound))
 
     def __call__(self, intermediate_points: np.ndarray) -> float | np.ndarray:
         """The fitness alone: a float for one candidate ``(n, dof)``, else ``(B,)``."""

@@ -142,7 +142,11 @@ def _attempt(
         def objective(X: np.ndarray, evaluate: Callable[[np.ndarray], FitnessTerms] = fitness.evaluate_waypoints) -> np.ndarray:
             return evaluate(to_waypoints(X)).total  # this round's fitness (a refinement makes a new one)
 
-        result = minimize(objective, lower, upper, x, rng, options, deadline, spread, offset=fitness.collision_offset)
+        def lower_bound(X: np.ndarray, bound: Callable[[np.ndarray], np.ndarray] = fitness.lower_bounds) -> np.ndarray:
+            return bound(to_waypoints(X))  # this round's bounds on the objective
+
+        screen = lower_bound if fitness.screens else None
+        result = minimize(objective, lower, upper, x, rng, options, deadline, spread, offset=fitness.collision_offset, lower_bound=screen)
         histories.append(result.history)
         evaluations += result.evaluations
         generations += result.history.generations
