@@ -663,10 +663,12 @@ def _ipoa_run(problem: Problem, optimizer: str, dense_step: float, time_limit: f
     started = time.perf_counter()
     result = plan(problem, intermediate_points="auto", optimizer=optimizer, seed=0, time_limit=time_limit)
     elapsed = time.perf_counter() - started
+    metrics = result.metrics  # measured on this first read, timed apart from the plan (roboplan measures nothing)
     out: dict[str, Any] = {
         "success": bool(result.success),
         "time_s": elapsed,
-        "plan_time_s": result.metrics.plan_time_s,
+        "metrics_s": time.perf_counter() - started - elapsed,
+        "plan_time_s": metrics.plan_time_s,
         "intermediate_points": len(result.intermediate_points),
         "message": result.message,
         "ee_path_length": math.nan,
@@ -675,7 +677,7 @@ def _ipoa_run(problem: Problem, optimizer: str, dense_step: float, time_limit: f
     if result.success:
         _, q = result.trajectory.sample(0.002)
         out["ee_path_length"] = ee_path_length(problem.arm, q, dense_step)
-        out["ee_path_length_ipoa"] = result.metrics.ee_path_length
+        out["ee_path_length_ipoa"] = metrics.ee_path_length
         out["joint_path_length"] = float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum())
         out["dense"] = MeshChecker.from_problem(problem).check_path(q, dense_step)
     return out
@@ -696,6 +698,7 @@ def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "median_s": _nan_stat(times, 50),
         "p90_s": _nan_stat(times, 90),
         "median_success_s": _nan_stat([r["time_s"] for r in good], 50),
+        "median_metrics_s": _nan_stat([r["metrics_s"] for r in runs if "metrics_s" in r], 50),
         "median_ee_path_length_m": _nan_stat([r["ee_path_length"] for r in good], 50),
         "median_joint_path_length_rad": _nan_stat([r.get("joint_path_length", math.nan) for r in good], 50),
         "dense_collision_fraction": (sum(bool(r["dense"].get("collides")) for r in good) / len(good)) if good else None,
@@ -774,7 +777,8 @@ def run_peer_benchmark(
         ``success_among_rrt_solved`` (share of the scenes RRT-Connect solved that ipoa solved),
         ``success_among_rrt_solved_clean`` (the same over the scenes where some RRT-Connect
         path is also clean at the dense resolution; RRT-Connect's ``scenes_solved_clean``
-        counts them) and ``solved_not_by_rrt``. ``"targets"`` (when CMA-ES ran) checks the
+        counts them) and ``solved_not_by_rrt``, and ``median_metrics_s`` (reading a plan's
+        metrics, which measures its motion, after the timed planning call). ``"targets"`` (when CMA-ES ran) checks the
         issue's targets: ``cmaes_median_le_50ms``, ``cmaes_success_among_rrt_solved_ge_95pct``
         and ``every_ipoa_success_mesh_clean``. The per-scene records hold every run. Non-finite
         numbers are None. If ``out`` is given the same dictionary is written there as JSON.

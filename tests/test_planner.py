@@ -308,3 +308,22 @@ def test_screening_the_start_points_changes_no_plan(robot, monkeypatch):
     assert screened.certificate.min_clearance_lower_bound == plain.certificate.min_clearance_lower_bound
     assert screened.history.best.tobytes() == plain.history.best.tobytes()
     assert np.isnan(screened.history.mean[0]) and np.isfinite(plain.history.mean).all()
+
+
+def test_a_plan_measures_its_motion_once_when_its_metrics_are_first_read(one_obstacle, monkeypatch):
+    """A successful plan leaves measuring to the first read of ``metrics`` (a caller that
+    needs only the motion does not wait for it), measures once, and the numbers are the
+    measurement's; a failed plan measures at once, for its message."""
+    import ipoa.planning.planner as planner
+
+    calls = []
+    measure_motion = planner.measure_motion
+    monkeypatch.setattr(planner, "measure_motion", lambda *a, **k: calls.append(1) or measure_motion(*a, **k))
+    plan = ipoa.plan(one_obstacle, intermediate_points=1, seed=0)
+    assert plan.success and calls == []
+    metrics = plan.metrics
+    assert plan.metrics is metrics and len(calls) == 1 and plan.min_clearance == metrics.min_clearance
+    measured = measure_motion(one_obstacle, plan.trajectory, dt=planner.PLAN_MEASURE_DT)
+    assert (metrics.ee_path_length, metrics.joint_variation) == (measured.ee_path_length, measured.joint_variation)
+    failed = ipoa.plan(one_obstacle, intermediate_points=0, seed=0)  # the direct move runs through the sphere
+    assert not failed.success and len(calls) == 2 and "overlap" in failed.message

@@ -78,13 +78,15 @@ def _pinned_capsules(problem: Problem, ends: np.ndarray) -> tuple[int, ...]:
     return tuple(sorted(set(model.pair_capsules[near, 0].tolist())))
 
 
-def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT_MEASURE_DT) -> MotionMetrics:
+def measure_motion(problem: Problem, trajectory: Trajectory, dt: float = DEFAULT_MEASURE_DT, kernels: bool | None = None) -> MotionMetrics:
     """Measure ``trajectory`` for ``problem`` on a grid of step ``dt`` [s] (the leg ends
-    and the paper's interpolation points are added to the grid).
+    and the paper's interpolation points are added to the grid), on the compiled kernels
+    if ``kernels`` (default: :func:`~ipoa.planning.fitness.kernels_wanted`), else with
+    numpy: the same numbers to rounding.
     """
     model = problem.clearance_model
     exact = problem.exact_model
-    if kernels_wanted(problem):  # the same numbers (to rounding) from numba
+    if kernels_wanted(problem) if kernels is None else kernels:
         from .compiled import body_points, motion_candidates, motion_samples  # imports numba, so only here
 
         q_all, n_grid = motion_samples(trajectory, dt, problem.samples_per_leg)

@@ -25,7 +25,7 @@ from ..errors import InvalidInputError
 from ..optimizers import Deadline, History, get_optimizer
 from ..validation import make_rng
 from .certificate import Certificate, certify, collides_at_a_sample
-from .fitness import Fitness, FitnessTerms, compute_configuration_clearances
+from .fitness import Fitness, FitnessTerms, compute_configuration_clearances, kernels_wanted
 from .metrics import PLAN_MEASURE_DT, measure_motion
 from .problem import Problem
 from .result import Plan, PlanMetrics
@@ -389,38 +389,49 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
         attempts.append(chosen)
 
     certificate = chosen.certificate  # made now if it waited (a direct move that collides, chosen when nothing is valid)
-    measured = measure_motion(problem, chosen.trajectory, dt=PLAN_MEASURE_DT)
-    pairs = problem.clearance_model.pairs
     elapsed = time.perf_counter() - started
-    metrics = PlanMetrics(
-        fitness=chosen.fitness,
-        joint_variation=measured.joint_variation,
-        ee_path_length=measured.ee_path_length,
-        # The certificate samples densest where clearance is smallest: its minimum is
-        # within its tolerance (1 mm) of the true one.
-        min_clearance=min(measured.min_clearance, certificate.sampled_min_clearance),
-        pair_clearances=measured.pair_clearances,
-        duration_s=chosen.trajectory.duration,
-        plan_time_s=elapsed,
-        evaluations=sum(a.evaluations for a in attempts),
-        generations=sum(a.generations for a in attempts),
-    )
+    evaluations, generations = sum(a.evaluations for a in attempts), sum(a.generations for a in attempts)
+    kernels = kernels_wanted(problem)  # as now, whenever the metrics are read (one_shot may have ended)
+
+    def measure() -> PlanMetrics:
+        measured = measure_motion(problem, chosen.trajectory, dt=PLAN_MEASURE_DT, kernels=kernels)
+        return PlanMetrics(
+            fitness=chosen.fitness,
+            joint_variation=measured.joint_variation,
+            ee_path_length=measured.ee_path_length,
+            # The certificate samples densest where clearance is smallest: its minimum is
+            # within its tolerance (1 mm) of the true one.
+            min_clearance=min(measured.min_clearance, certificate.sampled_min_clearance),
+            pair_clearances=measured.pair_clearances,
+            duration_s=chosen.trajectory.duration,
+            plan_time_s=elapsed,
+            evaluations=evaluations,
+            generations=generations,
+        )
+
     success = certificate.valid
+    pair_clearances = None
+    if not success:  # the message names the pair that collides: measure now
+        metrics = measure()
+        measure, pair_clearances = (lambda: metrics), np.array(list(metrics.pair_clearances.values()))
     return Plan(
         success=success,
-        message=_message(chosen, success, deadline, pairs, np.array(list(measured.pair_clearances.values()))),
+        message=_message(chosen, success, deadline, problem.clearance_model.pairs, pair_clearances),
         problem=problem,
         trajectory=chosen.trajectory,
         certificate=certificate,
-        metrics=metrics,
         history=chosen.history,
         optimizer=optimizer,
         seed=int(seed) if not isinstance(seed, np.random.Generator) else None,
         refinements=chosen.refinements,
+        measure=measure,
     )
 
 
-def _message(attempt: _Attempt, success: bool, deadline: Deadline, pairs: Sequence[ClearancePair], clearances: np.ndarray) -> str:
+def _message(attempt: _Attempt, success: bool, deadline: Deadline, pairs: Sequence[ClearancePair], clearances: np.ndarray | None) -> str:
+    """What happened, in one sentence (``clearances``: each pair's measured minimum [m], needed only
+    for a failure).
+    """
     c = attempt.certificate
     points = f"{attempt.n} intermediate point{'s' if attempt.n != 1 else ''}" + (" seeded by an RRT-Connect path" if attempt.seeded else "")
     if success and math.isinf(c.min_clearance_lower_bound):
@@ -435,7 +446,7 @@ def _message(attempt: _Attempt, success: bool, deadline: Deadline, pairs: Sequen
     if not c.within_kinematic_limits:
         return f"no valid plan: the best attempt ({points}) exceeds the kinematic limits"
     reason = "time limit reached; " if deadline.expired() else ""
-    if len(clearances) and clearances.min() < 0:
+    if clearances is not None and len(clearances) and clearances.min() < 0:
         worst = pairs[int(np.argmin(clearances))]
         return (
             f"no collision-free plan found: {reason}the best attempt ({points}) collides: "

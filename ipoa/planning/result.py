@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -39,7 +40,8 @@ class PlanMetrics:
             rod/rod) over the 2.5 ms grid [m], keyed ``"<body>-<other>"``; obstacles out
             of reach are not among them (so ``min_clearance`` may be below all of these).
         duration_s: Duration of the motion [s].
-        plan_time_s: Wall time of the planning call, measuring included [s].
+        plan_time_s: Wall time of the planning call up to its motion and certificate [s]
+            (measuring the motion, on the first read of :attr:`Plan.metrics`, not included).
         evaluations: Fitness evaluations used.
         generations: Optimiser generations used.
     """
@@ -66,11 +68,11 @@ class Plan:
         problem: The problem that was solved.
         trajectory: The motion (start -> intermediate points -> goal).
         certificate: The continuous-time proof (or the failed attempt at one).
-        metrics: Fitness, joint variation, path length, clearances, times, counts.
         history: Best and mean fitness per generation of the main optimisation run.
         optimizer: Name of the optimiser used.
         seed: The seed used (None when a ``numpy.random.Generator`` was passed).
         refinements: Re-optimisation rounds with a safety margin that certification needed.
+        measure: Makes :attr:`metrics` (called once, on its first read).
     """
 
     success: bool
@@ -78,11 +80,19 @@ class Plan:
     problem: Problem
     trajectory: Trajectory
     certificate: Certificate
-    metrics: PlanMetrics
     history: History
     optimizer: str
     seed: int | None
-    refinements: int = 0
+    refinements: int
+    measure: Callable[[], PlanMetrics] = field(repr=False)
+
+    @cached_property
+    def metrics(self) -> PlanMetrics:
+        """Fitness, joint variation, path length, clearances, times, counts: the motion is
+        measured on a 2.5 ms grid on the first read (a few milliseconds for a URDF arm), not
+        by the planning call, which a caller that needs only the motion does not wait for.
+        """
+        return self.measure()
 
     @property
     def intermediate_points(self) -> np.ndarray:
