@@ -373,7 +373,8 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
     the optimiser, drawing the collision-free start points, creating the fitness, making
     the trajectory through the optimum, the certificate, the paper's fitness of the plan
     (a fitness without the between-sample estimates, created and evaluated at the plan's
-    points) and the metrics of the plan's motion. Their sum, weighted by the counts,
+    points) and the metrics of the plan's motion (timed, but counted 0 times: the plan
+    leaves them to their first read). Their sum, weighted by the counts,
     against the whole plan's time shows what the rest costs (set-up, Python glue, and the
     timing noise of both). A refinement round (rare) counts as one more optimiser, fitness,
     trajectory and certificate and its generations as ordinary ones; its denser collision
@@ -437,7 +438,12 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
         ("trajectory through the optimum", _time(lambda: Trajectory.from_waypoints(waypoints, problem.arm.limits, problem.style), repeat), runs),
         ("certificate", _time(lambda: certify(problem, result.trajectory), repeat), runs),
         ("paper fitness of the plan (created, one candidate)", _time(paper_fitness, repeat), 1),
-        ("metrics of the motion", _time(lambda: measure_motion(problem, result.trajectory, dt=PLAN_MEASURE_DT), repeat), 1),
+        # Not in the plan's time: a plan measures its motion when its metrics are first read.
+        (
+            "metrics of the motion (on their first read, after the plan)",
+            _time(lambda: measure_motion(problem, result.trajectory, dt=PLAN_MEASURE_DT), repeat),
+            0,
+        ),
     ]
     # The plan measured whole (its first run above warmed the caches).
     plan_s = _time(lambda: plan(problem, intermediate_points=n, optimizer="cmaes", seed=0), min(repeat, 5))

@@ -40,8 +40,9 @@ def test_time_budget_counts_the_plans_generations_and_times_every_part(one_obsta
     assert parts["fitness, one generation"]["calls"] == parts["CMA-ES ask + tell, one generation"]["calls"] == budget["generations"] > 0
     for name in ("CMA-ES optimiser created", "fitness created", "trajectory through the optimum", "certificate", "paper fitness of the plan"):
         assert parts[name]["calls"] == 1
+    assert parts["metrics of the motion"]["calls"] == 0  # measured on the first read of plan.metrics, not by the plan
     for part in budget["parts"]:
-        assert part["call_s"] > 0 and math.isfinite(part["call_s"]) and part["calls"] >= 1
+        assert part["call_s"] > 0 and math.isfinite(part["call_s"]) and part["calls"] >= (part is not parts["metrics of the motion"])
     assert math.isclose(budget["sum_s"], sum(p["call_s"] * p["calls"] for p in budget["parts"]))
     assert budget["plan_s"] > 0
 
