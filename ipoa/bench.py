@@ -366,9 +366,10 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
 
     The plan runs once, for its counts (the size of its start batch, generations,
     refinement rounds); then each part is timed on its own, ``repeat`` times: the best of a
-    start batch (screened by the fitness's lower bounds, as the planner does) and the
-    fitness of a population of the default size (candidates drawn around the straight
-    line, not the plan's own), the CMA-ES ask/tell for one generation (on a
+    start batch (of the planner's kinds: the straight line, collision-free points, uniform
+    ones in the search box; screened by the fitness's lower bounds, as the planner does)
+    and the fitness of a population of the default size (candidates drawn around the
+    straight line, not the plan's own), the CMA-ES ask/tell for one generation (on a
     trivial objective of the same dimension: its cost does not depend on ours), creating
     the optimiser, drawing the collision-free start points, creating the fitness, making
     the trajectory through the optimum, the certificate, the paper's fitness of the plan
@@ -402,9 +403,14 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
     fitness = Fitness(problem, n)
     rng = np.random.default_rng(0)
     line = problem.straight_line_points(n)
-    start_batch = line + rng.normal(0.0, 0.3, (starts, n, problem.dof))
     population_batch = line + rng.normal(0.0, 0.3, (population, n, problem.dof))
     active, box = problem.arm.active_joints, search_box(problem)
+    # Start points of the planner's kinds: the straight line, collision-free ones, uniform in the box.
+    start_batch = np.repeat(line[None], starts, axis=0)
+    free = free_starts(problem, n, active, rng, box).reshape(-1, n, int(active.sum()))[: starts - 1]
+    start_batch[1 : 1 + len(free), :, active] = free
+    uniform = rng.uniform(*box, (starts - 1 - len(free), n, problem.dof))
+    start_batch[1 + len(free) :, :, active] = uniform[..., active]
 
     def make_es() -> Any:
         return LeanStrategy(np.full(dimension, 0.5), 0.2, None, rng)
@@ -424,9 +430,13 @@ def time_budget(problem: Problem, n: int, repeat: int = 20) -> dict[str, Any]:
     flat = fitness.compute_waypoints(start_batch).reshape(starts, -1)
 
     def best_start() -> Any:
-        if not fitness.screens:
+        if not fitness.is_screening:
             return fitness.evaluate_waypoints(flat.reshape(shape))
-        return best_of(lambda X: fitness.evaluate_waypoints(X.reshape(shape)).total, lambda X: fitness.lower_bounds(X.reshape(shape)), flat)
+        return best_of(
+            lambda X: fitness.evaluate_waypoints(X.reshape(shape)).total,
+            lambda X: fitness.compute_lower_bounds(X.reshape(shape)),
+            flat,
+        )
 
     parts = [
         (f"fitness, start batch ({starts} candidates, screened)", _time(best_start, repeat), 1),

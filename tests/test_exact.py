@@ -346,7 +346,7 @@ def test_pair_minima_are_refine_minimums_bit_for_bit(shelf, backend, monkeypatch
             np.testing.assert_array_equal(exact.pair_minima(q, capsule, band), expected)
             assert 0 < exact.elements - before <= before  # only elements refine_minimum refined too
             low = ExactModel(problem.clearance_model, backend=backend)
-            low.__dict__["_looseness_or_zero"] = np.full(len(problem.clearance_model.pairs), -1.0)
+            low.__dict__["covered_looseness"] = np.full(len(problem.clearance_model.pairs), -1.0)
             scans: list = []
             monkeypatch.setattr(low, "_candidates", lambda *args, scans=scans, scan=low._candidates: scans.append(args) or scan(*args))
             np.testing.assert_array_equal(low.pair_minima(q, capsule, band), expected)

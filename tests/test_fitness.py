@@ -271,7 +271,7 @@ def test_the_environment_and_the_argument_override_the_rule(one_obstacle, monkey
 
 @pytest.mark.parametrize("robot", ["ur5", "panda"])
 def test_lower_bounds_stay_below_the_fitness_and_rule_out_most_start_points(robot, rng):
-    """Fitness.lower_bounds on start points as the planner draws them (uniform in its box,
+    """Fitness.compute_lower_bounds on start points as the planner draws them (uniform in its box,
     and near the straight line), on both paths and under margins, densities, the paper's
     fitness, pass-through legs and other sample counts: never above the fitness, above its
     best for some rows (most, under the planner's own settings), and at the collision
@@ -292,9 +292,26 @@ def test_lower_bounds_stay_below_the_fitness_and_rule_out_most_start_points(robo
         for backend in ("numpy", "compiled"):
             fitness = Fitness(p, 1, backend=backend, **settings)
             waypoints = fitness.compute_waypoints(np.clip(X, p.arm.lower, p.arm.upper))
-            bounds, total = fitness.lower_bounds(waypoints), fitness.evaluate_waypoints(waypoints).total
-            assert fitness.screens and np.all(bounds <= total), (settings, backend)
+            bounds, total = fitness.compute_lower_bounds(waypoints), fitness.evaluate_waypoints(waypoints).total
+            assert fitness.is_screening and np.all(bounds <= total), (settings, backend)
             assert np.sum(bounds > total.min()) > (len(X) / 2 if not settings else 0), (settings, backend)
             assert np.any(bounds >= fitness.collision_offset), (settings, backend)
     unscreened = Fitness(base, 1, samples_per_leg=24)  # 23 steps: no stride of 4, 3 or 2 divides them
-    assert not unscreened.screens and np.all(unscreened.lower_bounds(unscreened.compute_waypoints(X[:3])) == -np.inf)
+    assert not unscreened.is_screening and np.all(unscreened.compute_lower_bounds(unscreened.compute_waypoints(X[:3])) == -np.inf)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "compiled"])
+@pytest.mark.parametrize("robot", ["paper", "ur5"])
+def test_a_candidates_fitness_does_not_depend_on_its_batch(robot, backend, one_obstacle, rng):
+    """Each candidate evaluated alone, in pairs and in the whole batch: the same totals bit for
+    bit (best_of evaluates start points a few at a time and relies on it)."""
+    from ipoa.peers import peer_scenes
+
+    p = one_obstacle if robot == "paper" else peer_scenes(robot, 2)[1]
+    fitness = Fitness(p, 1, backend=backend)
+    X = rng.uniform(np.maximum(p.arm.lower, -np.pi), np.minimum(p.arm.upper, np.pi), (40, 1, p.dof))
+    waypoints = fitness.compute_waypoints(X)
+    whole = fitness.evaluate_waypoints(waypoints).total
+    alone = np.concatenate([fitness.evaluate_waypoints(waypoints[i : i + 1]).total for i in range(len(X))])
+    pairs = np.concatenate([fitness.evaluate_waypoints(waypoints[i : i + 2]).total for i in range(0, len(X), 2)])
+    assert whole.tobytes() == alone.tobytes() == pairs.tobytes()

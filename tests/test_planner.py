@@ -292,22 +292,27 @@ def test_a_direct_move_proven_to_collide_gets_its_full_certificate_when_chosen()
     assert "collides" in plan.message
 
 
-@pytest.mark.parametrize("robot", ["ur5", "panda"])
-def test_screening_the_start_points_changes_no_plan(robot, monkeypatch):
-    """The start points' lower bounds (Fitness.lower_bounds) only skip work: the same plan
-    bit for bit with them as without, and only the start points' mean goes unknown."""
+@pytest.mark.parametrize("robot, backend", [("ur5", "compiled"), ("panda", "compiled"), ("paper", "numpy"), ("paper", "compiled")])
+def test_screening_the_start_points_changes_no_plan(robot, backend, one_obstacle, monkeypatch):
+    """The start points' lower bounds (Fitness.compute_lower_bounds) only skip work: the same
+    plan bit for bit with them as without, on either fitness path, and only the start
+    points' mean goes unknown."""
     from ipoa.peers import peer_scenes
     from ipoa.planning.fitness import Fitness
 
-    problem = peer_scenes(robot, 2)[1]
-    screened = ipoa.plan(problem, seed=0)
-    monkeypatch.setattr(Fitness, "screens", property(lambda self: False))
-    plain = ipoa.plan(problem, seed=0)
-    assert screened.success and screened.trajectory.waypoints.tobytes() == plain.trajectory.waypoints.tobytes()
-    assert (screened.metrics.fitness, screened.metrics.evaluations) == (plain.metrics.fitness, plain.metrics.evaluations)
-    assert screened.certificate.min_clearance_lower_bound == plain.certificate.min_clearance_lower_bound
-    assert screened.history.best.tobytes() == plain.history.best.tobytes()
-    assert np.isnan(screened.history.mean[0]) and np.isfinite(plain.history.mean).all()
+    monkeypatch.setenv("IPOA_FITNESS_BACKEND", backend)
+    problem = one_obstacle if robot == "paper" else peer_scenes(robot, 2)[1]
+    runs = []
+    for screening in (True, False):
+        if not screening:
+            monkeypatch.setattr(Fitness, "is_screening", property(lambda self: False))
+        runs.append([ipoa.plan(problem, seed=seed) for seed in (0, 1, 2)])
+    for screened, plain in zip(*runs):
+        assert screened.success and screened.trajectory.waypoints.tobytes() == plain.trajectory.waypoints.tobytes()
+        assert (screened.metrics.fitness, screened.metrics.evaluations) == (plain.metrics.fitness, plain.metrics.evaluations)
+        assert screened.certificate.min_clearance_lower_bound == plain.certificate.min_clearance_lower_bound
+        assert screened.history.best.tobytes() == plain.history.best.tobytes()
+        assert np.isnan(screened.history.mean[0]) and np.isfinite(plain.history.mean).all()
 
 
 def test_a_plan_measures_its_motion_once_when_its_metrics_are_first_read(one_obstacle, monkeypatch):

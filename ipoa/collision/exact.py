@@ -660,7 +660,7 @@ class ExactModel:
         )
 
     @cached_property
-    def _looseness_or_zero(self) -> np.ndarray:
+    def covered_looseness(self) -> np.ndarray:
         """:attr:`pair_looseness` for pairs with an exact level, 0 for the others."""
         return np.where(self.covered_pairs, self.pair_looseness, 0.0)
 
@@ -702,7 +702,7 @@ class ExactModel:
         mask = under & self.covered_pairs
         if not deep:
             # Surely below: deeper than the looseness, or without an exact level (looseness 0).
-            certain = under & (clearance + self._looseness_or_zero < below)
+            certain = under & (clearance + self.covered_looseness < below)
             mask &= ~certain
             if mask.ndim >= 2:
                 mask &= ~certain.reshape(len(mask), -1).any(axis=1).reshape((-1,) + (1,) * (mask.ndim - 1))
@@ -841,14 +841,14 @@ class ExactModel:
 
     @cached_property
     def _candidate_arguments(self) -> tuple[np.ndarray, np.ndarray]:
-        """:attr:`covered_pairs` and :attr:`_looseness_or_zero` as :func:`~ipoa.kernels.convex.compute_candidates` takes them."""
-        return np.array(self.covered_pairs, dtype=np.bool_), _f64(self._looseness_or_zero, -1)
+        """:attr:`covered_pairs` and :attr:`covered_looseness` as :func:`~ipoa.kernels.convex.compute_candidates` takes them."""
+        return np.array(self.covered_pairs, dtype=np.bool_), _f64(self.covered_looseness, -1)
 
     def _candidates(self, clearance: np.ndarray, band: float, floor: float) -> tuple[float, np.ndarray, np.ndarray]:
         """:func:`ipoa.kernels.convex.compute_candidates` of ``clearance (N, P)``, compiled
         or (back-end ``"coal"``) in numpy.
         """
-        loose = self._looseness_or_zero
+        loose = self.covered_looseness
         if self.backend == "compiled":
             from ..kernels.convex import compute_candidates
 

@@ -92,7 +92,7 @@ __all__ = [
 
 
 _BACKENDS = ("auto", "compiled", "numpy")
-_SCREEN_STRIDES = (4, 3, 2)  # Fitness.lower_bounds samples every 4th (else 3rd, 2nd) of the paper's samples
+_SCREEN_STRIDES = (4, 3, 2)  # Fitness.compute_lower_bounds samples every 4th (else 3rd, 2nd) of the paper's samples
 
 KERNEL_WORK = 400
 """The :func:`kernel_work` above which ``backend="auto"`` takes the compiled kernels in a
@@ -596,7 +596,8 @@ class Fitness:
         p = self.problem
         d = self.collision_density
         paper_q, paper_tip = q[:, ::d], tip[:, ::d]  # the paper's samples
-        joint_variation = np.abs(paper_q[:, 1:] - paper_q[:, :-1]).sum(axis=1) @ p.joint_weights
+        # Weighted in index order, row by row (a matrix product sums one row differently from several).
+        joint_variation = (np.abs(paper_q[:, 1:] - paper_q[:, :-1]).sum(axis=1) * p.joint_weights).sum(axis=1)
         step = paper_tip[:, 1:] - paper_tip[:, :-1]
         path_length = np.sqrt(step[..., 0] ** 2 + step[..., 1] ** 2 + step[..., 2] ** 2).sum(axis=1)
         if self.between_samples and clearance.shape[-1] and travel is None:
@@ -636,7 +637,7 @@ class Fitness:
 
     @functools.cached_property
     def _screen(self) -> Fitness | None:
-        """The fitness :meth:`lower_bounds` samples: every ``_SCREEN_STRIDES``-th of the
+        """The fitness :meth:`compute_lower_bounds` samples: every ``_SCREEN_STRIDES``-th of the
         paper's samples of a leg (the first stride that divides ``S - 1``), at collision
         density 1, without the between-sample estimates; None where no stride divides it,
         or for a reference fitness (whose values are not the batched path's where a capsule
@@ -657,11 +658,11 @@ class Fitness:
         )
 
     @property
-    def screens(self) -> bool:
-        """Whether :meth:`lower_bounds` gives bounds (else they are all -inf)."""
+    def is_screening(self) -> bool:
+        """Whether :meth:`compute_lower_bounds` gives bounds (else they are all -inf)."""
         return self._screen is not None
 
-    def lower_bounds(self, waypoints: np.ndarray) -> np.ndarray:
+    def compute_lower_bounds(self, waypoints: np.ndarray) -> np.ndarray:
         """Lower bounds on ``evaluate_waypoints(waypoints).total``, about a quarter of its cost,
         shape ``(B,)``: for :func:`~ipoa.optimizers.base.best_of`, to skip start points of a
         search that cannot be the best.
@@ -678,13 +679,13 @@ class Fitness:
           the exact level, and counts as 0.
 
         Less ``1e-9`` relative (and absolute) for rounding, and the margin tested 1 nm
-        lower; all -inf where :attr:`screens` is false.
+        lower; all -inf where :attr:`is_screening` is false.
 
         Args:
             waypoints: As :meth:`evaluate_waypoints` takes them, ``(B, n + 2, dof)`` [rad].
         """
         screen = self._screen
-        if screen is None:
+        if screen is None or not len(waypoints):
             return np.full(len(waypoints), -np.inf)
         p = self.problem
         kernel = _compiled_path() if screen.uses_kernels else None
@@ -697,7 +698,7 @@ class Fitness:
             raw = screen._terms(q, tip, segments, clearance)
             joint_variation, path_length, penalty = raw.joint_variation, raw.path_length, raw.penalty
         exact = p.exact_model
-        loose = exact._looseness_or_zero if exact is not None else 0.0
+        loose = exact.covered_looseness if exact is not None else 0.0
         sure = (clearance + loose < self.safety_margin - 1e-9).reshape(len(clearance), -1).any(axis=1)
         bound = joint_variation + p.path_weight * path_length + np.where(sure, penalty, 0.0)
         return bound - 1e-9 * (1.0 + np.abs(bound))

@@ -26,7 +26,7 @@ from ..optimizers import Deadline, History, get_optimizer
 from ..validation import make_rng
 from .certificate import Certificate, certify, collides_at_a_sample
 from .fitness import Fitness, FitnessTerms, compute_configuration_clearances, kernels_wanted
-from .metrics import PLAN_MEASURE_DT, measure_motion
+from .metrics import PLAN_MEASURE_DT, MotionMetrics, measure_motion
 from .problem import Problem
 from .result import Plan, PlanMetrics
 from .rrt import find_path, path_starts
@@ -142,10 +142,10 @@ def _attempt(
         def objective(X: np.ndarray, evaluate: Callable[[np.ndarray], FitnessTerms] = fitness.evaluate_waypoints) -> np.ndarray:
             return evaluate(to_waypoints(X)).total  # this round's fitness (a refinement makes a new one)
 
-        def lower_bound(X: np.ndarray, bound: Callable[[np.ndarray], np.ndarray] = fitness.lower_bounds) -> np.ndarray:
+        def lower_bound(X: np.ndarray, bound: Callable[[np.ndarray], np.ndarray] = fitness.compute_lower_bounds) -> np.ndarray:
             return bound(to_waypoints(X))  # this round's bounds on the objective
 
-        screen = lower_bound if fitness.screens else None
+        screen = lower_bound if fitness.is_screening else None
         result = minimize(objective, lower, upper, x, rng, options, deadline, spread, offset=fitness.collision_offset, lower_bound=screen)
         histories.append(result.history)
         evaluations += result.evaluations
@@ -389,12 +389,10 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
         attempts.append(chosen)
 
     certificate = chosen.certificate  # made now if it waited (a direct move that collides, chosen when nothing is valid)
-    elapsed = time.perf_counter() - started
     evaluations, generations = sum(a.evaluations for a in attempts), sum(a.generations for a in attempts)
     kernels = kernels_wanted(problem)  # as now, whenever the metrics are read (one_shot may have ended)
 
-    def measure() -> PlanMetrics:
-        measured = measure_motion(problem, chosen.trajectory, dt=PLAN_MEASURE_DT, kernels=kernels)
+    def metrics_of(measured: MotionMetrics, elapsed: float) -> PlanMetrics:
         return PlanMetrics(
             fitness=chosen.fitness,
             joint_variation=measured.joint_variation,
@@ -409,14 +407,22 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
             generations=generations,
         )
 
+    def measure() -> MotionMetrics:
+        return measure_motion(problem, chosen.trajectory, dt=PLAN_MEASURE_DT, kernels=kernels)
+
     success = certificate.valid
-    pair_clearances = None
-    if not success:  # the message names the pair that collides: measure now
-        metrics = measure()
-        measure, pair_clearances = (lambda: metrics), np.array(list(metrics.pair_clearances.values()))
+    if success:  # measured when the metrics are first read
+        elapsed = time.perf_counter() - started
+        measured_later: Callable[[], PlanMetrics] = lambda: metrics_of(measure(), elapsed)  # noqa: E731
+        message = _message(chosen, success, deadline, problem.clearance_model.pairs, None)
+    else:  # the message names the pair that collides: measured now
+        measured = measure()
+        message = _message(chosen, success, deadline, problem.clearance_model.pairs, np.array(list(measured.pair_clearances.values())))
+        metrics = metrics_of(measured, time.perf_counter() - started)
+        measured_later = lambda: metrics  # noqa: E731
     return Plan(
         success=success,
-        message=_message(chosen, success, deadline, problem.clearance_model.pairs, pair_clearances),
+        message=message,
         problem=problem,
         trajectory=chosen.trajectory,
         certificate=certificate,
@@ -424,7 +430,7 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
         optimizer=optimizer,
         seed=int(seed) if not isinstance(seed, np.random.Generator) else None,
         refinements=chosen.refinements,
-        measure=measure,
+        _measure=measured_later,
     )
 
 

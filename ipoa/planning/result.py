@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InvalidInputError
 from ..optimizers import History
 from .certificate import Certificate
 from .problem import Problem
@@ -40,9 +41,11 @@ class PlanMetrics:
             rod/rod) over the 2.5 ms grid [m], keyed ``"<body>-<other>"``; obstacles out
             of reach are not among them (so ``min_clearance`` may be below all of these).
         duration_s: Duration of the motion [s].
-        plan_time_s: Wall time of the planning call up to its motion and certificate [s]
-            (measuring the motion, on the first read of :attr:`Plan.metrics`, not included).
-        evaluations: Fitness evaluations used.
+        plan_time_s: Wall time of the planning call [s]. A successful plan's call does not
+            measure its motion (that happens on the first read of :attr:`Plan.metrics`); a
+            failed plan's does, for its message.
+        evaluations: Fitness evaluations used (a start point screened by its lower bound
+            counts as one).
         generations: Optimiser generations used.
     """
 
@@ -72,7 +75,9 @@ class Plan:
         optimizer: Name of the optimiser used.
         seed: The seed used (None when a ``numpy.random.Generator`` was passed).
         refinements: Re-optimisation rounds with a safety margin that certification needed.
-        measure: Makes :attr:`metrics` (called once, on its first read).
+
+    Plans are made by :func:`~ipoa.planning.planner.plan`, which gives each the function
+    that measures its motion (``_measure``, called on the first read of :attr:`metrics`).
     """
 
     success: bool
@@ -83,8 +88,8 @@ class Plan:
     history: History
     optimizer: str
     seed: int | None
-    refinements: int
-    measure: Callable[[], PlanMetrics] = field(repr=False)
+    refinements: int = 0
+    _measure: Callable[[], PlanMetrics] | None = field(default=None, repr=False, compare=False)
 
     @cached_property
     def metrics(self) -> PlanMetrics:
@@ -92,7 +97,9 @@ class Plan:
         measured on a 2.5 ms grid on the first read (a few milliseconds for a URDF arm), not
         by the planning call, which a caller that needs only the motion does not wait for.
         """
-        return self.measure()
+        if self._measure is None:
+            raise InvalidInputError("Plan._measure", None, "is needed to measure the motion: plans are made by ipoa.plan")
+        return self._measure()
 
     @property
     def intermediate_points(self) -> np.ndarray:
