@@ -93,3 +93,31 @@ def test_cage_grasp_is_planned_from_an_rrt_seed_and_clear_of_the_meshes():
     waypoints = plan.trajectory.sample(0.002)[1]
     dense = MeshChecker.from_problem(problem).check_path(waypoints)
     assert not dense["collides"], dense
+
+
+def test_an_edge_is_cut_at_the_sample_refining_all_of_it_would_cut_it_at():
+    """_first_blocked hands the exact level only the samples up to the first blocked one:
+    on edges through the cage (the Panda's link geometry, Coal's depths where the links
+    overlap), the same first blocked sample as refining every sample, and fewer exact
+    elements."""
+    from ipoa.planning.fitness import compute_configuration_clearances
+    from ipoa.planning.rrt import _first_blocked
+
+    problem = ipoa.load_scene(MBM / "cage_panda-08.json").to_problem()
+    exact = problem.exact_model
+    rng = np.random.default_rng(4)
+    lower, upper = search_box(problem)
+    cut = whole = blocked_edges = 0
+    for _ in range(30):
+        a, b = problem.goal + rng.normal(0.0, 0.3, problem.dof), rng.uniform(lower, upper)
+        q = a + np.linspace(0.0, 1.0, 25)[1:, None] * (b - a)
+        before = exact.elements
+        first = _first_blocked(problem, q)
+        cut += exact.elements - before
+        before = exact.elements
+        clear = compute_configuration_clearances(problem, q, exact_below=0.0).min(axis=1) > 0
+        whole += exact.elements - before
+        expected = int(np.argmin(clear)) if not clear.all() else len(q)
+        assert first == expected
+        blocked_edges += first < len(q)
+    assert blocked_edges >= 10 and cut < whole

@@ -15,8 +15,9 @@ of a start point of the optimiser (:func:`path_starts`), which smooths the polyl
 quintic legs; the plan is certified like any other. The path is a heuristic: its edges are
 checked at samples only, which is what the certificate is for.
 
-Every edge and every connection is checked as one batch (one call of the clearance model for
-all its samples); randomness comes from the generator passed in.
+Every edge and every connection is checked as one batch of capsule clearances (one call for
+all its samples), and with the exact level only up to its first blocked sample; randomness
+comes from the generator passed in.
 """
 
 from __future__ import annotations
@@ -38,12 +39,35 @@ MAX_NODES = 4000
 _SHORTCUTS = 60  # random shortcut attempts on a found path
 
 
-def _clear(problem: Problem, q: np.ndarray) -> np.ndarray:
-    """Whether each configuration of ``q (M, dof)`` is clear: capsules, refined by the exact
-    level where they overlap.
+_EXACT_CHUNK = 4  # configurations _first_blocked hands to the exact level at a time
+
+
+def _first_blocked(problem: Problem, q: np.ndarray) -> int:
+    """The index of the first configuration of ``q (M, dof)`` that is not clear, or ``M``.
+
+    Clear means every pair's clearance is above 0: the capsules', refined by the exact level
+    where they are under 0 (``ExactModel.refine``). The capsules of all of ``q`` come in one
+    call; the exact level, which is the costly part (Coal's depth of overlapping link
+    geometry), is computed only for the configurations whose capsules are not clear, a few
+    at a time in order, and only until one is found blocked: an edge is cut there, whatever
+    lies beyond. Each element's exact value is its own, so the answer is the one from
+    refining all of ``q``.
     """
-    clearance = compute_configuration_clearances(problem, q, exact_below=0.0)
-    return np.ascontiguousarray(clearance.T).min(axis=0) > 0 if clearance.shape[1] else np.ones(len(q), dtype=bool)
+    clearance = compute_configuration_clearances(problem, q)
+    if not clearance.shape[1]:
+        return len(q)
+    lowest = np.ascontiguousarray(clearance.T).min(axis=0)
+    exact = problem.exact_model
+    doubtful = np.flatnonzero(lowest <= 0)
+    if exact is None:
+        return int(doubtful[0]) if len(doubtful) else len(q)
+    for start in range(0, len(doubtful), _EXACT_CHUNK):
+        rows = doubtful[start : start + _EXACT_CHUNK]
+        refined = exact.refine(q[rows], clearance[rows], 0.0)
+        blocked = np.flatnonzero(np.ascontiguousarray(refined.T).min(axis=0) <= 0)
+        if len(blocked):
+            return int(rows[blocked[0]])
+    return len(q)
 
 
 def _free_prefix(problem: Problem, a: np.ndarray, b: np.ndarray) -> float:
@@ -52,9 +76,8 @@ def _free_prefix(problem: Problem, a: np.ndarray, b: np.ndarray) -> float:
     """
     count = max(1, int(np.ceil(float(np.abs(b - a).max()) / CHECK_STEP)))
     fractions = np.arange(1, count + 1) / count
-    clear = _clear(problem, a + fractions[:, None] * (b - a))
-    blocked = np.flatnonzero(~clear)
-    return 1.0 if len(blocked) == 0 else (float(fractions[blocked[0] - 1]) if blocked[0] > 0 else 0.0)
+    first = _first_blocked(problem, a + fractions[:, None] * (b - a))
+    return 1.0 if first == count else (float(fractions[first - 1]) if first > 0 else 0.0)
 
 
 class _Tree:
