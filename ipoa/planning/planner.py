@@ -411,15 +411,22 @@ def _plan(problem: Problem, settings: PlanSettings, started: float) -> Plan:
         return measure_motion(problem, chosen.trajectory, dt=PLAN_MEASURE_DT, kernels=kernels)
 
     success = certificate.valid
+    pairs = problem.clearance_model.pairs
     if success:  # measured when the metrics are first read
         elapsed = time.perf_counter() - started
-        measured_later: Callable[[], PlanMetrics] = lambda: metrics_of(measure(), elapsed)  # noqa: E731
-        message = _message(chosen, success, deadline, problem.clearance_model.pairs, None)
+        message = _message(chosen, success, deadline, pairs, None)
+
+        def measured_later() -> PlanMetrics:
+            return metrics_of(measure(), elapsed)
+
     else:  # the message names the pair that collides: measured now
         measured = measure()
-        message = _message(chosen, success, deadline, problem.clearance_model.pairs, np.array(list(measured.pair_clearances.values())))
+        message = _message(chosen, success, deadline, pairs, np.array(list(measured.pair_clearances.values())))
         metrics = metrics_of(measured, time.perf_counter() - started)
-        measured_later = lambda: metrics  # noqa: E731
+
+        def measured_later() -> PlanMetrics:
+            return metrics
+
     return Plan(
         success=success,
         message=message,
