@@ -657,17 +657,25 @@ def plan_roboplan(
 # --------------------------------------------------------------------------------------
 
 
-def _ipoa_run(problem: Problem, optimizer: str, dense_step: float, time_limit: float | None = None) -> dict[str, Any]:
+def _ipoa_run(problem: Problem, optimizer: str, dense_step: float, time_limit: float | None = None, repeats: int = 1) -> dict[str, Any]:
+    """One ipoa run record of ``problem`` (seed 0), planned ``repeats`` times in a row: the same plan each time
+    (without a time limit), its time the median of the repeats (``times_s``: each; the first
+    is the cold one, right after the peers' runs of the scene).
+    """
     from .planning.planner import plan
 
+    times = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        result = plan(problem, intermediate_points="auto", optimizer=optimizer, seed=0, time_limit=time_limit)
+        times.append(time.perf_counter() - started)
     started = time.perf_counter()
-    result = plan(problem, intermediate_points="auto", optimizer=optimizer, seed=0, time_limit=time_limit)
-    elapsed = time.perf_counter() - started
     metrics = result.metrics  # measured on this first read, timed apart from the plan (roboplan measures nothing)
     out: dict[str, Any] = {
         "success": bool(result.success),
-        "time_s": elapsed,
-        "metrics_s": time.perf_counter() - started - elapsed,
+        "time_s": float(np.median(times)),
+        "times_s": times,
+        "metrics_s": time.perf_counter() - started,
         "plan_time_s": metrics.plan_time_s,
         "intermediate_points": len(result.intermediate_points),
         "message": result.message,
@@ -699,6 +707,7 @@ def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
         "p90_s": _nan_stat(times, 90),
         "median_success_s": _nan_stat([r["time_s"] for r in good], 50),
         "median_metrics_s": _nan_stat([r["metrics_s"] for r in runs if "metrics_s" in r], 50),
+        "median_first_s": _nan_stat([r["times_s"][0] for r in runs if "times_s" in r], 50),
         "median_ee_path_length_m": _nan_stat([r["ee_path_length"] for r in good], 50),
         "median_joint_path_length_rad": _nan_stat([r.get("joint_path_length", math.nan) for r in good], 50),
         "dense_collision_fraction": (sum(bool(r["dense"].get("collides")) for r in good) / len(good)) if good else None,
@@ -758,8 +767,9 @@ def run_peer_benchmark(
     """Run RRT-Connect, roboplan and ipoa on :func:`peer_scenes` and summarise.
 
     Every scene is planned by RRT-Connect once per seed of ``rrt_seeds`` and by ipoa
-    (``ipoa.plan(problem, intermediate_points="auto", optimizer=..., seed=0)``) once per
-    optimiser (``ipoa_time_limit`` passed as its ``time_limit``; default none); every
+    (``ipoa.plan(problem, intermediate_points="auto", optimizer=..., seed=0)``) as many times
+    per optimiser, timed each time (``ipoa_time_limit`` passed as its ``time_limit``; default
+    none); every
     successful path is checked densely against the meshes. One untimed warm-up plan per
     robot and planner runs first. Runs are one after the other in this process (RRT-Connect
     in forked children, see :func:`plan_rrt_connect`).
@@ -777,8 +787,12 @@ def run_peer_benchmark(
         ``success_among_rrt_solved`` (share of the scenes RRT-Connect solved that ipoa solved),
         ``success_among_rrt_solved_clean`` (the same over the scenes where some RRT-Connect
         path is also clean at the dense resolution; RRT-Connect's ``scenes_solved_clean``
-        counts them) and ``solved_not_by_rrt``, and ``median_metrics_s`` (reading a plan's
-        metrics, which measures its motion, after the timed planning call). ``"targets"`` (when CMA-ES ran) checks the
+        counts them) and ``solved_not_by_rrt``, ``median_metrics_s`` (reading a plan's
+        metrics, which measures its motion, after the timed planning call) and
+        ``median_first_s`` (the first of its timed runs of each scene, the cold one). ipoa
+        plans each scene once per seed of ``rrt_seeds`` too, with its seed 0 each time (the
+        same plan): its time on a scene is the median of those runs, as a peer's is of its
+        seeds'. ``"targets"`` (when CMA-ES ran) checks the
         issue's targets: ``cmaes_median_le_50ms``, ``cmaes_success_among_rrt_solved_ge_95pct``
         and ``every_ipoa_success_mesh_clean``. The per-scene records hold every run. Non-finite
         numbers are None. If ``out`` is given the same dictionary is written there as JSON.
@@ -873,7 +887,8 @@ def run_peer_benchmark(
             if use_roboplan:
                 scene[ROBOPLAN] = [plan_roboplan(problem, time_limit=time_limit, seed=seed, dense_step=dense_step).to_data() for seed in rrt_seeds]
             for optimizer in optimizers:
-                scene[f"ipoa_{optimizer}"] = _ipoa_run(problem, optimizer, dense_step, ipoa_time_limit)
+                # As many timed runs as each peer gets (its seeds); ipoa's are the same plan, so their median is its time.
+                scene[f"ipoa_{optimizer}"] = _ipoa_run(problem, optimizer, dense_step, ipoa_time_limit, repeats=len(rrt_seeds))
             record["scenes"].append(scene)
             say(_scene_line(robot, scene, optimizers), flush=True)
         planners: dict[str, Any] = {}
@@ -967,7 +982,8 @@ def _table(results: dict[str, Any]) -> list[str]:
         "",
         f"peer benchmark: {s['n_scenes']} scenes per robot (seed {s['scene_seed']}), RRT-Connect seeds {s['rrt_seeds']} "
         f"(time limit {s['rrt_time_limit_s']:g} s, resolution {s['check_resolution'] * 100:g} % of the extent), "
-        f"dense mesh check every {s['dense_step_rad']:g} rad; {results['machine']['cpus']} cores, times are wall time of one run",
+        f"dense mesh check every {s['dense_step_rad']:g} rad; {results['machine']['cpus']} cores, times are wall time of one run "
+        f"(ipoa's: the median of its {len(s['rrt_seeds'])} runs of a scene, the same plan each time)",
         f"{'robot':<6} {'planner':<12} {'runs':>4} {'success':>8} {'median ms':>10} {'p90 ms':>8} {'EE m':>6} {'joint rad':>9} "
         f"{'mesh hit':>9} {'of RRT-solved':>14}",
     ]
@@ -981,6 +997,9 @@ def _table(results: dict[str, Any]) -> list[str]:
                 f"{fmt(row.get('median_joint_path_length_rad'), 1, 2):>9} "
                 f"{fmt(row['dense_collision_fraction'], 100, 1, '%'):>9} {extra:>14}"
             )
+        for name, row in record["planners"].items():
+            if row.get("median_first_s") is not None:
+                lines.append(f"{robot:<6} {name}: its first (cold) run of each scene, median {row['median_first_s'] * 1000:.1f} ms")
         if "longest_valid_segment_rad" in record:
             lines.append(f"{robot:<6} OMPL longest valid segment {record['longest_valid_segment_rad']:.4f} rad (Euclidean, joint space)")
         for key, c in record.get("comparison", {}).items():
