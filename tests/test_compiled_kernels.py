@@ -192,18 +192,53 @@ def test_segment_clearances_equal_the_clearance_model(name) -> None:
     assert np.any(expected < 0) and np.any(expected > 0)
 
 
+def test_the_chain_walks_sines_and_cosines_are_libms_to_one_ulp() -> None:
+    """The joints' sines and cosines of the chain walk (ipoa.kernels.trig, no libm call):
+    within 1 ulp of libm's on joint values within a turn and far beyond it, at and next to
+    multiples of pi/2 and tiny ones (sin q = q, the sign of zero kept); most the same bits;
+    the values the reduction does not cover (1e5 rad and beyond, inf, NaN) libm's own. The
+    kernels' vectorised loop, their one row at a time and numpy's: the same bits."""
+    from ipoa.kernels.trig import sincos
+
+    rng = np.random.default_rng(0)
+    k = np.arange(-64, 65) * (np.pi / 2)
+    tiny = [0.0, -0.0, 5e-324, -1e-300, 2.0**-28, -(2.0**-26)]
+    beyond = [1e5, -3e7, 1e300, np.inf, -np.inf, np.nan]
+    q = np.concatenate([rng.uniform(-7, 7, 20000), rng.uniform(-1e4, 1e4, 4000), k, np.nextafter(k, np.inf), np.nextafter(k, -np.inf), tiny, beyond])
+    q = np.concatenate([q, np.zeros(-len(q) % 7)]).reshape(-1, 7)
+    sines, cosines = sincos(q)
+    with np.errstate(invalid="ignore"):
+        libm = {"sin": (sines, np.sin(q)), "cos": (cosines, np.cos(q))}
+    covered = np.abs(q) < 1e5
+    for got, want in libm.values():
+        assert np.all(np.abs(got[covered] - want[covered]) <= np.spacing(np.abs(want[covered])))
+        np.testing.assert_array_equal(got[~covered], want[~covered])  # NaN where libm's is
+        assert np.mean(got == want) > 0.9
+    zeros = q == 0
+    np.testing.assert_array_equal(np.signbit(sines[zeros]), np.signbit(q[zeros]))
+    kernel_sines, kernel_cosines = np.empty_like(q), np.empty_like(q)
+    compiled._fill_sincos(q, kernel_sines, kernel_cosines)
+    np.testing.assert_array_equal(kernel_sines, sines)
+    np.testing.assert_array_equal(kernel_cosines, cosines)
+    row_sines, row_cosines = np.empty((1, 7)), np.empty((1, 7))
+    for m in range(0, len(q), 37):
+        compiled._row_sincos(q, m, row_sines, row_cosines)
+        np.testing.assert_array_equal(row_sines[0], sines[m])
+        np.testing.assert_array_equal(row_cosines[0], cosines[m])
+
+
 @pytest.mark.parametrize("name", ipoa.builtin_robot_names())
 def test_body_points_equal_the_arms_numpy_kinematics(name) -> None:
     """The metrics' and start points' forward kinematics on the compiled path: every
-    capsule's axis and the tip, as ``Arm.compute_body_points``."""
+    capsule's axis and the tip, as ``Arm.compute_body_points``, to the bit."""
     arm = load_arm(name)
     rng = np.random.default_rng(2)
     q = rng.uniform(np.maximum(arm.lower, -np.pi), np.minimum(arm.upper, np.pi), (300, arm.dof))
     expected_segments, expected_tip = arm.compute_body_points(q)
     segments, tip = compiled_path.body_points(arm, q)
     assert segments.shape == expected_segments.shape == (300, len(arm.capsules), 2, 3)
-    np.testing.assert_allclose(segments, expected_segments, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(tip, expected_tip, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(segments, expected_segments)
+    np.testing.assert_array_equal(tip, expected_tip)
     assert compiled_path.packed_chain(arm) is compiled_path.packed_chain(arm)  # packed once
     assert compiled_path.body_points(arm, q[:0])[0].shape == (0, len(arm.capsules), 2, 3)
 

@@ -7,7 +7,9 @@ doing in scalar loops what the numpy path does with array operations:
    pass-through quintic evaluated at ``tau T``), as ``Fitness.sample_configurations``;
 2. the chain forward kinematics of every sample, read from the folded placements that
    :class:`ipoa.kinematics.ChainKinematics` prepares (a rotation kept as three columns,
-   zero coefficients skipped), giving the capsule axes and the tip;
+   zero coefficients skipped), giving the capsule axes and the tip; the joints' sines and
+   cosines come first, for all samples in one vectorised loop (:mod:`ipoa.kernels.trig`,
+   as the numpy path takes them);
 3. every clearance, in the order of ``ClearanceModel.pairs``: capsule-sphere, -box and
    -cylinder (the same closed forms and the same safeguarded Newton iteration as
    :mod:`ipoa.clearance`), the floor and the self-collision pairs, with the culling of
@@ -46,6 +48,9 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
+
+from . import trig
+from .trig import SINCOS_RANGE
 
 try:
     import numba
@@ -521,6 +526,61 @@ def _point_shape_distance(
     return math.sqrt(e0 * e0 + e1 * e1 + e2 * e2) - _POINT_SLACK
 
 
+# --- sines and cosines of joint values, many at a time ---
+
+
+@_jit(inline="always")
+def _sincos(x: float) -> tuple[float, float]:
+    """``(sin x, cos x)`` for ``|x| < SINCOS_RANGE`` [rad]: :func:`ipoa.kernels.trig.sincos`
+    on one value, the same operations (the same bits). It has no call and no branch, so a
+    loop of it is vectorised: a third of libm's time on a candidate's 343 values.
+    """
+    fn = np.floor(x * trig.INVERSE_HALF_PI + 0.5)  # a float: no conversion to an integer, here or below
+    t = x - fn * trig.HALF_PI_1  # exact
+    w = fn * trig.HALF_PI_2
+    r = t - w
+    w = fn * trig.HALF_PI_2_TAIL - ((t - r) - w)
+    y0 = r - w  # x - fn pi / 2 = y0 + y1, |y0| <= pi / 4
+    y1 = (r - y0) - w
+    z = y0 * y0
+    v = z * y0
+    rs = trig.SIN_2 + z * (trig.SIN_3 + z * (trig.SIN_4 + z * (trig.SIN_5 + z * trig.SIN_6)))
+    sine = y0 + v * (trig.SIN_1 + z * rs) if y1 == 0.0 else y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * trig.SIN_1)
+    zz = z * z
+    rc = z * (trig.COS_1 + z * (trig.COS_2 + z * trig.COS_3)) + zz * zz * (trig.COS_4 + z * (trig.COS_5 + z * trig.COS_6))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    cosine = w + (((1.0 - w) - hz) + (z * rc - y0 * y1))
+    quadrant = fn - 4.0 * np.floor(0.25 * fn)  # fn mod 4: 0, 1, 2 or 3
+    odd = quadrant == 1.0 or quadrant == 3.0
+    a = cosine if odd else sine
+    b = sine if odd else cosine
+    a = -a if quadrant >= 2.0 else a
+    b = -b if quadrant == 1.0 or quadrant == 2.0 else b
+    return (x if abs(x) < trig.SIN_IS_ARGUMENT else a), b
+
+
+@_jit(inline="always")
+def _fill_sincos(q: np.ndarray, sines: np.ndarray, cosines: np.ndarray) -> None:
+    """The sine and cosine of every value of ``q`` into ``sines`` and ``cosines`` (all three
+    C-contiguous, the same shape) [rad].
+    """
+    values, s, c = q.ravel(), sines.ravel(), cosines.ravel()
+    for i in range(values.shape[0]):
+        s[i], c[i] = _sincos(values[i])
+    for i in range(values.shape[0]):
+        if not abs(values[i]) < SINCOS_RANGE:
+            s[i], c[i] = math.sin(values[i]), math.cos(values[i])
+
+
+@_jit(inline="always")
+def _row_sincos(q: np.ndarray, row: int, sines: np.ndarray, cosines: np.ndarray) -> None:
+    """The sine and cosine of every value of ``q[row]`` into ``sines[0]`` and ``cosines[0]`` [rad]."""
+    for j in range(q.shape[1]):
+        x = q[row, j]
+        sines[0, j], cosines[0, j] = _sincos(x) if abs(x) < SINCOS_RANGE else (math.sin(x), math.cos(x))
+
+
 # --- the generation ---
 
 
@@ -528,6 +588,9 @@ def _point_shape_distance(
 def _forward(
     q: np.ndarray,
     row_q: int,
+    sines: np.ndarray,
+    cosines: np.ndarray,
+    row_t: int,
     fk_rotation: np.ndarray,
     fk_translation: np.ndarray,
     fk_prismatic: np.ndarray,
@@ -541,7 +604,9 @@ def _forward(
     """The chain walk of ``ChainKinematics._compute`` for configuration ``q[row_q]``: every
     distinct point into ``slots (U, 3)``, and if ``record`` each joint's origin and axis
     (up to the depth) into ``origins`` and ``axes`` ``(D, 3)`` [m]. The rotation is kept
-    as its three world-frame columns (nine scalars); zero coefficients are skipped.
+    as its three world-frame columns (nine scalars); zero coefficients are skipped. A
+    revolute joint's sine and cosine are read from ``sines[row_t]`` and ``cosines[row_t]``
+    (:func:`_fill_sincos` or :func:`_row_sincos` of ``q``).
     """
     depth = fk_rotation.shape[0]
     px = py = pz = 0.0
@@ -594,8 +659,8 @@ def _forward(
             px, py, pz = px + a2x * s, py + a2y * s, pz + a2z * s
             xx, xy, xz, yx, yy, yz = a0x, a0y, a0z, a1x, a1y, a1z
         else:
-            c = math.cos(q[row_q, n])
-            s = math.sin(q[row_q, n])
+            c = cosines[row_t, n]
+            s = sines[row_t, n]
             xx, xy, xz = a0x * c + a1x * s, a0y * c + a1y * s, a0z * c + a1z * s
             yx, yy, yz = a1x * c - a0x * s, a1y * c - a0y * s, a1z * c - a0z * s
         zx, zy, zz = a2x, a2y, a2z
@@ -711,12 +776,15 @@ def _candidate_bodies(
     slot_local: np.ndarray,
     point_slot: np.ndarray,
     slots: np.ndarray,
+    sines: np.ndarray,
+    cosines: np.ndarray,
     density: int,
     weights: np.ndarray,
     variation: np.ndarray,
 ) -> tuple[float, float]:
     """Step 2 for the samples ``q (K, dof)`` of one candidate: the capsule axes of every
     sample into ``seg[row] (K, C, 6)`` [m]; returns its joint variation and path length.
+    ``sines`` and ``cosines`` ``(K, dof)`` are scratch space for the joints' sines and cosines.
     """
     K, dof = q.shape
     C = seg.shape[2]
@@ -725,8 +793,9 @@ def _candidate_bodies(
         variation[j] = 0.0
     length = 0.0
     tx0 = ty0 = tz0 = 0.0
+    _fill_sincos(q, sines, cosines)
     for k in range(K):
-        _forward(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
+        _forward(q, k, sines, cosines, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
         for cap in range(C):
             sa, sb = point_slot[cap], point_slot[C + cap]
             for i in range(3):
@@ -944,6 +1013,7 @@ def compute_generation(
     touched = np.zeros(B, dtype=np.bool_)
     slots, variation, durations = np.empty((slot_local.shape[0], 3)), np.empty(dof), np.empty(W - 1)
     via, step, rise = np.zeros((W, dof)), np.empty(C), np.empty(C)
+    sines, cosines = np.empty((K, dof)), np.empty((K, dof))
     one_by_one = O <= _CULL_ABOVE
     if one_by_one:
         seg = np.empty((1, K, C, 6))
@@ -951,7 +1021,21 @@ def compute_generation(
         for b in range(B):
             _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
             joint_variation[b], path_length[b] = _candidate_bodies(
-                samples[b], seg, 0, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, density, weights, variation
+                samples[b],
+                seg,
+                0,
+                fk_rotation,
+                fk_translation,
+                fk_prismatic,
+                slot_start,
+                slot_local,
+                point_slot,
+                slots,
+                sines,
+                cosines,
+                density,
+                weights,
+                variation,
             )
             if between:
                 _candidate_travel(seg, 0, travel, b, O, floor_capsules, self_pairs, step, rise)
@@ -991,7 +1075,21 @@ def compute_generation(
         for b in range(B):
             _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
             joint_variation[b], path_length[b] = _candidate_bodies(
-                samples[b], seg, b, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, density, weights, variation
+                samples[b],
+                seg,
+                b,
+                fk_rotation,
+                fk_translation,
+                fk_prismatic,
+                slot_start,
+                slot_local,
+                point_slot,
+                slots,
+                sines,
+                cosines,
+                density,
+                weights,
+                variation,
             )
             if between:
                 _candidate_travel(seg, b, travel, b, O, floor_capsules, self_pairs, step, rise)
@@ -1340,6 +1438,7 @@ def compute_interval_bounds(
     seg = np.empty((M, 1, C, 6))
     clear = np.empty((M, 1, P))
     q = np.empty((1, dof))
+    sines, cosines = np.empty((1, dof)), np.empty((1, dof))
     slots = np.empty((slot_local.shape[0], 3))
     origins = np.empty((max(depth, 1), 3))
     axes = np.empty((max(depth, 1), 3))
@@ -1383,7 +1482,8 @@ def compute_interval_bounds(
             V[j] = total
         for j in range(variation_depth):
             variation[m, j] = V[j]
-        _forward(q, 0, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, True, origins, axes)
+        _row_sincos(q, 0, sines, cosines)
+        _forward(q, 0, sines, cosines, 0, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, True, origins, axes)
         for cap in range(C):
             for i in range(3):
                 seg[m, 0, cap, i] = slots[point_slot[cap], i]
@@ -1882,8 +1982,10 @@ def compute_body_points(
     seg = np.empty((N, C, 6))
     tip = np.empty((N, 3))
     slots = np.empty((slot_local.shape[0], 3))
+    sines, cosines = np.empty((N, q.shape[1])), np.empty((N, q.shape[1]))
+    _fill_sincos(q, sines, cosines)
     for k in range(N):
-        _forward(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
+        _forward(q, k, sines, cosines, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
         place_axes(slots, point_slot, seg, tip, k)
     return seg, tip
 

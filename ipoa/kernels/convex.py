@@ -39,7 +39,7 @@ import math
 
 import numpy as np
 
-from .compiled import HAVE_NUMBA, _forward, _jit, covered_below, place_axes
+from .compiled import HAVE_NUMBA, _fill_sincos, _forward, _jit, _row_sincos, covered_below, place_axes
 
 __all__ = [
     "BOX",
@@ -462,14 +462,18 @@ def place_frames(
     slot_local: np.ndarray,
     point_slot: np.ndarray,
     slots: np.ndarray,
+    sines: np.ndarray,
+    cosines: np.ndarray,
     frame: np.ndarray,
 ) -> None:
     """The world placement of every capsule frame at configuration ``q[m]`` [rad], into
     ``frame (C, 12)`` (rotation row by row, then the origin [m]), by the chain walk of the
     packed kinematics (four points a capsule: its origin and the tips of its unit axes,
-    ``point_slot``); ``slots (U, 3)`` is scratch space for the walk's points.
+    ``point_slot``); ``slots (U, 3)`` is scratch space for the walk's points, ``sines`` and
+    ``cosines`` ``(1, dof)`` for the joints'.
     """
-    _forward(q, m, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
+    _row_sincos(q, m, sines, cosines)
+    _forward(q, m, sines, cosines, 0, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
     frames_from_points(slots, point_slot, frame)
 
 
@@ -681,6 +685,7 @@ def _closest_elements(
     given = len(rows) > 0
     C = len(frame_index) if given else len(point_slot) // 4
     slots = np.empty((slot_local.shape[0], 3))
+    sines, cosines = np.empty((1, q.shape[1])), np.empty((1, q.shape[1]))
     frame = np.empty((C, 12))
     pose = np.empty((P + len(obstacle_pose), 12))
     centre = np.empty((P, 3))
@@ -720,7 +725,7 @@ def _closest_elements(
                         for e in range(12):
                             frame[c, e] = frames[rows[m], frame_index[c], e]
             else:
-                place_frames(q, m, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, frame)
+                place_frames(q, m, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, sines, cosines, frame)
         k = pairs[m]
         count = bound_rows(
             k,
@@ -1002,8 +1007,10 @@ def compute_body_points_and_frames(
     tip = np.empty((N, 3))
     frames = np.empty((N, H, 12))
     slots = np.empty((slot_local.shape[0], 3))
+    sines, cosines = np.empty((N, q.shape[1])), np.empty((N, q.shape[1]))
+    _fill_sincos(q, sines, cosines)
     for k in range(N):
-        _forward(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
+        _forward(q, k, sines, cosines, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
         place_axes(slots, point_slot, seg, tip, k)
         frames_from_points(slots, frame_slot, frames[k])
     return seg, tip, frames

@@ -296,6 +296,7 @@ def compute_exact_terms(
     refined = np.empty((K, P))
     terms = np.empty(K * P)
     slots = np.empty((slot_local.shape[0], 3))
+    sines, cosines = np.empty((1, samples.shape[2])), np.empty((1, samples.shape[2]))
     frame = np.empty((C, 12))
     pose = np.empty((n_parts + len(obstacle_pose), 12))
     for o in range(len(obstacle_pose)):
@@ -331,7 +332,7 @@ def compute_exact_terms(
                     continue
                 if not placed:  # the capsule frames of sample k, once for all its pairs
                     configuration += 1
-                    place_frames(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, frame)
+                    place_frames(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, sines, cosines, frame)
                     placed = True
                 count = bound_rows(
                     p,

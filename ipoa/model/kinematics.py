@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from ..errors import InvalidInputError, UnknownNameError
 from ..kernels.rotations import rotation_taking_z_to
+from ..kernels.trig import sincos
 
 __all__ = ["ChainKinematics", "PointSpec", "rotation_taking_z_to", "find_frame_id"]
 
@@ -277,8 +278,7 @@ class ChainKinematics:
         origins = np.empty((N, depth, 3)) if with_joints else np.empty((0,))
         axes = np.empty((N, depth, 3)) if with_joints else np.empty((0,))
         if depth:
-            cos = np.cos(q[:, :depth])
-            sin = np.sin(q[:, :depth])
+            sin, cos = sincos(q[:, :depth])  # the kernels' sines and cosines, to the bit
         # World frame of the base: columns of the identity, origin 0 (as constants).
         columns: list[np.ndarray] = list(_BASE_COLUMNS)
         p: np.ndarray = _BASE_ORIGIN
