@@ -1437,8 +1437,6 @@ def compute_interval_bounds(
     dof = coefficients.shape[2]
     seg = np.empty((M, 1, C, 6))
     clear = np.empty((M, 1, P))
-    q = np.empty((1, dof))
-    sines, cosines = np.empty((1, dof)), np.empty((1, dof))
     slots = np.empty((slot_local.shape[0], 3))
     origins = np.empty((max(depth, 1), 3))
     axes = np.empty((max(depth, 1), 3))
@@ -1452,12 +1450,14 @@ def compute_interval_bounds(
     bound = np.empty((M, P))
     moved = np.empty((M, C))
     for m in range(M):
+        tm = 0.5 * (t0[m] + t1[m])
+        for j in range(dof):
+            q_mid[m, j] = _horner(coefficients, leg[m], j, tm)
+    sines, cosines = np.empty((M, dof)), np.empty((M, dof))
+    _fill_sincos(q_mid, sines, cosines)
+    for m in range(M):
         lm = leg[m]
         a, b = t0[m], t1[m]
-        tm = 0.5 * (a + b)
-        for j in range(dof):
-            q[0, j] = _horner(coefficients, lm, j, tm)
-            q_mid[m, j] = q[0, j]
         # Total variation of every joint on [t0, t1]: its values at the sorted breaks.
         for j in range(joints):
             breaks[0] = a
@@ -1482,8 +1482,7 @@ def compute_interval_bounds(
             V[j] = total
         for j in range(variation_depth):
             variation[m, j] = V[j]
-        _row_sincos(q, 0, sines, cosines)
-        _forward(q, 0, sines, cosines, 0, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, True, origins, axes)
+        _forward(q_mid, m, sines, cosines, m, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, True, origins, axes)
         for cap in range(C):
             for i in range(3):
                 seg[m, 0, cap, i] = slots[point_slot[cap], i]
