@@ -192,36 +192,24 @@ def test_segment_clearances_equal_the_clearance_model(name) -> None:
     assert np.any(expected < 0) and np.any(expected > 0)
 
 
-def test_the_chain_walks_sines_and_cosines_are_libms_to_one_ulp() -> None:
-    """The joints' sines and cosines of the chain walk (ipoa.kernels.trig, no libm call):
-    within 1 ulp of libm's on joint values within a turn and far beyond it, at and next to
-    multiples of pi/2 and tiny ones (sin q = q, the sign of zero kept); most the same bits;
-    the values the reduction does not cover (1e5 rad and beyond, inf, NaN) libm's own. The
-    kernels' vectorised loop, their one row at a time and numpy's: the same bits."""
+def test_the_kernels_sines_and_cosines_are_numpys_to_the_bit() -> None:
+    """The chain walk's sines and cosines in the kernels (all values at once, vectorised, and
+    one row at a time) are ipoa.kernels.trig.sincos's, which the numpy path takes, to the bit
+    (NaN included), on the values its test holds to libm's."""
+    from test_trig import joint_values
+
     from ipoa.kernels.trig import sincos
 
-    rng = np.random.default_rng(0)
-    k = np.arange(-64, 65) * (np.pi / 2)
-    tiny = [0.0, -0.0, 5e-324, -1e-300, 2.0**-28, -(2.0**-26)]
-    beyond = [1e5, -3e7, 1e300, np.inf, -np.inf, np.nan]
-    q = np.concatenate([rng.uniform(-7, 7, 20000), rng.uniform(-1e4, 1e4, 4000), k, np.nextafter(k, np.inf), np.nextafter(k, -np.inf), tiny, beyond])
+    q = joint_values()
     q = np.concatenate([q, np.zeros(-len(q) % 7)]).reshape(-1, 7)
     sines, cosines = sincos(q)
-    with np.errstate(invalid="ignore"):
-        libm = {"sin": (sines, np.sin(q)), "cos": (cosines, np.cos(q))}
-    covered = np.abs(q) < 1e5
-    for got, want in libm.values():
-        assert np.all(np.abs(got[covered] - want[covered]) <= np.spacing(np.abs(want[covered])))
-        np.testing.assert_array_equal(got[~covered], want[~covered])  # NaN where libm's is
-        assert np.mean(got == want) > 0.9
-    zeros = q == 0
-    np.testing.assert_array_equal(np.signbit(sines[zeros]), np.signbit(q[zeros]))
     kernel_sines, kernel_cosines = np.empty_like(q), np.empty_like(q)
     compiled._fill_sincos(q, kernel_sines, kernel_cosines)
     np.testing.assert_array_equal(kernel_sines, sines)
     np.testing.assert_array_equal(kernel_cosines, cosines)
+    np.testing.assert_array_equal(np.signbit(kernel_sines), np.signbit(sines))
     row_sines, row_cosines = np.empty((1, 7)), np.empty((1, 7))
-    for m in range(0, len(q), 37):
+    for m in range(0, len(q), 7):
         compiled._row_sincos(q, m, row_sines, row_cosines)
         np.testing.assert_array_equal(row_sines[0], sines[m])
         np.testing.assert_array_equal(row_cosines[0], cosines[m])

@@ -50,7 +50,6 @@ from typing import Any
 import numpy as np
 
 from . import trig
-from .trig import SINCOS_RANGE
 
 try:
     import numba
@@ -530,10 +529,11 @@ def _point_shape_distance(
 
 
 @_jit(inline="always")
-def _sincos(x: float) -> tuple[float, float]:
-    """``(sin x, cos x)`` for ``|x| < SINCOS_RANGE`` [rad]: :func:`ipoa.kernels.trig.sincos`
-    on one value, the same operations (the same bits). It has no call and no branch, so a
-    loop of it is vectorised: a third of libm's time on a candidate's 343 values.
+def _sincos_scalar(x: float) -> tuple[float, float]:
+    """``(sin x, cos x)`` for ``|x| < trig.SINCOS_RANGE`` [rad]: :func:`ipoa.kernels.trig.sincos`
+    on one value, the same operations in the same order (the same bits; keep the two in
+    step). It has no call and no branch, so a loop of it is vectorised: a third of libm's
+    time on a candidate's 343 values.
     """
     fn = np.floor(x * trig.INVERSE_HALF_PI + 0.5)  # a float: no conversion to an integer, here or below
     t = x - fn * trig.HALF_PI_1  # exact
@@ -562,14 +562,15 @@ def _sincos(x: float) -> tuple[float, float]:
 
 @_jit(inline="always")
 def _fill_sincos(q: np.ndarray, sines: np.ndarray, cosines: np.ndarray) -> None:
-    """The sine and cosine of every value of ``q`` into ``sines`` and ``cosines`` (all three
-    C-contiguous, the same shape) [rad].
+    """The sine and cosine of every value of ``q`` into ``sines`` and ``cosines`` [rad]: all
+    three C-contiguous and of one shape (the two are the caller's scratch arrays, written
+    through ``ravel()``, which is a view only of a contiguous array).
     """
     values, s, c = q.ravel(), sines.ravel(), cosines.ravel()
     for i in range(values.shape[0]):
-        s[i], c[i] = _sincos(values[i])
+        s[i], c[i] = _sincos_scalar(values[i])
     for i in range(values.shape[0]):
-        if not abs(values[i]) < SINCOS_RANGE:
+        if not abs(values[i]) < trig.SINCOS_RANGE:
             s[i], c[i] = math.sin(values[i]), math.cos(values[i])
 
 
@@ -578,7 +579,7 @@ def _row_sincos(q: np.ndarray, row: int, sines: np.ndarray, cosines: np.ndarray)
     """The sine and cosine of every value of ``q[row]`` into ``sines[0]`` and ``cosines[0]`` [rad]."""
     for j in range(q.shape[1]):
         x = q[row, j]
-        sines[0, j], cosines[0, j] = _sincos(x) if abs(x) < SINCOS_RANGE else (math.sin(x), math.cos(x))
+        sines[0, j], cosines[0, j] = _sincos_scalar(x) if abs(x) < trig.SINCOS_RANGE else (math.sin(x), math.cos(x))
 
 
 # --- the generation ---
@@ -590,7 +591,7 @@ def _forward(
     row_q: int,
     sines: np.ndarray,
     cosines: np.ndarray,
-    row_t: int,
+    row_sincos: int,
     fk_rotation: np.ndarray,
     fk_translation: np.ndarray,
     fk_prismatic: np.ndarray,
@@ -605,7 +606,7 @@ def _forward(
     distinct point into ``slots (U, 3)``, and if ``record`` each joint's origin and axis
     (up to the depth) into ``origins`` and ``axes`` ``(D, 3)`` [m]. The rotation is kept
     as its three world-frame columns (nine scalars); zero coefficients are skipped. A
-    revolute joint's sine and cosine are read from ``sines[row_t]`` and ``cosines[row_t]``
+    revolute joint's sine and cosine are read from ``sines[row_sincos]`` and ``cosines[row_sincos]``
     (:func:`_fill_sincos` or :func:`_row_sincos` of ``q``).
     """
     depth = fk_rotation.shape[0]
@@ -659,8 +660,8 @@ def _forward(
             px, py, pz = px + a2x * s, py + a2y * s, pz + a2z * s
             xx, xy, xz, yx, yy, yz = a0x, a0y, a0z, a1x, a1y, a1z
         else:
-            c = cosines[row_t, n]
-            s = sines[row_t, n]
+            c = cosines[row_sincos, n]
+            s = sines[row_sincos, n]
             xx, xy, xz = a0x * c + a1x * s, a0y * c + a1y * s, a0z * c + a1z * s
             yx, yy, yz = a1x * c - a0x * s, a1y * c - a0y * s, a1z * c - a0z * s
         zx, zy, zz = a2x, a2y, a2z

@@ -230,8 +230,8 @@ def motion_candidates(model: Any, segments: np.ndarray, covered: np.ndarray, loo
 
 
 def body_points(arm: Any, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``arm.compute_body_points(q)`` on the compiled path (the same numbers: the kernel
-    walks the chain in the numpy code's order of operations).
+    """``arm.compute_body_points(q)`` on the compiled path (the same bits: the kernel walks the
+    chain in the numpy code's order of operations, with the same sines and cosines).
 
     Args:
         arm: An :class:`~ipoa.model.arm.Arm` (its chain packed once, see :func:`packed_chain`).
