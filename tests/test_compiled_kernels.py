@@ -799,3 +799,16 @@ def test_the_compiled_exact_level_agrees_with_the_coal_back_end(scene: str, monk
             np.testing.assert_allclose(ours.penalty, reference.penalty, rtol=0, atol=problem.collision_weight * 5e-6 * max(refined, 1))
             elements += refined
     assert elements > 0
+
+
+def test_a_first_compile_says_so_before_and_how_long_it_took_after(monkeypatch) -> None:
+    """Where numba's cache lacks the kernels, ``prepare`` tells the user before compiling
+    and how long it took after; with them cached, it says nothing."""
+    said: list[str] = []
+    compiled.prepare(said.append)  # compiled (and cached) here if no test did before
+    said.clear()
+    assert compiled.prepare(said.append) >= 0.0 and said == []
+    monkeypatch.setattr(compiled, "is_cached", lambda: False)
+    seconds = compiled.prepare(said.append)
+    assert len(said) == 2 and said[0].startswith("compiling kernels (once")
+    assert said[1] == f"compiled the kernels in {seconds:.0f} s"

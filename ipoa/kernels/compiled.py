@@ -2184,6 +2184,9 @@ def prepare(notify: Callable[[str], None] | None = None) -> float:
     """
     if not HAVE_NUMBA:
         return 0.0
-    if notify is not None and not is_cached():
-        notify("compiling kernels (once: later runs load them from numba's cache)")
-    return warm_up()
+    if notify is None or is_cached():
+        return warm_up()
+    notify("compiling kernels (once, a minute or two: later runs load them from numba's cache)")
+    seconds = warm_up()
+    notify(f"compiled the kernels in {seconds:.0f} s")
+    return seconds

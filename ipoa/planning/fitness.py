@@ -220,8 +220,11 @@ def prepare_kernels(notify: Callable[[str], None] | None = None, problem: Proble
     seconds += cmaes.warm_up()
     if not (convex.is_cached() and exact_terms.is_cached()):  # the exact level's kernels: compiled here once, else loaded on first use
         if notify is not None:
-            notify("compiling the exact level's kernels (once)")
-        seconds += convex.warm_up() + exact_terms.warm_up()
+            notify("compiling the exact level's kernels (once, about as long again)")
+        exact_seconds = convex.warm_up() + exact_terms.warm_up()
+        if notify is not None:
+            notify(f"compiled the exact level's kernels in {exact_seconds:.0f} s")
+        seconds += exact_seconds
     return seconds
 
 
