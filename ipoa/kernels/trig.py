@@ -26,8 +26,9 @@ __all__ = ["SINCOS_RANGE", "sincos"]
 
 SINCOS_RANGE = 1e5
 """``|q|`` [rad] from which libm takes over. The two steps hold while ``fn * HALF_PI_1`` is
-exact, ``|fn| < 2^20`` (about 1.6e6 rad); 1e5 keeps well inside that and the third round's
-cancellations (a joint value is a few radians)."""
+exact, ``|fn| < 2^20`` (about 1.6e6 rad); below 1e5, even the doubles nearest to multiples
+of pi/2, where the reduction cancels most, come out within 0.6 ulp without the third round
+(checked against a 90-digit reference). A joint value is a few radians."""
 
 INVERSE_HALF_PI = 6.36619772367581382433e-01
 HALF_PI_1 = 1.57079632673412561417e00  # the first 33 bits of pi / 2
