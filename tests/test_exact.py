@@ -420,6 +420,12 @@ def test_the_shared_chain_walk_gives_the_body_points_and_the_exact_distances_bit
         expected = exact.refine_minimum(q, capsule, 2e-3).min(axis=0)
         np.testing.assert_array_equal(exact.pair_minima(q, capsule, 2e-3, frames=frames), expected)
     assert ExactModel(problem.clearance_model, backend="coal").body_points_and_frames(q, (2,)) is None
+    # compute_at refuses what its kernel would read out of place: a pair without frames, a
+    # row beyond the configurations, rows and pairs of different lengths.
+    unserved = int(np.flatnonzero(~frames[2])[0])
+    for rows, pairs, field in (([0], [unserved], "pairs"), ([len(q)], [int(served[0])], "rows"), ([0, 1], [int(served[0])], "rows")):
+        with pytest.raises(InvalidInputError, match=field):
+            exact.compute_at(frames[0], frames[1], np.array(rows), np.array(pairs))
 
 
 def test_measuring_a_ur5_motion_walks_the_upper_arm_frames_with_the_body_points(monkeypatch):

@@ -607,11 +607,17 @@ class ExactModel:
 
         started = time.perf_counter()
         pairs = np.ascontiguousarray(pairs, dtype=np.int64).reshape(-1)
+        rows = np.ascontiguousarray(rows, dtype=np.int64).reshape(-1)
+        if len(rows) != len(pairs):
+            raise InvalidInputError("rows", rows.shape, f"must hold one row per pair ({len(pairs)})")
+        if len(pairs):  # the kernel does not check its indices: a pair without frames would read another's
+            if not self._served(frame_index, pairs).all():
+                raise InvalidInputError("pairs", pairs.tolist(), "must have frames for all their capsules (frame_index >= 0); use compute()")
+            if rows.min() < 0 or rows.max() >= len(frames):
+                raise InvalidInputError("rows", rows.tolist(), f"must index the {len(frames)} configurations of frames")
         out = np.empty(len(pairs))
         if len(pairs):
-            best, _, flag_element, flag_row, flag_pose, flags = compute_closest_at(
-                frames, frame_index, np.ascontiguousarray(rows, dtype=np.int64), pairs, *self.kernel_arguments[6:]
-            )
+            best, _, flag_element, flag_row, flag_pose, flags = compute_closest_at(frames, frame_index, rows, pairs, *self.kernel_arguments[6:])
             distances = self.coal_distances(flag_row[:flags], flag_pose[:flags], pairs[flag_element[:flags]])
             for m, d in zip(flag_element[:flags].tolist(), distances.tolist()):
                 if d < best[m]:
@@ -638,9 +644,15 @@ class ExactModel:
         seg, tip, frames = compute_body_points_and_frames(np.array(q, dtype=np.float64, order="C").reshape(-1, self.model.arm.dof), *chain)
         frame_index = np.full(len(self.model.arm.capsules), -1, dtype=np.int64)
         frame_index[list(capsules)] = np.arange(len(capsules))
-        pc = self.model.pair_capsules
-        served = (frame_index[pc[:, 0]] >= 0) & ((pc[:, 1] < 0) | (frame_index[np.maximum(pc[:, 1], 0)] >= 0))
+        served = self._served(frame_index, np.arange(len(self.model.pair_capsules)))
         return seg.reshape(seg.shape[0], seg.shape[1], 2, 3), tip, (frames, frame_index, served)
+
+    def _served(self, frame_index: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+        """Whether each of ``pairs`` has frames for all its capsules (``frame_index >= 0``;
+        an obstacle or floor pair has one capsule).
+        """
+        pc = self.model.pair_capsules[pairs]
+        return (frame_index[pc[:, 0]] >= 0) & ((pc[:, 1] < 0) | (frame_index[np.maximum(pc[:, 1], 0)] >= 0))
 
     def record(self, elements: int, seconds: float) -> None:
         """Count ``elements`` computed, in ``seconds`` [s], outside :meth:`compute` (by the
