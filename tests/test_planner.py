@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -11,6 +12,7 @@ import pytest
 from independent import check_motion
 
 import ipoa
+from ipoa.planning.certificate import REACH_PAIR
 
 SCENES = Path(__file__).parent / "scenes"
 PAPER_SCENES = sorted(p.name for p in SCENES.glob("paper-arm-*.json"))
@@ -235,6 +237,17 @@ def test_a_scene_with_nothing_to_collide_with_says_so(arm, one_obstacle):
     plan = ipoa.plan(ipoa.Problem(arm, one_obstacle.start, one_obstacle.goal), seed=0)
     assert plan.success and "nothing to collide with" in plan.message and "inf" not in plan.message
     assert plan.to_result()["metrics"]["min_clearance"] is None  # JSON has no infinity
+
+
+def test_a_proof_by_reach_or_by_standing_still_says_so(arm, one_obstacle):
+    """A clearance proven by the reach argument (the one obstacle beyond the arm's reach) or
+    by a motion that does not move names why, not "0 intervals"."""
+    far = ipoa.Problem(arm, one_obstacle.start, one_obstacle.goal, [ipoa.Sphere([5.0, 0.0, 0.0], 0.1, id="far ball")])
+    plan = ipoa.plan(far, seed=0)
+    assert plan.success and plan.certificate.pair == (REACH_PAIR, "far ball")
+    assert plan.message.endswith("(far ball is beyond the arm's reach)"), plan.message
+    still = ipoa.plan(dataclasses.replace(one_obstacle, goal=one_obstacle.start), seed=0)
+    assert still.success and still.certificate.intervals == 0 and still.message.endswith("(the arm does not move)"), still.message
 
 
 def _free_starts_one_draw_at_a_time(problem, n, active, rng, box):

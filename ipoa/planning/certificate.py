@@ -77,7 +77,16 @@ from .fitness import compute_configuration_clearances, kernels_wanted
 from .problem import Problem
 from .trajectory import Trajectory, sample_fractions
 
-__all__ = ["Certificate", "certify", "collides_at_a_sample", "DEFAULT_GAP_TOLERANCE", "DEFAULT_MAX_INTERVALS", "EXACT_BELOW", "PROVEN_OVERLAP"]
+__all__ = [
+    "Certificate",
+    "certify",
+    "collides_at_a_sample",
+    "DEFAULT_GAP_TOLERANCE",
+    "DEFAULT_MAX_INTERVALS",
+    "EXACT_BELOW",
+    "PROVEN_OVERLAP",
+    "REACH_PAIR",
+]
 
 DEFAULT_GAP_TOLERANCE = 1e-3
 """Largest accepted gap [m] between the certified and the sampled minimum clearance."""
@@ -89,6 +98,10 @@ PROVEN_OVERLAP = 1e-3
 """Overlap [m] of the link geometry at one configuration of a motion that
 :func:`collides_at_a_sample` takes as proof that the motion collides (far beyond the
 rounding of any distance here, and of Coal's depths)."""
+REACH_PAIR = "any capsule (reach)"
+"""``Certificate.pair[0]`` when the bound is the reach argument's: an obstacle beyond the
+arm's reach (``ClearanceModel.unreachable``, ``pair[1]`` its label) is clear of every
+configuration, and is the closest thing to the motion."""
 EXACT_BELOW = 0.01
 """Capsule bound [m] under which an (interval, pair) element also gets the exact level's
 bound (URDF arms): the sampled minimum is then the link geometry's wherever it is below this."""
@@ -456,7 +469,7 @@ def certify(
         label, bound = min(unreachable, key=lambda item: item[1])
         if bound < certificate.min_clearance_lower_bound:
             certificate = dataclasses.replace(
-                certificate, min_clearance_lower_bound=bound, pair=("any capsule (reach)", label), leg=0, interval=(0.0, trajectory.duration)
+                certificate, min_clearance_lower_bound=bound, pair=(REACH_PAIR, label), leg=0, interval=(0.0, trajectory.duration)
             )
     return certificate
 

@@ -24,7 +24,7 @@ from ..collision.clearance import ClearancePair
 from ..errors import InvalidInputError
 from ..optimizers import Deadline, History, get_optimizer
 from ..validation import make_rng
-from .certificate import Certificate, certify, collides_at_a_sample
+from .certificate import REACH_PAIR, Certificate, certify, collides_at_a_sample
 from .fitness import Fitness, FitnessTerms, compute_configuration_clearances, kernels_wanted
 from .metrics import PLAN_MEASURE_DT, MotionMetrics, measure_motion
 from .problem import Problem
@@ -450,10 +450,12 @@ def _message(attempt: _Attempt, success: bool, deadline: Deadline, pairs: Sequen
     if success and math.isinf(c.min_clearance_lower_bound):
         return f"collision-free with {points}: the scene has nothing to collide with (no obstacle, floor or self-collision pair)"
     if success:
-        return (
-            f"collision-free with {points}: clearance >= {c.min_clearance_lower_bound * 1000:.1f} mm "
-            f"proven over the whole motion ({c.intervals} intervals)"
-        )
+        how = f"{c.intervals} intervals"
+        if c.pair[0] == REACH_PAIR:  # the bound is the reach argument's (no interval needed for it)
+            how = f"{c.pair[1]} is beyond the arm's reach" + (f"; {how}" if c.intervals else "")
+        elif c.intervals == 0:  # nothing moves: the start's clearance
+            how = "the arm does not move"
+        return f"collision-free with {points}: clearance >= {c.min_clearance_lower_bound * 1000:.1f} mm proven over the whole motion ({how})"
     if not c.within_joint_limits:
         return f"no valid plan: the best attempt ({points}) leaves the joint limits"
     if not c.within_kinematic_limits:
