@@ -610,13 +610,13 @@ class ExactModel:
         rows = np.ascontiguousarray(rows, dtype=np.int64).reshape(-1)
         if len(rows) != len(pairs):
             raise InvalidInputError("rows", rows.shape, f"must hold one row per pair ({len(pairs)})")
-        if len(pairs):  # the kernel does not check its indices: a pair without frames would read another's
+        out = np.empty(len(pairs))
+        if len(pairs):
+            # The kernel does not check its indices: a pair without frames would read another's.
             if not self._served(frame_index, pairs).all():
                 raise InvalidInputError("pairs", pairs.tolist(), "must have frames for all their capsules (frame_index >= 0); use compute()")
             if rows.min() < 0 or rows.max() >= len(frames):
                 raise InvalidInputError("rows", rows.tolist(), f"must index the {len(frames)} configurations of frames")
-        out = np.empty(len(pairs))
-        if len(pairs):
             best, _, flag_element, flag_row, flag_pose, flags = compute_closest_at(frames, frame_index, rows, pairs, *self.kernel_arguments[6:])
             distances = self.coal_distances(flag_row[:flags], flag_pose[:flags], pairs[flag_element[:flags]])
             for m, d in zip(flag_element[:flags].tolist(), distances.tolist()):
