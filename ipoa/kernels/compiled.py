@@ -498,6 +498,60 @@ def _obstacle_distance(
     return _cylinder_distance(a0, a1, a2, d0, d1, d2, sizes[o, 0], sizes[o, 1])
 
 
+@_jit
+def _sphere_clearances(
+    seg: np.ndarray,
+    b: int,
+    clear: np.ndarray,
+    row: int,
+    radii: np.ndarray,
+    scene_margin: float,
+    kinds: np.ndarray,
+    centers: np.ndarray,
+    sizes: np.ndarray,
+    near: np.ndarray,
+    axes: np.ndarray,
+    column: np.ndarray,
+) -> None:
+    """The clearances of every capsule of ``seg[b] (K, C, 6)`` to every sphere ``near`` says
+    to compute, into ``clear[row] (K, P)`` [m]: ``_obstacle_distance`` less the radii, the
+    same bits, a sample's at a time in a loop LLVM vectorises across the samples (some
+    three times as fast as one element at a time). For that the axes are copied into
+    ``axes (C, 6, K)``, samples innermost, each (capsule, sphere) column is computed into
+    ``column (K,)``, and then written into ``clear``, whose rows are samples.
+
+    ``_segment_point``'s branches are the clamp ``t = min(max(dot / scale, 0), 1)`` here,
+    which LLVM selects without a branch: at ``t = 0`` the subtraction leaves each coordinate
+    but for the sign of a zero (which squares away), at ``t = 1`` it subtracts ``ab``
+    itself, in between it is the same division.
+    """
+    K, C, O = seg.shape[1], seg.shape[2], kinds.shape[0]
+    for k in range(K):
+        for cap in range(C):
+            for e in range(6):
+                axes[cap, e, k] = seg[b, k, cap, e]
+    for cap in range(C):
+        for o in range(O):
+            if not near[o] or kinds[o] != SPHERE:
+                continue
+            px, py, pz = centers[o, 0], centers[o, 1], centers[o, 2]
+            radius, inflation = sizes[o, 0], radii[cap] + scene_margin
+            for k in range(K):
+                ax, ay, az = axes[cap, 0, k], axes[cap, 1, k], axes[cap, 2, k]
+                abx, aby, abz = axes[cap, 3, k] - ax, axes[cap, 4, k] - ay, axes[cap, 5, k] - az
+                apx, apy, apz = px - ax, py - ay, pz - az
+                ab2 = abx * abx + aby * aby + abz * abz
+                dot = apx * abx + apy * aby + apz * abz
+                scale = ab2 if ab2 > 0 else 1.0
+                t = min(max(dot / scale, 0.0), 1.0)
+                apx -= t * abx
+                apy -= t * aby
+                apz -= t * abz
+                column[k] = (math.sqrt(apx * apx + apy * apy + apz * apz) - radius) - inflation
+            for k in range(K):
+                clear[row, k, cap * O + o] = column[k]
+
+
 @_jit(inline="always")
 def _point_shape_distance(
     kind: int, rotations: np.ndarray, sizes: np.ndarray, cx: float, cy: float, cz: float, o: int, mx: float, my: float, mz: float
@@ -667,6 +721,105 @@ def _forward(
         zx, zy, zz = a2x, a2y, a2z
 
 
+@_jit
+def _forward_samples(
+    q: np.ndarray,
+    sines: np.ndarray,
+    cosines: np.ndarray,
+    fk_rotation: np.ndarray,
+    fk_translation: np.ndarray,
+    fk_prismatic: np.ndarray,
+    slot_start: np.ndarray,
+    slot_local: np.ndarray,
+    points: np.ndarray,
+    state: np.ndarray,
+) -> None:
+    """:func:`_forward` for many configurations at once, the configurations innermost: every
+    distinct point of configuration ``k`` into ``points[:, :, k] (U, 3, K)`` [m], the same
+    operations in the same order (the same bits), each step a loop over the configurations.
+
+    ``q (dof, K)`` holds the joint values column by column, ``sines`` and ``cosines`` ``(dof,
+    K)`` their sines and cosines (:func:`_fill_sincos` of ``q``); ``state (21, K)`` is scratch
+    space for the walk's position, rotation columns and the next joint's. Whether a
+    coefficient is zero is the model's, the same for every configuration: the test is made
+    once per step, not once per configuration. Measured on the UR5's 49 samples of a
+    candidate: 1.5x as fast as a walk per configuration (the loops carry no dependence from
+    one configuration to the next, so their latencies overlap).
+    """
+    K = q.shape[1]
+    depth = fk_rotation.shape[0]
+    px, py, pz = state[0], state[1], state[2]
+    xx, xy, xz, yx, yy, yz, zx, zy, zz = state[3], state[4], state[5], state[6], state[7], state[8], state[9], state[10], state[11]
+    a0x, a0y, a0z, a1x, a1y, a1z = state[12], state[13], state[14], state[15], state[16], state[17]
+    a2x, a2y, a2z = state[18], state[19], state[20]
+    for k in range(K):
+        px[k] = py[k] = pz[k] = 0.0
+        xx[k], xy[k], xz[k] = 1.0, 0.0, 0.0
+        yx[k], yy[k], yz[k] = 0.0, 1.0, 0.0
+        zx[k], zy[k], zz[k] = 0.0, 0.0, 1.0
+    for n in range(depth + 1):
+        for u in range(slot_start[n], slot_start[n + 1]):
+            cx, cy, cz = slot_local[u, 0], slot_local[u, 1], slot_local[u, 2]
+            ox, oy, oz = points[u, 0], points[u, 1], points[u, 2]
+            for k in range(K):
+                ox[k], oy[k], oz[k] = px[k], py[k], pz[k]
+            if cx != 0.0:
+                for k in range(K):
+                    ox[k], oy[k], oz[k] = ox[k] + cx * xx[k], oy[k] + cx * xy[k], oz[k] + cx * xz[k]
+            if cy != 0.0:
+                for k in range(K):
+                    ox[k], oy[k], oz[k] = ox[k] + cy * yx[k], oy[k] + cy * yy[k], oz[k] + cy * yz[k]
+            if cz != 0.0:
+                for k in range(K):
+                    ox[k], oy[k], oz[k] = ox[k] + cz * zx[k], oy[k] + cz * zy[k], oz[k] + cz * zz[k]
+        if n == depth:
+            break
+        tx, ty, tz = fk_translation[n, 0], fk_translation[n, 1], fk_translation[n, 2]
+        if tx != 0.0:
+            for k in range(K):
+                px[k], py[k], pz[k] = px[k] + tx * xx[k], py[k] + tx * xy[k], pz[k] + tx * xz[k]
+        if ty != 0.0:
+            for k in range(K):
+                px[k], py[k], pz[k] = px[k] + ty * yx[k], py[k] + ty * yy[k], pz[k] + ty * yz[k]
+        if tz != 0.0:
+            for k in range(K):
+                px[k], py[k], pz[k] = px[k] + tz * zx[k], py[k] + tz * zy[k], pz[k] + tz * zz[k]
+        # The three columns of R @ R_M (zero coefficients skipped, as in numpy).
+        for k in range(K):
+            a0x[k] = a0y[k] = a0z[k] = a1x[k] = a1y[k] = a1z[k] = a2x[k] = a2y[k] = a2z[k] = 0.0
+        for row in range(3):
+            if row == 0:
+                ex, ey, ez = xx, xy, xz
+            elif row == 1:
+                ex, ey, ez = yx, yy, yz
+            else:
+                ex, ey, ez = zx, zy, zz
+            m = fk_rotation[n, row, 0]
+            if m != 0.0:
+                for k in range(K):
+                    a0x[k], a0y[k], a0z[k] = a0x[k] + m * ex[k], a0y[k] + m * ey[k], a0z[k] + m * ez[k]
+            m = fk_rotation[n, row, 1]
+            if m != 0.0:
+                for k in range(K):
+                    a1x[k], a1y[k], a1z[k] = a1x[k] + m * ex[k], a1y[k] + m * ey[k], a1z[k] + m * ez[k]
+            m = fk_rotation[n, row, 2]
+            if m != 0.0:
+                for k in range(K):
+                    a2x[k], a2y[k], a2z[k] = a2x[k] + m * ex[k], a2y[k] + m * ey[k], a2z[k] + m * ez[k]
+        if fk_prismatic[n]:
+            for k in range(K):
+                d = q[n, k]
+                px[k], py[k], pz[k] = px[k] + a2x[k] * d, py[k] + a2y[k] * d, pz[k] + a2z[k] * d
+                xx[k], xy[k], xz[k], yx[k], yy[k], yz[k] = a0x[k], a0y[k], a0z[k], a1x[k], a1y[k], a1z[k]
+        else:
+            c, s = cosines[n], sines[n]
+            for k in range(K):
+                xx[k], xy[k], xz[k] = a0x[k] * c[k] + a1x[k] * s[k], a0y[k] * c[k] + a1y[k] * s[k], a0z[k] * c[k] + a1z[k] * s[k]
+                yx[k], yy[k], yz[k] = a1x[k] * c[k] - a0x[k] * s[k], a1y[k] * c[k] - a0y[k] * s[k], a1z[k] * c[k] - a0z[k] * s[k]
+        for k in range(K):
+            zx[k], zy[k], zz[k] = a2x[k], a2y[k], a2z[k]
+
+
 @_jit(inline="always")
 def _threshold(travel: np.ndarray, b: int, k: int, p: int, K: int, safety_margin: float) -> float:
     """``Fitness._exact_below`` of sample ``k`` and pair ``p`` [m]."""
@@ -776,16 +929,19 @@ def _candidate_bodies(
     slot_start: np.ndarray,
     slot_local: np.ndarray,
     point_slot: np.ndarray,
-    slots: np.ndarray,
+    points: np.ndarray,
+    columns: np.ndarray,
     sines: np.ndarray,
     cosines: np.ndarray,
+    state: np.ndarray,
     density: int,
     weights: np.ndarray,
     variation: np.ndarray,
 ) -> tuple[float, float]:
     """Step 2 for the samples ``q (K, dof)`` of one candidate: the capsule axes of every
     sample into ``seg[row] (K, C, 6)`` [m]; returns its joint variation and path length.
-    ``sines`` and ``cosines`` ``(K, dof)`` are scratch space for the joints' sines and cosines.
+    ``points (U, 3, K)``, ``columns``, ``sines``, ``cosines`` ``(dof, K)`` and ``state (21,
+    K)`` are scratch space for :func:`_forward_samples`.
     """
     K, dof = q.shape
     C = seg.shape[2]
@@ -794,17 +950,20 @@ def _candidate_bodies(
         variation[j] = 0.0
     length = 0.0
     tx0 = ty0 = tz0 = 0.0
-    _fill_sincos(q, sines, cosines)
     for k in range(K):
-        _forward(q, k, sines, cosines, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, slots, False, slots, slots)
+        for j in range(dof):
+            columns[j, k] = q[k, j]
+    _fill_sincos(columns, sines, cosines)
+    _forward_samples(columns, sines, cosines, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, points, state)
+    st = point_slot[tip]
+    for k in range(K):
         for cap in range(C):
             sa, sb = point_slot[cap], point_slot[C + cap]
             for i in range(3):
-                seg[row, k, cap, i] = slots[sa, i]
-                seg[row, k, cap, 3 + i] = slots[sb, i]
+                seg[row, k, cap, i] = points[sa, i, k]
+                seg[row, k, cap, 3 + i] = points[sb, i, k]
         if k % density == 0:
-            st = point_slot[tip]
-            tx, ty, tz = slots[st, 0], slots[st, 1], slots[st, 2]
+            tx, ty, tz = points[st, 0, k], points[st, 1, k], points[st, 2, k]
             if k > 0:
                 dx, dy, dz = tx - tx0, ty - ty0, tz - tz0
                 length += math.sqrt(dx * dx + dy * dy + dz * dz)
@@ -1012,9 +1171,9 @@ def compute_generation(
     penalty = np.empty(B)
     min_clearance = np.empty(B)
     touched = np.zeros(B, dtype=np.bool_)
-    slots, variation, durations = np.empty((slot_local.shape[0], 3)), np.empty(dof), np.empty(W - 1)
+    points, variation, durations = np.empty((slot_local.shape[0], 3, K)), np.empty(dof), np.empty(W - 1)
     via, step, rise = np.zeros((W, dof)), np.empty(C), np.empty(C)
-    sines, cosines = np.empty((K, dof)), np.empty((K, dof))
+    columns, sines, cosines, state = np.empty((dof, K)), np.empty((dof, K)), np.empty((dof, K)), np.empty((21, K))
     one_by_one = O <= _CULL_ABOVE
     if one_by_one:
         seg = np.empty((1, K, C, 6))
@@ -1031,9 +1190,11 @@ def compute_generation(
                 slot_start,
                 slot_local,
                 point_slot,
-                slots,
+                points,
+                columns,
                 sines,
                 cosines,
+                state,
                 density,
                 weights,
                 variation,
@@ -1085,9 +1246,11 @@ def compute_generation(
                 slot_start,
                 slot_local,
                 point_slot,
-                slots,
+                points,
+                columns,
                 sines,
                 cosines,
+                state,
                 density,
                 weights,
                 variation,
@@ -1223,13 +1386,20 @@ def _clearances_counted(
                         if gap < exact_below:
                             kept[o] = True
         near = kept
-    # The exact values: every element of a kept sphere, and of a kept box or cylinder those
-    # whose bound is below their threshold.
+    # The exact values: every element of a kept sphere (all samples at once, below), and of
+    # a kept box or cylinder those whose bound is below their threshold.
+    spheres = False
+    for o in range(O):
+        spheres |= near[o] and kinds[o] == SPHERE
+    if spheres:
+        axes, column = np.empty((C, 6, K)), np.empty(K)
+        for b in range(B):
+            _sphere_clearances(seg, b, clear, row + b, radii, scene_margin, kinds, centers, sizes, near, axes, column)
     for b in range(B):
         for k in range(K):
             for cap in range(C):
                 for o in range(O):
-                    if not near[o]:
+                    if not near[o] or kinds[o] == SPHERE:
                         continue
                     column = cap * O + o
                     kind = kinds[o]
