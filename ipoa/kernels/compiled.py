@@ -721,6 +721,39 @@ def _forward(
         zx, zy, zz = a2x, a2y, a2z
 
 
+@_jit(inline="always")
+def _add_along(
+    ox: np.ndarray,
+    oy: np.ndarray,
+    oz: np.ndarray,
+    cx: float,
+    cy: float,
+    cz: float,
+    xx: np.ndarray,
+    xy: np.ndarray,
+    xz: np.ndarray,
+    yx: np.ndarray,
+    yy: np.ndarray,
+    yz: np.ndarray,
+    zx: np.ndarray,
+    zy: np.ndarray,
+    zz: np.ndarray,
+) -> None:
+    """``o += cx x + cy y + cz z`` for every configuration ``k`` of the arrays: the local
+    offset ``c`` [m] along the rotation's columns ``x``, ``y``, ``z``, term by term in that
+    order, a zero coefficient skipped (as :func:`_forward` adds)."""
+    K = ox.shape[0]
+    if cx != 0.0:
+        for k in range(K):
+            ox[k], oy[k], oz[k] = ox[k] + cx * xx[k], oy[k] + cx * xy[k], oz[k] + cx * xz[k]
+    if cy != 0.0:
+        for k in range(K):
+            ox[k], oy[k], oz[k] = ox[k] + cy * yx[k], oy[k] + cy * yy[k], oz[k] + cy * yz[k]
+    if cz != 0.0:
+        for k in range(K):
+            ox[k], oy[k], oz[k] = ox[k] + cz * zx[k], oy[k] + cz * zy[k], oz[k] + cz * zz[k]
+
+
 @_jit
 def _forward_samples(
     q: np.ndarray,
@@ -763,27 +796,10 @@ def _forward_samples(
             ox, oy, oz = points[u, 0], points[u, 1], points[u, 2]
             for k in range(K):
                 ox[k], oy[k], oz[k] = px[k], py[k], pz[k]
-            if cx != 0.0:
-                for k in range(K):
-                    ox[k], oy[k], oz[k] = ox[k] + cx * xx[k], oy[k] + cx * xy[k], oz[k] + cx * xz[k]
-            if cy != 0.0:
-                for k in range(K):
-                    ox[k], oy[k], oz[k] = ox[k] + cy * yx[k], oy[k] + cy * yy[k], oz[k] + cy * yz[k]
-            if cz != 0.0:
-                for k in range(K):
-                    ox[k], oy[k], oz[k] = ox[k] + cz * zx[k], oy[k] + cz * zy[k], oz[k] + cz * zz[k]
+            _add_along(ox, oy, oz, cx, cy, cz, xx, xy, xz, yx, yy, yz, zx, zy, zz)
         if n == depth:
             break
-        tx, ty, tz = fk_translation[n, 0], fk_translation[n, 1], fk_translation[n, 2]
-        if tx != 0.0:
-            for k in range(K):
-                px[k], py[k], pz[k] = px[k] + tx * xx[k], py[k] + tx * xy[k], pz[k] + tx * xz[k]
-        if ty != 0.0:
-            for k in range(K):
-                px[k], py[k], pz[k] = px[k] + ty * yx[k], py[k] + ty * yy[k], pz[k] + ty * yz[k]
-        if tz != 0.0:
-            for k in range(K):
-                px[k], py[k], pz[k] = px[k] + tz * zx[k], py[k] + tz * zy[k], pz[k] + tz * zz[k]
+        _add_along(px, py, pz, fk_translation[n, 0], fk_translation[n, 1], fk_translation[n, 2], xx, xy, xz, yx, yy, yz, zx, zy, zz)
         # The three columns of R @ R_M (zero coefficients skipped, as in numpy).
         for k in range(K):
             a0x[k] = a0y[k] = a0z[k] = a1x[k] = a1y[k] = a1z[k] = a2x[k] = a2y[k] = a2z[k] = 0.0
