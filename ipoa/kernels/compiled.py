@@ -741,7 +741,8 @@ def _add_along(
 ) -> None:
     """``o += cx x + cy y + cz z`` for every configuration ``k`` of the arrays: the local
     offset ``c`` [m] along the rotation's columns ``x``, ``y``, ``z``, term by term in that
-    order, a zero coefficient skipped (as :func:`_forward` adds)."""
+    order, a zero coefficient skipped (as :func:`_forward` adds).
+    """
     K = ox.shape[0]
     if cx != 0.0:
         for k in range(K):
