@@ -515,9 +515,9 @@ def _sphere_clearances(
 ) -> None:
     """The clearances of every capsule of ``seg[b] (K, C, 6)`` to every sphere ``near`` says
     to compute, into ``clear[row] (K, P)`` [m]: ``_obstacle_distance`` less the radii, the
-    same bits, a sample's at a time in a loop LLVM vectorises across the samples (some
-    three times as fast as one element at a time). For that the axes are copied into
-    ``axes (C, 6, K)``, samples innermost, each (capsule, sphere) column is computed into
+    same bits, each (capsule, sphere) column of samples in one loop that LLVM vectorises
+    (2.5x as fast as one element at a time, the copy included). For that the axes are
+    copied into ``axes (C, 6, K)``, samples innermost, each column is computed into
     ``column (K,)``, and then written into ``clear``, whose rows are samples.
 
     ``_segment_point``'s branches are the clamp ``t = min(max(dot / scale, 0), 1)`` here,
@@ -778,7 +778,9 @@ def _forward_samples(
     coefficient is zero is the model's, the same for every configuration: the test is made
     once per step, not once per configuration. Measured on the UR5's 49 samples of a
     candidate: 1.5x as fast as a walk per configuration (the loops carry no dependence from
-    one configuration to the next, so their latencies overlap).
+    one configuration to the next, so their latencies overlap). LLVM does not vectorise these
+    loops yet (their assembly is scalar), though simple loops of the same form vectorise on
+    their own: the next lever here.
     """
     K = q.shape[1]
     depth = fk_rotation.shape[0]
