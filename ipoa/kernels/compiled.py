@@ -515,15 +515,12 @@ def _sphere_clearances(
 ) -> None:
     """The clearances of every capsule of ``seg[b] (K, C, 6)`` to every sphere ``near`` says
     to compute, into ``clear[row] (K, P)`` [m]: ``_obstacle_distance`` less the radii, the
-    same bits, each (capsule, sphere) column of samples in one loop that LLVM vectorises
-    (2.5x as fast as one element at a time, the copy included). For that the axes are
-    copied into ``axes (C, 6, K)``, samples innermost, each column is computed into
-    ``column (K,)``, and then written into ``clear``, whose rows are samples.
-
-    ``_segment_point``'s branches are the clamp ``t = min(max(dot / scale, 0), 1)`` here,
-    which LLVM selects without a branch: at ``t = 0`` the subtraction leaves each coordinate
-    but for the sign of a zero (which squares away), at ``t = 1`` it subtracts ``ab``
-    itself, in between it is the same division.
+    same operations, each (capsule, sphere) column of samples in one loop that LLVM
+    vectorises (2.5x as fast as one element at a time, the copy included; it if-converts
+    ``_segment_point``'s branches). For that the axes are copied into ``axes (C, 6, K)``,
+    samples innermost (with the samples outermost, as in ``seg``, the loop stays scalar),
+    each column is computed into ``column (K,)``, and then written into ``clear``, whose
+    rows are samples.
     """
     K, C, O = seg.shape[1], seg.shape[2], kinds.shape[0]
     for k in range(K):
@@ -538,16 +535,8 @@ def _sphere_clearances(
             radius, inflation = sizes[o, 0], radii[cap] + scene_margin
             for k in range(K):
                 ax, ay, az = axes[cap, 0, k], axes[cap, 1, k], axes[cap, 2, k]
-                abx, aby, abz = axes[cap, 3, k] - ax, axes[cap, 4, k] - ay, axes[cap, 5, k] - az
-                apx, apy, apz = px - ax, py - ay, pz - az
-                ab2 = abx * abx + aby * aby + abz * abz
-                dot = apx * abx + apy * aby + apz * abz
-                scale = ab2 if ab2 > 0 else 1.0
-                t = min(max(dot / scale, 0.0), 1.0)
-                apx -= t * abx
-                apy -= t * aby
-                apz -= t * abz
-                column[k] = (math.sqrt(apx * apx + apy * apy + apz * apz) - radius) - inflation
+                distance = _segment_point(ax, ay, az, axes[cap, 3, k], axes[cap, 4, k], axes[cap, 5, k], px, py, pz)
+                column[k] = (distance - radius) - inflation
             for k in range(K):
                 clear[row, k, cap * O + o] = column[k]
 
