@@ -491,6 +491,24 @@ def test_kernel_constants_mirror_the_numpy_path() -> None:
     assert compiled._SLACK == certificate._SLACK
 
 
+def test_kernels_without_reference_counting_get_numbas_option_and_cannot_allocate() -> None:
+    """``_jit(nrt=False)`` reaches numba: the private option exists in this numba (without
+    it those kernels would count references again, silently) and is set on them, and a
+    function compiled so cannot allocate an array (numba refuses to type it)."""
+    import numba
+
+    assert compiled._HAS_NRT_OPTION
+    for kernel in (compiled._forward_samples, compiled._sphere_clearances):
+        assert kernel.targetoptions.get("_nrt") is False
+    assert compiled.compute_generation.targetoptions.get("_nrt", True) is not False
+
+    def allocates(n: int) -> np.ndarray:
+        return np.zeros(n)
+
+    with pytest.raises(numba.core.errors.TypingError):
+        numba.njit(_nrt=False)(allocates)(3)
+
+
 def test_a_read_only_install_caches_in_the_user_folder_or_compiles_in_memory(tmp_path: Path) -> None:
     """Where the package folder is not writable numba caches in the user's cache folder;
     where no folder is, the kernels still load, without a cache (compiled in memory)."""

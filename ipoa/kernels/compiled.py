@@ -137,20 +137,43 @@ _ZERO = 1e-15  # ipoa.kinematics: folded coefficients at or below this are exact
 SPHERE, BOX, CYLINDER = 0, 1, 2  # obstacle kinds, as the packed scene codes them
 
 
-def _jit(function: Any = None, inline: str = "never") -> Any:
+def _jit(function: Any = None, inline: str = "never", nrt: bool = True) -> Any:
     """``numba.njit(cache=True)``, or in memory where numba finds no writable cache folder
     (it raises RuntimeError at decoration then); the function itself without numba.
-    ``inline="always"`` inlines a small helper into its callers at numba's level, which
-    also drops the reference counting of the arrays it is passed.
+
+    ``inline="always"`` inlines a small helper into its callers at numba's level. That
+    binds its array parameters to new variables, and numba counts each such reference
+    with an atomic increment and decrement; its pruning pass removes the pairs in small
+    functions but leaves many in the large kernels (a fifth of a UR5 plan's time was
+    spent in them, measured by sampling). ``nrt=False`` compiles a function without numba's
+    reference counting (its ``_nrt`` option, where this numba has it): for a function
+    that allocates no array and returns none, which only reads and writes the arrays it
+    is passed (numba refuses to compile an allocation there). It may call functions that
+    do allocate.
     """
     if function is None:
-        return lambda f: _jit(f, inline)
+        return lambda f: _jit(f, inline, nrt)
     if numba is None:
         return function
+    options: dict[str, Any] = {"inline": inline}
+    if not nrt and _HAS_NRT_OPTION:
+        options["_nrt"] = False
     try:
-        return numba.njit(cache=True, inline=inline)(function)
+        return numba.njit(cache=True, **options)(function)
     except RuntimeError:
-        return numba.njit(cache=False, inline=inline)(function)
+        return numba.njit(cache=False, **options)(function)
+
+
+def _has_nrt_option() -> bool:
+    """Whether this numba takes the private ``_nrt`` option of :func:`_jit` (0.68 does)."""
+    try:
+        from numba.core.options import DefaultOptions
+    except ImportError:
+        return False
+    return hasattr(DefaultOptions, "_nrt")
+
+
+_HAS_NRT_OPTION = numba is not None and _has_nrt_option()
 
 
 # --- distances (scalar; each is its numpy twin in ipoa.clearance, element by element) ---
@@ -498,7 +521,7 @@ def _obstacle_distance(
     return _cylinder_distance(a0, a1, a2, d0, d1, d2, sizes[o, 0], sizes[o, 1])
 
 
-@_jit
+@_jit(nrt=False)
 def _sphere_clearances(
     seg: np.ndarray,
     b: int,
@@ -744,7 +767,7 @@ def _add_along(
             ox[k], oy[k], oz[k] = ox[k] + cz * zx[k], oy[k] + cz * zy[k], oz[k] + cz * zz[k]
 
 
-@_jit
+@_jit(nrt=False)
 def _forward_samples(
     q: np.ndarray,
     sines: np.ndarray,

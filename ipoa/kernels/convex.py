@@ -150,7 +150,7 @@ def _keep(W: np.ndarray, i: int, j: int) -> None:
     W[j, 0], W[j, 1], W[j, 2] = W[i, 0], W[i, 1], W[i, 2]
 
 
-@_jit
+@_jit(nrt=False)
 def _closest_on_triangle(W: np.ndarray, a: int, b: int, c: int) -> tuple[float, float, float, int]:
     """The point of triangle ``W[a] W[b] W[c]`` nearest the origin, and which vertices span
     its feature (bit 1: ``a``, 2: ``b``, 4: ``c``).
@@ -214,7 +214,7 @@ def _triple(W: np.ndarray, a: int, b: int, c: int, px: float, py: float, pz: flo
     return nx * (px - W[a, 0]) + ny * (py - W[a, 1]) + nz * (pz - W[a, 2])
 
 
-@_jit
+@_jit(nrt=False)
 def _reduce(W: np.ndarray, n: int) -> tuple[float, float, float, int]:
     """The point of the simplex ``W[:n]`` nearest the origin; ``W`` is reduced in place to the
     vertices of its feature, whose count is returned (4: the origin is inside).
@@ -277,7 +277,7 @@ def _reduce(W: np.ndarray, n: int) -> tuple[float, float, float, int]:
 # --- GJK ---
 
 
-@_jit
+@_jit(nrt=False)
 def _gjk(
     pose: np.ndarray,
     i: int,
@@ -357,7 +357,7 @@ def _point_in_hull(pose: np.ndarray, i: int, s: int, plane_start: np.ndarray, pl
     return most
 
 
-@_jit
+@_jit(nrt=False)
 def _shape_distance(
     pose: np.ndarray,
     i: int,
@@ -397,7 +397,7 @@ def _shape_distance(
     return distance - radii, False
 
 
-@_jit
+@_jit(nrt=False)
 def _floor_distance(
     pose: np.ndarray,
     i: int,
