@@ -500,7 +500,7 @@ def test_kernels_without_reference_counting_get_numbas_option_and_cannot_allocat
     assert compiled._HAS_NRT_OPTION
     for kernel in (compiled._forward_samples, compiled._sphere_clearances):
         assert kernel.targetoptions.get("_nrt") is False
-    assert compiled.compute_generation.targetoptions.get("_nrt", True) is not False
+    assert compiled.compute_generation.targetoptions.get("_nrt") is True  # it allocates: set, not inherited
 
     def allocates(n: int) -> np.ndarray:
         return np.zeros(n)

@@ -148,16 +148,17 @@ def _jit(function: Any = None, inline: str = "never", nrt: bool = True) -> Any:
     spent in them, measured by sampling). ``nrt=False`` compiles a function without numba's
     reference counting (its ``_nrt`` option, where this numba has it): for a function
     that allocates no array and returns none, which only reads and writes the arrays it
-    is passed (numba refuses to compile an allocation there). It may call functions that
-    do allocate.
+    is passed (numba refuses to compile an allocation there). It may call kernels that
+    do allocate: every kernel gets the option set, since a callee without it would take
+    its caller's.
     """
     if function is None:
         return lambda f: _jit(f, inline, nrt)
     if numba is None:
         return function
     options: dict[str, Any] = {"inline": inline}
-    if not nrt and _HAS_NRT_OPTION:
-        options["_nrt"] = False
+    if _HAS_NRT_OPTION:
+        options["_nrt"] = nrt  # set on every kernel: a callee would take its caller's otherwise
     try:
         return numba.njit(cache=True, **options)(function)
     except RuntimeError:
@@ -627,17 +628,26 @@ def _sincos_scalar(x: float) -> tuple[float, float]:
 
 
 @_jit(inline="always")
-def _fill_sincos(q: np.ndarray, sines: np.ndarray, cosines: np.ndarray) -> None:
-    """The sine and cosine of every value of ``q`` into ``sines`` and ``cosines`` [rad]: all
-    three C-contiguous and of one shape (the two are the caller's scratch arrays, written
-    through ``ravel()``, which is a view only of a contiguous array).
+def _sincos_into(values: np.ndarray, s: np.ndarray, c: np.ndarray) -> None:
+    """The sine and cosine of every value of the 1-d ``values`` into ``s`` and ``c`` [rad],
+    in one loop the compiler vectorises (values beyond ``trig.SINCOS_RANGE`` are libm's).
     """
-    values, s, c = q.ravel(), sines.ravel(), cosines.ravel()
     for i in range(values.shape[0]):
         s[i], c[i] = _sincos_scalar(values[i])
     for i in range(values.shape[0]):
         if not abs(values[i]) < trig.SINCOS_RANGE:
             s[i], c[i] = math.sin(values[i]), math.cos(values[i])
+
+
+@_jit(inline="always")
+def _fill_sincos(q: np.ndarray, sines: np.ndarray, cosines: np.ndarray) -> None:
+    """The sine and cosine of every value of ``q`` into ``sines`` and ``cosines`` [rad]: all
+    three C-contiguous and of one shape (the two are the caller's scratch arrays, written
+    through ``ravel()``, which is a view only of a contiguous array). Not in a kernel
+    compiled without reference counting (``ravel`` returns an array): there, row by row
+    with :func:`_sincos_into`.
+    """
+    _sincos_into(q.ravel(), sines.ravel(), cosines.ravel())
 
 
 @_jit(inline="always")
@@ -884,7 +894,7 @@ def _completed_estimate(clear: np.ndarray, travel: np.ndarray, b: int, k: int, p
     return e
 
 
-# The steps of compute_generation for one candidate, inlined into it: as calls (arrays as
+# The steps of compute_generation for one candidate, inlined into its workers: as calls (arrays as
 # arguments, not the kernel's own) the paper arm's small generations ran 4-6 % slower.
 
 
@@ -984,7 +994,8 @@ def _candidate_bodies(
     for k in range(K):
         for j in range(dof):
             columns[j, k] = q[k, j]
-    _fill_sincos(columns, sines, cosines)
+    for j in range(dof):
+        _sincos_into(columns[j], sines[j], cosines[j])
     _forward_samples(columns, sines, cosines, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, points, state)
     st = point_slot[tip]
     for k in range(K):
@@ -1112,6 +1123,136 @@ def _candidate_terms(
     return penalty, lowest, touched
 
 
+# compute_generation's loops over the candidates, compiled without reference counting (see
+# _jit): the steps they inline bind many arrays, and numba's counts of them were a fifth of a
+# plan's time. The arguments come grouped as compute_generation packs them.
+
+
+@_jit(nrt=False)
+def _generation_one_by_one(
+    waypoints: np.ndarray, legs: tuple, chain: tuple, scene: tuple, settings: tuple, out: tuple, scratch: tuple, seg: np.ndarray
+) -> int:
+    """Every candidate from its samples to its terms, one at a time, its axes in ``seg (1,
+    K, C, 6)`` (the obstacles all exact, so the threshold the batch's largest travel sets
+    is not read; without between it is the margin's); returns the near self-pair elements
+    counted (:func:`_clearances_counted`).
+    """
+    through, taus, blend, velocity, acceleration, jerk = legs
+    fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot = chain
+    radii, scene_margin, kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs = scene
+    weights, collision_weight, collision_offset, safety_margin, density, between, pair_looseness, pair_covered = settings
+    samples, clear, travel, joint_variation, path_length, penalty, min_clearance, touched = out
+    points, columns, sines, cosines, state, variation, durations, via, step, rise = scratch
+    O = kinds.shape[0]
+    P = clear.shape[2]
+    near = 0
+    for b in range(waypoints.shape[0]):
+        _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
+        joint_variation[b], path_length[b] = _candidate_bodies(
+            samples[b],
+            seg,
+            0,
+            fk_rotation,
+            fk_translation,
+            fk_prismatic,
+            slot_start,
+            slot_local,
+            point_slot,
+            points,
+            columns,
+            sines,
+            cosines,
+            state,
+            density,
+            weights,
+            variation,
+        )
+        if between:
+            _candidate_travel(seg, 0, travel, b, O, floor_capsules, self_pairs, step, rise)
+        if P:
+            near += _clearances_counted(
+                seg,
+                clear,
+                travel,
+                radii,
+                scene_margin,
+                kinds,
+                centers,
+                rotations,
+                sizes,
+                bounding,
+                floor_capsules,
+                floor_height,
+                self_pairs,
+                safety_margin,
+                between,
+                safety_margin + 1e-9,
+                True,
+                False,
+                b,
+            )
+        penalty[b], min_clearance[b], touched[b] = _candidate_terms(
+            clear, travel, b, safety_margin, between, collision_weight, collision_offset, pair_looseness, pair_covered
+        )
+    return near
+
+
+@_jit(nrt=False)
+def _generation_motions(
+    waypoints: np.ndarray, legs: tuple, chain: tuple, scene: tuple, settings: tuple, out: tuple, scratch: tuple, seg: np.ndarray
+) -> float:
+    """The batch path's first step: every candidate's samples, capsule axes (into ``seg (B,
+    K, C, 6)``) and travels; returns the largest travel written (a maximum: the same in any
+    order) [m].
+    """
+    through, taus, blend, velocity, acceleration, jerk = legs
+    fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot = chain
+    floor_capsules, self_pairs = scene[7], scene[9]
+    weights, density, between = settings[0], settings[4], settings[5]
+    samples, travel, joint_variation, path_length = out[0], out[2], out[3], out[4]
+    points, columns, sines, cosines, state, variation, durations, via, step, rise = scratch
+    O = scene[2].shape[0]
+    largest_travel = 0.0
+    for b in range(waypoints.shape[0]):
+        _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
+        joint_variation[b], path_length[b] = _candidate_bodies(
+            samples[b],
+            seg,
+            b,
+            fk_rotation,
+            fk_translation,
+            fk_prismatic,
+            slot_start,
+            slot_local,
+            point_slot,
+            points,
+            columns,
+            sines,
+            cosines,
+            state,
+            density,
+            weights,
+            variation,
+        )
+        if between:
+            _candidate_travel(seg, b, travel, b, O, floor_capsules, self_pairs, step, rise)
+            for k in range(travel.shape[1]):
+                for p in range(travel.shape[2]):
+                    largest_travel = max(largest_travel, travel[b, k, p])
+    return largest_travel
+
+
+@_jit(nrt=False)
+def _generation_terms(settings: tuple, out: tuple) -> None:
+    """The batch path's last step: every candidate's terms from its clearances."""
+    _, collision_weight, collision_offset, safety_margin, _, between, pair_looseness, pair_covered = settings
+    _, clear, travel, _, _, penalty, min_clearance, touched = out
+    for b in range(clear.shape[0]):
+        penalty[b], min_clearance[b], touched[b] = _candidate_terms(
+            clear, travel, b, safety_margin, between, collision_weight, collision_offset, pair_looseness, pair_covered
+        )
+
+
 @_jit
 def compute_generation(
     waypoints: np.ndarray,
@@ -1202,96 +1343,33 @@ def compute_generation(
     penalty = np.empty(B)
     min_clearance = np.empty(B)
     touched = np.zeros(B, dtype=np.bool_)
-    points, variation, durations = np.empty((slot_local.shape[0], 3, K)), np.empty(dof), np.empty(W - 1)
-    via, step, rise = np.zeros((W, dof)), np.empty(C), np.empty(C)
-    columns, sines, cosines, state = np.empty((dof, K)), np.empty((dof, K)), np.empty((dof, K)), np.empty((21, K))
+    # The steps' arguments, grouped for the workers (compiled without reference counting).
+    legs = (through, taus, blend, velocity, acceleration, jerk)
+    chain = (fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot)
+    scene = (radii, scene_margin, kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs)
+    settings = (weights, collision_weight, collision_offset, safety_margin, density, between, pair_looseness, pair_covered)
+    out = (samples, clear, travel, joint_variation, path_length, penalty, min_clearance, touched)
+    scratch = (
+        np.empty((slot_local.shape[0], 3, K)),  # points
+        np.empty((dof, K)),  # columns
+        np.empty((dof, K)),  # sines
+        np.empty((dof, K)),  # cosines
+        np.empty((21, K)),  # state
+        np.empty(dof),  # variation
+        np.empty(W - 1),  # durations
+        np.zeros((W, dof)),  # via
+        np.empty(C),  # step
+        np.empty(C),  # rise
+    )
     one_by_one = O <= _CULL_ABOVE
     if one_by_one:
-        seg = np.empty((1, K, C, 6))
-        near = 0
-        for b in range(B):
-            _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
-            joint_variation[b], path_length[b] = _candidate_bodies(
-                samples[b],
-                seg,
-                0,
-                fk_rotation,
-                fk_translation,
-                fk_prismatic,
-                slot_start,
-                slot_local,
-                point_slot,
-                points,
-                columns,
-                sines,
-                cosines,
-                state,
-                density,
-                weights,
-                variation,
-            )
-            if between:
-                _candidate_travel(seg, 0, travel, b, O, floor_capsules, self_pairs, step, rise)
-            if P:
-                # Its clearances: the obstacles all exact, so the threshold the batch's
-                # largest travel sets is not read (and without between it is the margin's).
-                near += _clearances_counted(
-                    seg,
-                    clear,
-                    travel,
-                    radii,
-                    scene_margin,
-                    kinds,
-                    centers,
-                    rotations,
-                    sizes,
-                    bounding,
-                    floor_capsules,
-                    floor_height,
-                    self_pairs,
-                    safety_margin,
-                    between,
-                    safety_margin + 1e-9,
-                    True,
-                    False,
-                    b,
-                )
-            penalty[b], min_clearance[b], touched[b] = _candidate_terms(
-                clear, travel, b, safety_margin, between, collision_weight, collision_offset, pair_looseness, pair_covered
-            )
+        near = _generation_one_by_one(waypoints, legs, chain, scene, settings, out, scratch, np.empty((1, K, C, 6)))
         one_by_one = not (Q > _CULL_ABOVE and near > _DENSE_FRACTION * (B * K * Q))
     if not one_by_one:
         # The batch step by step: every candidate's axes, then the clearances culled as
         # ClearanceModel.compute(segments, exact_below=...) does, then the terms.
         seg = np.empty((B, K, C, 6))
-        largest_travel = 0.0
-        for b in range(B):
-            _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
-            joint_variation[b], path_length[b] = _candidate_bodies(
-                samples[b],
-                seg,
-                b,
-                fk_rotation,
-                fk_translation,
-                fk_prismatic,
-                slot_start,
-                slot_local,
-                point_slot,
-                points,
-                columns,
-                sines,
-                cosines,
-                state,
-                density,
-                weights,
-                variation,
-            )
-            if between:
-                _candidate_travel(seg, b, travel, b, O, floor_capsules, self_pairs, step, rise)
-                # The largest value written (a maximum: the same in any order).
-                for k in range(K - 1):
-                    for p in range(P):
-                        largest_travel = max(largest_travel, travel[b, k, p])
+        largest_travel = _generation_motions(waypoints, legs, chain, scene, settings, out, scratch, seg)
         exact_below = safety_margin + largest_travel + 1e-9 if between else safety_margin + 1e-9
         if P:
             _clearances(
@@ -1313,10 +1391,7 @@ def compute_generation(
                 exact_below,
                 True,
             )
-        for b in range(B):
-            penalty[b], min_clearance[b], touched[b] = _candidate_terms(
-                clear, travel, b, safety_margin, between, collision_weight, collision_offset, pair_looseness, pair_covered
-            )
+        _generation_terms(settings, out)
     for b in range(B):
         total[b] = joint_variation[b] + path_weight * path_length[b] + penalty[b]
     return total, joint_variation, path_length, penalty, min_clearance, touched, clear, travel, samples
