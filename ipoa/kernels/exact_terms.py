@@ -291,28 +291,69 @@ def compute_exact_terms(
     total = total.copy()
     penalty = penalty.copy()
     min_clearance = min_clearance.copy()
-    left = np.zeros(B, dtype=np.bool_)
-    chosen = np.empty((K, P), dtype=np.bool_)
-    refined = np.empty((K, P))
-    terms = np.empty(K * P)
-    slots = np.empty((slot_local.shape[0], 3))
-    sines, cosines = np.empty((1, samples.shape[2])), np.empty((1, samples.shape[2]))
-    frame = np.empty((C, 12))
+    most = most_rows(row_start)
     pose = np.empty((n_parts + len(obstacle_pose), 12))
     for o in range(len(obstacle_pose)):
         for e in range(12):
             pose[n_parts + o, e] = obstacle_pose[o, e]
-    centre = np.empty((n_parts, 3))
-    stamp = np.full(n_parts, -1, dtype=np.int64)
-    W = np.empty((4, 3))
-    most = most_rows(row_start)
-    order = np.empty(most, dtype=np.int64)
-    bounds = np.empty(most)
-    element_row = np.empty(most, dtype=np.int64)  # one element's rows left to the reference
-    element_pose = np.empty((most, 24))
-    flag_row = np.empty(16, dtype=np.int64)  # the call's rows beyond coal (grown as needed)
-    flag_pose = np.empty((16, 24))
-    flag_pair = np.empty(16, dtype=np.int64)
+    # The arguments, grouped for the worker (compiled without reference counting).
+    inputs = (samples, clear, travel, touched, joint_variation, path_length, coal)
+    settings = (path_weight, collision_weight, collision_offset, safety_margin, between, pair_covered, pair_margin)
+    chain = (fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot)
+    parts = (part_capsule, part_rotation, part_translation, part_centre, part_radius)
+    shapes = (kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes)
+    pairs = (pair_kind, pair_obstacle, pair_centre, pair_radius, row_start, row_a, row_b, floor_height)
+    scratch = (
+        np.empty((K, P), dtype=np.bool_),  # chosen
+        np.empty((K, P)),  # refined
+        np.empty(K * P),  # terms
+        np.empty((slot_local.shape[0], 3)),  # slots
+        np.empty((1, samples.shape[2])),  # sines
+        np.empty((1, samples.shape[2])),  # cosines
+        np.empty((C, 12)),  # frame
+        pose,
+        np.empty((n_parts, 3)),  # centre
+        np.empty(n_parts, dtype=np.int64),  # stamp
+        np.empty((4, 3)),  # W
+        np.empty(most, dtype=np.int64),  # order
+        np.empty(most),  # bounds
+        np.empty(most, dtype=np.int64),  # element_row: one element's rows left to the reference
+        np.empty((most, 24)),  # element_pose
+    )
+    room = 16  # the rows beyond coal the call can return; a call that meets more runs again with twice the room
+    while True:
+        left = np.zeros(B, dtype=np.bool_)
+        flag_row, flag_pose, flag_pair = np.empty(room, dtype=np.int64), np.empty((room, 24)), np.empty(room, dtype=np.int64)
+        out = (total, penalty, min_clearance, left, flag_row, flag_pose, flag_pair)
+        flagged, elements = _exact_candidates(inputs, settings, chain, parts, shapes, pairs, out, scratch)
+        if flagged >= 0:
+            return total, penalty, min_clearance, left, elements, flag_row[:flagged], flag_pose[:flagged], flag_pair[:flagged]
+        room *= 2
+
+
+@_jit(nrt=False)
+def _exact_candidates(
+    inputs: tuple, settings: tuple, chain: tuple, parts: tuple, shapes: tuple, pairs: tuple, out: tuple, scratch: tuple
+) -> tuple[int, int]:
+    """:func:`compute_exact_terms`' loop over the touched candidates, compiled without
+    reference counting (see ``compiled._jit``), the arguments grouped as it packs them:
+    ``(flagged, elements)``, the rows beyond ``coal`` written into ``out``'s flag arrays and
+    the finished candidates' elements, or ``flagged = -1`` when the flag arrays have no
+    room for the next such row (the finished candidates' terms are written already; a call
+    with more room writes them again, the same).
+    """
+    samples, clear, travel, touched, joint_variation, path_length, coal = inputs
+    path_weight, collision_weight, collision_offset, safety_margin, between, pair_covered, pair_margin = settings
+    fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot = chain
+    part_capsule, part_rotation, part_translation, part_centre, part_radius = parts
+    kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes = shapes
+    pair_kind, pair_obstacle, pair_centre, pair_radius, row_start, row_a, row_b, floor_height = pairs
+    total, penalty, min_clearance, left, flag_row, flag_pose, flag_pair = out
+    chosen, refined, terms, slots, sines, cosines, frame, pose, centre, stamp, W, order, bounds, element_row, element_pose = scratch
+    B, K, P = clear.shape
+    n_parts = len(part_capsule)
+    for n in range(n_parts):
+        stamp[n] = -1
     met = 0  # rows left to the reference met so far
     flagged = 0  # of them, those beyond coal
     below = safety_margin + 1e-9
@@ -387,7 +428,7 @@ def compute_exact_terms(
                         best = min(best, coal[met])
                     else:
                         if flagged == len(flag_row):
-                            flag_row, flag_pose, flag_pair = _doubled(flag_row, flag_pose, flag_pair)
+                            return -1, 0
                         flag_row[flagged] = element_row[f]
                         for e in range(24):
                             flag_pose[flagged, e] = element_pose[f, e]
@@ -403,20 +444,7 @@ def compute_exact_terms(
         elements += computed
         penalty[b], min_clearance[b] = _penalty(refined, travel, b, between, safety_margin, collision_weight, collision_offset, terms)
         total[b] = joint_variation[b] + path_weight * path_length[b] + penalty[b]
-    return total, penalty, min_clearance, left, elements, flag_row[:flagged], flag_pose[:flagged], flag_pair[:flagged]
-
-
-@_jit
-def _doubled(row: np.ndarray, pose: np.ndarray, pair: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The flagged rows' arrays of :func:`compute_exact_terms`, copied into twice the room."""
-    n = len(row)
-    bigger_row = np.empty(2 * n, dtype=np.int64)
-    bigger_pose = np.empty((2 * n, 24))
-    bigger_pair = np.empty(2 * n, dtype=np.int64)
-    bigger_row[:n] = row
-    bigger_pose[:n] = pose
-    bigger_pair[:n] = pair
-    return bigger_row, bigger_pose, bigger_pair
+    return flagged, elements
 
 
 def is_cached() -> bool:
