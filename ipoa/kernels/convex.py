@@ -705,6 +705,44 @@ def _closest_elements(
     for o in range(len(obstacle_pose)):
         for e in range(12):
             pose[P + o, e] = obstacle_pose[o, e]
+    shapes = (kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes)
+    parts = (part_capsule, part_rotation, part_translation, part_centre, part_radius)
+    pair_tables = (pair_kind, pair_obstacle, pair_centre, pair_radius, row_start, row_a, row_b, floor_height)
+    chain = (fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot)
+    out = (best, nearest, flag_element, flag_row, flag_pose)
+    scratch = (slots, sines, cosines, frame, pose, centre, stamp, W, order, bounds)
+    flags = _closest_loop(q, frames, frame_index, rows, pairs, chain, parts, shapes, pair_tables, out, scratch)
+    return best, nearest, flag_element, flag_row, flag_pose, flags
+
+
+@_jit(nrt=False)
+def _closest_loop(
+    q: np.ndarray,
+    frames: np.ndarray,
+    frame_index: np.ndarray,
+    rows: np.ndarray,
+    pairs: np.ndarray,
+    chain: tuple,
+    parts: tuple,
+    shapes: tuple,
+    pair_tables: tuple,
+    out: tuple,
+    scratch: tuple,
+) -> int:
+    """:func:`_closest_elements`' loop over the elements, compiled without reference counting
+    (see ``compiled._jit``), the arguments grouped as it packs them; returns the count of
+    flagged rows.
+    """
+    fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot = chain
+    part_capsule, part_rotation, part_translation, part_centre, part_radius = parts
+    kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes = shapes
+    pair_kind, pair_obstacle, pair_centre, pair_radius, row_start, row_a, row_b, floor_height = pair_tables
+    best, nearest, flag_element, flag_row, flag_pose = out
+    slots, sines, cosines, frame, pose, centre, stamp, W, order, bounds = scratch
+    M = len(pairs)
+    P = len(part_capsule)
+    given = len(rows) > 0
+    C = frame.shape[0]
     flags = 0
     configuration = -1
     dof = q.shape[1]
@@ -778,7 +816,7 @@ def _closest_elements(
         )
         for f in range(before, flags):
             flag_element[f] = m
-    return best, nearest, flag_element, flag_row, flag_pose, flags
+    return flags
 
 
 @_jit
