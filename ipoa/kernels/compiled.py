@@ -147,7 +147,7 @@ def _jit(function: Any = None, inline: str = "never", nrt: bool = True) -> Any:
     functions but leaves many in the large kernels (a fifth of a UR5 plan's time was
     spent in them, measured by sampling). ``nrt=False`` compiles a function without numba's
     reference counting (its ``_nrt`` option, where this numba has it): for a function
-    that allocates no array and returns none, which only reads and writes the arrays it
+    that allocates and returns no array, which only reads and writes the arrays it
     is passed (numba refuses to compile an allocation there). It may call kernels that
     do allocate: every kernel gets the option set, since a callee without it would take
     its caller's.
@@ -629,8 +629,9 @@ def _sincos_scalar(x: float) -> tuple[float, float]:
 
 @_jit(inline="always")
 def _sincos_into(values: np.ndarray, s: np.ndarray, c: np.ndarray) -> None:
-    """The sine and cosine of every value of the 1-d ``values`` into ``s`` and ``c`` [rad],
-    in one loop the compiler vectorises (values beyond ``trig.SINCOS_RANGE`` are libm's).
+    """The sine and cosine of every value of the 1-d ``values`` into ``s`` and ``c`` [rad]:
+    first in one loop the compiler vectorises, then libm's for the values beyond
+    ``trig.SINCOS_RANGE``.
     """
     for i in range(values.shape[0]):
         s[i], c[i] = _sincos_scalar(values[i])
@@ -795,7 +796,7 @@ def _forward_samples(
     operations in the same order (the same bits), each step a loop over the configurations.
 
     ``q (dof, K)`` holds the joint values column by column, ``sines`` and ``cosines`` ``(dof,
-    K)`` their sines and cosines (:func:`_fill_sincos` of ``q``); ``state (21, K)`` is scratch
+    K)`` their sines and cosines (:func:`_sincos_into` of each row of ``q``); ``state (21, K)`` is scratch
     space for the walk's position, rotation columns and the next joint's. Whether a
     coefficient is zero is the model's, the same for every configuration: the test is made
     once per step, not once per configuration. Measured on the UR5's 49 samples of a
@@ -1207,11 +1208,11 @@ def _generation_motions(
     """
     through, taus, blend, velocity, acceleration, jerk = legs
     fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot = chain
-    floor_capsules, self_pairs = scene[7], scene[9]
-    weights, density, between = settings[0], settings[4], settings[5]
-    samples, travel, joint_variation, path_length = out[0], out[2], out[3], out[4]
+    _, _, kinds, _, _, _, _, floor_capsules, _, self_pairs = scene
+    weights, _, _, _, density, between, _, _ = settings
+    samples, _, travel, joint_variation, path_length, _, _, _ = out
     points, columns, sines, cosines, state, variation, durations, via, step, rise = scratch
-    O = scene[2].shape[0]
+    O = kinds.shape[0]
     largest_travel = 0.0
     for b in range(waypoints.shape[0]):
         _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
@@ -1357,7 +1358,7 @@ def compute_generation(
         np.empty((21, K)),  # state
         np.empty(dof),  # variation
         np.empty(W - 1),  # durations
-        np.zeros((W, dof)),  # via
+        np.zeros((W, dof)),  # via: rows 0 and W - 1 stay zero (rest at the ends)
         np.empty(C),  # step
         np.empty(C),  # rise
     )

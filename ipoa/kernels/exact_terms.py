@@ -302,7 +302,7 @@ def compute_exact_terms(
     chain = (fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot)
     parts = (part_capsule, part_rotation, part_translation, part_centre, part_radius)
     shapes = (kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes)
-    pairs = (pair_kind, pair_obstacle, pair_centre, pair_radius, row_start, row_a, row_b, floor_height)
+    pair_tables = (pair_kind, pair_obstacle, pair_centre, pair_radius, row_start, row_a, row_b, floor_height)
     scratch = (
         np.empty((K, P), dtype=np.bool_),  # chosen
         np.empty((K, P)),  # refined
@@ -311,43 +311,43 @@ def compute_exact_terms(
         np.empty((1, samples.shape[2])),  # sines
         np.empty((1, samples.shape[2])),  # cosines
         np.empty((C, 12)),  # frame
-        pose,
+        pose,  # its obstacle rows set above (kept on a second call), its parts' rows by bound_rows
         np.empty((n_parts, 3)),  # centre
-        np.empty(n_parts, dtype=np.int64),  # stamp
+        np.empty(n_parts, dtype=np.int64),  # stamp: set to -1 by the worker on every call
         np.empty((4, 3)),  # W
         np.empty(most, dtype=np.int64),  # order
         np.empty(most),  # bounds
         np.empty(most, dtype=np.int64),  # element_row: one element's rows left to the reference
         np.empty((most, 24)),  # element_pose
     )
-    room = 16  # the rows beyond coal the call can return; a call that meets more runs again with twice the room
+    room = 16  # the rows beyond coal the call can return; a call that meets more runs once more, with room for them
     while True:
         left = np.zeros(B, dtype=np.bool_)
         flag_row, flag_pose, flag_pair = np.empty(room, dtype=np.int64), np.empty((room, 24)), np.empty(room, dtype=np.int64)
         out = (total, penalty, min_clearance, left, flag_row, flag_pose, flag_pair)
-        flagged, elements = _exact_candidates(inputs, settings, chain, parts, shapes, pairs, out, scratch)
-        if flagged >= 0:
+        flagged, elements = _exact_candidates(inputs, settings, chain, parts, shapes, pair_tables, out, scratch)
+        if flagged <= room:
             return total, penalty, min_clearance, left, elements, flag_row[:flagged], flag_pose[:flagged], flag_pair[:flagged]
-        room *= 2
+        room = flagged
 
 
 @_jit(nrt=False)
 def _exact_candidates(
-    inputs: tuple, settings: tuple, chain: tuple, parts: tuple, shapes: tuple, pairs: tuple, out: tuple, scratch: tuple
+    inputs: tuple, settings: tuple, chain: tuple, parts: tuple, shapes: tuple, pair_tables: tuple, out: tuple, scratch: tuple
 ) -> tuple[int, int]:
     """:func:`compute_exact_terms`' loop over the touched candidates, compiled without
     reference counting (see ``compiled._jit``), the arguments grouped as it packs them:
-    ``(flagged, elements)``, the rows beyond ``coal`` written into ``out``'s flag arrays and
-    the finished candidates' elements, or ``flagged = -1`` when the flag arrays have no
-    room for the next such row (the finished candidates' terms are written already; a call
-    with more room writes them again, the same).
+    ``(flagged, elements)``: the count of rows beyond ``coal``, written into ``out``'s flag
+    arrays as far as they have room, and the finished candidates' elements. With more rows
+    than room the caller calls again, from the start, with room for them all (the finished
+    candidates' terms are then written again, the same).
     """
     samples, clear, travel, touched, joint_variation, path_length, coal = inputs
     path_weight, collision_weight, collision_offset, safety_margin, between, pair_covered, pair_margin = settings
     fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot = chain
     part_capsule, part_rotation, part_translation, part_centre, part_radius = parts
     kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes = shapes
-    pair_kind, pair_obstacle, pair_centre, pair_radius, row_start, row_a, row_b, floor_height = pairs
+    pair_kind, pair_obstacle, pair_centre, pair_radius, row_start, row_a, row_b, floor_height = pair_tables
     total, penalty, min_clearance, left, flag_row, flag_pose, flag_pair = out
     chosen, refined, terms, slots, sines, cosines, frame, pose, centre, stamp, W, order, bounds, element_row, element_pose = scratch
     B, K, P = clear.shape
@@ -427,12 +427,11 @@ def _exact_candidates(
                     if met < len(coal):
                         best = min(best, coal[met])
                     else:
-                        if flagged == len(flag_row):
-                            return -1, 0
-                        flag_row[flagged] = element_row[f]
-                        for e in range(24):
-                            flag_pose[flagged, e] = element_pose[f, e]
-                        flag_pair[flagged] = p
+                        if flagged < len(flag_row):  # beyond the room: counted, for the call again
+                            flag_row[flagged] = element_row[f]
+                            for e in range(24):
+                                flag_pose[flagged, e] = element_pose[f, e]
+                            flag_pair[flagged] = p
                         flagged += 1
                         left[b] = True
                     met += 1
