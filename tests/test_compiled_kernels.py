@@ -509,6 +509,33 @@ def test_kernels_without_reference_counting_get_numbas_option_and_cannot_allocat
         numba.njit(_nrt=False)(allocates)(3)
 
 
+def test_an_edit_of_any_kernel_module_drops_the_cached_kernels_of_all(tmp_path: Path) -> None:
+    """numba checks a cached kernel against its own file only; the stamp of all kernel
+    sources makes an edit of one module drop every module's cached kernels, and nothing
+    else in the folder."""
+    sources = []
+    for name in ("compiled.py", "convex.py"):
+        (tmp_path / name).write_text("# a kernel module\n")
+        sources.append(tmp_path / name)
+    cache = tmp_path / "__pycache__"
+    cache.mkdir()
+    kernels = ["compiled.compute_generation-1.py311.nbi", "compiled.compute_generation-1.py311.1.nbc", "convex._gjk-2.py311.nbi"]
+    others = ["compiled.cpython-311.pyc", "distances.f-1.py311.nbi", "notes.txt"]
+    for name in kernels + others:
+        (cache / name).write_text("x")
+    assert compiled.drop_stale_caches(cache, sources)  # no stamp yet: dropped
+    assert sorted(p.name for p in cache.iterdir()) == sorted(others + [compiled._STAMP])
+    for name in kernels:
+        (cache / name).write_text("x")
+    assert not compiled.drop_stale_caches(cache, sources)  # the same sources: kept
+    assert all((cache / name).exists() for name in kernels)
+    (tmp_path / "convex.py").write_text("# a kernel module, edited\n")
+    assert compiled.drop_stale_caches(cache, sources)  # one module edited: every module's dropped
+    assert not any((cache / name).exists() for name in kernels)
+    assert all((cache / name).exists() for name in others)
+    assert compiled._cache_folder() is None or compiled._STAMP in {p.name for p in compiled._cache_folder().iterdir()}
+
+
 def test_a_read_only_install_caches_in_the_user_folder_or_compiles_in_memory(tmp_path: Path) -> None:
     """Where the package folder is not writable numba caches in the user's cache folder;
     where no folder is, the kernels still load, without a cache (compiled in memory)."""

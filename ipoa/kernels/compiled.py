@@ -45,6 +45,7 @@ import importlib.util
 import math
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -2467,3 +2468,55 @@ def prepare(notify: Callable[[str], None] | None = None) -> float:
     seconds = warm_up()
     notify(f"compiled the kernels in {seconds:.0f} s")
     return seconds
+
+
+# --- numba's cache, kept fresh across the kernel modules ---
+
+_STAMP = "ipoa-kernels.stamp"
+"""The file, in numba's cache folder of this package, that records the kernel sources its
+cached kernels were compiled from."""
+
+
+def drop_stale_caches(folder: Path, sources: list[Path]) -> bool:
+    """Remove this package's cached kernels from ``folder`` when they may be stale; returns
+    whether it removed them.
+
+    numba checks a cached kernel against its own source file only (its time stamp and size).
+    A kernel inlines and calls kernels of the other modules here and reads their constants
+    (``trig``'s), so after an edit of ``convex.py`` the kernels of ``exact_terms.py`` would
+    still load code compiled from the old one. Here ``folder`` holds a stamp of all
+    ``sources`` (name, size and modification time, as numba's own check): where it differs,
+    the ``.nbi`` and ``.nbc`` files of these modules are removed (numba then compiles them
+    again) and the new stamp is written. Nothing else in the folder is touched; a folder
+    that cannot be read or written is left as it is.
+    """
+    stamp = "\n".join(f"{path.name} {path.stat().st_size} {path.stat().st_mtime_ns}" for path in sorted(sources))
+    record = folder / _STAMP
+    try:
+        if record.read_text() == stamp:
+            return False
+    except OSError:
+        pass
+    modules = {path.stem for path in sources}
+    try:
+        for cached in folder.iterdir():
+            if cached.suffix in (".nbi", ".nbc") and cached.name.split(".", 1)[0] in modules:
+                cached.unlink(missing_ok=True)
+        record.write_text(stamp)
+    except OSError:
+        return False
+    return True
+
+
+def _cache_folder() -> Path | None:
+    """The folder numba caches this module's kernels in, or None (no numba, compiled in
+    memory, or numba's internals moved).
+    """
+    try:
+        return Path(compute_generation._cache._cache_path)
+    except (AttributeError, TypeError):
+        return None
+
+
+if HAVE_NUMBA and _cache_folder() is not None and _cache_folder().is_dir():
+    drop_stale_caches(_cache_folder(), sorted(Path(__file__).parent.glob("*.py")))
