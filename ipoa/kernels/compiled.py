@@ -1130,6 +1130,44 @@ def _candidate_terms(
 # plan's time. The arguments come grouped as compute_generation packs them.
 
 
+@_jit(inline="always")
+def _candidate_motion(
+    waypoints: np.ndarray, b: int, row: int, legs: tuple, chain: tuple, scene: tuple, settings: tuple, out: tuple, scratch: tuple, seg: np.ndarray
+) -> None:
+    """Steps 1-3 for candidate ``b``: its samples, its capsule axes into ``seg[row]``, its
+    joint variation and path length, and (with between) its travels; the arguments grouped
+    as compute_generation packs them.
+    """
+    through, taus, blend, velocity, acceleration, jerk = legs
+    fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot = chain
+    _, _, kinds, _, _, _, _, floor_capsules, _, self_pairs = scene
+    weights, _, _, _, density, between, _, _ = settings
+    samples, _, travel, joint_variation, path_length, _, _, _ = out
+    points, columns, sines, cosines, state, variation, durations, via, step, rise = scratch
+    _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
+    joint_variation[b], path_length[b] = _candidate_bodies(
+        samples[b],
+        seg,
+        row,
+        fk_rotation,
+        fk_translation,
+        fk_prismatic,
+        slot_start,
+        slot_local,
+        point_slot,
+        points,
+        columns,
+        sines,
+        cosines,
+        state,
+        density,
+        weights,
+        variation,
+    )
+    if between:
+        _candidate_travel(seg, row, travel, b, kinds.shape[0], floor_capsules, self_pairs, step, rise)
+
+
 @_jit(nrt=False)
 def _generation_one_by_one(
     waypoints: np.ndarray, legs: tuple, chain: tuple, scene: tuple, settings: tuple, out: tuple, scratch: tuple, seg: np.ndarray
@@ -1139,38 +1177,13 @@ def _generation_one_by_one(
     is not read; without between it is the margin's); returns the near self-pair elements
     counted (:func:`_clearances_counted`).
     """
-    through, taus, blend, velocity, acceleration, jerk = legs
-    fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot = chain
     radii, scene_margin, kinds, centers, rotations, sizes, bounding, floor_capsules, floor_height, self_pairs = scene
-    weights, collision_weight, collision_offset, safety_margin, density, between, pair_looseness, pair_covered = settings
-    samples, clear, travel, joint_variation, path_length, penalty, min_clearance, touched = out
-    points, columns, sines, cosines, state, variation, durations, via, step, rise = scratch
-    O = kinds.shape[0]
+    _, collision_weight, collision_offset, safety_margin, _, between, pair_looseness, pair_covered = settings
+    _, clear, travel, _, _, penalty, min_clearance, touched = out
     P = clear.shape[2]
     near = 0
     for b in range(waypoints.shape[0]):
-        _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
-        joint_variation[b], path_length[b] = _candidate_bodies(
-            samples[b],
-            seg,
-            0,
-            fk_rotation,
-            fk_translation,
-            fk_prismatic,
-            slot_start,
-            slot_local,
-            point_slot,
-            points,
-            columns,
-            sines,
-            cosines,
-            state,
-            density,
-            weights,
-            variation,
-        )
-        if between:
-            _candidate_travel(seg, 0, travel, b, O, floor_capsules, self_pairs, step, rise)
+        _candidate_motion(waypoints, b, 0, legs, chain, scene, settings, out, scratch, seg)
         if P:
             near += _clearances_counted(
                 seg,
@@ -1207,37 +1220,12 @@ def _generation_motions(
     K, C, 6)``) and travels; returns the largest travel written (a maximum: the same in any
     order) [m].
     """
-    through, taus, blend, velocity, acceleration, jerk = legs
-    fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot = chain
-    _, _, kinds, _, _, _, _, floor_capsules, _, self_pairs = scene
-    weights, _, _, _, density, between, _, _ = settings
-    samples, _, travel, joint_variation, path_length, _, _, _ = out
-    points, columns, sines, cosines, state, variation, durations, via, step, rise = scratch
-    O = kinds.shape[0]
+    between = settings[5]
+    travel = out[2]
     largest_travel = 0.0
     for b in range(waypoints.shape[0]):
-        _candidate_samples(waypoints, b, through, taus, blend, velocity, acceleration, jerk, samples[b], durations, via)
-        joint_variation[b], path_length[b] = _candidate_bodies(
-            samples[b],
-            seg,
-            b,
-            fk_rotation,
-            fk_translation,
-            fk_prismatic,
-            slot_start,
-            slot_local,
-            point_slot,
-            points,
-            columns,
-            sines,
-            cosines,
-            state,
-            density,
-            weights,
-            variation,
-        )
+        _candidate_motion(waypoints, b, b, legs, chain, scene, settings, out, scratch, seg)
         if between:
-            _candidate_travel(seg, b, travel, b, O, floor_capsules, self_pairs, step, rise)
             for k in range(travel.shape[1]):
                 for p in range(travel.shape[2]):
                     largest_travel = max(largest_travel, travel[b, k, p])
@@ -2490,7 +2478,11 @@ def drop_stale_caches(folder: Path, sources: list[Path]) -> bool:
     again) and the new stamp is written. Nothing else in the folder is touched; a folder
     that cannot be read or written is left as it is.
     """
-    stamp = "\n".join(f"{path.name} {path.stat().st_size} {path.stat().st_mtime_ns}" for path in sorted(sources))
+    lines = []
+    for path in sorted(sources):
+        info = path.stat()
+        lines.append(f"{path.name} {info.st_size} {info.st_mtime_ns}")
+    stamp = "\n".join(lines)
     record = folder / _STAMP
     try:
         if record.read_text() == stamp:
@@ -2518,5 +2510,7 @@ def _cache_folder() -> Path | None:
         return None
 
 
-if HAVE_NUMBA and _cache_folder() is not None and _cache_folder().is_dir():
-    drop_stale_caches(_cache_folder(), sorted(Path(__file__).parent.glob("*.py")))
+_folder = _cache_folder() if HAVE_NUMBA else None
+if _folder is not None and _folder.is_dir():
+    drop_stale_caches(_folder, sorted(Path(__file__).parent.glob("*.py")))
+del _folder

@@ -638,6 +638,80 @@ def most_rows(row_start: np.ndarray) -> int:
     return most
 
 
+@_jit(inline="always")
+def nearest_part(
+    k: int,
+    configuration: int,
+    frame: np.ndarray,
+    parts: tuple,
+    shapes: tuple,
+    pair_tables: tuple,
+    search: tuple,
+    flag_row: np.ndarray,
+    flag_pose: np.ndarray,
+    flags: int,
+) -> tuple[float, int, int]:
+    """:func:`nearest_row` of pair ``k`` after :func:`bound_rows`, for the capsule frames
+    ``frame`` of configuration number ``configuration``: the tables grouped as
+    :func:`_closest_elements` packs them, ``search = (pose, centre, stamp, W, order,
+    bounds)`` their scratch space; rows left to the reference go to ``flag_row`` and
+    ``flag_pose`` from index ``flags``. Returns :func:`nearest_row`'s ``(best, nearest,
+    flags)``.
+    """
+    part_capsule, part_rotation, part_translation, part_centre, part_radius = parts
+    kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes = shapes
+    pair_kind, pair_obstacle, pair_centre, pair_radius, row_start, row_a, row_b, floor_height = pair_tables
+    pose, centre, stamp, W, order, bounds = search
+    count = bound_rows(
+        k,
+        configuration,
+        frame,
+        pose,
+        centre,
+        stamp,
+        order,
+        bounds,
+        part_capsule,
+        part_rotation,
+        part_translation,
+        part_centre,
+        part_radius,
+        pair_kind,
+        pair_centre,
+        pair_radius,
+        row_start,
+        row_a,
+        row_b,
+        floor_height,
+    )
+    return nearest_row(
+        k,
+        count,
+        order,
+        bounds,
+        pose,
+        W,
+        len(part_capsule),
+        kind,
+        size,
+        sweep,
+        vertex_start,
+        vertices,
+        neighbor_start,
+        neighbors,
+        plane_start,
+        planes,
+        pair_kind,
+        pair_obstacle,
+        row_a,
+        row_b,
+        floor_height,
+        flag_row,
+        flag_pose,
+        flags,
+    )
+
+
 @_jit
 def _closest_elements(
     q: np.ndarray,
@@ -734,13 +808,10 @@ def _closest_loop(
     flagged rows.
     """
     fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot = chain
-    part_capsule, part_rotation, part_translation, part_centre, part_radius = parts
-    kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes = shapes
-    pair_kind, pair_obstacle, pair_centre, pair_radius, row_start, row_a, row_b, floor_height = pair_tables
     best, nearest, flag_element, flag_row, flag_pose = out
     slots, sines, cosines, frame, pose, centre, stamp, W, order, bounds = scratch
+    search = (pose, centre, stamp, W, order, bounds)
     M = len(pairs)
-    P = len(part_capsule)
     given = len(rows) > 0
     C = frame.shape[0]
     flags = 0
@@ -764,56 +835,8 @@ def _closest_loop(
                             frame[c, e] = frames[rows[m], frame_index[c], e]
             else:
                 place_frames(q, m, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, sines, cosines, frame)
-        k = pairs[m]
-        count = bound_rows(
-            k,
-            configuration,
-            frame,
-            pose,
-            centre,
-            stamp,
-            order,
-            bounds,
-            part_capsule,
-            part_rotation,
-            part_translation,
-            part_centre,
-            part_radius,
-            pair_kind,
-            pair_centre,
-            pair_radius,
-            row_start,
-            row_a,
-            row_b,
-            floor_height,
-        )
         before = flags
-        best[m], nearest[m], flags = nearest_row(
-            k,
-            count,
-            order,
-            bounds,
-            pose,
-            W,
-            P,
-            kind,
-            size,
-            sweep,
-            vertex_start,
-            vertices,
-            neighbor_start,
-            neighbors,
-            plane_start,
-            planes,
-            pair_kind,
-            pair_obstacle,
-            row_a,
-            row_b,
-            floor_height,
-            flag_row,
-            flag_pose,
-            flags,
-        )
+        best[m], nearest[m], flags = nearest_part(pairs[m], configuration, frame, parts, shapes, pair_tables, search, flag_row, flag_pose, flags)
         for f in range(before, flags):
             flag_element[f] = m
     return flags

@@ -32,7 +32,7 @@ import math
 import numpy as np
 
 from .compiled import HAVE_NUMBA, _completed_estimate, _jit
-from .convex import HULL, POINT, bound_rows, most_rows, nearest_row, place_frames
+from .convex import HULL, POINT, most_rows, nearest_part, place_frames
 
 __all__ = ["compute_exact_terms", "is_cached", "warm_up"]
 
@@ -345,14 +345,11 @@ def _exact_candidates(
     samples, clear, travel, touched, joint_variation, path_length, coal = inputs
     path_weight, collision_weight, collision_offset, safety_margin, between, pair_covered, pair_margin = settings
     fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot = chain
-    part_capsule, part_rotation, part_translation, part_centre, part_radius = parts
-    kind, size, sweep, vertex_start, vertices, neighbor_start, neighbors, plane_start, planes = shapes
-    pair_kind, pair_obstacle, pair_centre, pair_radius, row_start, row_a, row_b, floor_height = pair_tables
     total, penalty, min_clearance, left, flag_row, flag_pose, flag_pair = out
     chosen, refined, terms, slots, sines, cosines, frame, pose, centre, stamp, W, order, bounds, element_row, element_pose = scratch
+    search = (pose, centre, stamp, W, order, bounds)
     B, K, P = clear.shape
-    n_parts = len(part_capsule)
-    for n in range(n_parts):
+    for n in range(len(stamp)):
         stamp[n] = -1
     met = 0  # rows left to the reference met so far
     flagged = 0  # of them, those beyond coal
@@ -375,54 +372,7 @@ def _exact_candidates(
                     configuration += 1
                     place_frames(q, k, fk_rotation, fk_translation, fk_prismatic, slot_start, slot_local, point_slot, slots, sines, cosines, frame)
                     placed = True
-                count = bound_rows(
-                    p,
-                    configuration,
-                    frame,
-                    pose,
-                    centre,
-                    stamp,
-                    order,
-                    bounds,
-                    part_capsule,
-                    part_rotation,
-                    part_translation,
-                    part_centre,
-                    part_radius,
-                    pair_kind,
-                    pair_centre,
-                    pair_radius,
-                    row_start,
-                    row_a,
-                    row_b,
-                    floor_height,
-                )
-                best, _, referred = nearest_row(
-                    p,
-                    count,
-                    order,
-                    bounds,
-                    pose,
-                    W,
-                    n_parts,
-                    kind,
-                    size,
-                    sweep,
-                    vertex_start,
-                    vertices,
-                    neighbor_start,
-                    neighbors,
-                    plane_start,
-                    planes,
-                    pair_kind,
-                    pair_obstacle,
-                    row_a,
-                    row_b,
-                    floor_height,
-                    element_row,
-                    element_pose,
-                    0,
-                )
+                best, _, referred = nearest_part(p, configuration, frame, parts, shapes, pair_tables, search, element_row, element_pose, 0)
                 for f in range(referred):
                     if met < len(coal):
                         best = min(best, coal[met])
